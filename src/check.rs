@@ -1,0 +1,345 @@
+//! `agrivln check`: validates a dataset (A2A.md §1) and optionally run folders (§2),
+//! collecting every problem with its file and entry.
+
+use std::collections::HashSet;
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde_json::Value;
+
+use crate::episode::episode::{frame_path, step_keys};
+use crate::episode::label::RawSegment;
+use crate::episode::{Dataset, EpisodeDir, Info, Labels, TimeKey};
+use crate::fsio::{self, FileError};
+use crate::problem::{Problem, Problems, entry};
+use crate::run::dir::read_optional;
+use crate::run::stl::step_number;
+use crate::run::{EvaluateFile, LogEntry, Prediction, RunDir, Subtask, TokenEntry, names};
+
+/// Options for `check`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CheckOptions {
+    /// Fully decode every frame instead of checking JPEG markers and size.
+    pub decode_frames: bool,
+}
+
+/// What `check` found.
+#[derive(Debug, Default)]
+pub struct CheckReport {
+    /// Every finding.
+    pub problems: Problems,
+    /// Episodes checked.
+    pub episodes: usize,
+    /// Frames checked.
+    pub frames: usize,
+    /// Run folders checked.
+    pub runs: usize,
+    /// Episode folders checked across runs.
+    pub run_episodes: usize,
+}
+
+/// Frame width and height A2A uses.
+pub const FRAME_SIZE: (u32, u32) = (1280, 720);
+
+/// Checks the dataset at `root` and the given runs.
+pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckReport, FileError> {
+    let (dataset, found) = Dataset::discover(root)?;
+    let mut report = CheckReport {
+        episodes: dataset.episodes.len(),
+        ..Default::default()
+    };
+    report.problems.extend(found);
+    let per_episode: Vec<(Vec<Problem>, usize)> = dataset
+        .episodes
+        .par_iter()
+        .map(|e| check_episode(e, opts))
+        .collect();
+    for (p, frames) in per_episode {
+        report.problems.extend(p);
+        report.frames += frames;
+    }
+    for run in runs {
+        let (p, n) = check_run(&dataset, run)?;
+        report.problems.extend(p);
+        report.runs += 1;
+        report.run_episodes += n;
+    }
+    Ok(report)
+}
+
+/// Checks one episode folder; returns its problems and the number of frames checked.
+pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize) {
+    let mut problems = Vec::new();
+    let info_path = e.dir.join("info.json");
+    match fsio::read_json::<Value>(&info_path) {
+        Ok(v) => problems.extend(Info::from_value(&info_path, v).1),
+        Err(err) => problems.push(Problem::error(&err.path, None, err.what)),
+    }
+    let label_path = e.dir.join("label.json");
+    let labels = match fsio::read_json::<Vec<RawSegment>>(&label_path) {
+        Ok(raw) => {
+            let (labels, p) = Labels::validate(&label_path, &raw);
+            problems.extend(p);
+            labels
+        }
+        Err(err) => {
+            problems.push(Problem::error(&err.path, None, err.what));
+            None
+        }
+    };
+    let Some(labels) = labels else {
+        return (problems, 0);
+    };
+    let frames_dir = e.dir.join("frames");
+    if !frames_dir.is_dir() {
+        problems.push(Problem::error(
+            &frames_dir,
+            None,
+            "frames folder missing: expected frames/frame_{a}'{b}.jpg every 0.2 s",
+        ));
+        return (problems, 0);
+    }
+    let keys = step_keys(labels.stop_time().unwrap_or(0.0));
+    let mut missing: Vec<TimeKey> = Vec::new();
+    let mut checked = 0;
+    let flush = |missing: &mut Vec<TimeKey>, problems: &mut Vec<Problem>| {
+        if let (Some(first), Some(last)) = (missing.first(), missing.last()) {
+            let what = if missing.len() == 1 {
+                "frame missing (needed for every step up to the label stop + 0.4 s)".to_string()
+            } else {
+                format!("{} frames missing, {first} to {last}", missing.len())
+            };
+            problems.push(Problem::error(&frame_path(&e.dir, *first), None, what));
+            missing.clear();
+        }
+    };
+    for key in keys {
+        let path = frame_path(&e.dir, key);
+        match std::fs::read(&path) {
+            Ok(bytes) => {
+                flush(&mut missing, &mut problems);
+                checked += 1;
+                if let Some(p) = check_frame(&path, &bytes, opts) {
+                    problems.push(p);
+                }
+            }
+            Err(_) => missing.push(key),
+        }
+    }
+    flush(&mut missing, &mut problems);
+    (problems, checked)
+}
+
+fn check_frame(path: &Path, bytes: &[u8], opts: CheckOptions) -> Option<Problem> {
+    let header = match crate::jpeg::probe(bytes) {
+        Ok(h) => h,
+        Err(what) => {
+            return Some(Problem::error(
+                path,
+                None,
+                format!("unreadable frame: {what}"),
+            ));
+        }
+    };
+    if opts.decode_frames
+        && let Err(what) = crate::jpeg::decode_check(path)
+    {
+        return Some(Problem::error(
+            path,
+            None,
+            format!("unreadable frame: {what}"),
+        ));
+    }
+    let (w, h) = (header.width as u32, header.height as u32);
+    ((w, h) != FRAME_SIZE).then(|| {
+        Problem::warning(
+            path,
+            None,
+            format!(
+                "frame is {w}×{h}, A2A frames are {}×{}",
+                FRAME_SIZE.0, FRAME_SIZE.1
+            ),
+        )
+    })
+}
+
+/// Checks a run folder against the dataset; returns problems and the episode count.
+pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize), FileError> {
+    let run = RunDir::open(root)?;
+    let (ids, mut problems) = run.episodes();
+    if ids.is_empty() {
+        problems.push(Problem::error(
+            root,
+            None,
+            "no episode folders: a run holds one {place}_{id} folder per episode",
+        ));
+    }
+    let per: Vec<Vec<Problem>> = ids
+        .par_iter()
+        .map(|&id| {
+            let dir = run.episode_dir(id);
+            let mut p = Vec::new();
+            if dataset.find(id).is_none() {
+                p.push(Problem::error(
+                    &dir,
+                    None,
+                    format!(
+                        "episode {id} is not in the dataset {}",
+                        dataset.root.display()
+                    ),
+                ));
+            }
+            p.extend(check_run_episode(&dir));
+            p
+        })
+        .collect();
+    problems.extend(per.into_iter().flatten());
+    Ok((problems, ids.len()))
+}
+
+fn load<T: serde::de::DeserializeOwned>(path: &Path, problems: &mut Vec<Problem>) -> Option<T> {
+    match read_optional::<T>(path) {
+        Ok(v) => v,
+        Err(e) => {
+            problems.push(Problem::error(&e.path, None, e.what));
+            None
+        }
+    }
+}
+
+fn check_time(path: &Path, i: usize, time: &str, problems: &mut Vec<Problem>) -> Option<TimeKey> {
+    match time.parse::<TimeKey>() {
+        Ok(k) => {
+            if k.step().is_none() {
+                problems.push(Problem::warning(
+                    path,
+                    entry(i),
+                    format!("time {time} is not on the 0.2 s step grid"),
+                ));
+            }
+            Some(k)
+        }
+        Err(e) => {
+            problems.push(Problem::error(path, entry(i), e.to_string()));
+            None
+        }
+    }
+}
+
+/// Checks the files of one episode's run folder.
+pub fn check_run_episode(dir: &Path) -> Vec<Problem> {
+    let mut problems = Vec::new();
+    let predict_path = dir.join(names::PREDICT);
+    match load::<Vec<Prediction>>(&predict_path, &mut problems) {
+        None if !predict_path.exists() => problems.push(Problem::warning(
+            &predict_path,
+            None,
+            "missing: the episode has no predictions and is scored as a failure",
+        )),
+        None => {}
+        Some(preds) => {
+            let mut seen = HashSet::new();
+            for (i, p) in preds.iter().enumerate() {
+                if let Some(k) = check_time(&predict_path, i, &p.time, &mut problems)
+                    && !seen.insert(k)
+                {
+                    problems.push(Problem::warning(
+                        &predict_path,
+                        entry(i),
+                        format!("second prediction at {k}: both are judged"),
+                    ));
+                }
+                if let Some(a) = &p.action
+                    && p.parsed_action().is_none()
+                {
+                    problems.push(Problem::warning(
+                        &predict_path,
+                        entry(i),
+                        format!("unknown action {a:?} (kept, judged False)"),
+                    ));
+                }
+                let judge_ok = matches!(p.judge.as_str(), Some("null" | "True" | "False"));
+                if !judge_ok {
+                    problems.push(Problem::warning(
+                        &predict_path,
+                        entry(i),
+                        format!(
+                            "judge is {}, expected \"null\", \"True\" or \"False\"",
+                            p.judge
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    let stl_path = dir.join(names::STL);
+    let stl = load::<Vec<Subtask>>(&stl_path, &mut problems);
+    match &stl {
+        None if !stl_path.exists() => problems.push(Problem::warning(
+            &stl_path,
+            None,
+            "missing: ISR counts 0 subtasks",
+        )),
+        None => {}
+        Some(list) => {
+            if list.is_empty() {
+                problems.push(Problem::warning(&stl_path, None, "empty subtask list"));
+            }
+            for (i, s) in list.iter().enumerate() {
+                if step_number(&s.step) != Some(i as u64 + 1) {
+                    problems.push(Problem::warning(
+                        &stl_path,
+                        entry(i),
+                        format!("step is {}, expected {}", s.step, i + 1),
+                    ));
+                }
+            }
+        }
+    }
+    let log_path = dir.join(names::LOG);
+    if let Some(log) = load::<Vec<LogEntry>>(&log_path, &mut problems) {
+        for (i, e) in log.iter().enumerate() {
+            check_time(&log_path, i, &e.time, &mut problems);
+            for s in &e.subtask_list {
+                if s.parsed_state().is_none() {
+                    problems.push(Problem::warning(
+                        &log_path,
+                        entry(i),
+                        format!(
+                            "subtask {} has state {}, expected pending, doing or done",
+                            s.step, s.state
+                        ),
+                    ));
+                }
+            }
+            if let Some(list) = &stl
+                && e.subtask_list.len() != list.len()
+            {
+                problems.push(Problem::warning(
+                    &log_path,
+                    entry(i),
+                    format!(
+                        "{} subtask states, STL.json has {} subtasks",
+                        e.subtask_list.len(),
+                        list.len()
+                    ),
+                ));
+            }
+        }
+    }
+    let token_path = dir.join(names::TOKEN);
+    if let Some(tokens) = load::<Vec<TokenEntry>>(&token_path, &mut problems) {
+        for (i, t) in tokens.iter().enumerate() {
+            check_time(&token_path, i, &t.time, &mut problems);
+            if t.token_prompt.is_none() || t.token_completion.is_none() {
+                problems.push(Problem::warning(
+                    &token_path,
+                    entry(i),
+                    "token count is null (left out of TU)",
+                ));
+            }
+        }
+    }
+    load::<EvaluateFile>(&dir.join(names::EVALUATE), &mut problems);
+    problems
+}

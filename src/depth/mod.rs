@@ -1,0 +1,3 @@
+//! The MDE module: depth arrays, estimators, depth matrix and depth map.
+
+pub mod npz;

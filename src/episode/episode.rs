@@ -1,0 +1,142 @@
+//! One A2A episode folder: info, labels and frames.
+
+use std::path::{Path, PathBuf};
+
+use super::id::{EpisodeId, Place};
+use super::info::Info;
+use super::label::Labels;
+use super::timekey::TimeKey;
+use crate::fsio::FileError;
+use crate::problem::Problem;
+
+/// Seconds of frames the reference runs past the label stop (two steps of redundancy).
+pub const STEPS_PAST_STOP_SECONDS: f64 = (1.0 / 5.0) * 2.0;
+
+/// Low (2 subtasks) or high (≥ 3) complexity, the paper's split of A2A.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Complexity {
+    /// Two subtasks or fewer.
+    Low,
+    /// Three subtasks or more.
+    High,
+}
+
+impl Complexity {
+    /// The split for a subtask count.
+    pub fn from_count(n: usize) -> Self {
+        if n >= 3 {
+            Complexity::High
+        } else {
+            Complexity::Low
+        }
+    }
+
+    /// `low` or `high`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Complexity::Low => "low",
+            Complexity::High => "high",
+        }
+    }
+}
+
+/// A loaded episode whose labels are usable for evaluation.
+#[derive(Debug, Clone)]
+pub struct Episode {
+    /// `{place}_{id}`.
+    pub id: EpisodeId,
+    /// The episode folder.
+    pub dir: PathBuf,
+    /// info.json.
+    pub info: Info,
+    /// label.json.
+    pub labels: Labels,
+}
+
+impl Episode {
+    /// Loads info.json and label.json from `dir`, whose name gives the id.
+    pub fn load(id: EpisodeId, dir: &Path) -> Result<(Episode, Vec<Problem>), FileError> {
+        let (info, problems) = Info::load(&dir.join("info.json"))?;
+        let labels = Labels::load(&dir.join("label.json"))?;
+        Ok((
+            Episode {
+                id,
+                dir: dir.to_path_buf(),
+                info,
+                labels,
+            },
+            problems,
+        ))
+    }
+
+    /// The scene.
+    pub fn place(&self) -> Place {
+        self.id.place
+    }
+
+    /// The instruction text ("" when info.json lacks it).
+    pub fn instruction(&self) -> &str {
+        self.info.instruction.as_deref().unwrap_or("")
+    }
+
+    /// The label stop time `T_stop`; loaded episodes always have one.
+    pub fn stop_time(&self) -> f64 {
+        self.labels.stop_time().unwrap_or(0.0)
+    }
+
+    /// Path of the frame at `key`.
+    pub fn frame_path(&self, key: TimeKey) -> PathBuf {
+        frame_path(&self.dir, key)
+    }
+
+    /// The time keys a method steps through: 0'0, 0'2, … while `t < T_stop + 0.4`.
+    pub fn step_keys(&self) -> Vec<TimeKey> {
+        step_keys(self.stop_time())
+    }
+
+    /// The subtask count used for the complexity split: info.json's explicit count, else
+    /// the number of label segments other than `[WAIT]`.
+    pub fn subtask_count(&self) -> usize {
+        self.info
+            .subtask_count
+            .unwrap_or_else(|| self.labels.movement_count())
+    }
+
+    /// Low or high complexity.
+    pub fn complexity(&self) -> Complexity {
+        Complexity::from_count(self.subtask_count())
+    }
+}
+
+/// Path of the frame at `key` inside episode folder `dir`.
+pub fn frame_path(dir: &Path, key: TimeKey) -> PathBuf {
+    dir.join("frames").join(key.frame_name())
+}
+
+/// Step keys for a label stop time, with the reference's loop condition
+/// `float(a) + float(b) / 10.0 < T_stop + (1 / FPS) * 2`.
+pub fn step_keys(stop_time: f64) -> Vec<TimeKey> {
+    let max = stop_time + STEPS_PAST_STOP_SECONDS;
+    let mut keys = Vec::new();
+    let mut k = TimeKey::ZERO;
+    while k.seconds() < max {
+        keys.push(k);
+        k = k.next_step();
+    }
+    keys
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_run_two_past_the_stop() {
+        let keys: Vec<String> = step_keys(1.0).iter().map(ToString::to_string).collect();
+        assert_eq!(keys, ["0'0", "0'2", "0'4", "0'6", "0'8", "1'0", "1'2"]);
+        // A stop between grid points: 1.1 + 0.4 = 1.5 → 1'4 is the last.
+        assert_eq!(step_keys(1.1).last().unwrap().to_string(), "1'4");
+        assert_eq!(step_keys(0.0).len(), 2);
+    }
+}

@@ -1,0 +1,260 @@
+//! `label.json`: the ground-truth action segments of an episode.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::action::Action;
+use crate::fsio::{self, FileError};
+use crate::problem::{Problem, entry};
+
+/// One ground-truth segment: `action` holds over `[start, end)` seconds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    /// What the robot did.
+    pub action: Action,
+    /// Start in seconds.
+    pub start: f64,
+    /// End in seconds.
+    pub end: f64,
+}
+
+/// The segment as it appears in the file, before any checking.
+#[derive(Debug, Clone, Deserialize)]
+pub struct RawSegment {
+    /// The action string, checked later so every bad entry can be reported.
+    pub action: String,
+    /// `[start, end]`, checked later for length.
+    pub time_range: Vec<f64>,
+}
+
+/// The ordered ground-truth segments of one episode.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Labels {
+    /// Segments in file order.
+    pub segments: Vec<Segment>,
+}
+
+impl Labels {
+    /// Builds labels from segments (used by generators and tests).
+    pub fn new(segments: Vec<Segment>) -> Self {
+        Labels { segments }
+    }
+
+    /// The label stop time `T_stop`: the start of the first `[STOP]` segment.
+    pub fn stop_time(&self) -> Option<f64> {
+        self.segments
+            .iter()
+            .find(|s| s.action == Action::Stop)
+            .map(|s| s.start)
+    }
+
+    /// Index of the first segment with `start ≤ t < end`, as the reference judge finds it.
+    pub fn segment_index_at(&self, t: f64) -> Option<usize> {
+        self.segments.iter().position(|s| s.start <= t && t < s.end)
+    }
+
+    /// The ground-truth action at `t`, if a segment covers it.
+    pub fn action_at(&self, t: f64) -> Option<Action> {
+        self.segment_index_at(t).map(|i| self.segments[i].action)
+    }
+
+    /// Number of segments other than `[WAIT]`: movements plus the final STOP. The paper's
+    /// subtask count (2 = low complexity, ≥ 3 = high) when info.json does not give one.
+    pub fn movement_count(&self) -> usize {
+        self.segments
+            .iter()
+            .filter(|s| s.action != Action::Wait)
+            .count()
+    }
+
+    /// Checks raw segments against A2A.md §1 and returns the labels when they are usable for
+    /// evaluation (every action known, every range two numbers, a `[STOP]` present), together
+    /// with every problem found.
+    pub fn validate(path: &Path, raw: &[RawSegment]) -> (Option<Labels>, Vec<Problem>) {
+        let mut problems = Vec::new();
+        let mut segments = Vec::with_capacity(raw.len());
+        let mut usable = true;
+        if raw.is_empty() {
+            problems.push(Problem::error(
+                path,
+                None,
+                "the label list is empty: expected segments ending with a [STOP] segment",
+            ));
+            return (None, problems);
+        }
+        for (i, r) in raw.iter().enumerate() {
+            let action = match r.action.parse::<Action>() {
+                Ok(a) => Some(a),
+                Err(e) => {
+                    problems.push(Problem::error(path, entry(i), e.to_string()));
+                    usable = false;
+                    None
+                }
+            };
+            if r.time_range.len() != 2 {
+                problems.push(Problem::error(
+                    path,
+                    entry(i),
+                    format!(
+                        "time_range has {} numbers: expected [start, end]",
+                        r.time_range.len()
+                    ),
+                ));
+                usable = false;
+                continue;
+            }
+            let (start, end) = (r.time_range[0], r.time_range[1]);
+            if !(start.is_finite() && end.is_finite()) || start < 0.0 {
+                problems.push(Problem::error(
+                    path,
+                    entry(i),
+                    format!("time_range [{start}, {end}] must hold non-negative seconds"),
+                ));
+            } else if end < start {
+                problems.push(Problem::error(
+                    path,
+                    entry(i),
+                    format!("time_range [{start}, {end}] ends before it starts"),
+                ));
+            }
+            if let Some(action) = action {
+                segments.push(Segment { action, start, end });
+            }
+        }
+        for i in 1..raw.len() {
+            let (a, b) = (&raw[i - 1].time_range, &raw[i].time_range);
+            if a.len() != 2 || b.len() != 2 {
+                continue;
+            }
+            let (end, next) = (py_round3(a[1]), py_round3(b[0]));
+            if end < next {
+                problems.push(Problem::error(
+                    path,
+                    entry(i),
+                    format!("gap before this segment: entry {} ends at {end} but this one starts at {next}", i - 1),
+                ));
+            } else if end > next {
+                problems.push(Problem::error(
+                    path,
+                    entry(i),
+                    format!("overlaps the previous segment: entry {} ends at {end} but this one starts at {next}", i - 1),
+                ));
+            }
+        }
+        if let Some(first) = raw.first().filter(|r| r.time_range.len() == 2)
+            && first.time_range[0] != 0.0
+        {
+            problems.push(Problem::warning(
+                path,
+                entry(0),
+                format!(
+                    "the first segment starts at {} s, not 0: predictions before it are judged False",
+                    first.time_range[0]
+                ),
+            ));
+        }
+        let labels = Labels { segments };
+        if usable && labels.stop_time().is_none() {
+            problems.push(Problem::error(
+                path,
+                None,
+                "no [STOP] segment: the label stop time is the start of the first [STOP] segment",
+            ));
+            usable = false;
+        }
+        (usable.then_some(labels), problems)
+    }
+
+    /// Reads and checks `label.json`; an unusable file is an error naming its first problem.
+    pub fn load(path: &Path) -> Result<Labels, FileError> {
+        let raw: Vec<RawSegment> = fsio::read_json(path)?;
+        let (labels, problems) = Labels::validate(path, &raw);
+        labels.ok_or_else(|| {
+            let first = problems
+                .iter()
+                .find(|p| p.severity == crate::problem::Severity::Error)
+                .map(|p| match &p.entry {
+                    Some(e) => format!("{e}: {}", p.what),
+                    None => p.what.clone(),
+                })
+                .unwrap_or_else(|| "unusable labels".into());
+            FileError::new(
+                path,
+                format!("{first} (run `agrivln check` for every problem)"),
+            )
+        })
+    }
+}
+
+fn py_round3(x: f64) -> f64 {
+    crate::pyfloat::round(x, 3)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw(v: &[(&str, f64, f64)]) -> Vec<RawSegment> {
+        v.iter()
+            .map(|&(a, s, e)| RawSegment {
+                action: a.into(),
+                time_range: vec![s, e],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn good_labels_have_no_problems() {
+        let r = raw(&[
+            ("[FORWARD]", 0.0, 3.5),
+            ("[WAIT]", 3.5, 4.0),
+            ("[STOP]", 4.0, 5.0),
+        ]);
+        let (l, p) = Labels::validate(Path::new("l.json"), &r);
+        assert!(p.is_empty(), "{p:?}");
+        let l = l.unwrap();
+        assert_eq!(l.stop_time(), Some(4.0));
+        assert_eq!(l.movement_count(), 2);
+        assert_eq!(l.action_at(3.5), Some(Action::Wait));
+        assert_eq!(l.action_at(5.0), None);
+    }
+
+    #[test]
+    fn reports_every_problem_with_its_entry() {
+        let r = raw(&[
+            ("[FORWARD]", 0.0, 2.0),
+            ("[JUMP]", 2.1, 3.0),
+            ("[LEFT ROTATE]", 2.9, 4.0),
+        ]);
+        let (l, p) = Labels::validate(Path::new("l.json"), &r);
+        assert!(l.is_none());
+        let text: Vec<String> = p.iter().map(ToString::to_string).collect();
+        assert!(
+            text.iter()
+                .any(|t| t.contains("entry 1: unknown action \"[JUMP]\"")),
+            "{text:?}"
+        );
+        assert!(text.iter().any(|t| t.contains("entry 1: gap")), "{text:?}");
+        assert!(
+            text.iter().any(|t| t.contains("entry 2: overlaps")),
+            "{text:?}"
+        );
+    }
+
+    #[test]
+    fn contiguity_is_judged_at_three_decimals() {
+        let r = raw(&[("[FORWARD]", 0.0, 2.0004), ("[STOP]", 2.0, 3.0)]);
+        assert!(Labels::validate(Path::new("l"), &r).1.is_empty());
+        let r = raw(&[("[FORWARD]", 0.0, 2.0006), ("[STOP]", 2.0, 3.0)]);
+        assert_eq!(Labels::validate(Path::new("l"), &r).1.len(), 1);
+    }
+
+    #[test]
+    fn missing_stop_is_an_error() {
+        let r = raw(&[("[FORWARD]", 0.0, 2.0)]);
+        let (l, p) = Labels::validate(Path::new("l"), &r);
+        assert!(l.is_none());
+        assert!(p[0].what.contains("no [STOP]"));
+    }
+}

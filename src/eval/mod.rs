@@ -1,0 +1,16 @@
+//! The A2A evaluation protocol (A2A.md §5): judge, stop scan, NE/SR, ISR, token usage,
+//! aggregates and reports.
+
+pub mod aggregate;
+pub mod episode;
+pub mod judge;
+pub mod metrics;
+pub mod params;
+pub mod report;
+pub mod run;
+pub mod scan;
+
+pub use aggregate::{Aggregate, Splits};
+pub use episode::{EpisodeScore, score_episode};
+pub use params::{Params, Protocol};
+pub use run::{EvalOptions, RunEvaluation, evaluate_run};

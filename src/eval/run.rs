@@ -1,0 +1,126 @@
+//! Evaluating one run folder against a dataset, optionally writing evaluate.json and the
+//! judges back, as the reference does.
+
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+use serde_json::Value;
+
+use super::aggregate::Splits;
+use super::episode::{EpisodeScore, evaluate_file, score_episode};
+use super::judge::judge_str;
+use super::params::{Params, Protocol};
+use crate::episode::{Episode, EpisodeId};
+use crate::fsio::FileError;
+use crate::problem::Problem;
+use crate::run::{EpisodeRun, RunDir, dir as rundir};
+
+/// How to evaluate.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EvalOptions {
+    /// The protocol.
+    pub protocol: Protocol,
+    /// Write evaluate.json and fill `judge` in predict.json.
+    pub write_evaluate: bool,
+    /// The constants.
+    pub params: Params,
+}
+
+/// The evaluation of one run.
+#[derive(Debug, Clone)]
+pub struct RunEvaluation {
+    /// The experiment name (the run folder's name).
+    pub name: String,
+    /// The run folder.
+    pub root: PathBuf,
+    /// One score per dataset episode, in dataset order.
+    pub scores: Vec<EpisodeScore>,
+    /// Dataset episodes the run has no folder for (scored as failures).
+    pub missing: Vec<EpisodeId>,
+    /// Run folders for episodes the dataset lacks (not scored).
+    pub unknown: Vec<EpisodeId>,
+    /// Files that could not be read or written; their episodes are scored as if the run had
+    /// no predictions for them.
+    pub errors: Vec<FileError>,
+    /// Skipped folders and similar notes.
+    pub warnings: Vec<Problem>,
+    /// Aggregates.
+    pub splits: Splits,
+}
+
+/// Evaluates `run` over `episodes`.
+pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> RunEvaluation {
+    let (run_ids, warnings) = run.episodes();
+    let results: Vec<(EpisodeScore, Vec<FileError>)> = episodes
+        .par_iter()
+        .map(|ep| evaluate_one(ep, run, &run_ids, opts))
+        .collect();
+    let mut scores = Vec::with_capacity(results.len());
+    let mut errors = Vec::new();
+    for (s, e) in results {
+        scores.push(s);
+        errors.extend(e);
+    }
+    let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
+    let unknown = run_ids
+        .iter()
+        .copied()
+        .filter(|id| episodes.binary_search_by_key(id, |e| e.id).is_err())
+        .collect();
+    let splits = Splits::of(&scores);
+    RunEvaluation {
+        name: run.name.clone(),
+        root: run.root.clone(),
+        scores,
+        missing,
+        unknown,
+        errors,
+        warnings,
+        splits,
+    }
+}
+
+fn evaluate_one(
+    ep: &Episode,
+    run: &RunDir,
+    run_ids: &[EpisodeId],
+    opts: &EvalOptions,
+) -> (EpisodeScore, Vec<FileError>) {
+    if run_ids.binary_search(&ep.id).is_err() {
+        return (
+            score_episode(ep, None, &opts.params, opts.protocol),
+            Vec::new(),
+        );
+    }
+    let dir = run.episode_dir(ep.id);
+    let loaded = match EpisodeRun::load(&dir) {
+        Ok(r) => r,
+        Err(e) => {
+            let empty = EpisodeRun {
+                dir: dir.clone(),
+                ..Default::default()
+            };
+            let mut s = score_episode(ep, Some(&empty), &opts.params, opts.protocol);
+            s.missing = false;
+            return (s, vec![e]);
+        }
+    };
+    let score = score_episode(ep, Some(&loaded), &opts.params, opts.protocol);
+    let mut errors = Vec::new();
+    if opts.write_evaluate {
+        let file = evaluate_file(&score, &run.name, ep, opts.protocol);
+        if let Err(e) = rundir::write_evaluate(&dir, &file) {
+            errors.push(e);
+        }
+        if let Some(preds) = &loaded.predictions {
+            let mut preds = preds.clone();
+            for (p, &ok) in preds.iter_mut().zip(&score.judges) {
+                p.judge = Value::from(judge_str(ok));
+            }
+            if let Err(e) = rundir::write_predictions(&dir, &preds) {
+                errors.push(e);
+            }
+        }
+    }
+    (score, errors)
+}

@@ -1,0 +1,261 @@
+//! Step 2 of A2A.md §5: where did the robot stop, and why?
+
+use super::params::{Params, Protocol};
+use crate::pyfloat::round1;
+use crate::run::StopType;
+
+/// A prediction reduced to what the scan needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// Time in seconds (reference arithmetic); `None` for an unparseable key.
+    pub time: Option<f64>,
+    /// The action is exactly `[STOP]`.
+    pub stop: bool,
+    /// The judge said true.
+    pub right: bool,
+}
+
+/// The scan's verdict.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Verdict {
+    /// valid_stop, deviation or no_stop.
+    pub kind: StopType,
+    /// When the robot stopped; for no_stop under the reference protocol, the label stop.
+    pub stop_t: f64,
+}
+
+/// Runs the stop scan of the chosen protocol.
+pub fn scan(steps: &[Step], t_stop: f64, params: &Params, protocol: Protocol) -> Verdict {
+    match protocol {
+        Protocol::A2a => scan_a2a(steps, t_stop, params),
+        Protocol::Strict => scan_strict(steps, t_stop, params),
+    }
+}
+
+fn stop_at(steps: &[Step], t: f64) -> bool {
+    let key = round1(t);
+    steps.iter().any(|s| s.stop && s.time == Some(key))
+}
+
+/// The window check: true when the predictions in `[round(max(0, t − τ), 1), round(t, 1)]`
+/// exist and fewer than the threshold share of them are right.
+fn deviates(steps: &[Step], t: f64, params: &Params) -> bool {
+    let start = round1(f64::max(0.0, t - params.window));
+    let end = round1(t);
+    let (mut n, mut right) = (0usize, 0usize);
+    for s in steps {
+        if let Some(time) = s.time
+            && start <= time
+            && time <= end
+        {
+            n += 1;
+            right += s.right as usize;
+        }
+    }
+    n > 0 && (right as f64 / n as f64) < params.accuracy
+}
+
+/// The reference scan, float for float: `t = τ/2`, then `t = round(t + interval, 1)` while
+/// `t ≤ T_stop`.
+pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+    let mut t = params.window / 2.0;
+    while t <= t_stop {
+        if stop_at(steps, t) {
+            return Verdict {
+                kind: StopType::ValidStop,
+                stop_t: t,
+            };
+        }
+        if deviates(steps, t, params) {
+            return Verdict {
+                kind: StopType::Deviation,
+                stop_t: round1(t - params.window * 0.5),
+            };
+        }
+        t = round1(t + params.interval);
+    }
+    Verdict {
+        kind: StopType::NoStop,
+        stop_t: t_stop,
+    }
+}
+
+/// The fixed scan: from 0 s to the last prediction, a `[STOP]` is seen at any step; the
+/// deviation check runs over the same span as the reference (`τ/2 ≤ t ≤ T_stop`). A
+/// `no_stop` settles at the last prediction at or before the label stop (0 when none), so
+/// the forward path still ahead of the robot becomes its NE.
+pub fn scan_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+    let last = steps
+        .iter()
+        .filter_map(|s| s.time)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let end = f64::max(t_stop, last);
+    let mut t = 0.0;
+    while t <= end {
+        if stop_at(steps, t) {
+            return Verdict {
+                kind: StopType::ValidStop,
+                stop_t: t,
+            };
+        }
+        if t >= params.window / 2.0 && t <= t_stop && deviates(steps, t, params) {
+            return Verdict {
+                kind: StopType::Deviation,
+                stop_t: round1(t - params.window * 0.5),
+            };
+        }
+        t = round1(t + params.interval);
+    }
+    let reached = steps
+        .iter()
+        .filter_map(|s| s.time)
+        .filter(|&time| time <= t_stop)
+        .fold(0.0, f64::max);
+    Verdict {
+        kind: StopType::NoStop,
+        stop_t: reached,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps at 0.0, 0.2, … with the given (stop, right) flags.
+    fn steps(flags: &[(bool, bool)]) -> Vec<Step> {
+        flags
+            .iter()
+            .enumerate()
+            .map(|(i, &(stop, right))| Step {
+                time: Some(round1(i as f64 * 0.2)),
+                stop,
+                right,
+            })
+            .collect()
+    }
+
+    fn all_right(n: usize) -> Vec<(bool, bool)> {
+        vec![(false, true); n]
+    }
+
+    const P: Params = Params {
+        interval: 0.2,
+        window: 4.0,
+        speed: 1.3,
+        success_radius: 2.0,
+        accuracy: 0.5,
+    };
+
+    #[test]
+    fn stop_inside_the_window_is_valid() {
+        let mut f = all_right(40);
+        f[30] = (true, true); // 6.0 s
+        let v = scan_a2a(&steps(&f), 7.0, &P);
+        assert_eq!(
+            v,
+            Verdict {
+                kind: StopType::ValidStop,
+                stop_t: 6.0
+            }
+        );
+    }
+
+    #[test]
+    fn stop_before_two_seconds_is_not_seen() {
+        let mut f = all_right(40);
+        f[9] = (true, true); // 1.8 s
+        assert_eq!(scan_a2a(&steps(&f), 7.0, &P).kind, StopType::NoStop);
+        // …but strict sees it.
+        assert_eq!(
+            scan_strict(&steps(&f), 7.0, &P),
+            Verdict {
+                kind: StopType::ValidStop,
+                stop_t: 1.8
+            }
+        );
+    }
+
+    #[test]
+    fn scan_edges_are_inclusive() {
+        let mut f = all_right(40);
+        f[10] = (true, true); // exactly 2.0 s
+        assert_eq!(scan_a2a(&steps(&f), 7.0, &P).stop_t, 2.0);
+        let mut f = all_right(40);
+        f[35] = (true, true); // exactly T_stop = 7.0
+        assert_eq!(scan_a2a(&steps(&f), 7.0, &P).stop_t, 7.0);
+        let mut f = all_right(40);
+        f[36] = (true, true); // 7.2 > T_stop
+        assert_eq!(scan_a2a(&steps(&f), 7.0, &P).kind, StopType::NoStop);
+        assert_eq!(scan_a2a(&steps(&f), 7.0, &P).stop_t, 7.0);
+        assert_eq!(scan_strict(&steps(&f), 7.0, &P).stop_t, 7.2);
+    }
+
+    #[test]
+    fn deviation_when_accuracy_drops_below_half() {
+        // 0.0 … 1.8 right (10), 2.0 … wrong. At t = 2.0 the window [0, 2.0] holds 11
+        // predictions, 10 right. At t = 3.8: window [0, 3.8] = 20 preds, 10 right → 0.5, not
+        // below. At t = 4.0: window [0, 4.0] = 21 preds, 10 right → deviation at 4.0 - 2.0.
+        let mut f = all_right(10);
+        f.extend(vec![(false, false); 30]);
+        let v = scan_a2a(&steps(&f), 7.0, &P);
+        assert_eq!(
+            v,
+            Verdict {
+                kind: StopType::Deviation,
+                stop_t: 2.0
+            }
+        );
+    }
+
+    #[test]
+    fn window_slides() {
+        // Right until 5.8, then wrong: at t the window is [t-4, t] (21 steps); it turns
+        // below half when 11 of 21 are wrong: wrong from 6.0 → t = 6.0 + 10·0.2 = 8.0.
+        let mut f = all_right(30);
+        f.extend(vec![(false, false); 20]);
+        let v = scan_a2a(&steps(&f), 9.0, &P);
+        assert_eq!(
+            v,
+            Verdict {
+                kind: StopType::Deviation,
+                stop_t: 6.0
+            }
+        );
+    }
+
+    #[test]
+    fn no_predictions_is_no_stop() {
+        assert_eq!(
+            scan_a2a(&[], 5.0, &P),
+            Verdict {
+                kind: StopType::NoStop,
+                stop_t: 5.0
+            }
+        );
+        assert_eq!(
+            scan_strict(&[], 5.0, &P),
+            Verdict {
+                kind: StopType::NoStop,
+                stop_t: 0.0
+            }
+        );
+    }
+
+    #[test]
+    fn label_stop_before_scan_start() {
+        // T_stop = 1.0 < 2.0: the loop never runs.
+        let f = vec![(true, true); 10];
+        assert_eq!(scan_a2a(&steps(&f), 1.0, &P).kind, StopType::NoStop);
+        assert_eq!(scan_strict(&steps(&f), 1.0, &P).stop_t, 0.0);
+    }
+
+    #[test]
+    fn unparseable_times_are_ignored() {
+        let s = [Step {
+            time: None,
+            stop: true,
+            right: false,
+        }];
+        assert_eq!(scan_a2a(&s, 5.0, &P).kind, StopType::NoStop);
+    }
+}

@@ -1,0 +1,5 @@
+//! The `agrivln` binary.
+
+fn main() -> std::process::ExitCode {
+    agrivln::cli::main()
+}

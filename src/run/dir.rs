@@ -1,0 +1,231 @@
+//! A run folder: one sub-folder per episode holding the method's files.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use super::evaluate::EvaluateFile;
+use super::log::LogEntry;
+use super::predict::Prediction;
+use super::stl::Subtask;
+use super::token::TokenEntry;
+use crate::episode::EpisodeId;
+use crate::episode::dataset::dir_name;
+use crate::fsio::{self, FileError};
+use crate::problem::Problem;
+
+/// File names inside an episode's run folder.
+pub mod names {
+    /// The subtask list.
+    pub const STL: &str = "STL.json";
+    /// Subtask states over time.
+    pub const LOG: &str = "log.json";
+    /// Predictions.
+    pub const PREDICT: &str = "predict.json";
+    /// Token usage.
+    pub const TOKEN: &str = "token.json";
+    /// The verdict.
+    pub const EVALUATE: &str = "evaluate.json";
+}
+
+/// JSON indentation the reference uses for each file (log.json uses its own layout).
+const PREDICT_INDENT: usize = 3;
+const TOKEN_INDENT: usize = 4;
+const STL_INDENT: usize = 3;
+const EVALUATE_INDENT: usize = 3;
+
+/// A run (experiment) folder.
+#[derive(Debug, Clone)]
+pub struct RunDir {
+    /// The folder.
+    pub root: PathBuf,
+    /// The experiment name: the folder's name.
+    pub name: String,
+}
+
+impl RunDir {
+    /// A run folder at `root` (it need not exist yet).
+    pub fn new(root: &Path) -> Self {
+        RunDir {
+            root: root.to_path_buf(),
+            name: dir_name(root),
+        }
+    }
+
+    /// Opens an existing run folder.
+    pub fn open(root: &Path) -> Result<Self, FileError> {
+        if !root.is_dir() {
+            return Err(FileError::new(
+                root,
+                "run folder not found: expected a folder with one {place}_{id} sub-folder per episode",
+            ));
+        }
+        Ok(RunDir::new(root))
+    }
+
+    /// The folder of episode `id` inside the run.
+    pub fn episode_dir(&self, id: EpisodeId) -> PathBuf {
+        self.root.join(id.to_string())
+    }
+
+    /// The episode folders the run holds, sorted; odd folder names are reported.
+    pub fn episodes(&self) -> (Vec<EpisodeId>, Vec<Problem>) {
+        let mut ids = Vec::new();
+        let mut problems = Vec::new();
+        if let Ok(entries) = fs::read_dir(&self.root) {
+            for ent in entries.flatten() {
+                let path = ent.path();
+                let name = ent.file_name().to_string_lossy().into_owned();
+                if !path.is_dir() || name.starts_with('.') {
+                    continue;
+                }
+                match name.parse::<EpisodeId>() {
+                    Ok(id) => ids.push(id),
+                    Err(e) => problems.push(Problem::warning(&path, None, format!("skipped: {e}"))),
+                }
+            }
+        }
+        ids.sort();
+        (ids, problems)
+    }
+}
+
+/// The files of one episode in a run. Each is `None` when absent.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeRun {
+    /// The episode's run folder.
+    pub dir: PathBuf,
+    /// STL.json.
+    pub stl: Option<Vec<Subtask>>,
+    /// log.json.
+    pub log: Option<Vec<LogEntry>>,
+    /// predict.json.
+    pub predictions: Option<Vec<Prediction>>,
+    /// token.json.
+    pub tokens: Option<Vec<TokenEntry>>,
+}
+
+impl EpisodeRun {
+    /// Reads the files that exist; a file that exists but cannot be parsed is an error.
+    pub fn load(dir: &Path) -> Result<EpisodeRun, FileError> {
+        Ok(EpisodeRun {
+            dir: dir.to_path_buf(),
+            stl: read_optional(&dir.join(names::STL))?,
+            log: read_optional(&dir.join(names::LOG))?,
+            predictions: read_optional(&dir.join(names::PREDICT))?,
+            tokens: read_optional(&dir.join(names::TOKEN))?,
+        })
+    }
+
+    /// The predictions, or none.
+    pub fn predictions(&self) -> &[Prediction] {
+        self.predictions.as_deref().unwrap_or(&[])
+    }
+}
+
+/// Reads a JSON file that may be absent.
+pub fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, FileError> {
+    match fs::read(path) {
+        Ok(bytes) => fsio::parse_json(path, &bytes).map(Some),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(FileError::new(path, format!("cannot be read ({e})"))),
+    }
+}
+
+/// Writes predict.json atomically.
+pub fn write_predictions(dir: &Path, preds: &[Prediction]) -> Result<(), FileError> {
+    fsio::write_json(&dir.join(names::PREDICT), preds, PREDICT_INDENT)
+}
+
+/// Writes token.json atomically.
+pub fn write_tokens(dir: &Path, tokens: &[TokenEntry]) -> Result<(), FileError> {
+    fsio::write_json(&dir.join(names::TOKEN), tokens, TOKEN_INDENT)
+}
+
+/// Writes STL.json atomically.
+pub fn write_stl(dir: &Path, stl: &[Subtask]) -> Result<(), FileError> {
+    fsio::write_json(&dir.join(names::STL), stl, STL_INDENT)
+}
+
+/// Writes evaluate.json atomically.
+pub fn write_evaluate(dir: &Path, e: &EvaluateFile) -> Result<(), FileError> {
+    fsio::write_json(&dir.join(names::EVALUATE), e, EVALUATE_INDENT)
+}
+
+/// Writes log.json atomically in the reference's layout: one entry per block with the
+/// subtask list on one line.
+pub fn write_log(dir: &Path, log: &[LogEntry]) -> Result<(), FileError> {
+    fsio::write_atomic(&dir.join(names::LOG), &log_bytes(log))
+}
+
+fn log_bytes(log: &[LogEntry]) -> Vec<u8> {
+    let mut out = String::from("[\n");
+    for (i, entry) in log.iter().enumerate() {
+        out.push_str("  {\n");
+        out.push_str(&format!("    \"time\": {},\n", json_str(&entry.time)));
+        let list = serde_json::to_string(&entry.subtask_list).unwrap_or_else(|_| "[]".into());
+        out.push_str(&format!("    \"subtask_list\": {list}"));
+        for (k, v) in &entry.extra {
+            out.push_str(&format!(",\n    {}: {}", json_str(k), v));
+        }
+        out.push_str("\n  }");
+        out.push_str(if i + 1 < log.len() { ",\n" } else { "\n" });
+    }
+    out.push_str("]\n");
+    out.into_bytes()
+}
+
+fn json_str(s: &str) -> String {
+    serde_json::Value::from(s).to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::log::{StepState, SubtaskState};
+
+    #[test]
+    fn log_layout_reads_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut e = LogEntry {
+            time: "0'2".into(),
+            subtask_list: vec![
+                StepState::new(1, SubtaskState::Doing),
+                StepState::new(2, SubtaskState::Pending),
+            ],
+            extra: Default::default(),
+        };
+        e.extra.insert("note".into(), "x\"y".into());
+        write_log(dir.path(), std::slice::from_ref(&e)).unwrap();
+        let back: Vec<LogEntry> = fsio::read_json(&dir.path().join(names::LOG)).unwrap();
+        assert_eq!(back, vec![e]);
+    }
+
+    #[test]
+    fn unknown_fields_survive_a_rewrite() {
+        let dir = tempfile::tempdir().unwrap();
+        let text = r#"[{"time": "0'0", "action": null, "thought": null, "state": null, "judge": "null", "raw_reply": "hi", "n": 1.5}]"#;
+        fs::write(dir.path().join(names::PREDICT), text).unwrap();
+        let run = EpisodeRun::load(dir.path()).unwrap();
+        write_predictions(dir.path(), run.predictions()).unwrap();
+        let v: serde_json::Value = fsio::read_json(&dir.path().join(names::PREDICT)).unwrap();
+        let keys: Vec<&str> = v[0]
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                "time",
+                "action",
+                "thought",
+                "state",
+                "judge",
+                "raw_reply",
+                "n"
+            ]
+        );
+        assert_eq!(v[0]["n"], 1.5);
+    }
+}

@@ -1,0 +1,16 @@
+//! Run folders: the files a method writes per episode (STL, log, predict, token, evaluate),
+//! read and written in the reference's shapes, every write atomic.
+
+pub mod dir;
+pub mod evaluate;
+pub mod log;
+pub mod predict;
+pub mod stl;
+pub mod token;
+
+pub use dir::{EpisodeRun, RunDir, names};
+pub use evaluate::{EvaluateFile, StopType};
+pub use log::{LogEntry, StepState, SubtaskState};
+pub use predict::Prediction;
+pub use stl::Subtask;
+pub use token::TokenEntry;
