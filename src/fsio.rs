@@ -62,14 +62,16 @@ pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, F
     Ok(value)
 }
 
-fn describe_json_error(field: &str, e: &serde_json::Error) -> String {
+/// One sentence for a serde_json error, with line and column for syntax errors and the field
+/// path for type errors.
+pub(crate) fn describe_json_error(field: &str, e: &serde_json::Error) -> String {
     use serde_json::error::Category;
     let msg = strip_position(&e.to_string());
     match e.classify() {
         Category::Syntax | Category::Eof => format!(
             "malformed JSON at line {}, column {}: {msg}",
             e.line(),
-            e.column()
+            e.column().max(1)
         ),
         Category::Data if field != "." && !field.is_empty() => {
             format!("field `{field}`: {msg}")
@@ -122,6 +124,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         let _ = fs::remove_file(&tmp);
         FileError::new(path, format!("cannot be written ({e})"))
     })
+}
+
+/// Like [`write_atomic`], but leaves the file alone when it already holds exactly `bytes`.
+/// Replacing a file costs far more than reading it on journalling file systems (the rename
+/// forces the new data out), and re-evaluating an unchanged run should not touch it.
+/// Returns whether the file was written.
+pub fn write_atomic_if_changed(path: &Path, bytes: &[u8]) -> Result<bool, FileError> {
+    if let Ok(old) = fs::read(path)
+        && old == bytes
+    {
+        return Ok(false);
+    }
+    write_atomic(path, bytes)?;
+    Ok(true)
 }
 
 fn unique_suffix() -> u64 {

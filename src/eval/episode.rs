@@ -8,7 +8,7 @@ use super::params::{Params, Protocol};
 use super::scan::{Step, scan};
 use crate::episode::{Action, Complexity, Episode, EpisodeId, Place};
 use crate::pyfloat;
-use crate::run::{EpisodeRun, EvaluateFile, Prediction, StopType};
+use crate::run::{EvalRun, EvaluateFile, PredictionCore, StopType};
 
 /// Everything evaluation knows about one episode of one run.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,11 +66,11 @@ impl EpisodeScore {
 /// run with no predictions, and is flagged `missing`.
 pub fn score_episode(
     ep: &Episode,
-    run: Option<&EpisodeRun>,
+    run: Option<&EvalRun>,
     params: &Params,
     protocol: Protocol,
 ) -> EpisodeScore {
-    let preds: &[Prediction] = run.map(EpisodeRun::predictions).unwrap_or(&[]);
+    let preds: &[PredictionCore] = run.map_or(&[], |r| &r.predictions);
     let judges = judge_all(&ep.labels, preds);
     let steps: Vec<Step> = preds
         .iter()
@@ -95,7 +95,7 @@ pub fn score_episode(
             (ne, success as u8)
         }
     };
-    let total = run.and_then(|r| r.stl.as_ref()).map_or(0, Vec::len);
+    let total = run.and_then(|r| r.subtasks).unwrap_or(0);
     let done = run
         .and_then(|r| r.log.as_deref())
         .map_or(0, |log| done_at(log, verdict.stop_t));
@@ -133,7 +133,7 @@ pub fn score_episode(
 /// `T_stop` (up to the stop for valid_stop, all of them for no_stop), one step each.
 fn overshoot(
     ep: &Episode,
-    preds: &[Prediction],
+    preds: &[PredictionCore],
     stop_t: f64,
     kind: StopType,
     params: &Params,
@@ -147,7 +147,7 @@ fn overshoot(
     let steps = preds
         .iter()
         .filter(|p| p.action.as_deref() == Some(Action::Forward.as_str()))
-        .filter_map(Prediction::seconds)
+        .filter_map(PredictionCore::seconds)
         .filter(|&t| t >= t_stop && t < until)
         .count();
     steps as f64 * params.interval * effective_speed(&ep.labels, t_stop, ep.info.length, params)
@@ -177,5 +177,280 @@ pub fn evaluate_file(
         path_length: ep.info.length_value(),
         label_stop_time: Value::from(score.label_stop_time),
         extra: Default::default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::{Info, Labels, Segment, TimeKey};
+    use crate::run::{EpisodeRun, LogEntry, Prediction, StepState, Subtask, SubtaskState};
+    use proptest::prelude::*;
+    use serde_json::json;
+
+    fn episode(length: f64, segs: &[(Action, f64, f64)]) -> Episode {
+        let (info, _) = Info::from_value(
+            std::path::Path::new("info.json"),
+            json!({"instruction": "go", "length": length}),
+        );
+        Episode {
+            id: "farm_1".parse().unwrap(),
+            dir: "farm_1".into(),
+            info,
+            labels: Labels::new(
+                segs.iter()
+                    .map(|&(action, start, end)| Segment { action, start, end })
+                    .collect(),
+            ),
+        }
+    }
+
+    fn run_with(actions: &[Option<&str>]) -> EpisodeRun {
+        EpisodeRun {
+            predictions: Some(
+                actions
+                    .iter()
+                    .enumerate()
+                    .map(|(i, a)| Prediction::new(TimeKey::from_step(i), *a))
+                    .collect(),
+            ),
+            ..Default::default()
+        }
+    }
+
+    const F: Option<&str> = Some("[FORWARD]");
+    const S: Option<&str> = Some("[STOP]");
+
+    #[test]
+    fn empty_predictions_never_stop() {
+        let ep = episode(
+            10.0,
+            &[(Action::Forward, 0.0, 6.0), (Action::Stop, 6.0, 7.0)],
+        );
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&[]))),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!(
+            (s.kind, s.sr, s.ne, s.stop_t),
+            (StopType::NoStop, 0, 0.0, 6.0)
+        );
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&[]))),
+            &Params::default(),
+            Protocol::Strict,
+        );
+        // Strict: the whole path is still ahead.
+        assert_eq!(
+            (s.kind, s.sr, s.ne, s.stop_t),
+            (StopType::NoStop, 0, 10.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn ne_is_rounded_to_three_decimals_after_the_success_test() {
+        // Stop at 4.0 of 6 s forward, 10 m: NE = 10/3 = 3.333…
+        let ep = episode(
+            10.0,
+            &[(Action::Forward, 0.0, 6.0), (Action::Stop, 6.0, 7.0)],
+        );
+        let mut a = vec![F; 20];
+        a.push(S);
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&a))),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!(
+            (s.kind, s.stop_t, s.ne, s.sr),
+            (StopType::ValidStop, 4.0, 3.333, 0)
+        );
+        // Stop at 5.0: NE = 10/6 = 1.667 → success.
+        let mut a = vec![F; 25];
+        a.push(S);
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&a))),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!((s.ne, s.sr), (1.667, 1));
+    }
+
+    #[test]
+    fn success_sets_isr_to_full_and_uses_the_log_otherwise() {
+        let ep = episode(
+            13.0,
+            &[(Action::Forward, 0.0, 10.0), (Action::Stop, 10.0, 11.0)],
+        );
+        let mut run = run_with(&[vec![F; 15], vec![S]].concat()); // stop at 3.0: NE 9.1
+        run.stl = Some(
+            (1..=3)
+                .map(|i| Subtask {
+                    step: json!(i),
+                    subtask: String::new(),
+                    start_condition: String::new(),
+                    end_condition: String::new(),
+                    extra: Default::default(),
+                })
+                .collect(),
+        );
+        run.log = Some(vec![LogEntry {
+            time: "2'0".into(),
+            subtask_list: vec![
+                StepState::new(1, SubtaskState::Done),
+                StepState::new(2, SubtaskState::Doing),
+                StepState::new(3, SubtaskState::Pending),
+            ],
+            extra: Default::default(),
+        }]);
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run)),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!((s.sr, s.ne, s.isr), (0, 9.1, (1, 3)));
+        // Stopping at 9.0 succeeds (NE 1.3) and counts every subtask.
+        let mut run2 = run.clone();
+        run2.predictions = run_with(&[vec![F; 45], vec![S]].concat()).predictions;
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run2)),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!((s.sr, s.ne, s.isr), (1, 1.3, (3, 3)));
+    }
+
+    #[test]
+    fn strict_counts_overshoot_after_the_label_stop() {
+        // 6 s forward over 7.8 m (1.3 m/s); the model walks two steps past and stops at 6.4.
+        let ep = episode(
+            7.8,
+            &[(Action::Forward, 0.0, 6.0), (Action::Stop, 6.0, 7.0)],
+        );
+        let mut a = vec![F; 32];
+        a.push(S);
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&a))),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        assert_eq!(s.kind, StopType::NoStop);
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&a))),
+            &Params::default(),
+            Protocol::Strict,
+        );
+        assert_eq!(
+            (s.kind, s.stop_t, s.ne, s.sr),
+            (StopType::ValidStop, 6.4, 0.52, 1)
+        );
+    }
+
+    #[test]
+    fn evaluate_file_writes_reference_types() {
+        let ep = episode(
+            7.8,
+            &[(Action::Forward, 0.0, 6.0), (Action::Stop, 6.0, 7.0)],
+        );
+        let s = score_episode(
+            &ep,
+            Some(&EvalRun::from(&run_with(&[]))),
+            &Params::default(),
+            Protocol::A2a,
+        );
+        let f = evaluate_file(&s, "exp", &ep, Protocol::A2a);
+        let v = serde_json::to_value(&f).unwrap();
+        assert_eq!(
+            v,
+            json!({"exp": "exp", "episode_id": "farm_1", "SR": 0, "NE": 0, "ISR": [0, 0],
+                   "stop_t": 6.0, "type": "no_stop", "path_length": 7.8, "label_stop_time": 6.0})
+        );
+        assert!(
+            v["NE"].is_u64(),
+            "no_stop NE is the integer 0, as the reference writes it"
+        );
+    }
+
+    fn arb_action() -> impl Strategy<Value = Option<String>> {
+        prop_oneof![
+            Just(None),
+            prop::sample::select(vec![
+                "[FORWARD]",
+                "[LEFT ROTATE]",
+                "[RIGHT ROTATE]",
+                "[STOP]",
+                "[WAIT]"
+            ])
+            .prop_map(|s| Some(s.to_string())),
+            ".{0,8}".prop_map(Some),
+        ]
+    }
+
+    fn arb_time() -> impl Strategy<Value = String> {
+        prop_oneof![
+            (0u32..200).prop_map(|i| TimeKey::from_step(i as usize).to_string()),
+            (0u32..400).prop_map(|t| TimeKey::from_tenths(t).to_string()),
+            ".{0,6}",
+        ]
+    }
+
+    fn arb_labels() -> impl Strategy<Value = Vec<(Action, f64, f64)>> {
+        prop::collection::vec(
+            (prop::sample::select(Action::ALL.to_vec()), 0.05f64..8.0),
+            0..6,
+        )
+        .prop_map(|v| {
+            let mut t = 0.0;
+            let mut out = Vec::new();
+            for (a, d) in v {
+                out.push((a, t, t + d));
+                t += d;
+            }
+            out.push((Action::Stop, t, t + 1.0));
+            out
+        })
+    }
+
+    proptest! {
+        #[test]
+        fn scoring_never_panics_and_stays_in_range(
+            labels in arb_labels(),
+            length in prop_oneof![Just(-1.0), 0.0f64..50.0],
+            preds in prop::collection::vec((arb_time(), arb_action()), 0..80),
+            strict in any::<bool>(),
+        ) {
+            let ep = episode(length, &labels);
+            let run = EpisodeRun {
+                predictions: Some(preds.iter().map(|(t, a)| Prediction {
+                    time: t.clone(),
+                    action: a.clone(),
+                    thought: None,
+                    state: None,
+                    judge: json!("null"),
+                    extra: Default::default(),
+                }).collect()),
+                ..Default::default()
+            };
+            let protocol = if strict { Protocol::Strict } else { Protocol::A2a };
+            let s = score_episode(&ep, Some(&EvalRun::from(&run)), &Params::default(), protocol);
+            prop_assert!(s.sr <= 1);
+            prop_assert!(s.ne >= 0.0 && s.ne.is_finite());
+            prop_assert!(s.isr.0 <= s.isr.1);
+            prop_assert_eq!(s.judges.len(), preds.len());
+            if s.sr == 1 { prop_assert!(s.ne <= 2.0); }
+            if !strict && s.kind == StopType::NoStop { prop_assert_eq!(s.ne, 0.0); }
+            if !strict && s.kind == StopType::ValidStop {
+                prop_assert!(s.stop_t >= 2.0 && s.stop_t <= ep.stop_time());
+            }
+        }
     }
 }

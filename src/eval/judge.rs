@@ -1,7 +1,7 @@
 //! Step 1 of A2A.md §5: is a predicted action right at its time?
 
 use crate::episode::{Action, Labels};
-use crate::run::Prediction;
+use crate::run::PredictionCore;
 
 /// Judges one prediction against the labels, as the reference does: the first segment with
 /// `start ≤ t < end`; none → false; a `[WAIT]` segment accepts the previous or the next
@@ -25,7 +25,7 @@ pub fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>) -> bool {
 }
 
 /// Judges every prediction in order.
-pub fn judge_all(labels: &Labels, preds: &[Prediction]) -> Vec<bool> {
+pub fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
     preds
         .iter()
         .map(|p| judge(labels, p.seconds(), p.action.as_deref()))

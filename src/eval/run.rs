@@ -13,7 +13,7 @@ use super::params::{Params, Protocol};
 use crate::episode::{Episode, EpisodeId};
 use crate::fsio::FileError;
 use crate::problem::Problem;
-use crate::run::{EpisodeRun, RunDir, dir as rundir};
+use crate::run::{EvalRun, RunDir, dir as rundir};
 
 /// How to evaluate.
 #[derive(Debug, Clone, Copy, Default)]
@@ -93,14 +93,10 @@ fn evaluate_one(
         );
     }
     let dir = run.episode_dir(ep.id);
-    let loaded = match EpisodeRun::load(&dir) {
+    let loaded = match EvalRun::load(&dir) {
         Ok(r) => r,
         Err(e) => {
-            let empty = EpisodeRun {
-                dir: dir.clone(),
-                ..Default::default()
-            };
-            let mut s = score_episode(ep, Some(&empty), &opts.params, opts.protocol);
+            let mut s = score_episode(ep, Some(&EvalRun::default()), &opts.params, opts.protocol);
             s.missing = false;
             return (s, vec![e]);
         }
@@ -112,15 +108,21 @@ fn evaluate_one(
         if let Err(e) = rundir::write_evaluate(&dir, &file) {
             errors.push(e);
         }
-        if let Some(preds) = &loaded.predictions {
-            let mut preds = preds.clone();
-            for (p, &ok) in preds.iter_mut().zip(&score.judges) {
-                p.judge = Value::from(judge_str(ok));
-            }
-            if let Err(e) = rundir::write_predictions(&dir, &preds) {
-                errors.push(e);
-            }
+        // Rewrite predict.json only when a judge changes: a second evaluation leaves the
+        // file (and its modification time) alone. Only then is the whole file (thoughts
+        // included) read, to be written back with every field.
+        let stale = loaded
+            .predictions
+            .iter()
+            .zip(&score.judges)
+            .any(|(p, &ok)| p.judge.as_ref().and_then(Value::as_str) != Some(judge_str(ok)));
+        if stale && let Err(e) = rundir::rewrite_judges(&dir, &judges(&score)) {
+            errors.push(e);
         }
     }
     (score, errors)
+}
+
+fn judges(score: &EpisodeScore) -> Vec<&'static str> {
+    score.judges.iter().map(|&ok| judge_str(ok)).collect()
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use super::evaluate::EvaluateFile;
 use super::log::LogEntry;
-use super::predict::Prediction;
+use super::predict::{Prediction, PredictionCore};
 use super::stl::Subtask;
 use super::token::TokenEntry;
 use crate::episode::EpisodeId;
@@ -122,6 +122,49 @@ impl EpisodeRun {
     }
 }
 
+/// What evaluation reads of an episode's run folder: predictions without their thoughts,
+/// the number of subtasks, the log and the tokens.
+#[derive(Debug, Clone, Default)]
+pub struct EvalRun {
+    /// Time, action and judge of each prediction.
+    pub predictions: Vec<PredictionCore>,
+    /// predict.json exists.
+    pub has_predictions: bool,
+    /// Number of subtasks in STL.json (`None` when absent).
+    pub subtasks: Option<usize>,
+    /// log.json.
+    pub log: Option<Vec<LogEntry>>,
+    /// token.json.
+    pub tokens: Option<Vec<TokenEntry>>,
+}
+
+impl EvalRun {
+    /// Reads what evaluation needs from an episode's run folder.
+    pub fn load(dir: &Path) -> Result<EvalRun, FileError> {
+        let preds: Option<Vec<PredictionCore>> = read_optional(&dir.join(names::PREDICT))?;
+        let stl: Option<Vec<serde::de::IgnoredAny>> = read_optional(&dir.join(names::STL))?;
+        Ok(EvalRun {
+            has_predictions: preds.is_some(),
+            predictions: preds.unwrap_or_default(),
+            subtasks: stl.map(|v| v.len()),
+            log: read_optional(&dir.join(names::LOG))?,
+            tokens: read_optional(&dir.join(names::TOKEN))?,
+        })
+    }
+}
+
+impl From<&EpisodeRun> for EvalRun {
+    fn from(r: &EpisodeRun) -> Self {
+        EvalRun {
+            predictions: r.predictions().iter().map(PredictionCore::from).collect(),
+            has_predictions: r.predictions.is_some(),
+            subtasks: r.stl.as_ref().map(Vec::len),
+            log: r.log.clone(),
+            tokens: r.tokens.clone(),
+        }
+    }
+}
+
 /// Reads a JSON file that may be absent.
 pub fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, FileError> {
     match fs::read(path) {
@@ -146,9 +189,85 @@ pub fn write_stl(dir: &Path, stl: &[Subtask]) -> Result<(), FileError> {
     fsio::write_json(&dir.join(names::STL), stl, STL_INDENT)
 }
 
-/// Writes evaluate.json atomically.
+/// Writes evaluate.json atomically (untouched when it already holds the same verdict).
 pub fn write_evaluate(dir: &Path, e: &EvaluateFile) -> Result<(), FileError> {
-    fsio::write_json(&dir.join(names::EVALUATE), e, EVALUATE_INDENT)
+    let bytes = fsio::to_json_bytes(e, EVALUATE_INDENT);
+    fsio::write_atomic_if_changed(&dir.join(names::EVALUATE), &bytes).map(|_| ())
+}
+
+/// Sets the `judge` of every prediction in predict.json to the given values and writes the
+/// file back atomically. Every other field is copied byte for byte (thoughts are neither
+/// unescaped nor re-escaped), which keeps this cheap on large runs.
+pub fn rewrite_judges(dir: &Path, judges: &[&str]) -> Result<(), FileError> {
+    let path = dir.join(names::PREDICT);
+    let text = fsio::read_bytes(&path)?;
+    // Read with plain serde_json: raw values need its borrowing deserializer. The file has
+    // just been read by the typed loader, so errors here are rare; they still name the file.
+    let entries: Vec<RawEntry<'_>> = serde_json::from_slice(&text)
+        .map_err(|e| FileError::new(&path, fsio::describe_json_error(".", &e)))?;
+    let pad = " ".repeat(PREDICT_INDENT);
+    let mut out = Vec::with_capacity(text.len() + entries.len() * 8);
+    out.extend_from_slice(b"[");
+    for (i, entry) in entries.iter().enumerate() {
+        out.extend_from_slice(if i == 0 { b"\n" } else { b",\n" });
+        out.extend_from_slice(pad.as_bytes());
+        out.extend_from_slice(b"{");
+        let judge = judges.get(i).copied();
+        let mut wrote_judge = false;
+        let mut first = true;
+        let mut field = |out: &mut Vec<u8>, key: &str, value: &str| {
+            out.extend_from_slice(if first { b"\n" } else { b",\n" });
+            first = false;
+            out.extend_from_slice(pad.as_bytes());
+            out.extend_from_slice(pad.as_bytes());
+            out.extend_from_slice(serde_json::Value::from(key).to_string().as_bytes());
+            out.extend_from_slice(b": ");
+            out.extend_from_slice(value.as_bytes());
+        };
+        for (key, value) in &entry.0 {
+            match (key.as_ref(), judge) {
+                ("judge", Some(j)) => {
+                    field(&mut out, key, &format!("\"{j}\""));
+                    wrote_judge = true;
+                }
+                _ => field(&mut out, key, value.get()),
+            }
+        }
+        if let (false, Some(j)) = (wrote_judge, judge) {
+            field(&mut out, "judge", &format!("\"{j}\""));
+        }
+        out.extend_from_slice(b"\n");
+        out.extend_from_slice(pad.as_bytes());
+        out.extend_from_slice(b"}");
+    }
+    out.extend_from_slice(if entries.is_empty() { b"]\n" } else { b"\n]\n" });
+    fsio::write_atomic(&path, &out)
+}
+
+/// One JSON object with its values kept as raw text, in file order.
+struct RawEntry<'a>(Vec<(std::borrow::Cow<'a, str>, &'a serde_json::value::RawValue)>);
+
+impl<'de: 'a, 'a> serde::Deserialize<'de> for RawEntry<'a> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V<'a>(std::marker::PhantomData<&'a ()>);
+        impl<'de: 'a, 'a> serde::de::Visitor<'de> for V<'a> {
+            type Value = RawEntry<'a>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a prediction object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> Result<Self::Value, A::Error> {
+                let mut fields = Vec::new();
+                while let Some(k) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                    fields.push((k, map.next_value::<&'de serde_json::value::RawValue>()?));
+                }
+                Ok(RawEntry(fields))
+            }
+        }
+        d.deserialize_map(V(std::marker::PhantomData))
+    }
 }
 
 /// Writes log.json atomically in the reference's layout: one entry per block with the
@@ -198,6 +317,36 @@ mod tests {
         write_log(dir.path(), std::slice::from_ref(&e)).unwrap();
         let back: Vec<LogEntry> = fsio::read_json(&dir.path().join(names::LOG)).unwrap();
         assert_eq!(back, vec![e]);
+    }
+
+    #[test]
+    fn judges_are_rewritten_in_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let text = r#"[{"time": "0'0", "action": "[FORWARD]", "thought": "a \"quoted\" \u00e9 thought\n", "judge": "null", "raw_reply": {"x": [1, 2]}},
+                       {"time": "0'2", "action": null}]"#;
+        fs::write(dir.path().join(names::PREDICT), text).unwrap();
+        rewrite_judges(dir.path(), &["True", "False"]).unwrap();
+        let bytes = fs::read(dir.path().join(names::PREDICT)).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        assert_eq!(v[0]["judge"], "True");
+        assert_eq!(v[0]["thought"], "a \"quoted\" é thought\n");
+        assert_eq!(v[0]["raw_reply"]["x"][1], 2);
+        assert_eq!(v[1]["judge"], "False", "a missing judge is added");
+        let keys: Vec<&str> = v[0]
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(keys, ["time", "action", "thought", "judge", "raw_reply"]);
+        // The typed reader agrees.
+        let run = EpisodeRun::load(dir.path()).unwrap();
+        assert_eq!(run.predictions().len(), 2);
+        assert!(
+            String::from_utf8(bytes)
+                .unwrap()
+                .starts_with("[\n   {\n      \"time\": \"0'0\",\n")
+        );
     }
 
     #[test]

@@ -36,17 +36,15 @@ impl SubtaskState {
     }
 }
 
-/// One subtask's state in a log entry. `step` and `state` stay as JSON values so that
-/// whatever a model wrote (`"2"`, `"unknown"`) loads and is reported, not refused.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StepState {
-    /// The subtask number.
-    pub step: Value,
-    /// `pending`, `doing` or `done`.
-    pub state: Value,
-    /// Every other field.
-    #[serde(flatten)]
-    pub extra: Map<String, Value>,
+super::record::record! {
+    /// One subtask's state in a log entry. `step` and `state` stay as JSON values so that
+    /// whatever a model wrote (`"2"`, `"unknown"`) loads and is reported, not refused.
+    pub struct StepState {
+        /// The subtask number.
+        step: Value = "step", required;
+        /// `pending`, `doing` or `done`.
+        state: Value = "state", required;
+    }
 }
 
 impl StepState {
@@ -70,16 +68,14 @@ impl StepState {
     }
 }
 
-/// One log entry.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LogEntry {
-    /// The time key this state holds from.
-    pub time: String,
-    /// The state of every subtask.
-    pub subtask_list: Vec<StepState>,
-    /// Every other field.
-    #[serde(flatten)]
-    pub extra: Map<String, Value>,
+super::record::record! {
+    /// One log entry.
+    pub struct LogEntry {
+        /// The time key this state holds from.
+        time: String = "time", required;
+        /// The state of every subtask.
+        subtask_list: Vec<StepState> = "subtask_list", required;
+    }
 }
 
 impl LogEntry {

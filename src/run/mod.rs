@@ -5,12 +5,13 @@ pub mod dir;
 pub mod evaluate;
 pub mod log;
 pub mod predict;
+pub(crate) mod record;
 pub mod stl;
 pub mod token;
 
-pub use dir::{EpisodeRun, RunDir, names};
+pub use dir::{EpisodeRun, EvalRun, RunDir, names};
 pub use evaluate::{EvaluateFile, StopType};
 pub use log::{LogEntry, StepState, SubtaskState};
-pub use predict::Prediction;
+pub use predict::{Prediction, PredictionCore};
 pub use stl::Subtask;
 pub use token::TokenEntry;

@@ -1,6 +1,5 @@
 //! `predict.json`: one entry per step with the model's action, thought and state sentence.
 
-use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use crate::episode::Action;
@@ -9,26 +8,20 @@ use crate::episode::timekey::{TimeKey, reference_seconds};
 /// The judge value the reference writes before evaluation.
 pub const JUDGE_UNSET: &str = "null";
 
-/// One prediction. Fields the reference does not know (e.g. `raw_reply`) stay in `extra`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Prediction {
-    /// The time key, kept as written so odd keys survive a rewrite.
-    pub time: String,
-    /// The action string; null or unknown strings are kept as they are.
-    #[serde(default)]
-    pub action: Option<String>,
-    /// The model's reasoning.
-    #[serde(default)]
-    pub thought: Option<String>,
-    /// The state sentence, e.g. `Subtask NO.1 changes from pending to doing.`
-    #[serde(default)]
-    pub state: Option<String>,
-    /// `"null"` before evaluation, then `"True"` or `"False"`.
-    #[serde(default = "unset_judge")]
-    pub judge: Value,
-    /// Every other field, preserved on rewrite.
-    #[serde(flatten)]
-    pub extra: Map<String, Value>,
+super::record::record! {
+    /// One prediction. Fields the reference does not know (e.g. `raw_reply`) stay in `extra`.
+    pub struct Prediction {
+        /// The time key, kept as written so odd keys survive a rewrite.
+        time: String = "time", required;
+        /// The action string; null or unknown strings are kept as they are.
+        action: Option<String> = "action", default None;
+        /// The model's reasoning.
+        thought: Option<String> = "thought", default None;
+        /// The state sentence, e.g. `Subtask NO.1 changes from pending to doing.`
+        state: Option<String> = "state", default None;
+        /// `"null"` before evaluation, then `"True"` or `"False"`.
+        judge: Value = "judge", default unset_judge();
+    }
 }
 
 fn unset_judge() -> Value {
@@ -66,5 +59,41 @@ impl Prediction {
     /// True iff the action string is exactly `[STOP]`.
     pub fn is_stop(&self) -> bool {
         self.action.as_deref() == Some(Action::Stop.as_str())
+    }
+}
+
+/// The part of a prediction evaluation needs. Reading only this skips the thought text,
+/// which is most of a predict.json.
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+pub struct PredictionCore {
+    /// The time key as written.
+    pub time: String,
+    /// The action string.
+    #[serde(default)]
+    pub action: Option<String>,
+    /// The stored judge.
+    #[serde(default)]
+    pub judge: Option<Value>,
+}
+
+impl PredictionCore {
+    /// The time in seconds as the reference computes it.
+    pub fn seconds(&self) -> Option<f64> {
+        reference_seconds(&self.time)
+    }
+
+    /// True iff the action is exactly `[STOP]`.
+    pub fn is_stop(&self) -> bool {
+        self.action.as_deref() == Some(Action::Stop.as_str())
+    }
+}
+
+impl From<&Prediction> for PredictionCore {
+    fn from(p: &Prediction) -> Self {
+        PredictionCore {
+            time: p.time.clone(),
+            action: p.action.clone(),
+            judge: Some(p.judge.clone()),
+        }
     }
 }

@@ -21,21 +21,36 @@ fn escape(s: &str) -> String {
     out
 }
 
-/// Index of the best value in a column (highest or lowest), when there is a contest.
-fn best(values: &[Option<f64>], higher: bool) -> Option<usize> {
-    let known: Vec<(usize, f64)> = values
+/// Which rows hold the best value of a column (highest or lowest) as printed; none when
+/// fewer than two rows have a value or every row ties.
+fn best(values: &[Option<f64>], higher: bool) -> Vec<bool> {
+    let shown: Vec<Option<String>> = values
         .iter()
-        .enumerate()
-        .filter_map(|(i, v)| v.map(|x| (i, x)))
+        .map(|v| v.map(|x| format!("{x:.2}")))
         .collect();
-    if known.len() < 2 {
-        return None;
+    let known: Vec<f64> = values.iter().flatten().copied().collect();
+    let target = if higher {
+        known.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    } else {
+        known.iter().copied().fold(f64::INFINITY, f64::min)
+    };
+    let target = format!("{target:.2}");
+    let marks: Vec<bool> = shown
+        .iter()
+        .map(|s| s.as_deref() == Some(target.as_str()))
+        .collect();
+    if known.len() < 2 || marks.iter().all(|&m| m) {
+        return vec![false; values.len()];
     }
-    let pick = known.iter().copied().reduce(|a, b| {
-        let better = if higher { b.1 > a.1 } else { b.1 < a.1 };
-        if better { b } else { a }
-    });
-    pick.map(|(i, _)| i)
+    marks
+}
+
+/// The dataset folder's name for the caption (a full path does not belong in a paper).
+fn dataset_name(path: &str) -> String {
+    std::path::Path::new(path)
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| path.to_string())
 }
 
 /// Renders the table.
@@ -45,7 +60,7 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     out.push_str("\\begin{table*}[t]\n\\centering\n");
     out.push_str(&format!(
         "\\caption{{Results on the low-complexity portion (subtask $=$ 2), the high-complexity portion (subtask $\\geq$ 3) and the whole of {} (protocol: {}).}}\n",
-        escape(&ctx.dataset),
+        escape(&dataset_name(&ctx.dataset)),
         match ctx.protocol {
             crate::eval::Protocol::A2a => "A2A reference",
             crate::eval::Protocol::Strict => "strict",
@@ -72,8 +87,8 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     }
     out.push_str(" \\\\\n\\midrule\n");
     // Best SR (highest) and NE (lowest) per split are set in bold.
-    let mut best_sr = [None; 3];
-    let mut best_ne = [None; 3];
+    let mut best_sr: [Vec<bool>; 3] = Default::default();
+    let mut best_ne: [Vec<bool>; 3] = Default::default();
     for i in 0..3 {
         let col = |f: fn(&crate::eval::Aggregate) -> f64| -> Vec<Option<f64>> {
             runs.iter()
@@ -89,8 +104,8 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
             let bold = |s: String, on: bool| if on { format!("\\textbf{{{s}}}") } else { s };
             out.push_str(&format!(
                 " & {} & {} & {} & {}",
-                bold(fmt2(agg.map(|a| a.sr)), best_sr[i] == Some(ri)),
-                bold(fmt2(agg.map(|a| a.ne)), best_ne[i] == Some(ri)),
+                bold(fmt2(agg.map(|a| a.sr)), best_sr[i][ri]),
+                bold(fmt2(agg.map(|a| a.ne)), best_ne[i][ri]),
                 fmt_tokens(agg.and_then(|a| a.tu_p)).replace(',', "{,}"),
                 fmt_tokens(agg.and_then(|a| a.tu_c)).replace(',', "{,}"),
             ));
