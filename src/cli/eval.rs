@@ -24,11 +24,20 @@ Protocols:
 Dataset episodes without a folder in a run count as failures and are named on stderr.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
-    #[arg(long, short, value_name = "DATASET")]
-    pub dataset: PathBuf,
+    #[arg(
+        long,
+        short,
+        value_name = "DATASET",
+        required_unless_present = "agreement"
+    )]
+    pub dataset: Option<PathBuf>,
     /// A run folder (one {place}_{id} folder per episode); repeat or list several.
-    #[arg(long = "run", short, value_name = "RUN", required = true, num_args = 1..)]
+    #[arg(long = "run", short, value_name = "RUN", required_unless_present = "agreement", num_args = 1..)]
     pub runs: Vec<PathBuf>,
+    /// Compare two runs step by step instead (two annotators, or an annotator and a model):
+    /// per-step agreement, Cohen's kappa and the confusion table. Needs no dataset.
+    #[arg(long, num_args = 2, value_names = ["RUN_A", "RUN_B"], conflicts_with_all = ["runs", "write_evaluate"])]
+    pub agreement: Option<Vec<PathBuf>>,
     /// Output format.
     #[arg(long, short, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -43,7 +52,11 @@ pub struct EvalArgs {
 
 /// Runs the command.
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
-    let (dataset, notes) = Dataset::discover(&a.dataset)?;
+    if let Some(pair) = &a.agreement {
+        return agreement(&pair[0], &pair[1], a.format);
+    }
+    let dataset_root = a.dataset.clone().unwrap_or_default();
+    let (dataset, notes) = Dataset::discover(&dataset_root)?;
     for n in notes {
         eprintln!("{n}");
     }
@@ -63,8 +76,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             "{} episode{} of {} cannot be evaluated; fix the files above (`agrivln check {}` lists every problem)",
             bad.len(),
             if bad.len() == 1 { "" } else { "s" },
-            a.dataset.display(),
-            a.dataset.display()
+            dataset_root.display(),
+            dataset_root.display()
         );
     }
     let opts = EvalOptions {
@@ -109,7 +122,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         evaluations.push(ev);
     }
     let ctx = ReportContext {
-        dataset: a.dataset.display().to_string(),
+        dataset: dataset_root.display().to_string(),
         protocol: a.protocol,
     };
     print!("{}", render(a.format, &evaluations, &ctx));
@@ -139,4 +152,45 @@ fn list(ids: &[crate::episode::EpisodeId]) -> String {
         s.push(format!("… and {} more", ids.len() - SHOWN));
     }
     s.join(", ")
+}
+
+fn agreement(a: &std::path::Path, b: &std::path::Path, format: Format) -> anyhow::Result<ExitCode> {
+    use crate::eval::agreement::{agreement, render};
+    use crate::run::EvalRun;
+    let (ra, rb) = (RunDir::open(a)?, RunDir::open(b)?);
+    let (ids_a, _) = ra.episodes();
+    let (ids_b, _) = rb.episodes();
+    let common: Vec<_> = ids_a
+        .iter()
+        .copied()
+        .filter(|id| ids_b.binary_search(id).is_ok())
+        .collect();
+    if common.is_empty() {
+        bail!(
+            "{} and {} have no episode in common: agreement compares the same episodes",
+            a.display(),
+            b.display()
+        );
+    }
+    let mut loaded = Vec::with_capacity(common.len());
+    for &id in &common {
+        let pa = EvalRun::load(&ra.episode_dir(id))?;
+        let pb = EvalRun::load(&rb.episode_dir(id))?;
+        loaded.push((id, pa.predictions, pb.predictions));
+    }
+    let pairs: Vec<_> = loaded
+        .iter()
+        .map(|(id, x, y)| (*id, x.as_slice(), y.as_slice()))
+        .collect();
+    let result = agreement(&pairs);
+    if format == Format::Json {
+        let doc = serde_json::json!({"run_a": ra.name, "run_b": rb.name, "agreement": result});
+        print!(
+            "{}",
+            String::from_utf8_lossy(&crate::fsio::to_json_bytes(&doc, 2))
+        );
+    } else {
+        print!("{}", render(&result, &ra.name, &rb.name));
+    }
+    Ok(ExitCode::SUCCESS)
 }

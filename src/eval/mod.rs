@@ -2,6 +2,7 @@
 //! aggregates and reports.
 
 pub mod aggregate;
+pub mod agreement;
 pub mod episode;
 pub mod judge;
 pub mod metrics;
