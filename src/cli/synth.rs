@@ -1,0 +1,148 @@
+//! `agrivln synth`: writes synthetic A2A episodes (and optionally their exact depth).
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::episode::{EpisodeId, Place};
+use crate::synth::writer::{DEFAULT_JPEG_QUALITY, WriteOptions, write_depth_folder, write_episode};
+use crate::synth::{SynthEpisode, SynthSpec};
+
+/// Arguments of `agrivln synth`.
+#[derive(Debug, clap::Args)]
+#[command(
+    after_help = "The same arguments always give byte-identical files. Each episode's info.json records its recipe under \"synth\", so its exact depth can be rebuilt later."
+)]
+pub struct SynthArgs {
+    /// Folder to write the episodes into ({place}_{id}/info.json, label.json, frames/).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Scenes to generate, comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = parse_place, default_value = "farm,greenhouse,forest,mountain,garden,village")]
+    pub scenes: Vec<Place>,
+    /// Episodes per scene.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub per_scene: u32,
+    /// Seed of the whole run.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Also write exact depth for every frame: DIR/{place}_{id}/frame_{a}'{b}.npz.
+    #[arg(long, value_name = "DIR")]
+    pub depth: Option<PathBuf>,
+    /// JPEG quality of the frames (1-100).
+    #[arg(long, default_value_t = DEFAULT_JPEG_QUALITY, value_parser = clap::value_parser!(u8).range(1..=100))]
+    pub quality: u8,
+    /// Write into non-empty folders, replacing episodes with the same names.
+    #[arg(long)]
+    pub force: bool,
+}
+
+fn parse_place(s: &str) -> Result<Place, String> {
+    s.trim().parse()
+}
+
+/// Runs the command.
+pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
+    ensure_writable(&a.out, a.force)?;
+    if let Some(d) = &a.depth {
+        ensure_writable(d, a.force)?;
+    }
+    let mut scenes = a.scenes.clone();
+    scenes.dedup();
+    let mut jobs = Vec::new();
+    for &place in &scenes {
+        for i in 1..=a.per_scene {
+            let id = EpisodeId { place, num: i };
+            let ep = SynthEpisode::generate(SynthSpec::derive(a.seed, place, i))
+                .map_err(anyhow::Error::msg)?;
+            jobs.push((id, ep));
+        }
+    }
+    let per_episode = if a.depth.is_some() { 2 } else { 1 };
+    let total: usize = jobs.iter().map(|(_, e)| e.keys().len() * per_episode).sum();
+    let tty = std::io::stderr().is_terminal();
+    let bar = if tty {
+        let b = ProgressBar::new(total as u64);
+        b.set_style(
+            ProgressStyle::with_template("{msg:>14} [{bar:30}] {pos}/{len} frames, {eta} left")
+                .expect("static progress template")
+                .progress_chars("=> "),
+        );
+        b
+    } else {
+        ProgressBar::hidden()
+    };
+    let started = Instant::now();
+    let opts = WriteOptions {
+        jpeg_quality: a.quality,
+        ..WriteOptions::default()
+    };
+    let tick = || bar.inc(1);
+    for (id, ep) in &jobs {
+        bar.set_message(id.to_string());
+        let dir = a.out.join(id.to_string());
+        replace_folder(&dir)?;
+        let frames = write_episode(&dir, ep, &opts, &tick)?;
+        if let Some(depth_root) = &a.depth {
+            let ddir = depth_root.join(id.to_string());
+            replace_folder(&ddir)?;
+            write_depth_folder(&ddir, ep, &tick)?;
+        }
+        if !tty {
+            eprintln!(
+                "synth: {id}: {frames} frames, {} complexity, {:.3} m ({:.1} s elapsed)",
+                ep.spec.complexity.as_str(),
+                ep.trajectory.length(),
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    bar.finish_and_clear();
+    println!(
+        "wrote {} episode{} ({} frames) to {}{}",
+        jobs.len(),
+        if jobs.len() == 1 { "" } else { "s" },
+        jobs.iter().map(|(_, e)| e.keys().len()).sum::<usize>(),
+        a.out.display(),
+        a.depth
+            .as_ref()
+            .map(|d| format!(", depth to {}", d.display()))
+            .unwrap_or_default()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses a non-empty folder unless `force`; a file in the way is always an error.
+fn ensure_writable(dir: &Path, force: bool) -> anyhow::Result<()> {
+    match std::fs::read_dir(dir) {
+        Ok(mut entries) => {
+            if entries.next().is_some() && !force {
+                bail!(
+                    "{} is not empty: pass --force to write into it (episodes with the same names are replaced)",
+                    dir.display()
+                );
+            }
+            Ok(())
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(_) if dir.exists() => bail!(
+            "{} exists and is not a folder: choose another path",
+            dir.display()
+        ),
+        Err(e) => Err(e).with_context(|| format!("{} cannot be read", dir.display())),
+    }
+}
+
+/// Removes an episode folder we are about to regenerate, so no stale frames of an older,
+/// longer episode survive next to the new ones.
+fn replace_folder(dir: &Path) -> anyhow::Result<()> {
+    if dir.is_dir() {
+        std::fs::remove_dir_all(dir)
+            .with_context(|| format!("{} could not be replaced", dir.display()))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,614 @@
+//! Rays, bounding boxes and the primitive shapes with their exact ray intersections.
+//!
+//! Every shape stands upright: it may turn about the vertical axis (yaw) but never tilts,
+//! which keeps the intersections cheap. Tilted surfaces (roofs, slopes, roof ribs) are
+//! convex hulls of a few planes in the shape's own frame.
+
+use super::math::Vec3;
+
+/// Rays closer than this to their origin are ignored (self-intersection guard).
+pub const T_MIN: f32 = 1e-4;
+
+/// A ray with unit direction and its precomputed reciprocal (for slab tests).
+#[derive(Debug, Clone, Copy)]
+pub struct Ray {
+    /// Origin.
+    pub o: Vec3,
+    /// Unit direction.
+    pub d: Vec3,
+    /// `1 / d`, component-wise (±inf for zero components).
+    pub inv: Vec3,
+}
+
+impl Ray {
+    /// A ray from `o` along `d` (normalised here).
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        let d = d.normalized();
+        Ray {
+            o,
+            d,
+            inv: Vec3::new(1.0 / d.x, 1.0 / d.y, 1.0 / d.z),
+        }
+    }
+
+    /// The point at distance `t`.
+    #[inline]
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.o + self.d * t
+    }
+}
+
+/// An axis-aligned bounding box.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Aabb {
+    /// Low corner.
+    pub lo: Vec3,
+    /// High corner.
+    pub hi: Vec3,
+}
+
+impl Aabb {
+    /// The empty box (union identity).
+    pub const EMPTY: Aabb = Aabb {
+        lo: Vec3::splat(f32::INFINITY),
+        hi: Vec3::splat(f32::NEG_INFINITY),
+    };
+
+    /// Smallest box holding both.
+    pub fn union(self, o: Aabb) -> Aabb {
+        Aabb {
+            lo: self.lo.min(o.lo),
+            hi: self.hi.max(o.hi),
+        }
+    }
+
+    /// Centre point.
+    pub fn centre(self) -> Vec3 {
+        (self.lo + self.hi) * 0.5
+    }
+
+    /// Entry distance of `r` into the box if it enters before `tmax`.
+    #[inline]
+    pub fn hit(&self, r: &Ray, tmax: f32) -> Option<f32> {
+        let t1x = (self.lo.x - r.o.x) * r.inv.x;
+        let t2x = (self.hi.x - r.o.x) * r.inv.x;
+        let t1y = (self.lo.y - r.o.y) * r.inv.y;
+        let t2y = (self.hi.y - r.o.y) * r.inv.y;
+        let t1z = (self.lo.z - r.o.z) * r.inv.z;
+        let t2z = (self.hi.z - r.o.z) * r.inv.z;
+        let tn = t1x.min(t2x).max(t1y.min(t2y)).max(t1z.min(t2z)).max(0.0);
+        let tf = t1x.max(t2x).min(t1y.max(t2y)).min(t1z.max(t2z)).min(tmax);
+        (tn <= tf).then_some(tn)
+    }
+}
+
+/// Rotation about the vertical axis, stored as cosine and sine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Yaw {
+    /// cos(yaw).
+    pub c: f32,
+    /// sin(yaw).
+    pub s: f32,
+}
+
+impl Yaw {
+    /// No rotation.
+    pub const ZERO: Yaw = Yaw { c: 1.0, s: 0.0 };
+
+    /// The rotation by `rad` radians (positive turns +z towards +x).
+    pub fn new(rad: f32) -> Self {
+        Yaw {
+            c: rad.cos(),
+            s: rad.sin(),
+        }
+    }
+
+    /// World offset → local frame.
+    #[inline]
+    pub fn to_local(self, v: Vec3) -> Vec3 {
+        Vec3::new(
+            self.c * v.x - self.s * v.z,
+            v.y,
+            self.s * v.x + self.c * v.z,
+        )
+    }
+
+    /// Local frame → world offset.
+    #[inline]
+    pub fn to_world(self, v: Vec3) -> Vec3 {
+        Vec3::new(
+            self.c * v.x + self.s * v.z,
+            v.y,
+            -self.s * v.x + self.c * v.z,
+        )
+    }
+
+    /// Horizontal half extents in world axes of a local box with half sizes `hx`, `hz`.
+    fn extents(self, hx: f32, hz: f32) -> (f32, f32) {
+        let (c, s) = (self.c.abs(), self.s.abs());
+        (c * hx + s * hz, s * hx + c * hz)
+    }
+}
+
+/// One bounding plane of a hull, in the hull's frame: points with `n·p ≤ d` are inside.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// Unit outward normal.
+    pub n: Vec3,
+    /// Offset.
+    pub d: f32,
+}
+
+impl Plane {
+    /// A plane with outward normal `n` (normalised here) through the point `p`.
+    pub fn through(n: Vec3, p: Vec3) -> Plane {
+        let n = n.normalized();
+        Plane { n, d: n.dot(p) }
+    }
+}
+
+/// Most planes a hull may have.
+pub const MAX_PLANES: usize = 6;
+
+/// A primitive shape. Positions are world coordinates in metres.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    /// A box with centre `c`, half sizes `h` in its own frame, turned by `yaw`.
+    Box {
+        /// Centre.
+        c: Vec3,
+        /// Half sizes.
+        h: Vec3,
+        /// Turn about the vertical.
+        yaw: Yaw,
+    },
+    /// An ellipsoid with centre `c` and radii `r` in its own frame, turned by `yaw`.
+    Ellipsoid {
+        /// Centre.
+        c: Vec3,
+        /// Radii.
+        r: Vec3,
+        /// Turn about the vertical.
+        yaw: Yaw,
+    },
+    /// A vertical cylinder standing on `base` (centre of the bottom disc).
+    Cylinder {
+        /// Bottom centre.
+        base: Vec3,
+        /// Radius.
+        r: f32,
+        /// Height.
+        h: f32,
+    },
+    /// A vertical cone standing on `base` with its apex `h` above it.
+    Cone {
+        /// Bottom centre.
+        base: Vec3,
+        /// Base radius.
+        r: f32,
+        /// Height.
+        h: f32,
+    },
+    /// A convex hull of planes in a frame at `c` turned by `yaw`; `lo`..`hi` bound it in
+    /// that frame.
+    Hull {
+        /// Frame origin.
+        c: Vec3,
+        /// Turn about the vertical.
+        yaw: Yaw,
+        /// Bounding planes (the first `count` are used).
+        planes: [Plane; MAX_PLANES],
+        /// Planes in use.
+        count: usize,
+        /// Local bounding box, low corner (for the acceleration structure).
+        lo: Vec3,
+        /// Local bounding box, high corner.
+        hi: Vec3,
+    },
+}
+
+/// Where a ray meets a shape.
+#[derive(Debug, Clone, Copy)]
+pub struct ShapeHit {
+    /// Distance along the ray.
+    pub t: f32,
+    /// Unit outward normal in world space.
+    pub n: Vec3,
+}
+
+impl Shape {
+    /// A hull from planes in its own frame (at most [`MAX_PLANES`]), inside the local box
+    /// `lo`..`hi`. Tight bounds matter: big loose boxes make every ray test the hull.
+    pub fn hull(c: Vec3, yaw: Yaw, planes: &[Plane], lo: Vec3, hi: Vec3) -> Shape {
+        assert!(
+            planes.len() <= MAX_PLANES,
+            "a hull has at most {MAX_PLANES} planes"
+        );
+        let mut ps = [Plane {
+            n: Vec3::splat(0.0),
+            d: 0.0,
+        }; MAX_PLANES];
+        ps[..planes.len()].copy_from_slice(planes);
+        Shape::Hull {
+            c,
+            yaw,
+            planes: ps,
+            count: planes.len(),
+            lo,
+            hi,
+        }
+    }
+
+    /// The world-space bounding box.
+    pub fn bounds(&self) -> Aabb {
+        match *self {
+            Shape::Box { c, h, yaw } => {
+                let (ex, ez) = yaw.extents(h.x, h.z);
+                let e = Vec3::new(ex, h.y, ez);
+                Aabb {
+                    lo: c - e,
+                    hi: c + e,
+                }
+            }
+            Shape::Ellipsoid { c, r, yaw } => {
+                let (ex, ez) = yaw.extents(r.x, r.z);
+                let e = Vec3::new(ex, r.y, ez);
+                Aabb {
+                    lo: c - e,
+                    hi: c + e,
+                }
+            }
+            Shape::Cylinder { base, r, h } | Shape::Cone { base, r, h } => Aabb {
+                lo: Vec3::new(base.x - r, base.y, base.z - r),
+                hi: Vec3::new(base.x + r, base.y + h, base.z + r),
+            },
+            Shape::Hull { c, yaw, lo, hi, .. } => {
+                let half = (hi - lo) * 0.5;
+                let mid = c + yaw.to_world((lo + hi) * 0.5);
+                let (ex, ez) = yaw.extents(half.x, half.z);
+                let e = Vec3::new(ex, half.y, ez);
+                Aabb {
+                    lo: mid - e,
+                    hi: mid + e,
+                }
+            }
+        }
+    }
+
+    /// The nearest intersection with `r` in `(T_MIN, tmax)`.
+    #[inline]
+    pub fn intersect(&self, r: &Ray, tmax: f32) -> Option<ShapeHit> {
+        match *self {
+            Shape::Box { c, h, yaw } => {
+                let o = yaw.to_local(r.o - c);
+                let d = yaw.to_local(r.d);
+                box_local(o, d, h, tmax).map(|(t, n)| ShapeHit {
+                    t,
+                    n: yaw.to_world(n),
+                })
+            }
+            Shape::Ellipsoid { c, r: rad, yaw } => {
+                let o = yaw.to_local(r.o - c);
+                let d = yaw.to_local(r.d);
+                let inv = Vec3::new(1.0 / rad.x, 1.0 / rad.y, 1.0 / rad.z);
+                let os = o.mul_elem(inv);
+                let ds = d.mul_elem(inv);
+                let t = nearest_root(ds.dot(ds), 2.0 * os.dot(ds), os.dot(os) - 1.0, tmax)?;
+                let p = o + d * t;
+                let n = p.mul_elem(inv).mul_elem(inv).normalized();
+                Some(ShapeHit {
+                    t,
+                    n: yaw.to_world(n),
+                })
+            }
+            Shape::Cylinder { base, r: rad, h } => cylinder(r, base, rad, h, tmax),
+            Shape::Cone { base, r: rad, h } => cone(r, base, rad, h, tmax),
+            Shape::Hull {
+                c,
+                yaw,
+                ref planes,
+                count,
+                ..
+            } => {
+                let o = yaw.to_local(r.o - c);
+                let d = yaw.to_local(r.d);
+                hull_local(o, d, &planes[..count], tmax).map(|(t, n)| ShapeHit {
+                    t,
+                    n: yaw.to_world(n),
+                })
+            }
+        }
+    }
+}
+
+/// The smaller root of `a t² + b t + c` in `(T_MIN, tmax)`, else the larger one there.
+#[inline]
+fn nearest_root(a: f32, b: f32, c: f32, tmax: f32) -> Option<f32> {
+    if a.abs() < 1e-12 {
+        return None;
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    // The numerically stable form avoids cancellation for near-tangent rays.
+    let q = -0.5 * (b + b.signum() * sq);
+    let (mut t0, mut t1) = (q / a, if q != 0.0 { c / q } else { q / a });
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    if t0 > T_MIN && t0 < tmax {
+        Some(t0)
+    } else if t1 > T_MIN && t1 < tmax {
+        Some(t1)
+    } else {
+        None
+    }
+}
+
+/// Slab test against a box centred at the origin; returns the entry distance and normal.
+#[inline]
+fn box_local(o: Vec3, d: Vec3, h: Vec3, tmax: f32) -> Option<(f32, Vec3)> {
+    let mut tn = f32::NEG_INFINITY;
+    let mut tf = f32::INFINITY;
+    let mut axis = 0;
+    let mut sign = 1.0;
+    for i in 0..3 {
+        let (oi, di, hi) = (o.axis(i), d.axis(i), h.axis(i));
+        if di.abs() < 1e-12 {
+            if oi.abs() > hi {
+                return None;
+            }
+            continue;
+        }
+        let inv = 1.0 / di;
+        let mut t1 = (-hi - oi) * inv;
+        let mut t2 = (hi - oi) * inv;
+        let mut s = -1.0;
+        if t1 > t2 {
+            std::mem::swap(&mut t1, &mut t2);
+            s = 1.0;
+        }
+        if t1 > tn {
+            tn = t1;
+            axis = i;
+            sign = s;
+        }
+        tf = tf.min(t2);
+    }
+    if tn > tf || tn <= T_MIN || tn >= tmax {
+        return None;
+    }
+    let mut n = Vec3::splat(0.0);
+    match axis {
+        0 => n.x = sign,
+        1 => n.y = sign,
+        _ => n.z = sign,
+    }
+    Some((tn, n))
+}
+
+fn cylinder(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit> {
+    let ox = r.o.x - base.x;
+    let oz = r.o.z - base.z;
+    let (dx, dz) = (r.d.x, r.d.z);
+    let mut best: Option<ShapeHit> = None;
+    let a = dx * dx + dz * dz;
+    if a > 1e-12 {
+        let b = 2.0 * (ox * dx + oz * dz);
+        let c = ox * ox + oz * oz - rad * rad;
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            let t = (-b - disc.sqrt()) / (2.0 * a);
+            let y = r.o.y + r.d.y * t - base.y;
+            if t > T_MIN && t < tmax && (0.0..=h).contains(&y) {
+                let n = Vec3::new(ox + dx * t, 0.0, oz + dz * t) * (1.0 / rad);
+                best = Some(ShapeHit { t, n });
+            }
+        }
+    }
+    // Top cap (the bottom always rests on something).
+    if r.d.y.abs() > 1e-12 {
+        let t = (base.y + h - r.o.y) * r.inv.y;
+        let lim = best.map_or(tmax, |b| b.t);
+        if t > T_MIN && t < lim {
+            let px = ox + dx * t;
+            let pz = oz + dz * t;
+            if px * px + pz * pz <= rad * rad {
+                best = Some(ShapeHit {
+                    t,
+                    n: Vec3::new(0.0, 1.0, 0.0),
+                });
+            }
+        }
+    }
+    best
+}
+
+fn cone(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit> {
+    let k = rad / h;
+    let k2 = k * k;
+    let ox = r.o.x - base.x;
+    let oz = r.o.z - base.z;
+    let top = base.y + h;
+    let oy = top - r.o.y;
+    let dy = -r.d.y;
+    let (dx, dz) = (r.d.x, r.d.z);
+    let a = dx * dx + dz * dz - k2 * dy * dy;
+    let b = 2.0 * (ox * dx + oz * dz - k2 * oy * dy);
+    let c = ox * ox + oz * oz - k2 * oy * oy;
+    let mut best: Option<ShapeHit> = None;
+    let disc = b * b - 4.0 * a * c;
+    if disc >= 0.0 && a.abs() > 1e-12 {
+        let sq = disc.sqrt();
+        let mut roots = [(-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)];
+        if roots[0] > roots[1] {
+            roots.swap(0, 1);
+        }
+        for t in roots {
+            if t <= T_MIN || t >= tmax {
+                continue;
+            }
+            let y = r.o.y + r.d.y * t;
+            // The quadric is a double cone: keep the nappe below the apex.
+            if y >= base.y && y <= top {
+                let px = ox + dx * t;
+                let pz = oz + dz * t;
+                let n = Vec3::new(px, k2 * (top - y), pz).normalized();
+                best = Some(ShapeHit { t, n });
+                break;
+            }
+        }
+    }
+    if r.d.y.abs() > 1e-12 {
+        let t = (base.y - r.o.y) * r.inv.y;
+        let lim = best.map_or(tmax, |b| b.t);
+        if t > T_MIN && t < lim {
+            let px = ox + dx * t;
+            let pz = oz + dz * t;
+            if px * px + pz * pz <= rad * rad {
+                best = Some(ShapeHit {
+                    t,
+                    n: Vec3::new(0.0, -1.0, 0.0),
+                });
+            }
+        }
+    }
+    best
+}
+
+/// Clips the ray against every plane; the entry is where the last plane is crossed inward.
+#[inline]
+fn hull_local(o: Vec3, d: Vec3, planes: &[Plane], tmax: f32) -> Option<(f32, Vec3)> {
+    let mut tn = f32::NEG_INFINITY;
+    let mut tf = tmax;
+    let mut n = Vec3::splat(0.0);
+    for p in planes {
+        let denom = p.n.dot(d);
+        let dist = p.d - p.n.dot(o);
+        if denom.abs() < 1e-12 {
+            if dist < 0.0 {
+                return None;
+            }
+            continue;
+        }
+        let t = dist / denom;
+        if denom < 0.0 {
+            if t > tn {
+                tn = t;
+                n = p.n;
+            }
+        } else if t < tf {
+            tf = t;
+        }
+        if tn > tf {
+            return None;
+        }
+    }
+    (tn > T_MIN && tn <= tf).then_some((tn, n))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(o: [f32; 3], d: [f32; 3]) -> Ray {
+        Ray::new(Vec3::new(o[0], o[1], o[2]), Vec3::new(d[0], d[1], d[2]))
+    }
+
+    #[test]
+    fn box_face_distance_and_normal() {
+        let b = Shape::Box {
+            c: Vec3::new(0.0, 1.0, 5.0),
+            h: Vec3::new(1.0, 1.0, 0.5),
+            yaw: Yaw::ZERO,
+        };
+        let h = b
+            .intersect(&ray([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        assert!((h.t - 4.5).abs() < 1e-5);
+        assert_eq!(h.n, Vec3::new(0.0, 0.0, -1.0));
+        assert!(
+            b.intersect(&ray([0.0, 1.0, 0.0], [0.0, 0.0, -1.0]), 100.0)
+                .is_none()
+        );
+        // A turned box: 45° puts a vertical edge towards the ray, √2·0.5 closer than the centre.
+        let b = Shape::Box {
+            c: Vec3::new(0.0, 1.0, 5.0),
+            h: Vec3::new(0.5, 1.0, 0.5),
+            yaw: Yaw::new(std::f32::consts::FRAC_PI_4),
+        };
+        let h = b
+            .intersect(&ray([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        assert!((h.t - (5.0 - 0.5 * 2f32.sqrt())).abs() < 1e-4, "{}", h.t);
+        let bb = b.bounds();
+        assert!((bb.hi.x - 0.5 * 2f32.sqrt()).abs() < 1e-5);
+    }
+
+    #[test]
+    fn round_shapes() {
+        let s = Shape::Ellipsoid {
+            c: Vec3::new(0.0, 0.0, 10.0),
+            r: Vec3::new(2.0, 1.0, 3.0),
+            yaw: Yaw::ZERO,
+        };
+        let h = s
+            .intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        assert!((h.t - 7.0).abs() < 1e-4);
+        let cyl = Shape::Cylinder {
+            base: Vec3::new(0.0, 0.0, 4.0),
+            r: 0.5,
+            h: 2.0,
+        };
+        let h = cyl
+            .intersect(&ray([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        assert!((h.t - 3.5).abs() < 1e-4);
+        assert!(
+            cyl.intersect(&ray([0.0, 2.5, 0.0], [0.0, 0.0, 1.0]), 100.0)
+                .is_none()
+        );
+        let cone = Shape::Cone {
+            base: Vec3::new(0.0, 0.0, 4.0),
+            r: 1.0,
+            h: 2.0,
+        };
+        // At height 1 the radius is 0.5.
+        let h = cone
+            .intersect(&ray([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        assert!((h.t - 3.5).abs() < 1e-4, "{}", h.t);
+        assert!(
+            cone.intersect(&ray([0.0, 2.5, 0.0], [0.0, 0.0, 1.0]), 100.0)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn hull_wedge() {
+        // A ramp rising along +z from height 0 at z=0 to 1 at z=2, 1 m wide.
+        let planes = [
+            Plane::through(Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.5, 0.0, 0.0)),
+            Plane::through(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(-0.5, 0.0, 0.0)),
+            Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::splat(0.0)),
+            Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0)),
+            Plane::through(Vec3::new(0.0, 2.0, -1.0), Vec3::splat(0.0)),
+        ];
+        let w = Shape::hull(
+            Vec3::new(0.0, 0.0, 3.0),
+            Yaw::ZERO,
+            &planes,
+            Vec3::new(-0.5, 0.0, 0.0),
+            Vec3::new(0.5, 1.0, 2.0),
+        );
+        let h = w
+            .intersect(&ray([0.0, 0.5, 0.0], [0.0, 0.0, 1.0]), 100.0)
+            .unwrap();
+        // The slope is at height 0.5 where z = 1 (local), i.e. 4 m from the ray origin.
+        assert!((h.t - 4.0).abs() < 1e-4, "{}", h.t);
+        assert!(h.n.y > 0.0 && h.n.z < 0.0);
+    }
+}

@@ -1,0 +1,304 @@
+//! The scene model: shapes with materials, the ground plane, sky and sun, and the queries
+//! the renderer asks of them (nearest hit, sunlight blocked or not).
+
+use super::bvh::Bvh;
+use super::geometry::{Ray, Shape};
+use super::material::vnoise;
+use super::material::{Material, srgb};
+use super::math::{Vec3, smoothstep};
+
+/// Rays stop here: beyond it everything is sky (and fog has long hidden it).
+pub const FAR: f32 = 400.0;
+
+/// One object: a shape and an index into the scene's materials.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Object {
+    /// Geometry.
+    pub shape: Shape,
+    /// Material index.
+    pub material: u16,
+}
+
+/// The ground plane `y = 0`: two blended surface colours and a worn path along the route.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ground {
+    /// Main colour (linear).
+    pub base: Vec3,
+    /// Second colour, blended in large patches.
+    pub patches: Vec3,
+    /// Size of the patches in metres.
+    pub patch_size: f32,
+    /// Colour of the path.
+    pub path: Vec3,
+    /// Half width of the path in metres (0: no path).
+    pub path_half: f32,
+    /// The path's centre line (x, z), in order.
+    pub path_line: Vec<(f32, f32)>,
+    /// Gravel or clod speckle strength, 0 to 1.
+    pub grain: f32,
+    /// Spacing of soil furrows parallel to the first path leg (0: none).
+    pub furrows: f32,
+}
+
+impl Ground {
+    /// A plain ground of one colour.
+    pub fn plain(c: Vec3) -> Ground {
+        Ground {
+            base: c,
+            patches: c,
+            patch_size: 4.0,
+            path: c,
+            path_half: 0.0,
+            path_line: Vec::new(),
+            grain: 0.0,
+            furrows: 0.0,
+        }
+    }
+
+    /// Distance from (x, z) to the path's centre line.
+    pub fn path_distance(&self, x: f32, z: f32) -> f32 {
+        let mut best = f32::INFINITY;
+        for w in self.path_line.windows(2) {
+            let (ax, az) = w[0];
+            let (bx, bz) = w[1];
+            let (dx, dz) = (bx - ax, bz - az);
+            let l2 = dx * dx + dz * dz;
+            let t = if l2 > 0.0 {
+                (((x - ax) * dx + (z - az) * dz) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let (px, pz) = (ax + dx * t - x, az + dz * t - z);
+            best = best.min((px * px + pz * pz).sqrt());
+        }
+        if self.path_line.len() == 1 {
+            let (ax, az) = self.path_line[0];
+            best = ((x - ax).powi(2) + (z - az).powi(2)).sqrt();
+        }
+        best
+    }
+
+    /// Ground colour at (x, z) seen from `dist` metres.
+    pub fn albedo(&self, x: f32, z: f32, dist: f32) -> Vec3 {
+        let fine = 1.0 - smoothstep(3.0, 12.0, dist);
+        let p = Vec3::new(x, 0.0, z);
+        let m = smoothstep(0.35, 0.65, vnoise(p * (1.0 / self.patch_size)));
+        let mut c = self.base.lerp(self.patches, m);
+        c = c * (0.85 + 0.3 * vnoise(p * 0.9));
+        if self.furrows > 0.0 && self.path_line.len() >= 2 {
+            let (ax, az) = self.path_line[0];
+            let (bx, bz) = self.path_line[1];
+            let len = ((bx - ax).powi(2) + (bz - az).powi(2)).sqrt().max(1e-6);
+            let lateral = ((x - ax) * (bz - az) - (z - az) * (bx - ax)) / len;
+            let f = (lateral / self.furrows).rem_euclid(1.0);
+            let ridge = 0.5 + 0.5 * (f * std::f32::consts::TAU).cos();
+            c = c
+                * (0.8
+                    + 0.3 * (1.0 - smoothstep(6.0, 25.0, dist)) * ridge
+                    + 0.15 * smoothstep(6.0, 25.0, dist));
+        }
+        if self.path_half > 0.0 {
+            let d = self.path_distance(x, z);
+            let edge = vnoise(p * 1.5) * 0.35;
+            let w = 1.0
+                - smoothstep(
+                    self.path_half - 0.15 + edge,
+                    self.path_half + 0.25 + edge,
+                    d,
+                );
+            c = c.lerp(self.path * (0.9 + 0.2 * vnoise(p * 2.5)), w);
+        }
+        if self.grain > 0.0 && fine > 0.0 {
+            let g = vnoise(p * 14.0) - 0.5;
+            c = c * (1.0 + self.grain * fine * g);
+        }
+        c
+    }
+}
+
+/// Sky colours, sun and haze.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sky {
+    /// Colour overhead (linear).
+    pub zenith: Vec3,
+    /// Colour at the horizon; also the fog colour.
+    pub horizon: Vec3,
+    /// Unit vector towards the sun.
+    pub sun: Vec3,
+    /// Sunlight colour and strength.
+    pub sun_color: Vec3,
+    /// Skylight (ambient) colour and strength.
+    pub ambient: Vec3,
+    /// Cloud cover 0 to 1.
+    pub clouds: f32,
+    /// Fog density per metre (fraction of light lost ≈ 1 − exp(−density·distance)).
+    pub fog: f32,
+}
+
+impl Default for Sky {
+    fn default() -> Self {
+        Sky {
+            zenith: srgb(0.36, 0.56, 0.86),
+            horizon: srgb(0.78, 0.85, 0.92),
+            sun: Vec3::new(0.45, 0.7, 0.35).normalized(),
+            sun_color: Vec3::new(1.05, 0.98, 0.88),
+            ambient: Vec3::new(0.42, 0.46, 0.52),
+            clouds: 0.4,
+            fog: 0.008,
+        }
+    }
+}
+
+impl Sky {
+    /// The sky colour seen along unit direction `d`.
+    pub fn color(&self, d: Vec3) -> Vec3 {
+        let up = d.y.max(0.0);
+        let mut c = self
+            .horizon
+            .lerp(self.zenith, smoothstep(0.0, 0.55, up).sqrt());
+        if self.clouds > 0.0 && d.y > 0.02 {
+            // Clouds on a plane 1 km up, seen in perspective.
+            let s = 1.0 / d.y;
+            let q = Vec3::new(d.x * s * 0.6, 0.0, d.z * s * 0.6);
+            let v = 0.65 * vnoise(q) + 0.35 * vnoise(q * 2.7);
+            let cover = smoothstep(1.0 - self.clouds, 1.05 - self.clouds * 0.6, v)
+                * smoothstep(0.02, 0.2, d.y);
+            c = c.lerp(srgb(0.97, 0.97, 0.98), cover * 0.9);
+        }
+        let glow = d.dot(self.sun).max(0.0);
+        let g2 = glow * glow;
+        let g8 = g2 * g2 * g2 * g2;
+        c + self.sun_color * (0.25 * g8 * g8)
+    }
+}
+
+/// Everything the renderer needs.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Objects, indexed by the BVH.
+    pub objects: Vec<Object>,
+    /// Materials, indexed by `Object::material`.
+    pub materials: Vec<Material>,
+    /// Ground plane.
+    pub ground: Ground,
+    /// Sky and lighting.
+    pub sky: Sky,
+    bvh: Bvh,
+}
+
+/// What a ray met.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Surface {
+    /// An object, by index.
+    Object(u32),
+    /// The ground plane.
+    Ground,
+}
+
+/// A ray's nearest hit.
+#[derive(Debug, Clone, Copy)]
+pub struct Hit {
+    /// Distance along the (unit) ray.
+    pub t: f32,
+    /// Unit normal.
+    pub n: Vec3,
+    /// What was hit.
+    pub surface: Surface,
+}
+
+impl Scene {
+    /// Builds the acceleration structure over `objects`.
+    pub fn new(objects: Vec<Object>, materials: Vec<Material>, ground: Ground, sky: Sky) -> Scene {
+        let bounds: Vec<_> = objects.iter().map(|o| o.shape.bounds()).collect();
+        let bvh = Bvh::build(&bounds);
+        Scene {
+            objects,
+            materials,
+            ground,
+            sky,
+            bvh,
+        }
+    }
+
+    /// The nearest surface along `r` within `FAR`, if any (the ground counts).
+    #[inline]
+    pub fn intersect(&self, r: &Ray) -> Option<Hit> {
+        let mut tmax = FAR;
+        let mut ground = false;
+        if r.d.y < -1e-7 && r.o.y > 0.0 {
+            let tg = -r.o.y / r.d.y;
+            if tg < tmax {
+                tmax = tg;
+                ground = true;
+            }
+        }
+        let mut best: Option<(u32, Vec3)> = None;
+        let objects = &self.objects;
+        let t = self.bvh.traverse(r, tmax, |i, tmax| {
+            if let Some(h) = objects[i as usize].shape.intersect(r, tmax) {
+                best = Some((i, h.n));
+                Some(h.t)
+            } else {
+                Some(tmax)
+            }
+        });
+        match best {
+            Some((i, n)) => Some(Hit {
+                t,
+                n,
+                surface: Surface::Object(i),
+            }),
+            None if ground => Some(Hit {
+                t: tmax,
+                n: Vec3::new(0.0, 1.0, 0.0),
+                surface: Surface::Ground,
+            }),
+            None => None,
+        }
+    }
+
+    /// True when a shadow-casting object lies along `r` within `tmax`.
+    #[inline]
+    pub fn occluded(&self, r: &Ray, tmax: f32) -> bool {
+        let mut hit = false;
+        let objects = &self.objects;
+        let materials = &self.materials;
+        self.bvh.traverse(r, tmax, |i, tmax| {
+            let o = &objects[i as usize];
+            if materials[o.material as usize].casts_shadow && o.shape.intersect(r, tmax).is_some() {
+                hit = true;
+                None
+            } else {
+                Some(tmax)
+            }
+        });
+        hit
+    }
+}
+
+/// Collects materials and objects while a scene generator runs.
+#[derive(Debug, Default)]
+pub struct SceneBuilder {
+    /// Objects so far.
+    pub objects: Vec<Object>,
+    /// Materials so far.
+    pub materials: Vec<Material>,
+}
+
+impl SceneBuilder {
+    /// Registers a material and returns its index.
+    pub fn material(&mut self, m: Material) -> u16 {
+        self.materials.push(m);
+        (self.materials.len() - 1) as u16
+    }
+
+    /// Adds an object.
+    pub fn add(&mut self, shape: Shape, material: u16) {
+        self.objects.push(Object { shape, material });
+    }
+
+    /// Finishes the scene.
+    pub fn finish(self, ground: Ground, sky: Sky) -> Scene {
+        Scene::new(self.objects, self.materials, ground, sky)
+    }
+}

@@ -1,0 +1,169 @@
+//! End-to-end checks of `agrivln synth`: determinism, A2A validity, labels against the
+//! route, on-demand ground-truth depth, and clear refusals of bad input.
+
+use std::path::Path;
+use std::process::Command;
+
+use agrivln::check::{CheckOptions, check};
+use agrivln::depth::npz::read_depth;
+use agrivln::episode::{Action, Dataset, Place};
+use agrivln::synth::writer::{WriteOptions, write_depth_folder, write_episode};
+use agrivln::synth::{GroundTruth, SKY_DEPTH, SynthEpisode, SynthSpec};
+
+/// Small frames keep the debug-build test quick; depth is always 360×640.
+fn small() -> WriteOptions {
+    WriteOptions {
+        frame_size: (320, 180),
+        ..WriteOptions::default()
+    }
+}
+
+fn write(dir: &Path, seed: u64, place: Place, index: u32) -> SynthEpisode {
+    let ep = SynthEpisode::generate(SynthSpec::derive(seed, place, index)).unwrap();
+    write_episode(&dir.join(format!("{place}_{index}")), &ep, &small(), &|| {}).unwrap();
+    ep
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn same_seed_gives_the_same_bytes_and_another_seed_does_not() {
+    let (a, b, c) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    write(a.path(), 11, Place::Garden, 1);
+    write(b.path(), 11, Place::Garden, 1);
+    write(c.path(), 12, Place::Garden, 1);
+    let (fa, fb, fc) = (files(a.path()), files(b.path()), files(c.path()));
+    assert!(fa.len() > 10);
+    assert_eq!(fa, fb);
+    assert_ne!(fa, fc);
+    // Depth too, across runs.
+    let ep = SynthEpisode::generate(SynthSpec::derive(11, Place::Garden, 1)).unwrap();
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    write_depth_folder(d1.path(), &ep, &|| {}).unwrap();
+    write_depth_folder(d2.path(), &ep, &|| {}).unwrap();
+    assert_eq!(files(d1.path()), files(d2.path()));
+}
+
+#[test]
+fn written_episodes_pass_check_and_labels_match_the_route() {
+    let dir = tempfile::tempdir().unwrap();
+    // Farm index 1 is low complexity, greenhouse index 1 high (see SynthSpec::derive).
+    write(dir.path(), 3, Place::Farm, 1);
+    write(dir.path(), 3, Place::Greenhouse, 1);
+    let report = check(
+        dir.path(),
+        &[],
+        CheckOptions {
+            decode_frames: true,
+        },
+    )
+    .unwrap();
+    // Frames here are 320×180, so the only findings allowed are frame-size warnings.
+    assert_eq!(report.problems.errors(), 0, "{:?}", report.problems.items);
+    let (ds, _) = Dataset::discover(dir.path()).unwrap();
+    let mut counts = Vec::new();
+    for r in ds.load_all() {
+        let (ep, problems) = r.unwrap();
+        assert!(problems.is_empty(), "{problems:?}");
+        let segs = &ep.labels.segments;
+        assert_eq!(segs[0].start, 0.0);
+        for w in segs.windows(2) {
+            assert_eq!(w[0].end, w[1].start);
+        }
+        let fwd: f64 = segs
+            .iter()
+            .filter(|s| s.action == Action::Forward)
+            .map(|s| s.end - s.start)
+            .sum();
+        let length = ep.info.length.unwrap();
+        assert!((fwd * 1.3 - length).abs() < 1e-3, "{fwd} × 1.3 vs {length}");
+        assert!(ep.instruction().contains("stop"));
+        assert!(ep.info.raw.contains_key("synth"));
+        counts.push(ep.subtask_count());
+    }
+    assert!(
+        counts.contains(&2) && counts.iter().any(|&c| c >= 3),
+        "{counts:?}"
+    );
+}
+
+#[test]
+fn ground_truth_is_rendered_once_then_read_from_the_cache() {
+    let data = tempfile::tempdir().unwrap();
+    let cache = tempfile::tempdir().unwrap();
+    let ep = write(data.path(), 5, Place::Forest, 1);
+    let gt = GroundTruth::open_with_cache(&data.path().join("forest_1"), cache.path()).unwrap();
+    let key = ep.keys()[3];
+    let d = gt.depth(key).unwrap();
+    assert_eq!(d.dim(), (360, 640));
+    assert!(
+        d.iter()
+            .all(|v| v.is_finite() && *v > 0.0 && *v <= SKY_DEPTH)
+    );
+    let file = gt.cache_dir().join(format!("frame_{key}.npz"));
+    assert!(file.starts_with(cache.path().join("ground-truth")));
+    assert!(file.ends_with(format!("forest_1/frame_{key}.npz")));
+    assert_eq!(read_depth(&file).unwrap(), d);
+    assert_eq!(gt.depth(key).unwrap(), ep.depth(key));
+    // A real (non-synthetic) episode has no ground truth, and says so.
+    let real = data.path().join("farm_1");
+    std::fs::create_dir_all(&real).unwrap();
+    std::fs::write(
+        real.join("info.json"),
+        br#"{"instruction": "go", "length": 3.0}"#,
+    )
+    .unwrap();
+    let err = GroundTruth::open_with_cache(&real, cache.path()).unwrap_err();
+    assert!(err.to_string().contains("not a synthetic episode"), "{err}");
+}
+
+#[test]
+fn the_command_refuses_bad_input_in_one_sentence() {
+    let bin = env!("CARGO_BIN_EXE_agrivln");
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(bin)
+        .args(["synth", "--out"])
+        .arg(dir.path().join("x"))
+        .args(["--scenes", "farm,barn"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(
+            "unknown scene \"barn\": expected farm, greenhouse, forest, mountain, garden or village"
+        ),
+        "{err}"
+    );
+    std::fs::write(dir.path().join("keep.txt"), b"mine").unwrap();
+    let out = Command::new(bin)
+        .args(["synth", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("is not empty: pass --force"), "{err}");
+    assert!(!err.contains("panicked"));
+    assert_eq!(std::fs::read(dir.path().join("keep.txt")).unwrap(), b"mine");
+}
