@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 
 use agrivln::check::{CheckOptions, check};
-use agrivln::depth::npz::read_depth;
+use agrivln::depth::npz::{encode_depth, read_depth};
 use agrivln::episode::{Action, Dataset, Place};
 use agrivln::synth::writer::{WriteOptions, write_depth_folder, write_episode};
 use agrivln::synth::{GroundTruth, SKY_DEPTH, SynthEpisode, SynthSpec};
@@ -56,12 +56,12 @@ fn same_seed_gives_the_same_bytes_and_another_seed_does_not() {
     assert!(fa.len() > 10);
     assert_eq!(fa, fb);
     assert_ne!(fa, fc);
-    // Depth too, across runs.
-    let ep = SynthEpisode::generate(SynthSpec::derive(11, Place::Garden, 1)).unwrap();
-    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    write_depth_folder(d1.path(), &ep, &|| {}).unwrap();
-    write_depth_folder(d2.path(), &ep, &|| {}).unwrap();
-    assert_eq!(files(d1.path()), files(d2.path()));
+    // Depth too: two independently generated episodes give the same npz bytes.
+    let e1 = SynthEpisode::generate(SynthSpec::derive(11, Place::Garden, 1)).unwrap();
+    let e2 = SynthEpisode::generate(SynthSpec::derive(11, Place::Garden, 1)).unwrap();
+    for key in [e1.keys()[0], *e1.keys().last().unwrap()] {
+        assert_eq!(encode_depth(&e1.depth(key)), encode_depth(&e2.depth(key)));
+    }
 }
 
 #[test]
@@ -125,6 +125,14 @@ fn ground_truth_is_rendered_once_then_read_from_the_cache() {
     assert!(file.ends_with(format!("forest_1/frame_{key}.npz")));
     assert_eq!(read_depth(&file).unwrap(), d);
     assert_eq!(gt.depth(key).unwrap(), ep.depth(key));
+    // `synth --depth` writes the same layout: DIR/{episode}/frame_{a}'{b}.npz.
+    let out = tempfile::tempdir().unwrap();
+    let n = write_depth_folder(&out.path().join("forest_1"), &ep, &|| {}).unwrap();
+    assert_eq!(n, ep.keys().len());
+    assert_eq!(
+        read_depth(&out.path().join(format!("forest_1/frame_{key}.npz"))).unwrap(),
+        d
+    );
     // A real (non-synthetic) episode has no ground truth, and says so.
     let real = data.path().join("farm_1");
     std::fs::create_dir_all(&real).unwrap();

@@ -126,7 +126,7 @@ pub fn bush(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32)
         Shape::Ellipsoid {
             c: Vec3::new(x, ry * 0.7, z),
             r: Vec3::new(r, ry, r * rng.range(0.8, 1.1)),
-            yaw: Yaw::new(rng.range(0.0, 3.14)),
+            yaw: Yaw::new(rng.range(0.0, std::f32::consts::PI)),
         },
         m,
     );
@@ -139,7 +139,7 @@ pub fn rock(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32)
         Shape::Ellipsoid {
             c: Vec3::new(x, ry * 0.35, z),
             r: Vec3::new(r * rng.range(0.8, 1.2), ry, r * rng.range(0.7, 1.1)),
-            yaw: Yaw::new(rng.range(0.0, 3.14)),
+            yaw: Yaw::new(rng.range(0.0, std::f32::consts::PI)),
         },
         m,
     );

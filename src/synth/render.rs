@@ -187,7 +187,7 @@ mod tests {
         for &(r, c) in &[
             (180usize, 320usize),
             (150, 320 - reach),
-            (200, 320 + reach),
+            (190, 320 + reach),
             (120, 300),
         ] {
             assert!(

@@ -158,7 +158,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         path: srgb(0.55, 0.46, 0.35),
         path_half: 0.55,
         path_line: lay.corridor_line.clone(),
-        grain: 0.35,
+        grain: 0.25,
         furrows: row_gap,
     };
     let sky = Sky {

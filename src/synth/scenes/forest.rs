@@ -38,7 +38,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         }
     });
     scatter(rng, lay, 15.0, 25, 2.5, |rng, x, z| {
-        let yaw = rng.range(0.0, 3.14);
+        let yaw = rng.range(0.0, std::f32::consts::PI);
         if lay.clear_rect(x, z, yaw, 0.2, 2.0) {
             props::block(
                 &mut b,
@@ -110,8 +110,8 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     };
     let sky = Sky {
         horizon: srgb(0.7, 0.78, 0.74),
-        ambient: Vec3::new(0.34, 0.4, 0.4),
-        fog: 0.03,
+        ambient: Vec3::new(0.5, 0.55, 0.55),
+        fog: 0.022,
         clouds: 0.5,
         ..Sky::default()
     };

@@ -115,7 +115,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         path: srgb(0.72, 0.68, 0.6),
         path_half: 0.65,
         path_line: lay.corridor_line.clone(),
-        grain: 0.4,
+        grain: 0.25,
         furrows: 0.0,
     };
     let sky = Sky {

@@ -128,7 +128,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         path: srgb(0.6, 0.56, 0.5),
         path_half: 0.55,
         path_line: lay.corridor_line.clone(),
-        grain: 0.5,
+        grain: 0.3,
         furrows: 0.0,
     };
     let sky = Sky {
