@@ -21,9 +21,76 @@ pub fn round1(x: f64) -> f64 {
     round(x, 1)
 }
 
+/// `repr(x)` as Python prints a float (and `json.dumps` writes it): the shortest digits that
+/// round-trip, fixed notation for decimal exponents -4 ..= 15, scientific (`1e-05`, `1.5e+16`)
+/// outside; `3.0` keeps its `.0`; NaN and infinities as `json.dumps` spells them.
+pub fn repr(x: f64) -> String {
+    if x.is_nan() {
+        return "NaN".into();
+    }
+    if x.is_infinite() {
+        return if x > 0.0 { "Infinity" } else { "-Infinity" }.into();
+    }
+    // Rust's `{:e}` gives the same shortest round-trip digits as Python's repr.
+    let sci = format!("{x:e}");
+    let (mantissa, exp) = sci.split_once('e').expect("`{:e}` always has an exponent");
+    let exp: i32 = exp.parse().expect("`{:e}` exponent is an integer");
+    let (sign, mantissa) = match mantissa.strip_prefix('-') {
+        Some(m) => ("-", m),
+        None => ("", mantissa),
+    };
+    let digits: String = mantissa.chars().filter(|c| *c != '.').collect();
+    if !(-4..16).contains(&exp) {
+        let (first, rest) = digits.split_at(1);
+        let frac = if rest.is_empty() {
+            String::new()
+        } else {
+            format!(".{rest}")
+        };
+        let esign = if exp < 0 { '-' } else { '+' };
+        return format!("{sign}{first}{frac}e{esign}{:02}", exp.abs());
+    }
+    let point = exp + 1; // digits before the decimal point
+    let body = if point <= 0 {
+        format!("0.{}{digits}", "0".repeat((-point) as usize))
+    } else if (point as usize) >= digits.len() {
+        format!("{digits}{}.0", "0".repeat(point as usize - digits.len()))
+    } else {
+        let (int, frac) = digits.split_at(point as usize);
+        format!("{int}.{frac}")
+    };
+    format!("{sign}{body}")
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn repr_matches_python() {
+        // Values printed by CPython 3.11 (`repr`, `json.dumps`).
+        let cases = [
+            (3.0, "3.0"),
+            (0.1, "0.1"),
+            (2.67, "2.67"),
+            (-0.0, "-0.0"),
+            (0.0, "0.0"),
+            (12.5, "12.5"),
+            (123456.78, "123456.78"),
+            (0.0001, "0.0001"),
+            (0.00001, "1e-05"),
+            (1.5e-7, "1.5e-07"),
+            (1e15, "1000000000000000.0"),
+            (1e16, "1e+16"),
+            (-2.5e22, "-2.5e+22"),
+            (f64::NAN, "NaN"),
+            (f64::INFINITY, "Infinity"),
+            (f64::NEG_INFINITY, "-Infinity"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(repr(x), want, "{x:e}");
+        }
+    }
 
     #[test]
     fn rounds_half_to_even_on_the_exact_value() {

@@ -1,6 +1,7 @@
 //! The command line: clap definitions and dispatch.
 
 mod check;
+mod depth;
 mod eval;
 
 use std::process::ExitCode;
@@ -24,6 +25,9 @@ pub enum Command {
     /// Score run folders exactly as the A2A reference does (SR, NE, ISR, tokens) and print
     /// the paper's tables.
     Eval(eval::EvalArgs),
+    /// Monocular depth: estimate (ONNX via tract or ONNX Runtime), render maps, print
+    /// matrices, score against ground truth.
+    Depth(depth::DepthArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -32,6 +36,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check(a) => check::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Depth(a) => depth::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,143 @@
+//! A tiny ONNX depth model written from Rust (about 300 bytes), so tests and benchmarks run
+//! the real ONNX path through both backends without downloading anything.
+//!
+//! Graph (opset 13): `image` float32 `[1, 3, H, W]` → ReduceMean over channels (keepdims 0)
+//! → ×2 → +0.5 → `depth` `[1, H, W]`. So `depth = 2·mean_c(image) + 0.5`.
+
+use prost::Message;
+use tract_onnx::pb::attribute_proto::AttributeType;
+use tract_onnx::pb::tensor_shape_proto::{Dimension, dimension};
+use tract_onnx::pb::{
+    AttributeProto, GraphProto, ModelProto, NodeProto, OperatorSetIdProto, TensorProto,
+    TensorShapeProto, TypeProto, ValueInfoProto, type_proto,
+};
+
+/// The tiny model's scale.
+pub const TINY_SCALE: f32 = 2.0;
+/// The tiny model's offset.
+pub const TINY_OFFSET: f32 = 0.5;
+
+/// The tiny model; `static_hw` fixes the input height and width, `None` leaves them dynamic
+/// (symbols `height`, `width`), as most depth exports do.
+pub fn tiny_model(static_hw: Option<(i64, i64)>) -> Vec<u8> {
+    let (h, w) = match static_hw {
+        Some((h, w)) => (Dim::Fixed(h), Dim::Fixed(w)),
+        None => (Dim::Named("height"), Dim::Named("width")),
+    };
+    build(
+        "image",
+        &[Dim::Fixed(1), Dim::Fixed(3), h, w],
+        &[Dim::Fixed(1), h, w],
+    )
+}
+
+/// A model like the tiny one with a different image input (for the input-mismatch errors).
+pub fn model_with_input(name: &str, dims: &[i64]) -> Vec<u8> {
+    let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
+    let mut out = dims.clone();
+    if out.len() > 1 {
+        out.remove(1);
+    }
+    build(name, &dims, &out)
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Dim {
+    Fixed(i64),
+    Named(&'static str),
+}
+
+fn value_info(name: &str, dims: &[Dim]) -> ValueInfoProto {
+    let dim = dims
+        .iter()
+        .map(|d| Dimension {
+            denotation: String::new(),
+            value: Some(match d {
+                Dim::Fixed(v) => dimension::Value::DimValue(*v),
+                Dim::Named(s) => dimension::Value::DimParam((*s).into()),
+            }),
+        })
+        .collect();
+    ValueInfoProto {
+        name: name.into(),
+        r#type: Some(TypeProto {
+            denotation: String::new(),
+            value: Some(type_proto::Value::TensorType(type_proto::Tensor {
+                elem_type: 1,
+                shape: Some(TensorShapeProto { dim }),
+            })),
+        }),
+        ..Default::default()
+    }
+}
+
+fn scalar(name: &str, v: f32) -> TensorProto {
+    TensorProto {
+        name: name.into(),
+        data_type: 1,
+        float_data: vec![v],
+        ..Default::default()
+    }
+}
+
+fn node(op: &str, inputs: &[&str], output: &str, attribute: Vec<AttributeProto>) -> NodeProto {
+    NodeProto {
+        op_type: op.into(),
+        name: output.into(),
+        input: inputs.iter().map(|s| (*s).into()).collect(),
+        output: vec![output.into()],
+        attribute,
+        ..Default::default()
+    }
+}
+
+fn build(input: &str, in_dims: &[Dim], out_dims: &[Dim]) -> Vec<u8> {
+    let axes = AttributeProto {
+        name: "axes".into(),
+        r#type: AttributeType::Ints as i32,
+        ints: vec![1],
+        ..Default::default()
+    };
+    let keepdims = AttributeProto {
+        name: "keepdims".into(),
+        r#type: AttributeType::Int as i32,
+        i: 0,
+        ..Default::default()
+    };
+    let graph = GraphProto {
+        name: "agrivln-tiny-depth".into(),
+        node: vec![
+            node("ReduceMean", &[input], "mean", vec![axes, keepdims]),
+            node("Mul", &["mean", "scale"], "scaled", vec![]),
+            node("Add", &["scaled", "offset"], "depth", vec![]),
+        ],
+        initializer: vec![scalar("scale", TINY_SCALE), scalar("offset", TINY_OFFSET)],
+        input: vec![value_info(input, in_dims)],
+        output: vec![value_info("depth", out_dims)],
+        ..Default::default()
+    };
+    ModelProto {
+        ir_version: 7,
+        producer_name: "agrivln".into(),
+        opset_import: vec![OperatorSetIdProto {
+            domain: String::new(),
+            version: 13,
+        }],
+        graph: Some(graph),
+        ..Default::default()
+    }
+    .encode_to_vec()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn is_tiny_and_decodes() {
+        let b = tiny_model(None);
+        assert!(b.len() < 1024, "{} bytes", b.len());
+        let m = ModelProto::decode(b.as_slice()).unwrap();
+        assert_eq!(m.graph.unwrap().node.len(), 3);
+    }
+}
