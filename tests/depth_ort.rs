@@ -125,3 +125,17 @@ fn unavailable_providers_are_errors_not_cpu_fallbacks() {
         "{e}"
     );
 }
+
+#[test]
+fn onnxruntime_loads_external_weights_after_the_shape_rewrite() {
+    let Some(_) = ort_lib() else { return };
+    let tmp = tempfile::tempdir().unwrap();
+    let mut opts = options(tmp.path(), Vec::new());
+    opts.model = tmp.path().join("ext.onnx");
+    agrivln::depth::onnx::tiny::write_with_external_data(&opts.model).unwrap();
+    let mut est = OnnxEstimator::load(opts).unwrap();
+    let raw = est
+        .run_raw(&ndarray::Array4::from_elem((1, 3, 36, 64), 0.25f32))
+        .unwrap();
+    assert!(raw.iter().all(|&v| (v - 1.0).abs() < 1e-6));
+}

@@ -93,6 +93,30 @@ fn depth_run_with_tract_resumes_and_writes_meta_and_maps() {
     assert_eq!(est.info().units, Units::Metres);
 }
 
+#[test]
+fn models_with_external_weights_load_after_the_shape_rewrite() {
+    let tmp = tempfile::tempdir().unwrap();
+    let model = tmp.path().join("ext.onnx");
+    agrivln::depth::onnx::tiny::write_with_external_data(&model).unwrap();
+    let mut est = OnnxEstimator::load(OnnxOptions {
+        model,
+        preset: tiny_preset(),
+        backend: Backend::Tract,
+        ort_lib: None,
+        providers: Vec::new(),
+        threads: None,
+    })
+    .unwrap();
+    let t = ndarray::Array4::<f32>::from_elem((1, 3, 36, 64), 0.25);
+    let raw = est.run_raw(&t).unwrap();
+    assert!(raw.iter().all(|&v| (v - (2.0 * 0.25 + 0.5)).abs() < 1e-6));
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 2, "temporary copy removed: {left:?}");
+}
+
 fn agrivln(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_agrivln"))
         .args(args)

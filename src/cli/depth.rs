@@ -168,6 +168,11 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             let m = DepthMatrix::sample_size(&d, a.size)
                 .with_context(|| a.input.display().to_string())?;
             println!("{}", m.to_prompt_text());
+            // The text has no unit; say on stderr when the folder's meta.json marks it relative.
+            let root = a.input.parent().and_then(|p| p.parent());
+            if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta()) {
+                eprintln!("note: {}", meta.units.describe());
+            }
             Ok(ExitCode::SUCCESS)
         }
         DepthCommand::Score(a) => score_cmd(a),

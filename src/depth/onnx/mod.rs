@@ -278,12 +278,33 @@ fn build_session(
             )
         })?;
     }
-    b.commit_from_memory(&prepared.bytes).map_err(|x| {
+    let cannot_load = |x: String| {
         e(
             &format!("the {} backend cannot load the model", opts.backend),
-            x.to_string(),
+            x,
         )
-    })
+    };
+    if !prepared.external_data {
+        return b
+            .commit_from_memory(&prepared.bytes)
+            .map_err(|x| cannot_load(x.to_string()));
+    }
+    // External weights are found relative to the model file: load the rewritten graph from a
+    // temporary file beside the original, removed right after.
+    let dir = opts
+        .model
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    let tmp = dir.join(format!(".agrivln-static-{}.onnx", std::process::id()));
+    crate::fsio::write_atomic(&tmp, &prepared.bytes).map_err(|x| {
+        anyhow!("{x}; the model keeps its weights in external files, so its fixed-shape copy must be written beside it: make the folder writable")
+    })?;
+    let session = b
+        .commit_from_file(&tmp)
+        .map_err(|x| cannot_load(x.to_string()));
+    let _ = std::fs::remove_file(&tmp);
+    session
 }
 
 /// Decodes, resizes and normalises frames for a network input.

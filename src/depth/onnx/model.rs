@@ -73,6 +73,9 @@ pub struct PreparedModel {
     pub input_size: [usize; 2],
     /// Output names in graph order.
     pub outputs: Vec<String>,
+    /// Weights live in files beside the model (ONNX external data, e.g. `model.onnx_data`),
+    /// so the backend must load from a file in the model's folder, not from memory.
+    pub external_data: bool,
 }
 
 /// Reads, recognises, checks and rewrites a model for `preset`.
@@ -152,7 +155,12 @@ pub fn load_model(path: &Path, preset: &Preset) -> Result<PreparedModel, ModelEr
         }
     }
     let outputs = graph.output.iter().map(|o| o.name.clone()).collect();
+    let external_data = graph
+        .initializer
+        .iter()
+        .any(|t| !t.external_data.is_empty());
     Ok(PreparedModel {
+        external_data,
         path: path.to_path_buf(),
         bytes: model.encode_to_vec(),
         input_name,

@@ -41,6 +41,35 @@ pub fn model_with_input(name: &str, dims: &[i64]) -> Vec<u8> {
     build(name, &dims, &out)
 }
 
+/// Writes the tiny model (dynamic H, W) to `path` with its scale weight in an external data
+/// file `{file name}_data` beside it, the way large exports (Depth Pro) store their weights.
+pub fn write_with_external_data(path: &std::path::Path) -> std::io::Result<()> {
+    let data_name = format!(
+        "{}_data",
+        path.file_name().unwrap_or_default().to_string_lossy()
+    );
+    let mut model = ModelProto::decode(tiny_model(None).as_slice()).expect("own model decodes");
+    let graph = model.graph.as_mut().expect("own model has a graph");
+    let scale = graph
+        .initializer
+        .iter_mut()
+        .find(|t| t.name == "scale")
+        .expect("own model has a scale");
+    let entry = |k: &str, v: String| tract_onnx::pb::StringStringEntryProto {
+        key: k.into(),
+        value: v,
+    };
+    scale.float_data.clear();
+    scale.data_location = Some(tract_onnx::pb::tensor_proto::DataLocation::External as i32);
+    scale.external_data = vec![
+        entry("location", data_name.clone()),
+        entry("offset", "0".into()),
+        entry("length", "4".into()),
+    ];
+    std::fs::write(path.with_file_name(&data_name), TINY_SCALE.to_le_bytes())?;
+    std::fs::write(path, model.encode_to_vec())
+}
+
 #[derive(Debug, Clone, Copy)]
 enum Dim {
     Fixed(i64),
