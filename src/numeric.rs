@@ -72,6 +72,96 @@ pub fn percentiles_f32_select(values: &mut [f32], ps: &[f64]) -> Option<Vec<f32>
     Some(out)
 }
 
+/// `numpy.percentile` of the finite values of `values` for each `p` in `ps`, with the same
+/// float32 arithmetic as [`percentiles_f32_select`], without copying or reordering: a
+/// 65 536-bucket histogram of order-preserving keys finds the bucket of each needed rank, and
+/// only that bucket's values are selected from (two passes over the data instead of a
+/// partial sort). Non-finite values are ignored. Gives exactly the select version's results.
+pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
+    const BUCKET_SHIFT: u32 = 16;
+    let mut hist = vec![0u32; 1 << (32 - BUCKET_SHIFT)];
+    let mut n = 0usize;
+    for &v in values {
+        if v.is_finite() {
+            hist[(order_key(v) >> BUCKET_SHIFT) as usize] += 1;
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return None;
+    }
+    // The ranks each percentile needs (lower and upper neighbour) and the lerp weight.
+    let plan: Vec<(usize, usize, f64)> = ps
+        .iter()
+        .map(|&p| {
+            let virt = (n as f64 - 1.0) * (p / 100.0);
+            if virt >= (n - 1) as f64 {
+                (n - 1, n - 1, 0.0)
+            } else if virt < 0.0 {
+                (0, 0, 0.0)
+            } else {
+                let lo = virt.floor();
+                (lo as usize, lo as usize + 1, virt - lo)
+            }
+        })
+        .collect();
+    let mut ranks: Vec<usize> = plan.iter().flat_map(|&(a, b, _)| [a, b]).collect();
+    ranks.sort_unstable();
+    ranks.dedup();
+    // Bucket and offset within the bucket of every needed rank.
+    let mut located: Vec<(usize, usize, usize)> = Vec::with_capacity(ranks.len()); // (rank, bucket, offset)
+    let (mut bucket, mut below) = (0usize, 0usize);
+    for &r in &ranks {
+        while below + hist[bucket] as usize <= r {
+            below += hist[bucket] as usize;
+            bucket += 1;
+        }
+        located.push((r, bucket, r - below));
+    }
+    let mut wanted: Vec<usize> = located.iter().map(|l| l.1).collect();
+    wanted.dedup();
+    let mut members: Vec<Vec<f32>> = wanted
+        .iter()
+        .map(|&b| Vec::with_capacity(hist[b] as usize))
+        .collect();
+    for &v in values {
+        if v.is_finite() {
+            let b = (order_key(v) >> BUCKET_SHIFT) as usize;
+            if let Some(i) = wanted.iter().position(|&w| w == b) {
+                members[i].push(v);
+            }
+        }
+    }
+    let value_of = |r: usize| -> f32 {
+        let &(_, b, off) = located.iter().find(|l| l.0 == r).expect("rank located");
+        let i = wanted
+            .iter()
+            .position(|&w| w == b)
+            .expect("bucket gathered");
+        let mut m = members[i].clone();
+        *m.select_nth_unstable_by(off, f32::total_cmp).1
+    };
+    Some(
+        plan.iter()
+            .map(|&(lo, hi, g)| {
+                let a = value_of(lo);
+                let b = if hi == lo { a } else { value_of(hi) };
+                lerp_f32(a, b, g)
+            })
+            .collect(),
+    )
+}
+
+/// Maps a finite f32 to a u32 with the same order (`f32::total_cmp`'s order).
+fn order_key(v: f32) -> u32 {
+    let bits = v.to_bits();
+    if bits >> 31 == 1 {
+        !bits
+    } else {
+        bits | 0x8000_0000
+    }
+}
+
 /// The value of rank `k`, selecting only within the part not yet partitioned.
 fn rank_value(values: &mut [f32], done: &mut usize, k: usize) -> f32 {
     let start = (*done).min(k);
@@ -147,6 +237,39 @@ mod tests {
             Some(vec![5.0, 5.0])
         );
         assert_eq!(percentiles_f32_select(&mut [], &[1.0]), None);
+    }
+
+    #[test]
+    fn histogram_percentiles_equal_select_percentiles() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for n in [1usize, 2, 3, 10, 101, 5000, 230_400] {
+            for spread in [1e-6f32, 1.0, 80.0, 1e6] {
+                let v: Vec<f32> = (0..n)
+                    .map(|_| ((next() >> 40) as f32 / (1u64 << 24) as f32 - 0.3) * spread)
+                    .collect();
+                let ps = [0.0, 1.0, 50.0, 99.0, 100.0];
+                let mut sel = v.clone();
+                assert_eq!(
+                    percentiles_f32_finite(&v, &ps),
+                    percentiles_f32_select(&mut sel, &ps),
+                    "n={n} spread={spread}"
+                );
+            }
+        }
+        // Many equal values and a NaN / inf that are ignored.
+        let mut v = vec![2.5f32; 1000];
+        v.extend([1.0, 7.0, f32::NAN, f32::INFINITY]);
+        assert_eq!(
+            percentiles_f32_finite(&v, &[1.0, 99.0]),
+            Some(vec![2.5, 2.5])
+        );
+        assert_eq!(percentiles_f32_finite(&[f32::NAN], &[1.0]), None);
     }
 
     #[test]

@@ -19,7 +19,7 @@ use ndarray::Array2;
 
 use super::colormap::Colormap;
 use crate::fsio::{self, FileError};
-use crate::numeric::percentiles_f32_select;
+use crate::numeric::percentiles_f32_finite;
 
 /// Lower clip percentile.
 pub const LOW_PERCENTILE: f64 = 1.0;
@@ -44,13 +44,18 @@ pub struct MapRange {
 
 /// Computes the clip range; `None` when no value is finite.
 pub fn map_range(depth: &Array2<f32>) -> Option<MapRange> {
-    let mut finite: Vec<f32> = depth.iter().copied().filter(|v| v.is_finite()).collect();
     let (mut dmin, mut dmax) = (f32::INFINITY, f32::NEG_INFINITY);
-    for &v in &finite {
+    for &v in depth.iter().filter(|v| v.is_finite()) {
         dmin = dmin.min(v);
         dmax = dmax.max(v);
     }
-    let p = percentiles_f32_select(&mut finite, &[LOW_PERCENTILE, HIGH_PERCENTILE])?;
+    let p = match depth.as_slice() {
+        Some(s) => percentiles_f32_finite(s, &[LOW_PERCENTILE, HIGH_PERCENTILE])?,
+        None => percentiles_f32_finite(
+            &depth.iter().copied().collect::<Vec<_>>(),
+            &[LOW_PERCENTILE, HIGH_PERCENTILE],
+        )?,
+    };
     let (p_low, p_high) = (p[0], p[1]);
     // np.clip is minimum(maximum(v, lo), hi), and monotone: the clipped extremes are the
     // clipped extremes of the data.
