@@ -100,7 +100,7 @@ mod tests {
         assert_eq!(round(0.0625, 3), 0.062);
         assert_eq!(round(0.25, 1), 0.2);
         assert_eq!(round(1.0005, 3), 1.0);
-        assert_eq!(round(3.14159, 3), 3.142);
+        assert_eq!(round(1.23456, 3), 1.235);
         assert_eq!(round1(2.0 + 0.2), 2.2);
         assert_eq!(round1(6.000000000000001), 6.0);
     }

@@ -18,7 +18,10 @@ import numpy as np  # noqa: E402
 
 
 def render(npz, png):
-    depth = np.load(npz)["depth"]
+    render_array(np.load(npz)["depth"], png)
+
+
+def render_array(depth, png):
     vis = np.clip(depth, np.percentile(depth, 1), np.percentile(depth, 99))
     vis = (vis - vis.min()) / (vis.max() - vis.min())
     h, w = vis.shape
@@ -40,5 +43,13 @@ with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         render(tmp / "d.npz", tmp / "d.png")
         times.append((time.perf_counter() - t0) * 1000)
-    print(f"matplotlib render 360x640: median {statistics.median(times):.1f} ms, "
+    depth = np.load(tmp / "d.npz")["depth"]
+    only = []
+    for _ in range(20):
+        t0 = time.perf_counter()
+        render_array(depth, tmp / "d.png")
+        only.append((time.perf_counter() - t0) * 1000)
+    print(f"matplotlib render from an array (percentiles, normalise, imshow, savefig PNG): "
+          f"median {statistics.median(only):.1f} ms, min {min(only):.1f} ms")
+    print(f"matplotlib render incl. np.load of the npz: median {statistics.median(times):.1f} ms, "
           f"min {min(times):.1f} ms over {len(times)} runs")

@@ -29,7 +29,7 @@ pub struct DepthArgs {
 #[derive(Debug, Subcommand)]
 pub enum DepthCommand {
     /// Estimate depth for every frame of a dataset (resumes: cached frames are skipped).
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Render one depth map PNG exactly as the runner sends it to the VLM.
     Render(RenderArgs),
     /// Print the depth matrix exactly as it goes into the prompt.
@@ -157,7 +157,7 @@ pub struct ScoreArgs {
 /// Runs `agrivln depth …`.
 pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
     match a.command {
-        DepthCommand::Run(a) => run_cmd(a),
+        DepthCommand::Run(a) => run_cmd(*a),
         DepthCommand::Render(a) => {
             let d = read_depth(&a.input)?;
             write_depth_map(&a.output, &d, a.colormap)?;

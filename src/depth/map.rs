@@ -77,7 +77,7 @@ pub fn render_depth_map(depth: &Array2<f32>, colormap: Colormap) -> RgbImage {
         return img;
     };
     let den = r.max - r.min;
-    if !(den > 0.0) {
+    if den.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         // Constant depth: the reference divides 0 by 0 and saves a white image.
         return img;
     }

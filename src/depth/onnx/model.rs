@@ -144,7 +144,7 @@ pub fn load_model(path: &Path, preset: &Preset) -> Result<PreparedModel, ModelEr
         mismatch(expected, format!("input \"{input_name}\" {found}"))
     })?;
     // Shapes elsewhere may still name the old symbols; let the backend infer them instead.
-    graph.value_info.retain(|v| dims_static(v));
+    graph.value_info.retain(dims_static);
     for out in &mut graph.output {
         if !dims_static(out) {
             if let Some(type_proto::Value::TensorType(t)) =
