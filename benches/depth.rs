@@ -49,7 +49,7 @@ fn benches(c: &mut Criterion) {
     });
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("frame_0'0.npz");
-    c.bench_function("npz_write_read_compressed_360x640", |b| {
+    c.bench_function("npz_write_read_360x640", |b| {
         b.iter(|| {
             write_depth(&p, black_box(&d)).unwrap();
             read_depth(&p).unwrap()
@@ -66,7 +66,18 @@ fn benches(c: &mut Criterion) {
             back
         })
     });
-    c.bench_function("npz_encode_compressed_only_360x640", |b| {
+    c.bench_function("npz_encode_decode_compressed_360x640", |b| {
+        b.iter(|| {
+            let mut buf = Cursor::new(Vec::new());
+            let mut w = NpzWriter::new_compressed(&mut buf);
+            w.add_array("depth", black_box(&d)).unwrap();
+            w.finish().unwrap();
+            let mut r = NpzReader::new(Cursor::new(buf.into_inner())).unwrap();
+            let back: Array2<f32> = r.by_name("depth").unwrap();
+            back
+        })
+    });
+    c.bench_function("npz_encode_only_360x640", |b| {
         b.iter(|| encode_depth(black_box(&d)))
     });
 }

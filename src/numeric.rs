@@ -132,14 +132,14 @@ pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
             }
         }
     }
-    let value_of = |r: usize| -> f32 {
+    // Selecting reorders a bucket, which leaves later selections in it correct.
+    let mut value_of = |r: usize| -> f32 {
         let &(_, b, off) = located.iter().find(|l| l.0 == r).expect("rank located");
         let i = wanted
             .iter()
             .position(|&w| w == b)
             .expect("bucket gathered");
-        let mut m = members[i].clone();
-        *m.select_nth_unstable_by(off, f32::total_cmp).1
+        *members[i].select_nth_unstable_by(off, f32::total_cmp).1
     };
     Some(
         plan.iter()

@@ -72,28 +72,40 @@ pub fn map_range(depth: &Array2<f32>) -> Option<MapRange> {
 /// the VLM (near = red, far = blue with `turbo_r`).
 pub fn render_depth_map(depth: &Array2<f32>, colormap: Colormap) -> RgbImage {
     let (h, w) = depth.dim();
-    let mut img = RgbImage::from_pixel(w as u32, h as u32, image::Rgb(NO_VALUE));
+    let white =
+        || RgbImage::from_raw(w as u32, h as u32, vec![255u8; h * w * 3]).expect("buffer size");
     let Some(r) = map_range(depth) else {
-        return img;
+        return white();
     };
     let den = r.max - r.min;
     if den.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         // Constant depth: the reference divides 0 by 0 and saves a white image.
-        return img;
+        return white();
     }
     let table = colormap.table();
-    let out: &mut [u8] = &mut img;
-    for (px, &v) in out.chunks_exact_mut(3).zip(depth.iter()) {
+    let mut out = vec![0u8; h * w * 3];
+    let colour = |px: &mut [u8], v: f32| {
         if v.is_nan() {
-            continue;
+            px.copy_from_slice(&NO_VALUE);
+            return;
         }
         let c = v.max(r.p_low).min(r.p_high);
         let x = (c - r.min) / den;
         // matplotlib: xa *= N; xa[xa == N] = N - 1; int cast. x ∈ [0, 1] here.
         let i = ((x * 256.0) as usize).min(255);
         px.copy_from_slice(&table[i]);
+    };
+    match depth.as_slice() {
+        Some(s) => out
+            .chunks_exact_mut(3)
+            .zip(s)
+            .for_each(|(px, &v)| colour(px, v)),
+        None => out
+            .chunks_exact_mut(3)
+            .zip(depth.iter())
+            .for_each(|(px, &v)| colour(px, v)),
     }
-    img
+    RgbImage::from_raw(w as u32, h as u32, out).expect("buffer size")
 }
 
 /// Encodes an RGB image as PNG with fast settings (fdeflate + Sub filter: ~1 ms at 640×360,

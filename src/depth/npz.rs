@@ -25,11 +25,13 @@ pub fn read_depth(path: &Path) -> Result<Array2<f32>, FileError> {
     })
 }
 
-/// Encodes a depth array as a compressed npz (what `numpy.savez_compressed` writes).
+/// Encodes a depth array as an uncompressed npz (what `numpy.savez` writes). Compression
+/// (`savez_compressed`) costs ~15 ms per 360×640 frame for a small saving on noisy depth;
+/// uncompressed is ~0.2 ms. numpy and [`read_depth`] read both.
 pub fn encode_depth(depth: &Array2<f32>) -> Vec<u8> {
-    let mut buf = Cursor::new(Vec::new());
+    let mut buf = Cursor::new(Vec::with_capacity(depth.len() * 4 + 512));
     {
-        let mut w = NpzWriter::new_compressed(&mut buf);
+        let mut w = NpzWriter::new(&mut buf);
         // Writing to memory cannot fail for a plain f32 array.
         w.add_array(KEY, depth).expect("npz encode in memory");
         w.finish().expect("npz finish in memory");
