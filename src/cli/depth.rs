@@ -167,7 +167,15 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             let d = read_depth(&a.input)?;
             let m = DepthMatrix::sample_size(&d, a.size)
                 .with_context(|| a.input.display().to_string())?;
-            println!("{}", m.to_prompt_text());
+            // `| head` closes stdout early: that is not an error worth a panic.
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            match writeln!(out, "{}", m.to_prompt_text()) {
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {
+                    return Ok(ExitCode::SUCCESS);
+                }
+                r => r?,
+            }
             // The text has no unit; say on stderr when the folder's meta.json marks it relative.
             let root = a.input.parent().and_then(|p| p.parent());
             if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta()) {
