@@ -175,3 +175,59 @@ fn the_command_refuses_bad_input_in_one_sentence() {
     assert!(!err.contains("panicked"));
     assert_eq!(std::fs::read(dir.path().join("keep.txt")).unwrap(), b"mine");
 }
+
+#[test]
+fn ground_truth_estimator_and_score_need_no_depth_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    write(&data, 3, Place::Garden, 1);
+    let cache = dir.path().join("cache");
+    let out = dir.path().join("gt");
+    let bin = env!("CARGO_BIN_EXE_agrivln");
+    let run = Command::new(bin)
+        .env("AGRIVLN_CACHE", &cache)
+        .args(["depth", "run"])
+        .arg(&data)
+        .args(["--estimator", "ground-truth", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let (ds, _) = Dataset::discover(&data).unwrap();
+    let ep = ds.load_all().remove(0).unwrap().0;
+    let keys = ep.step_keys();
+    let first = read_depth(&out.join("garden_1").join(format!("frame_{}.npz", keys[0]))).unwrap();
+    let truth = GroundTruth::open(&ep.dir).unwrap().depth(keys[0]).unwrap();
+    assert_eq!(first, truth, "the estimator hands on the exact depth");
+    // Scoring the ground truth against the dataset's own exact depth: no error at all.
+    let score = Command::new(bin)
+        .env("AGRIVLN_CACHE", &cache)
+        .args(["depth", "score"])
+        .arg(&out)
+        .arg("--dataset")
+        .arg(&data)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        score.status.success(),
+        "{}",
+        String::from_utf8_lossy(&score.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&score.stdout).unwrap();
+    let m = &v["overall"]["metrics"];
+    assert_eq!(v["overall"]["frames"], keys.len());
+    assert_eq!(
+        (
+            m["abs_rel"].as_f64(),
+            m["rmse"].as_f64(),
+            m["delta1"].as_f64()
+        ),
+        (Some(0.0), Some(0.0), Some(1.0)),
+        "{v}"
+    );
+}

@@ -1,6 +1,7 @@
 //! The command line: clap definitions and dispatch.
 
 mod check;
+mod depth;
 mod eval;
 mod synth;
 
@@ -27,6 +28,9 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Write synthetic A2A episodes (six scenes, exact depth) for demos and tests.
     Synth(synth::SynthArgs),
+    /// Monocular depth: estimate (ONNX via tract or ONNX Runtime), render maps, print
+    /// matrices, score against ground truth.
+    Depth(depth::DepthArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -36,6 +40,7 @@ pub fn main() -> ExitCode {
         Command::Check(a) => check::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Depth(a) => depth::run(a),
     };
     match result {
         Ok(code) => code,
