@@ -12,3 +12,4 @@ pub mod numeric;
 pub mod problem;
 pub mod pyfloat;
 pub mod run;
+pub mod tui;

@@ -2,6 +2,7 @@
 
 mod check;
 mod eval;
+pub mod view;
 
 use std::process::ExitCode;
 
@@ -11,9 +12,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "agrivln", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (default: `view ./episodes`).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// Subcommands.
@@ -24,14 +25,19 @@ pub enum Command {
     /// Score run folders exactly as the A2A reference does (SR, NE, ISR, tokens) and print
     /// the paper's tables.
     Eval(eval::EvalArgs),
+    /// Inspect episodes and runs in the terminal: frames, depth, thoughts, timeline
+    /// (the default command).
+    View(view::ViewArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Check(a) => check::run(a),
-        Command::Eval(a) => eval::run(a),
+        Some(Command::Check(a)) => check::run(a),
+        Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::View(a)) => view::run(a),
+        None => view::run(view::ViewArgs::default()),
     };
     match result {
         Ok(code) => code,

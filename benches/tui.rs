@@ -1,0 +1,181 @@
+//! Viewer benchmarks: stepping to the next frame and drawing with prefetch (halfblocks,
+//! TestBackend), sixel encoding of both images, and resident memory over a 300-frame
+//! episode (the caches are bounded in bytes).
+
+#[path = "../tests/tui_support/mod.rs"]
+mod tui_support;
+
+use std::sync::mpsc::Receiver;
+use std::time::{Duration, Instant};
+
+use agrivln::tui::draw::draw;
+use agrivln::tui::event::channel_pair;
+use agrivln::tui::images::{self, ImageClient};
+use agrivln::tui::layout::Panel;
+use agrivln::tui::{App, AppEvent};
+use criterion::{Criterion, criterion_group, criterion_main};
+use ratatui::Terminal;
+use ratatui::backend::TestBackend;
+use ratatui::crossterm::event::{Event, KeyCode, KeyEvent, KeyModifiers};
+use ratatui::layout::Rect;
+use ratatui_image::picker::{Picker, ProtocolType};
+
+/// 300 steps: 0'0 … 59'8.
+const T_STOP: f64 = 59.5;
+
+struct Viewer {
+    app: App,
+    rx: Receiver<AppEvent>,
+    term: Terminal<TestBackend>,
+}
+
+fn viewer(root: &std::path::Path) -> Viewer {
+    let (tx, rx) = channel_pair();
+    let a = tui_support::args(
+        &root.join("dataset"),
+        &[root.join("runs/long-run")],
+        Some(&root.join("depth")),
+    );
+    let app = agrivln::cli::view::build(&a, ProtocolType::Halfblocks, |_| {
+        let p = Picker::halfblocks();
+        let font = p.font_size();
+        (ImageClient::spawn(p, [255, 0, 255], tx), font)
+    })
+    .unwrap();
+    let mut v = Viewer {
+        app,
+        rx,
+        term: Terminal::new(TestBackend::new(160, 48)).unwrap(),
+    };
+    v.app.handle_event(AppEvent::Input(Event::Resize(160, 48)));
+    v.app.open(0);
+    v
+}
+
+impl Viewer {
+    /// Steps one frame, waits until the new frame's images are in, draws. Returns the time.
+    fn step_and_draw(&mut self) -> Duration {
+        let area = Rect::new(0, 0, 160, 48);
+        let start = Instant::now();
+        self.app
+            .handle_event(AppEvent::Input(Event::Key(KeyEvent::new(
+                KeyCode::Right,
+                KeyModifiers::NONE,
+            ))));
+        loop {
+            self.app.prepare(area);
+            while let Ok(ev) = self.rx.try_recv() {
+                self.app.handle_event(ev);
+            }
+            if self.ready() {
+                break;
+            }
+            if let Ok(ev) = self.rx.recv_timeout(Duration::from_secs(2)) {
+                self.app.handle_event(ev);
+            }
+        }
+        self.app.prepare(area);
+        self.term.draw(|f| draw(f, &self.app)).unwrap();
+        start.elapsed()
+    }
+
+    fn ready(&self) -> bool {
+        let l = self.app.episode_layout();
+        let ep = self.app.episode().unwrap();
+        [Panel::Frame, Panel::DepthMap].iter().all(|p| {
+            let k = self
+                .app
+                .image_key(ep, self.app.key(), *p, l.get(*p).unwrap())
+                .unwrap();
+            self.app.rendered.peek(&k).is_some()
+        }) && self.app.current_depth().is_some()
+    }
+
+    /// Lets prefetching run, as between two key presses.
+    fn idle(&mut self, d: Duration) {
+        let end = Instant::now() + d;
+        while let Some(left) = end.checked_duration_since(Instant::now()) {
+            match self.rx.recv_timeout(left) {
+                Ok(ev) => self.app.handle_event(ev),
+                Err(_) => break,
+            }
+        }
+        self.app.prepare(Rect::new(0, 0, 160, 48));
+    }
+}
+
+fn rss_mb() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with("VmRSS:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+fn benches(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    tui_support::write_long_fixture(dir.path(), T_STOP);
+
+    // Step + draw, key presses 50 ms apart (20 per second, faster than key repeat).
+    let mut v = viewer(dir.path());
+    v.idle(Duration::from_millis(300));
+    let mut times = Vec::new();
+    for _ in 0..299 {
+        v.idle(Duration::from_millis(50));
+        times.push(v.step_and_draw());
+    }
+    times.sort();
+    let p = |q: f64| times[((times.len() - 1) as f64 * q) as usize].as_secs_f64() * 1e3;
+    println!(
+        "step + draw with prefetch (halfblocks, 160×48): p50 {:.2} ms, p95 {:.2} ms, max {:.2} ms over {} steps",
+        p(0.5),
+        p(0.95),
+        p(1.0),
+        times.len()
+    );
+    println!(
+        "resident memory after 300 frames: {:.0} MB (caches: sources {} MB, encoded {} MB)",
+        rss_mb(),
+        images::SOURCE_CACHE_BYTES >> 20,
+        images::RENDERED_CACHE_BYTES >> 20
+    );
+
+    let mut g = c.benchmark_group("tui");
+    g.sample_size(20);
+    g.bench_function("step_and_draw_prefetched", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            for _ in 0..iters {
+                if v.app.view.step + 1 >= v.app.view.steps.len() {
+                    v.app.update(agrivln::tui::action::Action::First);
+                    v.idle(Duration::from_millis(300));
+                }
+                v.idle(Duration::from_millis(50));
+                total += v.step_and_draw();
+            }
+            total
+        })
+    });
+
+    // Sixel encode of both images at the wide layout's sizes.
+    let frame = image::open(dir.path().join("dataset/farm_3/frames/frame_0'0.jpg"))
+        .unwrap()
+        .to_rgb8();
+    let d =
+        agrivln::depth::npz::read_depth(&dir.path().join("depth/farm_3/frame_0'0.npz")).unwrap();
+    let (map, _, _) = agrivln::tui::depth_adapter::colorize(&d);
+    let mut sixel = Picker::halfblocks();
+    sixel.set_protocol_type(ProtocolType::Sixel);
+    g.bench_function("sixel_encode_frame_and_map", |b| {
+        b.iter(|| {
+            let a = images::encode(&sixel, &frame, (62, 17), None, [255, 0, 255]).unwrap();
+            let m = images::encode(&sixel, &map, (54, 15), None, [255, 0, 255]).unwrap();
+            (a.bytes, m.bytes)
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(tui, benches);
+criterion_main!(tui);

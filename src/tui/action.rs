@@ -1,0 +1,99 @@
+//! The semantic actions of the viewer: what keys, mouse clicks and timers are turned into
+//! before the app state changes. Names are the ones used in key map files.
+
+macro_rules! actions {
+    ($( $(#[$m:meta])* $variant:ident = $name:literal, $help:literal; )*) => {
+        /// Something the user asked for.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        pub enum Action {
+            $( $(#[$m])* $variant, )*
+        }
+
+        impl Action {
+            /// Every action, in help order.
+            pub const ALL: &[Action] = &[$(Action::$variant),*];
+
+            /// The name used in key map files.
+            pub fn name(self) -> &'static str {
+                match self { $(Action::$variant => $name,)* }
+            }
+
+            /// One line for the help overlay.
+            pub fn help(self) -> &'static str {
+                match self { $(Action::$variant => $help,)* }
+            }
+
+            /// The action a key map name stands for.
+            pub fn from_name(s: &str) -> Option<Action> {
+                match s { $($name => Some(Action::$variant),)* _ => None }
+            }
+        }
+    };
+}
+
+actions! {
+    /// Leave the viewer.
+    Quit = "quit", "quit";
+    /// Show or hide the key help.
+    Help = "help", "show / hide this help";
+    /// Go back: close help, leave search or cursor mode, return to the browser.
+    Back = "back", "back (close help, leave cursor, return to the browser)";
+    /// Browser: move the selection up.
+    Up = "up", "selection up / cursor up";
+    /// Browser: move the selection down.
+    Down = "down", "selection down / cursor down";
+    /// Browser: a page up.
+    PageUp = "page_up", "page up (browser) / scroll thought up";
+    /// Browser: a page down.
+    PageDown = "page_down", "page down (browser) / scroll thought down";
+    /// Open the selected episode.
+    Open = "open", "open the selected episode";
+    /// Browser: show only episodes some run failed.
+    FilterFailed = "filter_failed", "filter: failed episodes only";
+    /// Browser: show only episodes some run ended by deviation.
+    FilterDeviation = "filter_deviation", "filter: deviation episodes only";
+    /// Browser: cycle the scene filter.
+    FilterScene = "filter_scene", "filter: cycle scene";
+    /// Browser: cycle the sort order.
+    Sort = "sort", "cycle sort order";
+    /// Browser: type a search in instructions.
+    Search = "search", "search instructions";
+    /// Episode: one frame back.
+    StepBack = "step_back", "previous frame";
+    /// Episode: one frame forward.
+    StepForward = "step_forward", "next frame";
+    /// Episode: first frame.
+    First = "first", "first frame";
+    /// Episode: last frame.
+    Last = "last", "last frame";
+    /// Episode: play or pause.
+    PlayPause = "play_pause", "play / pause";
+    /// Episode: play slower.
+    Slower = "slower", "play slower";
+    /// Episode: play faster.
+    Faster = "faster", "play faster";
+    /// Episode: next prediction that disagrees with the ground truth.
+    NextDisagreement = "next_disagreement", "next disagreement with the ground truth";
+    /// Episode: previous disagreement.
+    PrevDisagreement = "prev_disagreement", "previous disagreement";
+    /// Episode: next marker (label stop, predicted stop, deviation window, [STOP]).
+    NextMarker = "next_marker", "next STOP / deviation / label stop";
+    /// Episode: previous marker.
+    PrevMarker = "prev_marker", "previous STOP / deviation / label stop";
+    /// Episode: next run (the one the thought panel and jumps follow).
+    NextRun = "next_run", "focus the next run";
+    /// Episode: show the raw reply instead of the thought.
+    ToggleRaw = "toggle_raw", "thought / raw reply";
+    /// Episode: zoom the next panel (cycles, then back to all panels).
+    Zoom = "zoom", "zoom a panel (cycles)";
+    /// Episode: toggle the misalignment cursor on the depth matrix.
+    Cursor = "cursor", "misalignment cursor on / off";
+    /// Cursor one matrix cell left.
+    CursorLeft = "cursor_left", "cursor left";
+    /// Cursor one matrix cell right.
+    CursorRight = "cursor_right", "cursor right";
+    /// Cursor one matrix cell up.
+    CursorUp = "cursor_up", "cursor up";
+    /// Cursor one matrix cell down.
+    CursorDown = "cursor_down", "cursor down";
+}

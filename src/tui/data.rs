@@ -1,0 +1,155 @@
+//! What the viewer shows, loaded once at start: the dataset's episodes, each run's files and
+//! scores (through `eval::score_episode`, never re-implemented), and where depth lives.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::episode::{Dataset, Episode, EpisodeId, TimeKey};
+use crate::eval::{EpisodeScore, Params, Protocol, score_episode};
+use crate::fsio::FileError;
+use crate::run::{EpisodeRun, EvalRun, RunDir};
+
+use super::depth_adapter::{self, Units};
+
+/// One run's files for one episode.
+#[derive(Debug, Clone)]
+pub enum RunEpisode {
+    /// Files read and scored.
+    Loaded {
+        /// The files.
+        run: Box<EpisodeRun>,
+        /// The evaluator's verdict.
+        score: Box<EpisodeScore>,
+    },
+    /// A file in the episode's run folder could not be read.
+    Broken(String),
+}
+
+/// A run folder given with `--run`.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// The experiment name (folder name).
+    pub name: String,
+    /// The folder.
+    pub root: PathBuf,
+    /// Its episodes that the dataset has.
+    pub episodes: BTreeMap<EpisodeId, RunEpisode>,
+    /// Its episode folders the dataset lacks.
+    pub unknown: Vec<EpisodeId>,
+}
+
+impl RunData {
+    /// Reads every episode of `root` that `episodes` holds, and scores it.
+    pub fn load(root: &Path, episodes: &[Episode]) -> Result<RunData, FileError> {
+        let dir = RunDir::open(root)?;
+        let (ids, _) = dir.episodes();
+        let mut out = BTreeMap::new();
+        let mut unknown = Vec::new();
+        for id in ids {
+            let Some(ep) = episodes.iter().find(|e| e.id == id) else {
+                unknown.push(id);
+                continue;
+            };
+            let entry = match EpisodeRun::load(&dir.episode_dir(id)) {
+                Ok(run) => {
+                    let score = score(ep, &run);
+                    RunEpisode::Loaded {
+                        run: Box::new(run),
+                        score: Box::new(score),
+                    }
+                }
+                Err(e) => RunEpisode::Broken(e.to_string()),
+            };
+            out.insert(id, entry);
+        }
+        Ok(RunData {
+            name: dir.name,
+            root: root.to_path_buf(),
+            episodes: out,
+            unknown,
+        })
+    }
+
+    /// The loaded files and score of an episode, if the run has them.
+    pub fn get(&self, id: EpisodeId) -> Option<(&EpisodeRun, &EpisodeScore)> {
+        match self.episodes.get(&id)? {
+            RunEpisode::Loaded { run, score } => Some((run, score)),
+            RunEpisode::Broken(_) => None,
+        }
+    }
+}
+
+/// Scores an episode's run files with the A2A protocol.
+pub fn score(ep: &Episode, run: &EpisodeRun) -> EpisodeScore {
+    score_episode(
+        ep,
+        Some(&EvalRun::from(run)),
+        &Params::default(),
+        Protocol::A2a,
+    )
+}
+
+/// The dataset's episodes: the loaded ones and those whose files are unusable.
+#[derive(Debug, Clone, Default)]
+pub struct Episodes {
+    /// Loaded, in dataset order.
+    pub loaded: Vec<Episode>,
+    /// Episodes that could not be loaded, with why.
+    pub broken: Vec<(EpisodeId, String)>,
+}
+
+impl Episodes {
+    /// Loads every episode of a dataset.
+    pub fn load(dataset: &Dataset) -> Episodes {
+        let mut e = Episodes::default();
+        for (dir, r) in dataset.episodes.iter().zip(dataset.load_all()) {
+            match r {
+                Ok((ep, _)) => e.loaded.push(ep),
+                Err(err) => e.broken.push((dir.id, err.to_string())),
+            }
+        }
+        e
+    }
+}
+
+/// Where depth arrays come from: `--depth DIR`, optionally with `--estimator NAME`.
+#[derive(Debug, Clone, Default)]
+pub struct DepthSource {
+    /// The folder.
+    pub dir: Option<PathBuf>,
+    /// The estimator (the reference layout `DIR/{estimator}/output/{place}_{id}/`).
+    pub estimator: Option<String>,
+}
+
+impl DepthSource {
+    /// The npz of a step, or `None` without a depth folder.
+    pub fn path(&self, id: EpisodeId, key: TimeKey) -> Option<PathBuf> {
+        let dir = self.dir.as_ref()?;
+        let name = format!("frame_{key}.npz");
+        let ep = id.to_string();
+        let folder = match &self.estimator {
+            Some(est) => dir.join(est).join("output").join(&ep),
+            None => {
+                let direct = dir.join(&ep);
+                let output = dir.join("output").join(&ep);
+                if !direct.is_dir() && output.is_dir() {
+                    output
+                } else {
+                    direct
+                }
+            }
+        };
+        Some(folder.join(name))
+    }
+
+    /// The units of the values.
+    pub fn units(&self) -> Units {
+        let name = self.estimator.clone().or_else(|| {
+            self.dir
+                .as_ref()
+                .and_then(|d| d.file_name())
+                .map(|n| n.to_string_lossy().into_owned())
+        });
+        depth_adapter::units(name.as_deref())
+    }
+}

@@ -1,0 +1,170 @@
+//! The one seam between the viewer and the MDE module: depth matrix sampling, depth map
+//! colouring and units. Everything else in the viewer calls only these functions, so that
+//! they can be pointed at `depth::matrix` / `depth::map` without touching the panels.
+//!
+//! Until then they follow A2A.md §4 directly; the colours use colorous' TURBO (reversed),
+//! which differs from matplotlib's table by a few levels per channel. Only the viewer's
+//! display depends on that; nothing here is written to disk or sent to a model.
+
+use image::{Rgb, RgbImage};
+use ndarray::Array2;
+
+/// Pixel coordinates `(x, y)` in the depth array of each matrix cell, row-major like the
+/// matrix.
+pub type SamplePoints = Vec<Vec<(usize, usize)>>;
+
+/// The depth matrix the model sees: `rows × cols` values rounded to 2 decimals, sampled with
+/// the float `s = W / cols`, start `int(s/2)`, step `int(s)` on both axes (A2A.md §4), and
+/// where each value was taken.
+pub fn sample_matrix(
+    depth: &Array2<f32>,
+    cols: usize,
+    rows: usize,
+) -> (Vec<Vec<f32>>, SamplePoints) {
+    let (h, w) = depth.dim();
+    let points = sample_points(w, h, cols, rows);
+    let values = points
+        .iter()
+        .map(|row| row.iter().map(|&(x, y)| round2(depth[[y, x]])).collect())
+        .collect();
+    (values, points)
+}
+
+/// Where the matrix samples a `width × height` array (the geometry alone, so the cursor can
+/// be placed on a frame even without depth).
+pub fn sample_points(width: usize, height: usize, cols: usize, rows: usize) -> SamplePoints {
+    if cols == 0 || width == 0 || height == 0 {
+        return Vec::new();
+    }
+    let s = width as f64 / cols as f64;
+    let start = (s / 2.0) as usize;
+    let step = (s as usize).max(1);
+    let xs: Vec<usize> = (start..width).step_by(step).collect();
+    (start..height)
+        .step_by(step)
+        .take(rows)
+        .map(|y| xs.iter().map(|&x| (x, y)).collect())
+        .collect()
+}
+
+/// The step between samples (the side of the patch a matrix cell stands for).
+pub fn sample_step(width: usize, cols: usize) -> usize {
+    if cols == 0 {
+        return 1;
+    }
+    ((width as f64 / cols as f64) as usize).max(1)
+}
+
+/// Python's `round(v, 2)` on the value as a double.
+fn round2(v: f32) -> f32 {
+    crate::pyfloat::round(v as f64, 2) as f32
+}
+
+/// The depth map: `D` clipped to its 1st–99th percentiles (numpy's linear method),
+/// normalised, coloured with turbo reversed (near = red, far = blue). Returns the image and
+/// the clip range.
+pub fn colorize(depth: &Array2<f32>) -> (RgbImage, f32, f32) {
+    let (h, w) = depth.dim();
+    let mut sorted: Vec<f64> = depth
+        .iter()
+        .map(|&v| v as f64)
+        .filter(|v| v.is_finite())
+        .collect();
+    sorted.sort_by(f64::total_cmp);
+    let lo = crate::numeric::percentile_sorted(&sorted, 1.0).unwrap_or(0.0);
+    let hi = crate::numeric::percentile_sorted(&sorted, 99.0).unwrap_or(0.0);
+    let table = turbo_r_table();
+    let mut img = RgbImage::new(w as u32, h as u32);
+    for ((y, x), &v) in depth.indexed_iter() {
+        img.put_pixel(x as u32, y as u32, Rgb(table[index(v as f64, lo, hi)]));
+    }
+    (img, lo as f32, hi as f32)
+}
+
+/// The colour a depth value gets in a map clipped to `[lo, hi]` (for the matrix grid and the
+/// colour bar, so they match the map).
+pub fn color_of(v: f32, lo: f32, hi: f32) -> [u8; 3] {
+    turbo_r_table()[index(v as f64, lo as f64, hi as f64)]
+}
+
+fn index(v: f64, lo: f64, hi: f64) -> usize {
+    let x = if hi > lo && v.is_finite() {
+        (v.clamp(lo, hi) - lo) / (hi - lo)
+    } else {
+        0.0
+    };
+    ((x * 256.0) as usize).min(255)
+}
+
+fn turbo_r_table() -> &'static [[u8; 3]; 256] {
+    static TABLE: std::sync::OnceLock<[[u8; 3]; 256]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [[0u8; 3]; 256];
+        for (i, c) in t.iter_mut().enumerate() {
+            let col = colorous::TURBO.eval_rational(255 - i, 256);
+            *c = [col.r, col.g, col.b];
+        }
+        t
+    })
+}
+
+/// What the numbers of a depth source mean.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Units {
+    /// Metric depth.
+    Metres,
+    /// Relative (disparity-like) values: larger is nearer, no unit.
+    Relative,
+}
+
+impl Units {
+    /// The label shown beside values.
+    pub fn label(self) -> &'static str {
+        match self {
+            Units::Metres => "m",
+            Units::Relative => "relative",
+        }
+    }
+}
+
+/// The units of an estimator's output. Depth Anything's relative checkpoints give
+/// disparity; every other source (metric models, ground truth, unnamed folders) metres.
+pub fn units(estimator: Option<&str>) -> Units {
+    match estimator.map(str::to_ascii_lowercase) {
+        Some(n) if n.contains("depth") && n.contains("anything") && !n.contains("metric") => {
+            Units::Relative
+        }
+        _ => Units::Metres,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_like_the_reference() {
+        let d = Array2::from_shape_fn((360, 640), |(y, x)| (y * 1000 + x) as f32 / 1000.0);
+        let (m, p) = sample_matrix(&d, 16, 9);
+        assert_eq!((m.len(), m[0].len()), (9, 16));
+        assert_eq!(p[0][0], (20, 20));
+        assert_eq!(p[8][15], (620, 340));
+        assert_eq!(m[0][1], 20.06);
+        let (m, _) = sample_matrix(&d, 64, 36);
+        assert_eq!((m.len(), m[0].len()), (36, 64));
+        assert_eq!(sample_step(640, 16), 40);
+    }
+
+    #[test]
+    fn colours_run_from_red_near_to_blue_far() {
+        let d = Array2::from_shape_fn((10, 100), |(_, x)| x as f32);
+        let (img, lo, hi) = colorize(&d);
+        assert!(lo > 0.0 && hi < 99.0);
+        let near = img.get_pixel(0, 0);
+        let far = img.get_pixel(85, 0);
+        assert!(near[0] > near[2], "near is red: {near:?}");
+        assert!(far[2] > far[0], "far is blue: {far:?}");
+        assert_eq!(units(Some("depth_anything_v2_small")), Units::Relative);
+        assert_eq!(units(Some("depth_pro")), Units::Metres);
+    }
+}

@@ -1,0 +1,80 @@
+//! The events the main loop waits on, all through one channel: terminal input, finished
+//! image and depth work, playback ticks, and (for live runs) the runner's progress.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, channel};
+use std::thread;
+
+use ratatui::crossterm::event::{self, Event};
+
+use super::images::{DepthInfo, ImageKey, Rendered};
+use crate::episode::{EpisodeId, TimeKey};
+use crate::run::Prediction;
+
+/// Everything that can wake the main loop.
+#[derive(Debug)]
+pub enum AppEvent {
+    /// A key, mouse or resize event from the terminal.
+    Input(Event),
+    /// An image was decoded, resized and encoded (or failed: the message is shown in place).
+    ImageReady(ImageKey, Result<Arc<Rendered>, String>),
+    /// A depth array was read and sampled (or failed).
+    DepthReady(EpisodeId, TimeKey, Result<Arc<DepthInfo>, String>),
+    /// Playback: time to show the next frame.
+    Tick,
+    /// Progress of a live run (fed by the runner).
+    Live(LiveEvent),
+}
+
+/// What a runner reports while it works on an episode; the viewer shows the thought as it
+/// streams and appends the prediction when the step is done.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LiveEvent {
+    /// The runner started the step at `key` of `episode` in run `run`.
+    StepStarted {
+        /// The run's folder name.
+        run: String,
+        /// The episode.
+        episode: EpisodeId,
+        /// The step.
+        key: TimeKey,
+    },
+    /// More reply text for the step in progress.
+    Token {
+        /// The run's folder name.
+        run: String,
+        /// The episode.
+        episode: EpisodeId,
+        /// The text to append.
+        text: String,
+    },
+    /// The step finished with this prediction.
+    StepFinished {
+        /// The run's folder name.
+        run: String,
+        /// The episode.
+        episode: EpisodeId,
+        /// The parsed prediction, as written to predict.json.
+        prediction: Box<Prediction>,
+    },
+}
+
+/// A new event channel.
+pub fn channel_pair() -> (Sender<AppEvent>, Receiver<AppEvent>) {
+    channel()
+}
+
+/// Starts the thread that forwards terminal input into the channel. It ends when the
+/// receiver is gone or the terminal stops answering.
+pub fn spawn_input(tx: Sender<AppEvent>) {
+    thread::Builder::new()
+        .name("agrivln-input".into())
+        .spawn(move || {
+            while let Ok(ev) = event::read() {
+                if tx.send(AppEvent::Input(ev)).is_err() {
+                    break;
+                }
+            }
+        })
+        .expect("spawn input thread");
+}

@@ -1,0 +1,84 @@
+//! `agrivln view`: the episode inspector. State and actions in [`app`], drawing in
+//! [`draw`], one file per panel in [`panels`], image work on a worker thread in
+//! [`images`], and every event through one channel ([`event`]) so live runs can feed it.
+
+pub mod action;
+pub mod app;
+pub mod data;
+pub mod depth_adapter;
+pub mod draw;
+pub mod event;
+pub mod images;
+pub mod keymap;
+pub mod layout;
+pub mod panels;
+pub mod terminal;
+pub mod theme;
+
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
+
+use ratatui::Terminal;
+use ratatui::backend::Backend;
+use ratatui::layout::Rect;
+
+pub use app::App;
+pub use event::AppEvent;
+
+/// Runs the viewer on `terminal` until the user quits or the channel closes. `sync` wraps
+/// each draw in the real terminal's synchronized update. Draws only when something changed
+/// and waits without a timer unless playing, so an idle viewer costs no CPU.
+pub fn run_loop<B: Backend>(
+    terminal: &mut Terminal<B>,
+    app: &mut App,
+    rx: &Receiver<AppEvent>,
+    sync: bool,
+) -> anyhow::Result<()>
+where
+    B::Error: Send + Sync + 'static,
+{
+    let mut last: Option<Rect> = None;
+    loop {
+        if app.dirty {
+            let size = terminal.size()?;
+            let area = Rect::new(0, 0, size.width, size.height);
+            if last.is_some_and(|l| l != area) {
+                // A resize: start from a clean screen so no stale graphics remain.
+                terminal.autoresize()?;
+                terminal.clear()?;
+            }
+            app.prepare(area);
+            if sync {
+                terminal::begin_sync();
+            }
+            terminal.draw(|f| draw::draw(f, app))?;
+            if sync {
+                terminal::end_sync();
+            }
+            app.dirty = false;
+            last = Some(area);
+        }
+        let ev = match app.tick_timeout() {
+            Some(d) => match rx.recv_timeout(d) {
+                Ok(ev) => ev,
+                Err(RecvTimeoutError::Timeout) => AppEvent::Tick,
+                Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            },
+            None => match rx.recv() {
+                Ok(ev) => ev,
+                Err(_) => return Ok(()),
+            },
+        };
+        app.handle_event(ev);
+        // Take whatever else is already waiting (key repeat, a burst of images) before
+        // drawing once.
+        while let Ok(ev) = rx.try_recv() {
+            app.handle_event(ev);
+            if app.quit {
+                break;
+            }
+        }
+        if app.quit {
+            return Ok(());
+        }
+    }
+}

@@ -1,0 +1,76 @@
+//! The coloured depth map (turbo reversed: near red, far blue) with a colour bar and units.
+
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::style::Style;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::Paragraph;
+
+use super::{block, current_image, message, outline_cells, patch_cells, picture, rgb};
+use crate::tui::app::App;
+use crate::tui::depth_adapter::color_of;
+use crate::tui::layout::{Panel, inner};
+
+/// Draws the depth map panel.
+pub fn draw(f: &mut Frame, area: Rect, app: &App) {
+    let t = &app.theme;
+    let mut title = vec![Span::raw(format!(" depth map {} ", app.key()))];
+    let depth = app.current_depth().and_then(|d| d.as_ref().ok());
+    if let (Some((c, r)), Some(d)) = (app.view.cursor, depth)
+        && let Some(v) = d.matrix.get(r).and_then(|row| row.get(c))
+    {
+        title.push(Span::styled(
+            format!("{v:.2} {} ", app.units.label()),
+            t.text(t.cursor),
+        ));
+    }
+    f.render_widget(
+        block(t, Line::from(title), app.view.zoom == Some(Panel::DepthMap)),
+        area,
+    );
+    let body = inner(area);
+    if app.depth.dir.is_none() {
+        message(f, body, t, "no depth source: start with --depth DIR", false);
+        return;
+    }
+    match current_image(app, Panel::DepthMap, area) {
+        Some(Ok(img)) => {
+            let rect = app.image_rect(Panel::DepthMap, area);
+            picture(f, rect, img);
+            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks
+                && let Some((patch, dims)) = app.cursor_patch()
+            {
+                outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
+            }
+            if let Some(d) = depth {
+                let bar = Rect::new(
+                    body.x,
+                    rect.bottom().min(body.bottom().saturating_sub(1)),
+                    body.width,
+                    1,
+                );
+                colour_bar(f, bar, app, d.lo, d.hi);
+            }
+        }
+        Some(Err(e)) => message(f, body, t, e, true),
+        None => message(f, body, t, "loading…", false),
+    }
+}
+
+/// `lo ████████ hi unit`: the map's clip range and what the colours mean.
+fn colour_bar(f: &mut Frame, area: Rect, app: &App, lo: f32, hi: f32) {
+    let t = &app.theme;
+    let left = format!("{lo:.2} ");
+    let right = format!(" {hi:.2} {}", app.units.label());
+    let n = (area.width as usize).saturating_sub(left.chars().count() + right.chars().count());
+    let mut spans = vec![Span::styled(left, t.dimmed())];
+    for i in 0..n {
+        let v = lo + (hi - lo) * (i as f32 + 0.5) / n.max(1) as f32;
+        spans.push(Span::styled(
+            " ",
+            Style::default().bg(rgb(color_of(v, lo, hi))),
+        ));
+    }
+    spans.push(Span::styled(right, t.dimmed()));
+    f.render_widget(Paragraph::new(Line::from(spans)).style(t.base()), area);
+}

@@ -1,0 +1,94 @@
+//! The `?` overlay: every live binding of the current screen, read from the key map (so
+//! remapped keys show as remapped).
+
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Clear, Paragraph};
+
+use super::block;
+use crate::tui::app::App;
+use crate::tui::keymap::Context;
+
+/// Draws the help overlay centred on `area`.
+pub fn draw(f: &mut Frame, area: Rect, app: &App) {
+    let t = &app.theme;
+    let mut lines = Vec::new();
+    let mut contexts = app.contexts();
+    if app.screen == crate::tui::app::Screen::Episode && !contexts.contains(&Context::Cursor) {
+        contexts.insert(0, Context::Cursor);
+    }
+    for ctx in contexts.iter().rev() {
+        let b = app.keys.bindings(*ctx);
+        if b.is_empty() {
+            continue;
+        }
+        let heading = match ctx {
+            Context::Cursor => "cursor (while it is on)".to_string(),
+            c => c.name().to_string(),
+        };
+        lines.push(Line::from(Span::styled(heading, t.strong(t.title))));
+        for (a, keys) in b {
+            lines.push(Line::from(vec![
+                Span::styled(format!("  {keys:<16}"), t.strong(t.accent)),
+                Span::styled(a.help().to_string(), t.base()),
+            ]));
+        }
+    }
+    lines.push(Line::from(Span::styled(
+        "mouse: click a matrix cell or an image",
+        t.dimmed(),
+    )));
+    lines.push(Line::from(Span::styled(
+        "to place the cursor; the timeline to jump",
+        t.dimmed(),
+    )));
+    // Two columns when one does not fit and the terminal is wide enough.
+    let max_h = area.height.saturating_sub(2) as usize;
+    let two = lines.len() + 2 > max_h && area.width >= 124;
+    let col_w: u16 = 60;
+    let w = if two { col_w * 2 + 3 } else { col_w + 2 }.min(area.width);
+    let per_col = if two {
+        lines.len().div_ceil(2)
+    } else {
+        lines.len()
+    };
+    let h = (per_col as u16 + 2).min(area.height);
+    let r = Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    );
+    f.render_widget(Clear, r);
+    let title = if per_col + 2 > h as usize {
+        " keys (more: enlarge the terminal) "
+    } else {
+        " keys · ? or esc closes "
+    };
+    f.render_widget(block(t, title, true), r);
+    let body = crate::tui::layout::inner(r);
+    let right = if two {
+        lines.split_off(per_col)
+    } else {
+        Vec::new()
+    };
+    f.render_widget(
+        Paragraph::new(lines).style(t.base()),
+        Rect {
+            width: col_w.min(body.width),
+            ..body
+        },
+    );
+    if two {
+        let x = body.x + col_w + 1;
+        f.render_widget(
+            Paragraph::new(right).style(t.base()),
+            Rect {
+                x,
+                width: body.right().saturating_sub(x),
+                ..body
+            },
+        );
+    }
+}

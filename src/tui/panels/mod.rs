@@ -1,0 +1,149 @@
+//! One file per panel; each draws from the app state alone.
+
+pub mod browser;
+pub mod depthmap;
+pub mod frame;
+pub mod help;
+pub mod matrix;
+pub mod metrics;
+pub mod subtasks;
+pub mod thought;
+pub mod timeline;
+
+use ratatui::Frame;
+use ratatui::layout::{Alignment, Rect};
+use ratatui::style::Color;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Block, BorderType, Borders, Paragraph, Wrap};
+
+use super::app::App;
+use super::images::Rendered;
+use super::theme::Theme;
+
+/// A bordered panel block in the theme's colours.
+pub fn block<'a>(theme: &Theme, title: impl Into<Line<'a>>, focused: bool) -> Block<'a> {
+    Block::default()
+        .borders(Borders::ALL)
+        .border_type(BorderType::Rounded)
+        .border_style(theme.text(if focused {
+            theme.border_focus
+        } else {
+            theme.border
+        }))
+        .title(title.into().style(theme.strong(theme.title)))
+        .style(theme.base())
+}
+
+/// A message centred in a panel: errors in the error colour, notes dimmed.
+pub fn message(f: &mut Frame, area: Rect, theme: &Theme, text: &str, error: bool) {
+    let style = if error {
+        theme.text(theme.error)
+    } else {
+        theme.dimmed()
+    };
+    let lines = if area.height > 2 {
+        vec![Line::default(); (area.height as usize - 1) / 2]
+    } else {
+        Vec::new()
+    };
+    let mut lines: Vec<Line> = lines;
+    lines.push(Line::from(Span::styled(text.to_string(), style)));
+    f.render_widget(
+        Paragraph::new(lines)
+            .alignment(Alignment::Center)
+            .wrap(Wrap { trim: true })
+            .style(theme.base()),
+        area,
+    );
+}
+
+/// Draws an encoded picture at `rect`.
+pub fn picture(f: &mut Frame, rect: Rect, img: &Rendered) {
+    f.render_widget(
+        ratatui_image::Image::new(&img.protocol).allow_clipping(true),
+        rect,
+    );
+}
+
+/// Outlines a cell rectangle with box characters in colour `c`, keeping each cell's
+/// background (so on halfblocks the picture shows through beside the lines).
+pub fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
+    if r.width == 0 || r.height == 0 {
+        return;
+    }
+    let buf = f.buffer_mut();
+    let (x1, y1) = (r.right() - 1, r.bottom() - 1);
+    for y in r.y..=y1 {
+        for x in r.x..=x1 {
+            let edge_x = x == r.x || x == x1;
+            let edge_y = y == r.y || y == y1;
+            if !(edge_x || edge_y) {
+                continue;
+            }
+            let sym = match (x == r.x, x == x1, y == r.y, y == y1) {
+                _ if r.width == 1 && r.height == 1 => "▣",
+                _ if r.width == 1 => "│",
+                _ if r.height == 1 => "─",
+                (true, _, true, _) => "┌",
+                (_, true, true, _) => "┐",
+                (true, _, _, true) => "└",
+                (_, true, _, true) => "┘",
+                _ if edge_y => "─",
+                _ => "│",
+            };
+            if let Some(cell) = buf.cell_mut((x, y)) {
+                // The picture's upper half-block colour becomes the background, so the
+                // line is drawn over what was there.
+                if cell.symbol() == "▀" {
+                    let fg = cell.fg;
+                    cell.set_bg(fg);
+                }
+                cell.set_symbol(sym).set_fg(c);
+            }
+        }
+    }
+}
+
+/// The cells of `img` covering depth pixels `(x0, y0, x1, y1)` of a `w × h` array.
+pub fn patch_cells(img: Rect, patch: (u32, u32, u32, u32), dims: (usize, usize)) -> Rect {
+    let (w, h) = (dims.0.max(1) as f64, dims.1.max(1) as f64);
+    let cx0 = (patch.0 as f64 / w * img.width as f64).floor() as u16;
+    let cy0 = (patch.1 as f64 / h * img.height as f64).floor() as u16;
+    let cx1 =
+        ((patch.2 as f64 / w * img.width as f64).ceil() as u16).clamp(cx0 + 1, img.width.max(1));
+    let cy1 =
+        ((patch.3 as f64 / h * img.height as f64).ceil() as u16).clamp(cy0 + 1, img.height.max(1));
+    Rect::new(
+        img.x + cx0.min(img.width.saturating_sub(1)),
+        img.y + cy0.min(img.height.saturating_sub(1)),
+        cx1 - cx0,
+        cy1 - cy0,
+    )
+}
+
+/// The image a panel shows now: the current one, or the last one shown for this episode
+/// while the current one is being made; `Err` when it failed.
+pub fn current_image(
+    app: &App,
+    p: super::layout::Panel,
+    r: Rect,
+) -> Option<Result<&Rendered, &str>> {
+    let ep = app.episode()?;
+    let key = app.image_key(ep, app.key(), p, r)?;
+    match app.rendered.peek(&key) {
+        Some(Ok(img)) => Some(Ok(img)),
+        Some(Err(e)) => Some(Err(e.as_str())),
+        None => {
+            let src = key.source;
+            app.shown
+                .get(&src)
+                .filter(|(id, img)| *id == ep.id && (img.size.width, img.size.height) == key.cells)
+                .map(|(_, img)| Ok(&**img))
+        }
+    }
+}
+
+/// A colour as an RGB array (for colormap lookups drawn as cell colours).
+pub fn rgb(c: [u8; 3]) -> Color {
+    Color::Rgb(c[0], c[1], c[2])
+}

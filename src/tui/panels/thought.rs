@@ -1,0 +1,94 @@
+//! The focused run's reply at the current step: action with its judge, the state sentence
+//! and the thought (or the raw reply), scrollable; a live step's text as it streams.
+
+use ratatui::Frame;
+use ratatui::layout::Rect;
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{Paragraph, Wrap};
+
+use super::{block, message};
+use crate::tui::app::App;
+use crate::tui::layout::{Panel, inner};
+
+/// Field names a raw model reply may be stored under in predict.json.
+const RAW_FIELDS: [&str; 3] = ["raw_reply", "raw", "reply"];
+
+/// Draws the thought panel.
+pub fn draw(f: &mut Frame, area: Rect, app: &App) {
+    let t = &app.theme;
+    let what = if app.view.raw { "raw reply" } else { "thought" };
+    let run_name = app.runs.get(app.view.run).map_or("", |r| r.name.as_str());
+    let title = format!(" {what} · {run_name} · {} ", app.key());
+    f.render_widget(block(t, title, app.view.zoom == Some(Panel::Thought)), area);
+    let body = inner(area);
+    if app.runs.is_empty() {
+        return message(f, body, t, "no run: start with --run RUN", false);
+    }
+    let run = &app.runs[app.view.run];
+    let live = app
+        .episode()
+        .and_then(|e| app.live.get(&(run.name.clone(), e.id)))
+        .filter(|l| l.key == Some(app.key()));
+    let mut lines: Vec<Line> = Vec::new();
+    match (app.prediction(app.view.run), live) {
+        (_, Some(l)) => {
+            lines.push(Line::from(Span::styled("● live", t.strong(t.warn))));
+            lines.extend(
+                l.text
+                    .lines()
+                    .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
+            );
+        }
+        (Some((p, judge)), None) => {
+            let action = p.action.as_deref().unwrap_or("(no action parsed)");
+            let (mark, colour) = match judge {
+                Some(true) => ("✓ right", t.ok),
+                Some(false) => ("✗ wrong", t.bad),
+                None => ("", t.dim),
+            };
+            let label = app
+                .episode()
+                .and_then(|e| e.labels.action_at(app.key().seconds()))
+                .map_or("none".to_string(), |a| a.as_str().to_string());
+            lines.push(Line::from(vec![
+                Span::styled(action.to_string(), t.strong(t.accent)),
+                Span::raw(" "),
+                Span::styled(mark, t.strong(colour)),
+                Span::styled(format!("  label {label}"), t.dimmed()),
+            ]));
+            if let Some(s) = &p.state {
+                lines.push(Line::from(Span::styled(s.clone(), t.text(t.doing))));
+            }
+            lines.push(Line::default());
+            let text = if app.view.raw {
+                RAW_FIELDS
+                    .iter()
+                    .find_map(|k| p.extra.get(*k))
+                    .map(|v| match v {
+                        serde_json::Value::String(s) => s.clone(),
+                        other => serde_json::to_string_pretty(other).unwrap_or_default(),
+                    })
+                    .unwrap_or_else(|| "(no raw reply stored in predict.json)".into())
+            } else {
+                p.thought.clone().unwrap_or_else(|| "(no thought)".into())
+            };
+            lines.extend(
+                text.lines()
+                    .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
+            );
+        }
+        (None, None) => {
+            let why = app
+                .run_problem(app.view.run)
+                .unwrap_or_else(|| format!("no prediction at {}", app.key()));
+            return message(f, body, t, &why, app.run_problem(app.view.run).is_some());
+        }
+    }
+    f.render_widget(
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .scroll((app.view.scroll, 0))
+            .style(t.base()),
+        body,
+    );
+}

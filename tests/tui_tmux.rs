@@ -1,0 +1,79 @@
+//! Smoke test in a real terminal: starts `agrivln view` in a detached tmux session, sends
+//! keys, reads the pane. Skipped (passes with a note) when tmux is not installed.
+
+mod tui_support;
+
+use std::process::Command;
+use std::thread::sleep;
+use std::time::{Duration, Instant};
+
+fn tmux(args: &[&str]) -> String {
+    let o = Command::new("tmux").args(args).output().expect("run tmux");
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn view_runs_in_tmux() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("note: tmux is not installed; skipping the terminal smoke test");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    tui_support::write_fixture(dir.path());
+    let bin = env!("CARGO_BIN_EXE_agrivln");
+    let session = format!("agrivln-test-{}", std::process::id());
+    let cmd = format!(
+        "'{bin}' view '{}' --run '{}' --depth '{}' --protocol halfblocks; echo EXITED-$?; sleep 30",
+        dir.path().join("dataset").display(),
+        dir.path().join("runs/good-run").display(),
+        dir.path().join("depth").display(),
+    );
+    // A private server socket keeps the test away from the user's tmux.
+    let sock = dir.path().join("tmux.sock");
+    let sock = sock.to_str().unwrap();
+    let t = |args: &[&str]| {
+        let mut v = vec!["-S", sock];
+        v.extend_from_slice(args);
+        tmux(&v)
+    };
+    t(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "120",
+        "-y",
+        "40",
+        &cmd,
+    ]);
+    let wait = |text: &str| {
+        let start = Instant::now();
+        loop {
+            let pane = t(&["capture-pane", "-p", "-t", &session]);
+            if pane.contains(text) || start.elapsed() > Duration::from_secs(20) {
+                return pane;
+            }
+            sleep(Duration::from_millis(100));
+        }
+    };
+    let pane = wait("farm_1");
+    assert!(
+        pane.contains("garden_2") && pane.contains("good-run"),
+        "browser: {pane}"
+    );
+    t(&["send-keys", "-t", &session, "Enter"]);
+    let pane = wait("depth matrix");
+    assert!(pane.contains("0'0"), "episode view: {pane}");
+    t(&["send-keys", "-t", &session, "l", "l"]);
+    let pane = wait("0'4");
+    assert!(pane.contains("0'4"), "stepped twice: {pane}");
+    t(&["send-keys", "-t", &session, "?"]);
+    let pane = wait("keys ·");
+    assert!(pane.contains("next frame"), "help: {pane}");
+    t(&["send-keys", "-t", &session, "Escape"]);
+    t(&["send-keys", "-t", &session, "q"]);
+    let pane = wait("EXITED-");
+    assert!(pane.contains("EXITED-0"), "quits cleanly: {pane}");
+    t(&["kill-server"]);
+}
