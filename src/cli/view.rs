@@ -91,6 +91,27 @@ fn parse_matrix(s: &str) -> Result<(usize, usize), String> {
     Ok((c, r))
 }
 
+/// The checks that need no terminal, so that mistakes are reported before it is taken over.
+fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
+    if a.estimator.is_some() && a.depth.is_none() {
+        bail!(
+            "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
+        );
+    }
+    Dataset::discover(&a.dataset)?;
+    if let Some(d) = &a.depth
+        && !d.is_dir()
+    {
+        bail!("depth folder not found: {}", d.display());
+    }
+    for r in &a.runs {
+        crate::run::RunDir::open(r)?;
+    }
+    Theme::load(&a.theme)?;
+    KeyMap::load(a.keys.as_deref())?;
+    Ok(())
+}
+
 /// Loads everything and builds the app (without a terminal; tests use this too).
 pub fn build(
     a: &ViewArgs,
@@ -115,11 +136,6 @@ pub fn build(
     let mut runs = Vec::new();
     for r in &a.runs {
         runs.push(RunData::load(r, &episodes.loaded)?);
-    }
-    if let Some(d) = &a.depth
-        && !d.is_dir()
-    {
-        bail!("depth folder not found: {}", d.display());
     }
     let theme = Theme::load(&a.theme)?;
     let keys = KeyMap::load(a.keys.as_deref())?;
@@ -180,6 +196,7 @@ fn picker(p: ProtocolArg) -> Picker {
 
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
+    check_args(&a)?;
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         bail!(
             "agrivln view needs an interactive terminal (stdin and stdout must be a tty); use `agrivln check` or `agrivln eval` in scripts"

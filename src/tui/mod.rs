@@ -16,6 +16,7 @@ pub mod terminal;
 pub mod theme;
 
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
+use std::time::Instant;
 
 use ratatui::Terminal;
 use ratatui::backend::Backend;
@@ -37,6 +38,7 @@ where
     B::Error: Send + Sync + 'static,
 {
     let mut last: Option<Rect> = None;
+    let mut deadline: Option<Instant> = None;
     loop {
         if app.dirty {
             let size = terminal.size()?;
@@ -58,15 +60,25 @@ where
             last = Some(area);
         }
         let ev = match app.tick_timeout() {
-            Some(d) => match rx.recv_timeout(d) {
-                Ok(ev) => ev,
-                Err(RecvTimeoutError::Timeout) => AppEvent::Tick,
-                Err(RecvTimeoutError::Disconnected) => return Ok(()),
-            },
-            None => match rx.recv() {
-                Ok(ev) => ev,
-                Err(_) => return Ok(()),
-            },
+            // A deadline, not a timeout: images arriving must not delay the next frame.
+            Some(d) => {
+                let due = *deadline.get_or_insert_with(|| Instant::now() + d);
+                match rx.recv_timeout(due.saturating_duration_since(Instant::now())) {
+                    Ok(ev) => ev,
+                    Err(RecvTimeoutError::Timeout) => {
+                        deadline = None;
+                        AppEvent::Tick
+                    }
+                    Err(RecvTimeoutError::Disconnected) => return Ok(()),
+                }
+            }
+            None => {
+                deadline = None;
+                match rx.recv() {
+                    Ok(ev) => ev,
+                    Err(_) => return Ok(()),
+                }
+            }
         };
         app.handle_event(ev);
         // Take whatever else is already waiting (key repeat, a burst of images) before
