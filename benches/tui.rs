@@ -135,7 +135,7 @@ fn benches(c: &mut Criterion) {
         times.len()
     );
     println!(
-        "resident memory after 300 frames: {:.0} MB (caches: sources {} MB, encoded {} MB)",
+        "resident memory after 300 frames: {:.0} MB (caches: sources 2 × {} MB, encoded {} MB)",
         rss_mb(),
         images::SOURCE_CACHE_BYTES >> 20,
         images::RENDERED_CACHE_BYTES >> 20

@@ -37,15 +37,15 @@ actions! {
     /// Show or hide the key help.
     Help = "help", "show / hide this help";
     /// Go back: close help, leave search or cursor mode, return to the browser.
-    Back = "back", "back (close help, leave cursor, return to the browser)";
+    Back = "back", "back: close help, cursor, zoom, then to the browser";
     /// Browser: move the selection up.
     Up = "up", "selection up / cursor up";
     /// Browser: move the selection down.
     Down = "down", "selection down / cursor down";
     /// Browser: a page up.
-    PageUp = "page_up", "page up (browser) / scroll thought up";
+    PageUp = "page_up", "page up / scroll the thought up";
     /// Browser: a page down.
-    PageDown = "page_down", "page down (browser) / scroll thought down";
+    PageDown = "page_down", "page down / scroll the thought down";
     /// Open the selected episode.
     Open = "open", "open the selected episode";
     /// Browser: show only episodes some run failed.

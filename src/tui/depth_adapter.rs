@@ -6,7 +6,7 @@
 //! which differs from matplotlib's table by a few levels per channel. Only the viewer's
 //! display depends on that; nothing here is written to disk or sent to a model.
 
-use image::{Rgb, RgbImage};
+use image::RgbImage;
 use ndarray::Array2;
 
 /// Pixel coordinates `(x, y)` in the depth array of each matrix cell, row-major like the
@@ -65,20 +65,38 @@ fn round2(v: f32) -> f32 {
 /// the clip range.
 pub fn colorize(depth: &Array2<f32>) -> (RgbImage, f32, f32) {
     let (h, w) = depth.dim();
-    let mut sorted: Vec<f64> = depth
+    let mut values: Vec<f64> = depth
         .iter()
         .map(|&v| v as f64)
         .filter(|v| v.is_finite())
         .collect();
-    sorted.sort_by(f64::total_cmp);
-    let lo = crate::numeric::percentile_sorted(&sorted, 1.0).unwrap_or(0.0);
-    let hi = crate::numeric::percentile_sorted(&sorted, 99.0).unwrap_or(0.0);
+    let lo = percentile(&mut values, 1.0);
+    let hi = percentile(&mut values, 99.0);
     let table = turbo_r_table();
-    let mut img = RgbImage::new(w as u32, h as u32);
-    for ((y, x), &v) in depth.indexed_iter() {
-        img.put_pixel(x as u32, y as u32, Rgb(table[index(v as f64, lo, hi)]));
+    let mut raw = Vec::with_capacity(w * h * 3);
+    for &v in depth.iter() {
+        raw.extend_from_slice(&table[index(v as f64, lo, hi)]);
     }
+    let img = RgbImage::from_raw(w as u32, h as u32, raw).expect("w × h × 3 bytes");
     (img, lo as f32, hi as f32)
+}
+
+/// numpy's default percentile by selection instead of a full sort (two partial selections
+/// are several times faster on 230k values).
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    let n = values.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let (lo, gamma) = crate::numeric::virtual_index(n, p);
+    let (_, a, rest) = values.select_nth_unstable_by(lo, f64::total_cmp);
+    let a = *a;
+    let b = if lo + 1 < n {
+        rest.iter().copied().min_by(f64::total_cmp).unwrap_or(a)
+    } else {
+        a
+    };
+    crate::numeric::lerp(a, b, gamma)
 }
 
 /// The colour a depth value gets in a map clipped to `[lo, hi]` (for the matrix grid and the
@@ -153,6 +171,23 @@ mod tests {
         let (m, _) = sample_matrix(&d, 64, 36);
         assert_eq!((m.len(), m[0].len()), (36, 64));
         assert_eq!(sample_step(640, 16), 40);
+    }
+
+    #[test]
+    fn percentiles_match_the_sorted_definition() {
+        let v: Vec<f64> = (0..1000)
+            .map(|i| ((i * 7919) % 1000) as f64 / 3.0)
+            .collect();
+        let mut sorted = v.clone();
+        sorted.sort_by(f64::total_cmp);
+        for p in [0.0, 1.0, 37.5, 99.0, 100.0] {
+            let mut w = v.clone();
+            assert_eq!(
+                percentile(&mut w, p),
+                crate::numeric::percentile_sorted(&sorted, p).unwrap(),
+                "p{p}"
+            );
+        }
     }
 
     #[test]

@@ -20,9 +20,9 @@ use super::depth_adapter::{self, SamplePoints};
 use super::event::AppEvent;
 use crate::episode::{EpisodeId, TimeKey};
 
-/// Bytes of decoded sources (frames, depth maps, depth arrays) the worker keeps: about 16
-/// frames and 16 depth maps at A2A's sizes.
-pub const SOURCE_CACHE_BYTES: usize = 96 << 20;
+/// Bytes of decoded sources each worker keeps (one for frames, one for depth maps): about
+/// 17 frames, or 69 depth maps, at A2A's sizes.
+pub const SOURCE_CACHE_BYTES: usize = 48 << 20;
 /// Bytes of encoded images the UI keeps (see [`Rendered::bytes`] for the estimate).
 pub const RENDERED_CACHE_BYTES: usize = 48 << 20;
 /// Frames prefetched on each side of the current one.
@@ -405,7 +405,11 @@ pub fn encode(
         (cells.0 as u32 * font.width as u32).max(1),
         (cells.1 as u32 * font.height as u32).max(1),
     );
-    let mut img = imageops::resize(src, w, h, imageops::FilterType::Triangle);
+    // Through `DynamicImage`: its resize is instantiated inside the image crate, which is
+    // optimised even in dev builds (a generic `imageops::resize` here would not be).
+    let mut img = DynamicImage::ImageRgb8(src.clone())
+        .resize_exact(w, h, imageops::FilterType::Triangle)
+        .into_rgb8();
     if let Some(o) = outline {
         draw_outline(&mut img, o, font, color);
     }
@@ -446,23 +450,35 @@ fn draw_outline(img: &mut RgbImage, o: Outline, font: FontSize, color: [u8; 3]) 
     }
 }
 
-/// Where jobs go: a background thread, or (tests, benchmarks of the draw alone) done at once.
+/// Where jobs go: two background threads (frames on one, depth on the other, so both
+/// cores work and each keeps its own cache), or (tests) done at once.
 pub enum ImageClient {
-    /// A worker thread; results arrive on the app's event channel.
-    Thread(Sender<Job>),
+    /// Worker threads for frames and for depth; results arrive on the app's event channel.
+    Thread {
+        /// Frame decoding and encoding.
+        frames: Sender<Job>,
+        /// Depth reading, sampling, colouring and encoding.
+        depth: Sender<Job>,
+    },
     /// Jobs run in the caller's thread when submitted; results go to the channel.
     Inline(Box<Worker>, Sender<AppEvent>),
 }
 
 impl ImageClient {
-    /// Starts a worker thread sending results to `events`.
+    /// Starts the worker threads sending results to `events`.
     pub fn spawn(picker: Picker, outline: [u8; 3], events: Sender<AppEvent>) -> ImageClient {
-        let (tx, rx) = channel::<Job>();
-        thread::Builder::new()
-            .name("agrivln-images".into())
-            .spawn(move || worker_loop(Worker::new(picker, outline), rx, events))
-            .expect("spawn image worker");
-        ImageClient::Thread(tx)
+        let start = |name: &str, picker: Picker, events: Sender<AppEvent>| {
+            let (tx, rx) = channel::<Job>();
+            thread::Builder::new()
+                .name(name.into())
+                .spawn(move || worker_loop(Worker::new(picker, outline), rx, events))
+                .expect("spawn image worker");
+            tx
+        };
+        ImageClient::Thread {
+            frames: start("agrivln-frames", picker.clone(), events.clone()),
+            depth: start("agrivln-depth", picker, events),
+        }
     }
 
     /// A client that works synchronously (deterministic: for tests).
@@ -473,8 +489,12 @@ impl ImageClient {
     /// Hands over a job.
     pub fn submit(&mut self, job: Job) {
         match self {
-            ImageClient::Thread(tx) => {
-                let _ = tx.send(job);
+            ImageClient::Thread { frames, depth } => {
+                let to = match &job {
+                    Job::Image { key, .. } if key.source == Source::Frame => frames,
+                    _ => depth,
+                };
+                let _ = to.send(job);
             }
             ImageClient::Inline(w, tx) => {
                 let _ = tx.send(w.run(job));

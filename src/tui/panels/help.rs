@@ -45,8 +45,8 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     )));
     // Two columns when one does not fit and the terminal is wide enough.
     let max_h = area.height.saturating_sub(2) as usize;
-    let two = lines.len() + 2 > max_h && area.width >= 124;
-    let col_w: u16 = 60;
+    let col_w: u16 = 72;
+    let two = lines.len() + 2 > max_h && area.width >= col_w * 2 + 3;
     let w = if two { col_w * 2 + 3 } else { col_w + 2 }.min(area.width);
     let per_col = if two {
         lines.len().div_ceil(2)
