@@ -44,9 +44,10 @@ where
             let size = terminal.size()?;
             let area = Rect::new(0, 0, size.width, size.height);
             if last.is_some_and(|l| l != area) {
-                // A resize: start from a clean screen so no stale graphics remain.
+                // A resize: resizing the viewport clears the whole screen, so no stale
+                // graphics remain. (`Terminal::clear` would ask the terminal for the cursor
+                // position, which the input thread would swallow.)
                 terminal.autoresize()?;
-                terminal.clear()?;
             }
             app.prepare(area);
             if sync {
