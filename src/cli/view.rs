@@ -208,10 +208,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     let (tx, rx) = event::channel_pair();
     let worker_tx = tx.clone();
     let mut app = build(&a, protocol, |theme| {
-        let outline = match theme.cursor {
-            ratatui::style::Color::Rgb(r, g, b) => [r, g, b],
-            _ => [255, 0, 255],
-        };
+        let outline = theme.cursor_rgb();
         let font = picker.font_size();
         (ImageClient::spawn(picker.clone(), outline, worker_tx), font)
     })?;

@@ -195,6 +195,15 @@ impl Theme {
             .add_modifier(Modifier::BOLD)
     }
 
+    /// The cursor colour as RGB, for drawing into images (graphics protocols). A theme whose
+    /// cursor is `reset` gets its text colour, and magenta when that is `reset` too.
+    pub fn cursor_rgb(&self) -> [u8; 3] {
+        match (self.cursor, self.fg) {
+            (Color::Rgb(r, g, b), _) | (_, Color::Rgb(r, g, b)) => [r, g, b],
+            _ => [255, 0, 255],
+        }
+    }
+
     /// The colour of an action on the timeline.
     pub fn action(&self, a: crate::episode::Action) -> Color {
         use crate::episode::Action;
