@@ -174,6 +174,37 @@ fn benches(c: &mut Criterion) {
             (a.bytes, m.bytes)
         })
     });
+    // The encode alone, on pictures already at panel size (what the terminal protocol
+    // costs, without the resize that every protocol shares).
+    let font = sixel.font_size();
+    let fit = |img: &image::RgbImage, c: (u16, u16)| {
+        image::DynamicImage::ImageRgb8(img.clone()).resize_exact(
+            c.0 as u32 * font.width as u32,
+            c.1 as u32 * font.height as u32,
+            image::imageops::FilterType::Triangle,
+        )
+    };
+    let (f_small, m_small) = (fit(&frame, (62, 17)), fit(&map, (54, 15)));
+    g.bench_function("sixel_encode_only_frame_and_map", |b| {
+        b.iter(|| {
+            let size = |c: (u16, u16)| ratatui::layout::Size::new(c.0, c.1);
+            let a = sixel
+                .new_protocol(
+                    f_small.clone(),
+                    size((62, 17)),
+                    ratatui_image::Resize::Fit(None),
+                )
+                .unwrap();
+            let m = sixel
+                .new_protocol(
+                    m_small.clone(),
+                    size((54, 15)),
+                    ratatui_image::Resize::Fit(None),
+                )
+                .unwrap();
+            (a.size(), m.size())
+        })
+    });
     g.finish();
 }
 

@@ -407,9 +407,15 @@ pub fn encode(
     );
     // Through `DynamicImage`: its resize is instantiated inside the image crate, which is
     // optimised even in dev builds (a generic `imageops::resize` here would not be).
-    let mut img = DynamicImage::ImageRgb8(src.clone())
-        .resize_exact(w, h, imageops::FilterType::Triangle)
-        .into_rgb8();
+    // Shrinking (the usual case) uses the area-averaging thumbnail filter, several times
+    // faster than a triangle filter at the same quality for downscaling.
+    let dynamic = DynamicImage::ImageRgb8(src.clone());
+    let mut img = if w <= src.width() && h <= src.height() {
+        dynamic.thumbnail_exact(w, h)
+    } else {
+        dynamic.resize_exact(w, h, imageops::FilterType::Triangle)
+    }
+    .into_rgb8();
     if let Some(o) = outline {
         draw_outline(&mut img, o, font, color);
     }
