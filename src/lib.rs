@@ -14,3 +14,4 @@ pub mod problem;
 pub mod pyfloat;
 pub mod run;
 pub mod synth;
+pub mod tui;

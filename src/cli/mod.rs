@@ -4,6 +4,7 @@ mod check;
 mod depth;
 mod eval;
 mod synth;
+pub mod view;
 
 use std::process::ExitCode;
 
@@ -13,9 +14,9 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "agrivln", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do.
+    /// What to do (default: `view ./episodes`).
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 /// Subcommands.
@@ -31,16 +32,21 @@ pub enum Command {
     /// Monocular depth: estimate (ONNX via tract or ONNX Runtime), render maps, print
     /// matrices, score against ground truth.
     Depth(depth::DepthArgs),
+    /// Inspect episodes and runs in the terminal: frames, depth, thoughts, timeline
+    /// (the default command).
+    View(view::ViewArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Check(a) => check::run(a),
-        Command::Eval(a) => eval::run(a),
-        Command::Synth(a) => synth::run(a),
-        Command::Depth(a) => depth::run(a),
+        Some(Command::Check(a)) => check::run(a),
+        Some(Command::Eval(a)) => eval::run(a),
+        Some(Command::View(a)) => view::run(a),
+        Some(Command::Synth(a)) => synth::run(a),
+        Some(Command::Depth(a)) => depth::run(a),
+        None => view::run(view::ViewArgs::default()),
     };
     match result {
         Ok(code) => code,
