@@ -1,6 +1,8 @@
 //! agrivln: a terminal tool for agricultural Vision-and-Language Navigation research on the
 //! A2A benchmark — dataset and run formats, the exact A2A evaluator, and the command line.
 
+pub mod agent;
+pub mod batch;
 pub mod check;
 pub mod cli;
 pub mod depth;

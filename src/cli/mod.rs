@@ -2,6 +2,7 @@
 
 mod check;
 mod eval;
+mod run;
 
 use std::process::ExitCode;
 
@@ -24,6 +25,8 @@ pub enum Command {
     /// Score run folders exactly as the A2A reference does (SR, NE, ISR, tokens) and print
     /// the paper's tables.
     Eval(eval::EvalArgs),
+    /// Run a method (VLM or baseline) over a dataset, writing a run folder step by step.
+    Run(run::RunArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -32,6 +35,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check(a) => check::run(a),
         Command::Eval(a) => eval::run(a),
+        Command::Run(a) => run::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,114 @@
+//! Ollama's native `/api/chat`: images as plain base64, NDJSON streaming, token counts on
+//! the final `done` line (absent when the prompt was cached).
+
+use base64::Engine;
+use serde_json::{Value, json};
+
+use super::stream::{Token, TokenSink, WireParser};
+use super::{ChatOptions, ChatReply, Fault, Message};
+
+/// The request body.
+pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Value {
+    let b64 = base64::engine::general_purpose::STANDARD;
+    let msgs: Vec<Value> = messages
+        .iter()
+        .map(|m| {
+            let mut v = json!({"role": m.role.as_str(), "content": m.text});
+            if !m.images.is_empty() {
+                v["images"] = m
+                    .images
+                    .iter()
+                    .map(|i| Value::from(b64.encode(&i.data[..])))
+                    .collect();
+            }
+            v
+        })
+        .collect();
+    let mut options = json!({"temperature": o.temperature});
+    if let Some(n) = o.num_ctx {
+        options["num_ctx"] = n.into();
+    }
+    if let Some(n) = o.max_tokens {
+        options["num_predict"] = n.into();
+    }
+    let mut b = json!({"model": model, "messages": msgs, "stream": true, "options": options});
+    if let Some(k) = &o.keep_alive {
+        b["keep_alive"] = k.clone().into();
+    }
+    b
+}
+
+/// Reads NDJSON lines.
+#[derive(Debug, Default)]
+pub struct Parser {
+    reply: ChatReply,
+    done: bool,
+}
+
+impl WireParser for Parser {
+    fn line(&mut self, line: &str, sink: Option<&TokenSink>) -> Result<bool, Fault> {
+        let line = line.trim();
+        if line.is_empty() {
+            return Ok(false);
+        }
+        let v: Value = serde_json::from_str(line).map_err(|_| Fault::Garbage(clip(line)))?;
+        if let Some(e) = v.get("error") {
+            return Err(Fault::MidStream(error_text(e)));
+        }
+        let msg = &v["message"];
+        if let Some(t) = msg["thinking"].as_str().filter(|t| !t.is_empty()) {
+            self.reply.reasoning.push_str(t);
+            if let Some(s) = sink {
+                let _ = s.send(Token::Reasoning(t.to_string()));
+            }
+        }
+        if let Some(t) = msg["content"].as_str().filter(|t| !t.is_empty()) {
+            self.reply.content.push_str(t);
+            if let Some(s) = sink {
+                let _ = s.send(Token::Content(t.to_string()));
+            }
+        }
+        if v["done"].as_bool() == Some(true) {
+            self.reply.prompt_tokens = v["prompt_eval_count"].as_u64();
+            self.reply.completion_tokens = v["eval_count"].as_u64();
+            self.done = true;
+            return Ok(true);
+        }
+        Ok(false)
+    }
+
+    fn end(&mut self) -> Result<(), Fault> {
+        if self.done {
+            Ok(())
+        } else {
+            Err(Fault::Cut(
+                "the stream ended before Ollama's final `done` line".into(),
+            ))
+        }
+    }
+
+    fn reply(&mut self) -> ChatReply {
+        std::mem::take(&mut self.reply)
+    }
+}
+
+/// The message of an `error` field (a string, or an object with `message`).
+pub fn error_text(e: &Value) -> String {
+    match e {
+        Value::String(s) => s.clone(),
+        Value::Object(m) => m
+            .get("message")
+            .and_then(Value::as_str)
+            .map_or_else(|| e.to_string(), str::to_string),
+        other => other.to_string(),
+    }
+}
+
+/// The first 120 characters of a line, for error messages.
+pub fn clip(s: &str) -> String {
+    let mut c: String = s.chars().take(120).collect();
+    if c.len() < s.len() {
+        c.push('…');
+    }
+    c
+}

@@ -1,0 +1,393 @@
+//! `agrivln run`: run a method over a dataset and write a run folder.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+
+use crate::agent::inputs::{DepthInputs, NoDepth};
+use crate::agent::policy::{Fixed, Random, Replay, Vlm};
+use crate::agent::prompt::{Representation, Templates};
+use crate::agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
+use crate::agent::{Cancel, LoopOptions, Policy};
+use crate::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
+use crate::episode::{Dataset, Episode};
+use crate::eval::report::{Format, ReportContext, render};
+use crate::eval::{EvalOptions, evaluate_run};
+use crate::run::RunDir;
+
+/// Which method to run (the rows of the paper's table, plus offline baselines).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// AgriVLN: the VLM sees the frame only.
+    Agrivln,
+    /// MDE-AgriVLN with the depth matrix in the prompt.
+    MdeMatrix,
+    /// MDE-AgriVLN with the depth map as a second image.
+    MdeMap,
+    /// MDE-AgriVLN with both.
+    MdeHybrid,
+    /// A uniformly random move each step (seeded).
+    Random,
+    /// Always [FORWARD].
+    Fixed,
+    /// A heuristic on the depth matrix (no model).
+    DepthRule,
+    /// Replays the predictions of an earlier run (--replay RUN).
+    Replay,
+}
+
+impl Method {
+    fn representation(self) -> Option<Representation> {
+        match self {
+            Method::Agrivln => Some(Representation::None),
+            Method::MdeMatrix => Some(Representation::Matrix),
+            Method::MdeMap => Some(Representation::Map),
+            Method::MdeHybrid => Some(Representation::Hybrid),
+            _ => None,
+        }
+    }
+    fn needs_depth(self) -> bool {
+        matches!(
+            self,
+            Method::MdeMatrix | Method::MdeMap | Method::MdeHybrid | Method::DepthRule
+        )
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Method::Agrivln => "agrivln",
+            Method::MdeMatrix => "mde-matrix",
+            Method::MdeMap => "mde-map",
+            Method::MdeHybrid => "mde-hybrid",
+            Method::Random => "random",
+            Method::Fixed => "fixed",
+            Method::DepthRule => "depth-rule",
+            Method::Replay => "replay",
+        }
+    }
+}
+
+/// Arguments of `agrivln run`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Examples:
+  agrivln run episodes --method random --seed 1 --out runs/random --headless
+  agrivln run A2A --method mde-matrix --estimator depth-anything-v2 --vlm ollama://gpu1:11434/qwen2.5vl:32b --out runs/mde-matrix
+  agrivln run A2A --method agrivln --vlm openai://127.0.0.1:8000/v1/Qwen/Qwen2.5-VL-32B-Instruct --vlm openai://127.0.0.1:8001/v1/Qwen/Qwen2.5-VL-32B-Instruct --concurrency 4 --out runs/agrivln
+
+The API key (hosted servers) is read from AGRIVLN_API_KEY or OPENAI_API_KEY and only ever sent
+in the Authorization header. Finished episodes are skipped; --resume continues partial ones.
+Exit status: 0 when every episode ended, 1 when some failed, 130 after Ctrl-C.")]
+pub struct RunArgs {
+    /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
+    pub dataset: PathBuf,
+    /// The method (default: depth-rule when depth is available; see the error otherwise).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Where depth comes from: ground-truth, cache, or an ONNX model preset.
+    #[arg(long, value_name = "NAME")]
+    pub estimator: Option<String>,
+    /// The run folder to write.
+    #[arg(long, value_name = "RUN")]
+    pub out: PathBuf,
+    /// No viewer: progress on stderr, the eval table at the end.
+    #[arg(long)]
+    pub headless: bool,
+    /// A VLM endpoint (repeat to spread episodes over several servers).
+    #[arg(long = "vlm", value_name = "URL")]
+    pub vlm: Vec<String>,
+    /// The protocol for http(s):// addresses.
+    #[arg(long, value_enum)]
+    pub api: Option<Api>,
+    /// The LLM for subtask lists (default: the first VLM endpoint).
+    #[arg(long, value_name = "URL")]
+    pub llm: Option<String>,
+    /// Reuse the subtask lists (STL.json) of an earlier run instead of asking the LLM.
+    #[arg(long, value_name = "RUN")]
+    pub stl_from: Option<PathBuf>,
+    /// The run whose predictions --method replay repeats.
+    #[arg(long, value_name = "RUN")]
+    pub replay: Option<PathBuf>,
+    /// Episodes in flight per endpoint.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub concurrency: usize,
+    /// Run only part K of N of the dataset (K from 1), e.g. 2/4.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Only episodes whose {place}_{id} matches (repeatable), e.g. 'farm_*'.
+    #[arg(long = "episodes", value_name = "GLOB")]
+    pub episodes: Vec<String>,
+    /// Continue partial episode folders from their last step.
+    #[arg(long)]
+    pub resume: bool,
+    /// End an episode once its A2A verdict is fixed (same SR/NE/ISR, fewer calls).
+    #[arg(long)]
+    pub early_exit: bool,
+    /// Seed for --method random.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A folder of prompt templates replacing the built-in ones file by file.
+    #[arg(long, value_name = "DIR")]
+    pub prompts: Option<PathBuf>,
+    /// Depth matrix size.
+    #[arg(long, default_value = "16x9", value_parser = ["16x9", "32x18", "64x36"])]
+    pub matrix: String,
+    /// Shrink frames so their longer side is at most N pixels before sending.
+    #[arg(long, value_name = "N")]
+    pub max_image_side: Option<u32>,
+    /// Sampling temperature.
+    #[arg(long, default_value_t = 1e-4)]
+    pub temperature: f64,
+    /// Ollama context length (options.num_ctx).
+    #[arg(long, value_name = "TOKENS")]
+    pub num_ctx: Option<u32>,
+    /// Ollama keep_alive, e.g. 30m.
+    #[arg(long, value_name = "DURATION")]
+    pub keep_alive: Option<String>,
+    /// Seconds to connect.
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    pub timeout_connect: f64,
+    /// Seconds to the first byte of a reply.
+    #[arg(long, default_value_t = 300.0, value_name = "S")]
+    pub timeout_first_token: f64,
+    /// Seconds for a whole reply, retries included.
+    #[arg(long, default_value_t = 900.0, value_name = "S")]
+    pub timeout_reply: f64,
+    /// Retries on connect errors, 429 and 5xx (before the first byte only).
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub retries: u32,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+const ESTIMATORS_NOTE: &str = "depth estimators are not wired into this build yet";
+
+fn secs(s: f64, flag: &str) -> anyhow::Result<Duration> {
+    if !(s.is_finite() && s > 0.0) {
+        bail!("--{flag} {s} must be a positive number of seconds");
+    }
+    Ok(Duration::from_secs_f64(s))
+}
+
+/// The depth source for `--estimator`; the MDE module provides the implementations.
+fn depth_inputs(estimator: Option<&str>) -> anyhow::Result<Option<Arc<dyn DepthInputs>>> {
+    match estimator {
+        None => Ok(None),
+        Some(name) if name.trim().is_empty() => {
+            bail!("--estimator needs a name: ground-truth, cache, or an ONNX preset")
+        }
+        Some(name) => bail!(
+            "--estimator {name}: {ESTIMATORS_NOTE}; run agrivln, random, fixed or replay for now"
+        ),
+    }
+}
+
+/// Runs the command.
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let depth = depth_inputs(a.estimator.as_deref())?;
+    let method = match a.method {
+        Some(m) => m,
+        None if depth.is_some() => Method::DepthRule,
+        None => bail!(
+            "no --method given and no depth available for the offline default depth-rule: pass --method random --seed 1 or --method fixed (no server needed), or --method agrivln --vlm URL"
+        ),
+    };
+    if method.needs_depth() && depth.is_none() {
+        bail!(
+            "--method {} needs depth: pass --estimator ground-truth (synthetic episodes), cache or an ONNX preset",
+            method.name()
+        );
+    }
+    if a.concurrency == 0 {
+        bail!("--concurrency must be at least 1");
+    }
+    let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
+    let (cols, rows) = match a.matrix.as_str() {
+        "32x18" => (32, 18),
+        "64x36" => (64, 36),
+        _ => (16, 9),
+    };
+    let (dataset, notes) = Dataset::discover(&a.dataset)?;
+    for n in notes {
+        eprintln!("{n}");
+    }
+    let globs = shard::globs(&a.episodes)?;
+    let chosen = shard::select(&dataset.episodes, globs.as_ref(), a.shard);
+    if chosen.is_empty() {
+        bail!(
+            "no episode of {} matches --episodes/--shard; check the patterns",
+            a.dataset.display()
+        );
+    }
+    let mut episodes = Vec::with_capacity(chosen.len());
+    for d in &chosen {
+        let (ep, _) = Episode::load(d.id, &d.dir).map_err(|e| {
+            anyhow::anyhow!(
+                "{e}; `agrivln check {}` lists every problem",
+                a.dataset.display()
+            )
+        })?;
+        episodes.push(ep);
+    }
+    let templates = Arc::new(Templates::load(a.prompts.as_deref())?);
+    let key = Endpoint::key_from_env();
+    let options = ChatOptions {
+        temperature: a.temperature,
+        num_ctx: a.num_ctx,
+        keep_alive: a.keep_alive.clone(),
+        max_tokens: None,
+    };
+    let timeouts = Timeouts {
+        connect: secs(a.timeout_connect, "timeout-connect")?,
+        first_token: secs(a.timeout_first_token, "timeout-first-token")?,
+        reply: secs(a.timeout_reply, "timeout-reply")?,
+    };
+    let retry = RetryPolicy {
+        max_retries: a.retries,
+        ..RetryPolicy::default()
+    };
+    let client = |url: &str| -> anyhow::Result<ChatClient> {
+        ChatClient::new(
+            Endpoint::parse(url, a.api, key.clone())?,
+            options.clone(),
+            timeouts,
+            retry,
+        )
+    };
+    let lanes: Vec<Lane> = match method.representation() {
+        Some(rep) => {
+            if a.vlm.is_empty() {
+                bail!(
+                    "--method {} needs a model server: pass --vlm ollama://HOST:PORT/MODEL or --vlm openai://HOST:PORT/v1/MODEL",
+                    method.name()
+                );
+            }
+            a.vlm
+                .iter()
+                .map(|u| {
+                    let policy: Arc<dyn Policy> = Arc::new(Vlm {
+                        client: client(u)?,
+                        templates: templates.clone(),
+                        representation: rep,
+                        depth: depth.clone(),
+                        size: (cols, rows),
+                        max_image_side: a.max_image_side,
+                    });
+                    Ok(Lane {
+                        policy,
+                        concurrency: a.concurrency,
+                    })
+                })
+                .collect::<anyhow::Result<_>>()?
+        }
+        None => {
+            let policy: Arc<dyn Policy> = match method {
+                Method::Random => Arc::new(Random { seed: a.seed }),
+                Method::Fixed => Arc::new(Fixed),
+                Method::DepthRule => Arc::new(crate::agent::policy::DepthRule {
+                    depth: depth.clone(),
+                    size: (cols, rows),
+                }),
+                Method::Replay => {
+                    let run = a.replay.clone().context(
+                        "--method replay needs --replay RUN, the run whose predictions to repeat",
+                    )?;
+                    RunDir::open(&run)?;
+                    Arc::new(Replay { run })
+                }
+                _ => unreachable!("model methods have a representation"),
+            };
+            vec![Lane {
+                policy,
+                concurrency: a.concurrency,
+            }]
+        }
+    };
+    let stl = match (&a.stl_from, &a.llm, method.representation()) {
+        (Some(run), _, _) => {
+            RunDir::open(run)?;
+            StlSource::From(run.clone())
+        }
+        (None, Some(u), _) => StlSource::Llm(Arc::new(client(u)?), templates.clone()),
+        (None, None, Some(_)) => StlSource::Llm(Arc::new(client(&a.vlm[0])?), templates.clone()),
+        (None, None, None) => StlSource::Empty,
+    };
+    if !a.headless && !a.quiet {
+        eprintln!("note: the live viewer is not part of this build; running headless");
+    }
+    let cfg = BatchConfig {
+        out: a.out.clone(),
+        method: method.name().to_string(),
+        loop_opts: LoopOptions {
+            early_exit: a.early_exit,
+            resume: a.resume,
+            ..LoopOptions::default()
+        },
+        stl,
+        lanes,
+        quiet: a.quiet,
+    };
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
+    let summary = rt.block_on(async {
+        let (tx, cancel) = Cancel::new();
+        tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                eprintln!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
+                let _ = tx.send(true);
+                if tokio::signal::ctrl_c().await.is_ok() {
+                    std::process::exit(130);
+                }
+            }
+        });
+        run_batch(shared, cfg, cancel, None).await
+    })?;
+    rt.shutdown_timeout(Duration::from_secs(1));
+    for (id, why) in &summary.failed {
+        eprintln!("error: {id}: {why}");
+    }
+    if let Some(f) = &summary.fatal {
+        bail!("stopped: {f}");
+    }
+    let t = &summary.totals;
+    eprintln!(
+        "{} episode{} run, {} skipped (already finished), {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
+        summary.finished,
+        if summary.finished == 1 { "" } else { "s" },
+        summary.skipped,
+        summary.failed.len(),
+        t.steps,
+        t.prompt_tokens,
+        t.completion_tokens,
+        t.retries,
+        if a.early_exit {
+            format!(", early exit saved up to {} model calls", t.calls_saved)
+        } else {
+            String::new()
+        },
+        summary.elapsed.as_secs_f64()
+    );
+    if summary.interrupted {
+        eprintln!("interrupted: run again with --resume to continue");
+        return Ok(ExitCode::from(130));
+    }
+    if !a.quiet {
+        let ev = evaluate_run(&episodes, &RunDir::new(&a.out), &EvalOptions::default());
+        let ctx = ReportContext {
+            dataset: a.dataset.display().to_string(),
+            protocol: Default::default(),
+        };
+        print!("{}", render(Format::Table, &[ev], &ctx));
+    }
+    Ok(if summary.failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
