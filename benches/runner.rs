@@ -57,11 +57,16 @@ fn write_episode(root: &Path, name: &str, stop: f64, w: u32, h: u32) -> Episode 
     )
     .unwrap();
     std::fs::write(dir.join("label.json"), json!([{"action": "[FORWARD]", "time_range": [0.0, stop]}, {"action": "[STOP]", "time_range": [stop, stop + 1.0]}]).to_string()).unwrap();
-    // A noisy frame so the JPEG has a realistic size.
+    // Gradients with light noise: about the size of a real 1280×720 field frame.
     let mut seed = 7u32;
     let img = image::RgbImage::from_fn(w, h, |x, y| {
         seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
-        image::Rgb([(x / 5) as u8, (y / 3) as u8, (seed >> 24) as u8])
+        let n = (seed >> 28) as u8;
+        image::Rgb([
+            ((x / 5) as u8).wrapping_add(n),
+            ((y / 3) as u8).wrapping_add(n),
+            ((x + y) / 8) as u8,
+        ])
     });
     let mut jpeg = std::io::Cursor::new(Vec::new());
     img.write_to(&mut jpeg, image::ImageFormat::Jpeg).unwrap();
@@ -240,6 +245,8 @@ fn throughput(c: &mut Criterion) {
         })
         .collect();
     let srv = vlm_server::Server::start();
+    srv.record
+        .store(false, std::sync::atomic::Ordering::Relaxed);
     srv.set_default(|_| {
         let mut a = vlm_server::Answer::ok(vlm_server::FORWARD);
         a.delay = Duration::from_millis(200);
@@ -273,6 +280,8 @@ fn throughput(c: &mut Criterion) {
 
     // Memory over 500 episodes: the model answers at once; RSS after 100 and after 500.
     let fast = vlm_server::Server::start();
+    fast.record
+        .store(false, std::sync::atomic::Ordering::Relaxed);
     let small: Vec<Arc<Episode>> = (1..=500)
         .map(|i| {
             Arc::new(write_episode(

@@ -397,7 +397,7 @@ fn resume_after_a_kill_and_after_ctrl_c() {
             .as_array()
             .unwrap()
             .len();
-        assert!(n >= 4 && n < 27, "{n}");
+        assert!((4..27).contains(&n), "{n}");
         let mut resume = args.to_vec();
         resume.push("--resume");
         let o = agrivln(&resume, &[]);

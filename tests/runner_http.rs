@@ -333,3 +333,30 @@ async fn the_key_goes_only_in_the_authorization_header() {
         .unwrap_err();
     assert!(!e.to_string().contains("SECRET") && !format!("{e:?}").contains("SECRET"));
 }
+
+#[tokio::test]
+async fn subtask_lists_are_retried_until_they_parse() {
+    let t = agrivln::agent::prompt::Templates::default();
+    for api in APIS {
+        let s = Server::start();
+        s.script([
+            Answer::ok("<thought>hm</thought> no list"),
+            Answer::ok("<subtask_list>[{broken</subtask_list>"),
+            Answer::ok(support::vlm_server::STL_REPLY),
+        ]);
+        let l = agrivln::agent::stl::generate(&client(&s, api), &t, "Walk to the gate.")
+            .await
+            .unwrap();
+        assert_eq!((l.len(), s.count()), (2, 3));
+        assert!(
+            s.requests.lock().unwrap()[0]
+                .text()
+                .contains("<instruction> Walk to the gate. </instruction>")
+        );
+        s.script([Answer::ok("x"), Answer::ok("y"), Answer::ok("z")]);
+        let e = agrivln::agent::stl::generate(&client(&s, api), &t, "Walk.")
+            .await
+            .unwrap_err();
+        assert!(e.to_string().contains("3 tries"), "{e}");
+    }
+}

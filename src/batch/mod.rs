@@ -119,6 +119,7 @@ pub async fn run_batch(
             _ => todo.push_back(ep),
         }
     }
+    let to_run = todo.len();
     let queue = Arc::new(Mutex::new(todo));
     let (stop_tx, cancel) = Cancel::new();
     let stop_tx = Arc::new(stop_tx);
@@ -181,8 +182,7 @@ pub async fn run_batch(
         }
     }
     drop(ev_tx);
-    let mut progress =
-        progress::Progress::new(queue.lock().map(|q| q.len()).unwrap_or(0), cfg.quiet);
+    let mut progress = progress::Progress::new(to_run, cfg.quiet);
     while let Some(e) = ev_rx.recv().await {
         progress.on(&e, cfg.quiet);
         if let Some(tx) = &events {

@@ -26,7 +26,7 @@ pub enum Command {
     /// the paper's tables.
     Eval(eval::EvalArgs),
     /// Run a method (VLM or baseline) over a dataset, writing a run folder step by step.
-    Run(run::RunArgs),
+    Run(Box<run::RunArgs>),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -35,7 +35,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Check(a) => check::run(a),
         Command::Eval(a) => eval::run(a),
-        Command::Run(a) => run::run(a),
+        Command::Run(a) => run::run(*a),
     };
     match result {
         Ok(code) => code,

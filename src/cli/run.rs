@@ -163,7 +163,8 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-const ESTIMATORS_NOTE: &str = "depth estimators are not wired into this build yet";
+/// Estimator names besides the ONNX presets.
+const BUILTIN_ESTIMATORS: [&str; 2] = ["ground-truth", "cache"];
 
 fn secs(s: f64, flag: &str) -> anyhow::Result<Duration> {
     if !(s.is_finite() && s > 0.0) {
@@ -172,17 +173,23 @@ fn secs(s: f64, flag: &str) -> anyhow::Result<Duration> {
     Ok(Duration::from_secs_f64(s))
 }
 
-/// The depth source for `--estimator`; the MDE module provides the implementations.
+/// The depth source for `--estimator`: the one place the MDE module is wired in. A name is
+/// `ground-truth` (synthetic episodes' exact depth), `cache` (npz files in the reference
+/// layout) or an ONNX preset; `Ok(None)` means no depth is available in this build.
 fn depth_inputs(estimator: Option<&str>) -> anyhow::Result<Option<Arc<dyn DepthInputs>>> {
-    match estimator {
-        None => Ok(None),
-        Some(name) if name.trim().is_empty() => {
-            bail!("--estimator needs a name: ground-truth, cache, or an ONNX preset")
-        }
-        Some(name) => bail!(
-            "--estimator {name}: {ESTIMATORS_NOTE}; run agrivln, random, fixed or replay for now"
-        ),
+    let Some(name) = estimator else {
+        return Ok(None);
+    };
+    let preset_like = !name.is_empty()
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_' || b == b'.');
+    if !(BUILTIN_ESTIMATORS.contains(&name) || preset_like) {
+        bail!(
+            "--estimator {name:?} is not an estimator name: use ground-truth, cache, or an ONNX preset name"
+        );
     }
+    Ok(None)
 }
 
 /// Runs the command.
@@ -310,6 +317,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         (Some(run), _, _) => {
             RunDir::open(run)?;
             StlSource::From(run.clone())
+        }
+        // Replayed state sentences refer to the replayed run's subtasks.
+        (None, None, None) if method == Method::Replay => {
+            StlSource::From(a.replay.clone().unwrap_or_default())
         }
         (None, Some(u), _) => StlSource::Llm(Arc::new(client(u)?), templates.clone()),
         (None, None, Some(_)) => StlSource::Llm(Arc::new(client(&a.vlm[0])?), templates.clone()),

@@ -104,6 +104,10 @@ pub struct Server {
     default: Arc<Mutex<Responder>>,
     /// Every request, in arrival order.
     pub requests: Arc<Mutex<Vec<Request>>>,
+    /// Keep requests in `requests` (benchmarks turn it off to measure the runner alone).
+    pub record: Arc<std::sync::atomic::AtomicBool>,
+    /// Requests served.
+    pub served: Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl Server {
@@ -117,6 +121,8 @@ impl Server {
             script: Arc::default(),
             default: Arc::new(Mutex::new(Arc::new(|r: &Request| default_answer(r)))),
             requests: Arc::default(),
+            record: Arc::new(std::sync::atomic::AtomicBool::new(true)),
+            served: Arc::default(),
         };
         let s = server.clone();
         std::thread::spawn(move || {
@@ -163,16 +169,26 @@ impl Server {
 
     /// Requests received so far.
     pub fn count(&self) -> usize {
-        self.requests.lock().unwrap().len()
+        self.served.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     async fn serve(&self, mut sock: TcpStream) -> std::io::Result<()> {
         let mut buf = Vec::new();
         loop {
-            let Some(req) = read_request(&mut sock, &mut buf).await? else {
+            let Some(req) = read_request(
+                &mut sock,
+                &mut buf,
+                self.record.load(std::sync::atomic::Ordering::Relaxed),
+            )
+            .await?
+            else {
                 return Ok(());
             };
-            self.requests.lock().unwrap().push(req.clone());
+            self.served
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if self.record.load(std::sync::atomic::Ordering::Relaxed) {
+                self.requests.lock().unwrap().push(req.clone());
+            }
             let next = self.script.lock().unwrap().pop_front();
             let answer = match next {
                 Some(a) => a,
@@ -200,7 +216,11 @@ pub fn default_answer(r: &Request) -> Answer {
 /// A two-subtask list.
 pub const STL_REPLY: &str = "<thought> Two parts. </thought>\n<subtask_list>\n[{\"step\": 1, \"subtask\": \"Walk to the gate\", \"start_condition\": \"always\", \"end_condition\": \"at the gate\"}, {\"step\": 2, \"subtask\": \"Stop when at the gate\", \"start_condition\": \"at the gate\", \"end_condition\": \"stopped\"}]\n</subtask_list>";
 
-async fn read_request(sock: &mut TcpStream, buf: &mut Vec<u8>) -> std::io::Result<Option<Request>> {
+async fn read_request(
+    sock: &mut TcpStream,
+    buf: &mut Vec<u8>,
+    parse: bool,
+) -> std::io::Result<Option<Request>> {
     let head_end = loop {
         if let Some(i) = buf.windows(4).position(|w| w == b"\r\n\r\n") {
             break i;
@@ -239,7 +259,11 @@ async fn read_request(sock: &mut TcpStream, buf: &mut Vec<u8>) -> std::io::Resul
         }
         buf.extend_from_slice(&tmp[..n]);
     }
-    let body = serde_json::from_slice(&buf[start..start + len]).unwrap_or(Value::Null);
+    let body = if parse {
+        serde_json::from_slice(&buf[start..start + len]).unwrap_or(Value::Null)
+    } else {
+        Value::Null
+    };
     buf.drain(..start + len);
     Ok(Some(Request {
         path,

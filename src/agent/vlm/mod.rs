@@ -253,7 +253,7 @@ impl ChatClient {
             Api::Openai => openai::body(&e.model, messages, &self.options),
         };
         // Serialised once: retries re-send the same bytes.
-        let bytes = bytes_of(&body);
+        let bytes = body;
         let deadline = tokio::time::Instant::now() + self.timeouts.reply;
         let mut retries = 0u32;
         loop {
@@ -292,7 +292,9 @@ impl ChatClient {
                         .get(reqwest::header::RETRY_AFTER)
                         .and_then(|v| v.to_str().ok()),
                 );
-                let message = error_body(resp).await;
+                let message = timeout_at(deadline, error_body(resp))
+                    .await
+                    .unwrap_or_else(|_| "(no body in time)".into());
                 if retries < self.retry.max_retries {
                     retries += 1;
                     tokio::time::sleep(self.retry.delay(retries, after)).await;
@@ -306,7 +308,9 @@ impl ChatClient {
                 });
             }
             if !status.is_success() {
-                let message = error_body(resp).await;
+                let message = timeout_at(deadline, error_body(resp))
+                    .await
+                    .unwrap_or_else(|_| "(no body in time)".into());
                 let hint = match status.as_u16() {
                     404 => "; check the model name (ollama list / GET /v1/models) and the address",
                     401 | 403 => "; set AGRIVLN_API_KEY (or OPENAI_API_KEY) to a valid key",
@@ -395,10 +399,6 @@ impl ChatClient {
             flag,
         }
     }
-}
-
-fn bytes_of(v: &serde_json::Value) -> Vec<u8> {
-    serde_json::to_vec(v).unwrap_or_default()
 }
 
 /// A reqwest error as a short phrase (its source chain, without the URL it prints).

@@ -1,29 +1,45 @@
 //! Ollama's native `/api/chat`: images as plain base64, NDJSON streaming, token counts on
 //! the final `done` line (absent when the prompt was cached).
 
-use base64::Engine;
+use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::stream::{Token, TokenSink, WireParser};
 use super::{ChatOptions, ChatReply, Fault, Message};
 
-/// The request body.
-pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Value {
-    let b64 = base64::engine::general_purpose::STANDARD;
-    let msgs: Vec<Value> = messages
-        .iter()
-        .map(|m| {
-            let mut v = json!({"role": m.role.as_str(), "content": m.text});
-            if !m.images.is_empty() {
-                v["images"] = m
-                    .images
-                    .iter()
-                    .map(|i| Value::from(b64.encode(&i.data[..])))
-                    .collect();
-            }
-            v
-        })
-        .collect();
+/// Image bytes written as base64 straight into the JSON text (no intermediate string: a
+/// 1280×720 frame is about a megabyte of base64).
+pub(crate) struct B64<'a>(pub &'a [u8]);
+
+impl Serialize for B64<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&base64::display::Base64Display::new(
+            self.0,
+            &base64::engine::general_purpose::STANDARD,
+        ))
+    }
+}
+
+#[derive(Serialize)]
+struct Msg<'a> {
+    role: &'a str,
+    content: &'a str,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    images: Vec<B64<'a>>,
+}
+
+#[derive(Serialize)]
+struct Body<'a> {
+    model: &'a str,
+    messages: Vec<Msg<'a>>,
+    stream: bool,
+    options: Value,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    keep_alive: Option<&'a str>,
+}
+
+/// The request body as JSON bytes.
+pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Vec<u8> {
     let mut options = json!({"temperature": o.temperature});
     if let Some(n) = o.num_ctx {
         options["num_ctx"] = n.into();
@@ -31,11 +47,21 @@ pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Value {
     if let Some(n) = o.max_tokens {
         options["num_predict"] = n.into();
     }
-    let mut b = json!({"model": model, "messages": msgs, "stream": true, "options": options});
-    if let Some(k) = &o.keep_alive {
-        b["keep_alive"] = k.clone().into();
-    }
-    b
+    let b = Body {
+        model,
+        messages: messages
+            .iter()
+            .map(|m| Msg {
+                role: m.role.as_str(),
+                content: &m.text,
+                images: m.images.iter().map(|i| B64(&i.data[..])).collect(),
+            })
+            .collect(),
+        stream: true,
+        options,
+        keep_alive: o.keep_alive.as_deref(),
+    };
+    serde_json::to_vec(&b).unwrap_or_default()
 }
 
 /// Reads NDJSON lines.

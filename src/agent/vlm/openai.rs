@@ -2,41 +2,107 @@
 //! `image_url` data URIs, SSE streaming ending in `data: [DONE]`, usage from
 //! `stream_options.include_usage`, reasoning from `reasoning` or `reasoning_content`.
 
-use base64::Engine;
+use std::fmt;
+
+use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::ollama::{clip, error_text};
 use super::stream::{Token, TokenSink, WireParser};
 use super::{ChatOptions, ChatReply, Fault, Message};
 
-/// The request body.
-pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Value {
-    let b64 = base64::engine::general_purpose::STANDARD;
-    let msgs: Vec<Value> = messages
+/// `data:MIME;base64,…` written straight into the JSON text.
+struct DataUri<'a> {
+    mime: &'a str,
+    data: &'a [u8],
+}
+
+impl fmt::Display for DataUri<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let b64 = base64::display::Base64Display::new(
+            self.data,
+            &base64::engine::general_purpose::STANDARD,
+        );
+        write!(f, "data:{};base64,{b64}", self.mime)
+    }
+}
+
+impl Serialize for DataUri<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+#[derive(Serialize)]
+struct ImageUrl<'a> {
+    url: DataUri<'a>,
+}
+
+#[derive(Serialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+enum Part<'a> {
+    Text { text: &'a str },
+    ImageUrl { image_url: ImageUrl<'a> },
+}
+
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Content<'a> {
+    Text(&'a str),
+    Parts(Vec<Part<'a>>),
+}
+
+#[derive(Serialize)]
+struct Msg<'a> {
+    role: &'a str,
+    content: Content<'a>,
+}
+
+/// The request body as JSON bytes.
+pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Vec<u8> {
+    let msgs: Vec<Msg<'_>> = messages
         .iter()
         .map(|m| {
-            if m.images.is_empty() {
-                return json!({"role": m.role.as_str(), "content": m.text});
+            let content = if m.images.is_empty() {
+                Content::Text(&m.text)
+            } else {
+                let mut parts = vec![Part::Text { text: &m.text }];
+                parts.extend(m.images.iter().map(|i| Part::ImageUrl {
+                    image_url: ImageUrl {
+                        url: DataUri {
+                            mime: i.mime,
+                            data: &i.data[..],
+                        },
+                    },
+                }));
+                Content::Parts(parts)
+            };
+            Msg {
+                role: m.role.as_str(),
+                content,
             }
-            let mut parts = vec![json!({"type": "text", "text": m.text})];
-            for i in &m.images {
-                let url = format!("data:{};base64,{}", i.mime, b64.encode(&i.data[..]));
-                parts.push(json!({"type": "image_url", "image_url": {"url": url}}));
-            }
-            json!({"role": m.role.as_str(), "content": parts})
         })
         .collect();
-    let mut b = json!({
+    let mut rest = json!({
         "model": model,
-        "messages": msgs,
         "stream": true,
         "stream_options": {"include_usage": true},
         "temperature": o.temperature,
     });
     if let Some(n) = o.max_tokens {
-        b["max_tokens"] = n.into();
+        rest["max_tokens"] = n.into();
     }
-    b
+    #[derive(Serialize)]
+    struct Body<'a> {
+        messages: Vec<Msg<'a>>,
+        #[serde(flatten)]
+        rest: Value,
+    }
+    serde_json::to_vec(&Body {
+        messages: msgs,
+        rest,
+    })
+    .unwrap_or_default()
 }
 
 /// Reads SSE lines.
