@@ -176,6 +176,29 @@ fn per_step(c: &mut Criterion) {
             })
         },
     );
+    // The same work split in two, to see where the time goes.
+    c.bench_function("step part: prepare + prompt + base64 JSON body", |b| {
+        b.iter(|| {
+            let prepared = vlm.prepare(&ep, key).unwrap();
+            let messages = vlm.messages(&stl, &states, &prepared);
+            std::hint::black_box(
+                ollama::body("qwen2.5vl:32b", &messages, &ChatOptions::default()).len(),
+            );
+        })
+    });
+    c.bench_function(
+        "step part: parse + 3 atomic writes (31-step history)",
+        |b| {
+            b.iter(|| {
+                let r = agrivln::agent::reply::parse(reply);
+                let mut p = preds.clone();
+                p.push(Prediction::new(key, r.action.as_deref()));
+                write_tokens(&out, &tokens).unwrap();
+                write_log(&out, &log).unwrap();
+                write_predictions(&out, &p).unwrap();
+            })
+        },
+    );
     states.apply(Some("x"));
 }
 

@@ -106,7 +106,7 @@ async fn hybrid_sends_the_matrix_the_frame_and_the_map() {
         .unwrap();
         drop(tx);
         assert_eq!(status.steps, ep.step_keys().len());
-        let reqs = srv.requests.lock().unwrap();
+        let reqs = srv.requests.lock().unwrap().clone();
         let first = &reqs[0].body["messages"];
         let system = first[0]["content"].as_str().unwrap();
         assert!(system.contains(word) && system.contains("16×9"), "{system}");

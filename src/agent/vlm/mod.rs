@@ -228,6 +228,7 @@ impl ChatClient {
     ) -> anyhow::Result<Self> {
         let http = reqwest::Client::builder()
             .connect_timeout(timeouts.connect)
+            .tcp_nodelay(true)
             .pool_idle_timeout(Duration::from_secs(90))
             .build()
             .map_err(|e| anyhow::anyhow!("cannot set up the HTTP client ({e})"))?;
@@ -373,6 +374,11 @@ impl ChatClient {
             got_bytes |= !chunk.is_empty();
             for line in lines.push(&chunk) {
                 if parser.line(&line, sink).map_err(fault)? {
+                    // Read the end of the body (the closing chunk) so the connection goes
+                    // back to the pool instead of being closed; a server that keeps the
+                    // stream open after its end marker only costs this short wait.
+                    let drain = async { while let Some(Ok(_)) = body.next().await {} };
+                    let _ = tokio::time::timeout(Duration::from_millis(50), drain).await;
                     return Ok(parser.reply());
                 }
             }
