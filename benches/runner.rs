@@ -139,6 +139,11 @@ fn per_step(c: &mut Criterion) {
         });
     }
     let key = TimeKey::from_step(30);
+    println!(
+        "frame: {} bytes of JPEG (1280×720); map: {} bytes of PNG (640×360)",
+        std::fs::metadata(ep.frame_path(key)).unwrap().len(),
+        map_png().len()
+    );
     c.bench_function(
         "step overhead (hybrid: JPEG 1280x720 + PNG map, prompt, base64, parse, 3 atomic writes)",
         |b| {

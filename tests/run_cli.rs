@@ -79,6 +79,10 @@ fn random_and_fixed_run_offline_and_evaluate() {
         "finished"
     );
     assert_eq!(read(&run.join("farm_1/log.json"))[0]["time"], "0'0");
+    assert!(
+        !run.join("farm_1/token.json").exists(),
+        "no token counts without a model"
+    );
     // Seeded: a second run gives the same predictions.
     let again = d.path().join("random2");
     assert!(

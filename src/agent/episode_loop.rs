@@ -339,8 +339,12 @@ fn prediction(key: TimeKey, d: &Decision) -> Prediction {
     p
 }
 
-fn write_step(dir: &Path, s: &State) -> anyhow::Result<()> {
-    write_tokens(dir, &s.tokens)?;
+/// Writes the step's files, token.json first and predict.json last (see `open`); token.json
+/// only for policies with token counts, as the reference writes it only when counting.
+fn write_step(dir: &Path, s: &State, tokens: bool) -> anyhow::Result<()> {
+    if tokens {
+        write_tokens(dir, &s.tokens)?;
+    }
     write_log(dir, &s.log)?;
     write_predictions(dir, &s.preds)?;
     Ok(())
@@ -382,7 +386,7 @@ pub async fn run_episode(
         fatal: false,
     };
     if s.preds.is_empty() {
-        write_step(&dir, &s)?;
+        write_step(&dir, &s, job.policy.reports_tokens())?;
     }
     status.write(&dir)?;
     let send = |e: EpisodeEvent| {
@@ -480,7 +484,7 @@ pub async fn run_episode(
             let stop = pred.is_stop();
             s.preds.push(pred);
             s.log.push(s.states.log_entry(key.next_step()));
-            write_step(&dir, &s)?;
+            write_step(&dir, &s, job.policy.reports_tokens())?;
             status.steps = s.preds.len();
             send(EpisodeEvent::StepDone {
                 id: ep.id,

@@ -91,6 +91,10 @@ pub trait Policy: Send + Sync {
     fn calls_model(&self) -> bool {
         false
     }
+    /// True when the steps carry token counts worth a token.json (model calls, replays).
+    fn reports_tokens(&self) -> bool {
+        self.calls_model()
+    }
     /// Blocking preparation for step `key`.
     fn prepare(&self, _ep: &Episode, _key: TimeKey) -> anyhow::Result<Prepared> {
         Ok(Prepared::default())
@@ -159,6 +163,9 @@ pub struct Replay {
 impl Policy for Replay {
     fn name(&self) -> String {
         format!("replay {}", self.run.display())
+    }
+    fn reports_tokens(&self) -> bool {
+        true
     }
     fn prepare(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Prepared> {
         let dir = self.run.join(ep.id.to_string());
