@@ -259,7 +259,12 @@ fn rss_kb() -> u64 {
 }
 
 fn throughput(c: &mut Criterion) {
-    let d = tempfile::tempdir().unwrap();
+    // AGRIVLN_BENCH_DIR puts the dataset and runs elsewhere (e.g. /dev/shm, to take disk
+    // contention out of the number).
+    let d = match std::env::var_os("AGRIVLN_BENCH_DIR") {
+        Some(p) => tempfile::tempdir_in(p).unwrap(),
+        None => tempfile::tempdir().unwrap(),
+    };
     // 16 episodes × 11 steps (T_stop 1.8 s), 1280×720 frames.
     let eps: Vec<Arc<Episode>> = (1..=16)
         .map(|i| {
@@ -304,6 +309,23 @@ fn throughput(c: &mut Criterion) {
         "throughput: {mean:.1} steps/s over {} batches = {:.0}% of the ideal 40 steps/s",
         rates.len(),
         mean / 40.0 * 100.0
+    );
+    // On a loaded machine a 200 ms timer fires late; the server's real delay bounds what
+    // any client can reach, so report against that too.
+    let timer = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    let t = Instant::now();
+    for _ in 0..5 {
+        timer.block_on(async { tokio::time::sleep(Duration::from_millis(200)).await });
+    }
+    let real = t.elapsed().as_secs_f64() / 5.0;
+    let ideal = 8.0 / real;
+    println!(
+        "timer check: a 200 ms sleep takes {:.0} ms here, so the server allows at most {ideal:.1} steps/s; achieved {:.0}% of that",
+        real * 1000.0,
+        mean / ideal * 100.0
     );
 
     // Memory over 500 episodes: the model answers at once; RSS after 100 and after 500.

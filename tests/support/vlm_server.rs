@@ -126,8 +126,8 @@ impl Server {
         };
         let s = server.clone();
         std::thread::spawn(move || {
-            let rt = tokio::runtime::Builder::new_multi_thread()
-                .worker_threads(2)
+            // One thread: its timer keeps the scripted delays exact on a loaded machine.
+            let rt = tokio::runtime::Builder::new_current_thread()
                 .enable_all()
                 .build()
                 .unwrap();
