@@ -3,6 +3,7 @@
 mod check;
 mod depth;
 mod eval;
+mod run;
 mod synth;
 pub mod view;
 
@@ -35,6 +36,8 @@ pub enum Command {
     /// Inspect episodes and runs in the terminal: frames, depth, thoughts, timeline
     /// (the default command).
     View(view::ViewArgs),
+    /// Run a method (VLM or baseline) over a dataset, writing a run folder step by step.
+    Run(Box<run::RunArgs>),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -46,6 +49,7 @@ pub fn main() -> ExitCode {
         Some(Command::View(a)) => view::run(a),
         Some(Command::Synth(a)) => synth::run(a),
         Some(Command::Depth(a)) => depth::run(a),
+        Some(Command::Run(a)) => run::run(*a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {

@@ -1,0 +1,107 @@
+//! The MDE module behind the runner's [`DepthInputs`]: depth from an estimator's preparer
+//! (synthetic ground truth, or npz caches), sampled and rendered by `depth::matrix` and
+//! `depth::map` exactly as the reference does.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+
+use ndarray::Array2;
+
+use super::inputs::{DepthInputs, DepthUnits};
+use crate::depth::{
+    Colormap, DepthMatrix, FrameRef, Prepare, Prepared, Units, encode_png, render_depth_map,
+};
+use crate::episode::{Episode, EpisodeId, TimeKey};
+
+/// Frames kept in memory: the loop asks for the matrix and the map of the same frame, and
+/// prepares one step ahead.
+const KEEP: usize = 16;
+
+/// Recently read frames by episode and time.
+type Recent = HashMap<(EpisodeId, TimeKey), Arc<Array2<f32>>>;
+
+/// Depth inputs read through an estimator's thread-safe half.
+pub struct EstimatorInputs {
+    prepare: Arc<dyn Prepare>,
+    units: Units,
+    recent: Mutex<Recent>,
+}
+
+impl EstimatorInputs {
+    /// Inputs from a preparer that yields finished depth (ground truth, caches).
+    pub fn new(prepare: Arc<dyn Prepare>, units: Units) -> Self {
+        EstimatorInputs {
+            prepare,
+            units,
+            recent: Mutex::new(HashMap::new()),
+        }
+    }
+
+    fn depth(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Arc<Array2<f32>>> {
+        if let Some(d) = self
+            .recent
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .get(&(ep.id, key))
+        {
+            return Ok(d.clone());
+        }
+        let frame = FrameRef {
+            episode: ep.id,
+            key,
+            image: ep.frame_path(key),
+        };
+        let d = match self.prepare.prepare(&frame)? {
+            Prepared::Depth(d) => Arc::new(d.data),
+            Prepared::Tensor(_) => anyhow::bail!(
+                "this estimator needs a model run: estimate the depth first with `agrivln depth run DATASET --estimator NAME --model PATH --out DIR`, then pass --estimator cache --depth-dir DIR"
+            ),
+        };
+        let mut recent = self.recent.lock().unwrap_or_else(|p| p.into_inner());
+        if recent.len() >= KEEP {
+            recent.clear();
+        }
+        recent.insert((ep.id, key), d.clone());
+        Ok(d)
+    }
+}
+
+impl DepthInputs for EstimatorInputs {
+    fn matrix(
+        &self,
+        ep: &Episode,
+        key: TimeKey,
+        cols: usize,
+        rows: usize,
+    ) -> anyhow::Result<Vec<Vec<f32>>> {
+        let m = DepthMatrix::sample(&*self.depth(ep, key)?, cols, rows)?;
+        Ok(m.values
+            .iter()
+            .map(|r| r.iter().map(|&v| v as f32).collect())
+            .collect())
+    }
+
+    fn matrix_text(
+        &self,
+        ep: &Episode,
+        key: TimeKey,
+        cols: usize,
+        rows: usize,
+    ) -> anyhow::Result<String> {
+        Ok(DepthMatrix::sample(&*self.depth(ep, key)?, cols, rows)?.to_prompt_text())
+    }
+
+    fn map_png(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Vec<u8>> {
+        Ok(encode_png(&render_depth_map(
+            &*self.depth(ep, key)?,
+            Colormap::TURBO_R,
+        )))
+    }
+
+    fn units(&self) -> DepthUnits {
+        match self.units {
+            Units::Metres => DepthUnits::Metres,
+            Units::Relative => DepthUnits::Relative,
+        }
+    }
+}
