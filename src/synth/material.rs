@@ -115,10 +115,23 @@ impl Material {
     }
 }
 
+/// `f32::floor` without the library call it becomes on baseline x86_64 (no SSE4.1): the
+/// same value for every input, via truncation where that is exact.
+#[inline(always)]
+fn floor(x: f32) -> f32 {
+    if x.abs() < 8_388_608.0 {
+        let t = x as i32 as f32;
+        if t > x { t - 1.0 } else { t }
+    } else {
+        // Already an integer, or infinite or NaN.
+        x.floor()
+    }
+}
+
 /// Smooth value noise in `[0, 1]`: hashed lattice values, trilinear with a smoothstep fade.
 #[inline]
 pub fn vnoise(p: Vec3) -> f32 {
-    let (fx, fy, fz) = (p.x.floor(), p.y.floor(), p.z.floor());
+    let (fx, fy, fz) = (floor(p.x), floor(p.y), floor(p.z));
     let (ix, iy, iz) = (fx as i32 as u32, fy as i32 as u32, fz as i32 as u32);
     let (tx, ty, tz) = (p.x - fx, p.y - fy, p.z - fz);
     let (sx, sy, sz) = (
@@ -145,6 +158,20 @@ pub fn vnoise(p: Vec3) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_floor_matches_the_library() {
+        for &x in &[
+            0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.999, -2.999, 1e7, -1e7, 8388607.5,
+        ] {
+            assert_eq!(floor(x), x.floor(), "{x}");
+        }
+        let mut x = -1000.0f32;
+        while x < 1000.0 {
+            assert_eq!(floor(x), x.floor(), "{x}");
+            x += 0.0137;
+        }
+    }
 
     #[test]
     fn noise_is_bounded_and_continuous() {
