@@ -76,10 +76,31 @@ impl Aabb {
         let t2y = (self.hi.y - r.o.y) * r.inv.y;
         let t1z = (self.lo.z - r.o.z) * r.inv.z;
         let t2z = (self.hi.z - r.o.z) * r.inv.z;
-        let tn = t1x.min(t2x).max(t1y.min(t2y)).max(t1z.min(t2z)).max(0.0);
-        let tf = t1x.max(t2x).min(t1y.max(t2y)).min(t1z.max(t2z)).min(tmax);
+        // Plain compares compile to single minss/maxss; `f32::min` adds NaN fix-ups that
+        // cost a third of the traversal. NaN only arises for a ray lying exactly in a
+        // slab plane with a zero direction component, and then `tn <= tf` still decides.
+        let tn = fmax(
+            fmax(fmax(fmin(t1x, t2x), fmin(t1y, t2y)), fmin(t1z, t2z)),
+            0.0,
+        );
+        let tf = fmin(
+            fmin(fmin(fmax(t1x, t2x), fmax(t1y, t2y)), fmax(t1z, t2z)),
+            tmax,
+        );
         (tn <= tf).then_some(tn)
     }
+}
+
+/// `min` without NaN handling (one instruction).
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+/// `max` without NaN handling (one instruction).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
 }
 
 /// Rotation about the vertical axis, stored as cosine and sine.
@@ -321,6 +342,43 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// Whether `r` meets the shape in `(T_MIN, tmax)`: exactly `intersect(r, tmax).is_some()`
+    /// (same arithmetic for the distance) but without building a world-space normal, for
+    /// shadow rays that only ask whether anything is in the way.
+    #[inline]
+    pub fn hits(&self, r: &Ray, tmax: f32) -> bool {
+        match *self {
+            Shape::Box { c, h, yaw } => {
+                box_local(yaw.to_local(r.o - c), yaw.to_local(r.d), h, tmax).is_some()
+            }
+            Shape::Ellipsoid { c, r: rad, yaw } => {
+                let o = yaw.to_local(r.o - c);
+                let d = yaw.to_local(r.d);
+                let inv = Vec3::new(1.0 / rad.x, 1.0 / rad.y, 1.0 / rad.z);
+                let os = o.mul_elem(inv);
+                let ds = d.mul_elem(inv);
+                nearest_root(ds.dot(ds), 2.0 * os.dot(ds), os.dot(os) - 1.0, tmax).is_some()
+            }
+            Shape::Cylinder { base, r: rad, h } => cylinder(r, base, rad, h, tmax).is_some(),
+            Shape::Cone { base, r: rad, h } => cone(r, base, rad, h, tmax).is_some(),
+            Shape::Hull {
+                c,
+                yaw,
+                ref planes,
+                count,
+                ..
+            } => hull_local(
+                yaw.to_local(r.o - c),
+                yaw.to_local(r.d),
+                &planes[..count],
+                tmax,
+            )
+            .is_some(),
+        }
+    }
+}
+
 /// The smaller root of `a t² + b t + c` in `(T_MIN, tmax)`, else the larger one there.
 #[inline]
 fn nearest_root(a: f32, b: f32, c: f32, tmax: f32) -> Option<f32> {
@@ -389,6 +447,7 @@ fn box_local(o: Vec3, d: Vec3, h: Vec3, tmax: f32) -> Option<(f32, Vec3)> {
     Some((tn, n))
 }
 
+#[inline]
 fn cylinder(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit> {
     let ox = r.o.x - base.x;
     let oz = r.o.z - base.z;
@@ -426,6 +485,7 @@ fn cylinder(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit
     best
 }
 
+#[inline]
 fn cone(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit> {
     let k = rad / h;
     let k2 = k * k;

@@ -184,6 +184,17 @@ pub struct Scene {
     /// Sky and lighting.
     pub sky: Sky,
     bvh: Bvh,
+    /// The objects' shapes in BVH leaf order, so a leaf's shapes sit side by side in memory.
+    packed: Vec<Packed>,
+}
+
+/// A shape as traversal reads it: its index in `Scene::objects` and whether its material
+/// casts shadows (saving a material lookup per shadow-ray test).
+#[derive(Debug, Clone)]
+struct Packed {
+    shape: Shape,
+    index: u32,
+    casts_shadow: bool,
 }
 
 /// What a ray met.
@@ -211,7 +222,20 @@ impl Scene {
     pub fn new(objects: Vec<Object>, materials: Vec<Material>, ground: Ground, sky: Sky) -> Scene {
         let bounds: Vec<_> = objects.iter().map(|o| o.shape.bounds()).collect();
         let bvh = Bvh::build(&bounds);
+        let packed = bvh
+            .order()
+            .iter()
+            .map(|&i| {
+                let o = &objects[i as usize];
+                Packed {
+                    shape: o.shape.clone(),
+                    index: i,
+                    casts_shadow: materials[o.material as usize].casts_shadow,
+                }
+            })
+            .collect();
         Scene {
+            packed,
             objects,
             materials,
             ground,
@@ -233,10 +257,11 @@ impl Scene {
             }
         }
         let mut best: Option<(u32, Vec3)> = None;
-        let objects = &self.objects;
-        let t = self.bvh.traverse(r, tmax, |i, tmax| {
-            if let Some(h) = objects[i as usize].shape.intersect(r, tmax) {
-                best = Some((i, h.n));
+        let packed = &self.packed;
+        let t = self.bvh.traverse(r, tmax, |k, tmax| {
+            let o = &packed[k as usize];
+            if let Some(h) = o.shape.intersect(r, tmax) {
+                best = Some((o.index, h.n));
                 Some(h.t)
             } else {
                 Some(tmax)
@@ -261,11 +286,10 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, r: &Ray, tmax: f32) -> bool {
         let mut hit = false;
-        let objects = &self.objects;
-        let materials = &self.materials;
-        self.bvh.traverse(r, tmax, |i, tmax| {
-            let o = &objects[i as usize];
-            if materials[o.material as usize].casts_shadow && o.shape.intersect(r, tmax).is_some() {
+        let packed = &self.packed;
+        self.bvh.traverse(r, tmax, |k, tmax| {
+            let o = &packed[k as usize];
+            if o.casts_shadow && o.shape.hits(r, tmax) {
                 hit = true;
                 None
             } else {
