@@ -273,7 +273,9 @@ impl Bvh {
         if root_box.hit(r, tmax).is_none() {
             return tmax;
         }
-        let mut stack = [(Child::default(), 0f32); 64];
+        // Left uninitialised: zeroing 768 bytes per ray cost 2% of a frame. Only entries
+        // below `sp` are read, and each was written first.
+        let mut stack = [std::mem::MaybeUninit::<(Child, f32)>::uninit(); 64];
         let mut sp = 0;
         let mut node = root;
         loop {
@@ -292,7 +294,7 @@ impl Bvh {
                 match mask {
                     3 => {
                         let (near, far, tfar) = if ta <= tb { (a, b, tb) } else { (b, a, ta) };
-                        stack[sp] = (far, tfar);
+                        stack[sp].write((far, tfar));
                         sp += 1;
                         node = near;
                         continue;
@@ -313,7 +315,8 @@ impl Bvh {
                     return tmax;
                 }
                 sp -= 1;
-                let (next, entry) = stack[sp];
+                // SAFETY: `stack[sp]` was written when `sp` was last incremented past it.
+                let (next, entry) = unsafe { stack[sp].assume_init() };
                 if entry <= tmax {
                     node = next;
                     break;
