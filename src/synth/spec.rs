@@ -18,7 +18,9 @@ use crate::episode::{Action, Complexity, Place, TimeKey};
 
 /// Version of the generator. Bump it whenever output for a given spec changes, so cached
 /// ground-truth depth from an older generator is never mistaken for the current one.
-pub const VERSION: u32 = 1;
+/// (2: the faster BVH visits shapes in another order, which changes which of two exactly
+/// coincident surfaces a few pixels show.)
+pub const VERSION: u32 = 2;
 
 /// Colour frame size (A2A).
 pub const FRAME_SIZE: (usize, usize) = (1280, 720);
@@ -98,7 +100,7 @@ impl SynthSpec {
         })
     }
 
-    /// A short name for cache folders, e.g. `farm-low-s123-v1`.
+    /// A short name for cache folders, e.g. `farm-low-s123-v2`.
     pub fn cache_key(&self) -> String {
         format!(
             "{}-{}-s{}-v{}",
