@@ -22,8 +22,7 @@ use super::subtasks::SubtaskStates;
 use super::vlm::Token;
 use crate::episode::{Episode, EpisodeId, TimeKey};
 use crate::eval::Params;
-use crate::eval::judge::judge_all;
-use crate::eval::scan::{Step, scan_a2a};
+use crate::eval::scan::scan_a2a;
 use crate::fsio;
 use crate::run::dir::{read_optional, write_log, write_predictions, write_stl, write_tokens};
 use crate::run::{LogEntry, Prediction, PredictionCore, StopType, Subtask, TokenEntry};
@@ -237,16 +236,7 @@ pub fn verdict_fixed(ep: &Episode, preds: &[Prediction], params: &Params) -> boo
         return false;
     };
     let cores: Vec<PredictionCore> = preds.iter().map(PredictionCore::from).collect();
-    let judges = judge_all(&ep.labels, &cores);
-    let steps: Vec<Step> = cores
-        .iter()
-        .zip(&judges)
-        .map(|(p, &right)| Step {
-            time: p.seconds(),
-            stop: p.is_stop(),
-            right,
-        })
-        .collect();
+    let (_, steps) = crate::eval::scan::judged_steps(&ep.labels, &cores);
     let t_stop = ep.stop_time();
     // Scan points t ≤ last only look at predictions at times ≤ t, all already made.
     let v = scan_a2a(&steps, t_stop.min(last), params);

@@ -2,10 +2,9 @@
 
 use serde_json::Value;
 
-use super::judge::judge_all;
 use super::metrics::{done_at, effective_speed, isr, navigation_error};
 use super::params::{Params, Protocol};
-use super::scan::{Step, scan};
+use super::scan::{judged_steps, scan};
 use crate::episode::{Action, Complexity, Episode, EpisodeId, Place};
 use crate::pyfloat;
 use crate::run::{EvalRun, EvaluateFile, PredictionCore, StopType};
@@ -71,16 +70,7 @@ pub fn score_episode(
     protocol: Protocol,
 ) -> EpisodeScore {
     let preds: &[PredictionCore] = run.map_or(&[], |r| &r.predictions);
-    let judges = judge_all(&ep.labels, preds);
-    let steps: Vec<Step> = preds
-        .iter()
-        .zip(&judges)
-        .map(|(p, &right)| Step {
-            time: p.seconds(),
-            stop: p.is_stop(),
-            right,
-        })
-        .collect();
+    let (judges, steps) = judged_steps(&ep.labels, preds);
     let t_stop = ep.stop_time();
     let verdict = scan(&steps, t_stop, params, protocol);
     let length = ep.info.length;

@@ -15,6 +15,25 @@ pub struct Step {
     pub right: bool,
 }
 
+/// Judges the predictions and reduces them to scan steps (the judges come back too, in file
+/// order), so the evaluator and the runner's early exit build the same input.
+pub fn judged_steps(
+    labels: &crate::episode::Labels,
+    preds: &[crate::run::PredictionCore],
+) -> (Vec<bool>, Vec<Step>) {
+    let judges = super::judge::judge_all(labels, preds);
+    let steps = preds
+        .iter()
+        .zip(&judges)
+        .map(|(p, &right)| Step {
+            time: p.seconds(),
+            stop: p.is_stop(),
+            right,
+        })
+        .collect();
+    (judges, steps)
+}
+
 /// The scan's verdict.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Verdict {
