@@ -65,41 +65,18 @@ impl DepthInputs for NoDepth {
 /// The reference layout of the matrix in the prompt: `[`, then each row as
 /// `  [v, v, …],` on its own line, then `]`; values at 2 decimals as Python prints them.
 pub fn matrix_text(m: &[Vec<f32>]) -> String {
-    let mut s = String::from("[\n");
-    for (i, row) in m.iter().enumerate() {
-        if i > 0 {
-            s.push('\n');
-        }
-        s.push_str("  [");
-        for (j, v) in row.iter().enumerate() {
-            if j > 0 {
-                s.push_str(", ");
-            }
-            s.push_str(&py_repr(crate::pyfloat::round(*v as f64, 2)));
-        }
-        s.push_str("],");
+    // The MDE module owns the prompt layout and Python's float printing.
+    crate::depth::DepthMatrix {
+        values: m
+            .iter()
+            .map(|r| {
+                r.iter()
+                    .map(|&v| crate::pyfloat::round(v as f64, 2))
+                    .collect()
+            })
+            .collect(),
     }
-    s.push_str("\n]");
-    s
-}
-
-/// Python's `repr(float)` for finite values: shortest round-trip digits, always a dot.
-fn py_repr(x: f64) -> String {
-    if !x.is_finite() {
-        return if x.is_nan() {
-            "NaN".into()
-        } else if x > 0.0 {
-            "Infinity".into()
-        } else {
-            "-Infinity".into()
-        };
-    }
-    let s = format!("{x}");
-    if s.contains('.') || s.contains('e') {
-        s
-    } else {
-        format!("{s}.0")
-    }
+    .to_prompt_text()
 }
 
 /// The camera frame as JPEG bytes, shrunk so its longer side is at most `max_side`
