@@ -4,4 +4,4 @@
 
 mod session;
 
-pub use session::{Outcome, Session, StepRecord};
+pub use session::{ANNOTATOR_FIELD, Outcome, Session, StepRecord, WALL_TIME_FIELD};

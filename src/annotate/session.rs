@@ -84,6 +84,28 @@ impl Session {
     fn load_steps(&self, i: usize) -> Result<Vec<StepRecord>, FileError> {
         let dir = self.episode_dir(i);
         let run = EpisodeRun::load(&dir)?;
+        // A folder is continued only by the annotator who began it, and never over a
+        // model's run.
+        if let Some(p) = run.predictions().first() {
+            match p.extra.get(ANNOTATOR_FIELD).and_then(Value::as_str) {
+                Some(who) if who == self.annotator => {}
+                Some(who) => {
+                    return Err(FileError::new(
+                        dir.join("predict.json"),
+                        format!(
+                            "was annotated by {who:?}, not {:?}: pass --annotator {who:?} to continue it, or choose another --out",
+                            self.annotator
+                        ),
+                    ));
+                }
+                None => {
+                    return Err(FileError::new(
+                        dir.join("predict.json"),
+                        "is not an annotation (its steps name no annotator): choose another --out",
+                    ));
+                }
+            }
+        }
         Ok(run
             .predictions()
             .iter()
@@ -138,6 +160,11 @@ impl Session {
     /// True while a STOP waits for confirmation.
     pub fn confirming_stop(&self) -> bool {
         self.confirming_stop
+    }
+
+    /// The run folder written to.
+    pub fn out(&self) -> &Path {
+        &self.out
     }
 
     /// The annotator's name.

@@ -60,6 +60,7 @@ pub struct Lane {
 }
 
 /// A batch.
+#[derive(Clone)]
 pub struct BatchConfig {
     /// The run folder.
     pub out: PathBuf,

@@ -1,9 +1,10 @@
 //! The command line: clap definitions and dispatch.
 
+pub mod annotate;
 mod check;
 mod depth;
 mod eval;
-mod run;
+pub mod run;
 mod synth;
 pub mod view;
 
@@ -38,6 +39,9 @@ pub enum Command {
     View(view::ViewArgs),
     /// Run a method (VLM or baseline) over a dataset, writing a run folder step by step.
     Run(Box<run::RunArgs>),
+    /// Annotate episodes by hand for the human baseline: one action per frame, saved at
+    /// once as a run folder, resumable.
+    Annotate(annotate::AnnotateArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -50,6 +54,7 @@ pub fn main() -> ExitCode {
         Some(Command::Synth(a)) => synth::run(a),
         Some(Command::Depth(a)) => depth::run(a),
         Some(Command::Run(a)) => run::run(*a),
+        Some(Command::Annotate(a)) => annotate::run(a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {

@@ -97,7 +97,9 @@ pub struct RunArgs {
     /// The run folder to write.
     #[arg(long, value_name = "RUN")]
     pub out: PathBuf,
-    /// No viewer: progress on stderr, the eval table at the end.
+    /// No viewer: progress on stderr, the eval table at the end. Without it (in a
+    /// terminal) the run is shown live in the viewer: R runs the open episode, p pauses,
+    /// x stops.
     #[arg(long)]
     pub headless: bool,
     /// A VLM endpoint (repeat to spread episodes over several servers).
@@ -220,8 +222,31 @@ fn depth_inputs(
     }
 }
 
+/// What a run command resolves to: the batch and its episodes.
+pub struct Plan {
+    /// The batch configuration (policies, subtask lists, run folder).
+    pub cfg: BatchConfig,
+    /// The chosen episodes, loaded.
+    pub episodes: Vec<Episode>,
+}
+
 /// Runs the command.
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let Plan { cfg, episodes } = plan(&a)?;
+    if !a.headless {
+        use std::io::IsTerminal;
+        if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
+            return live(&a, cfg, episodes);
+        }
+        if !a.quiet {
+            eprintln!("note: not a terminal, so running headless (--headless says so)");
+        }
+    }
+    headless(&a, cfg, episodes)
+}
+
+/// Checks the arguments and builds the batch (no network, nothing written).
+pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     let depth = depth_inputs(&a.dataset, a.estimator.as_deref(), a.depth_dir.as_deref())?;
     let method = match a.method {
         Some(m) => m,
@@ -354,9 +379,6 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         (None, None, Some(_)) => StlSource::Llm(Arc::new(client(&a.vlm[0])?), templates.clone()),
         (None, None, None) => StlSource::Empty,
     };
-    if !a.headless && !a.quiet {
-        eprintln!("note: the live viewer is not part of this build; running headless");
-    }
     let cfg = BatchConfig {
         out: a.out.clone(),
         method: method.name().to_string(),
@@ -369,6 +391,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         lanes,
         quiet: a.quiet,
     };
+    Ok(Plan { cfg, episodes })
+}
+
+fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -417,16 +443,57 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(130));
     }
     if !a.quiet {
-        let ev = evaluate_run(&episodes, &RunDir::new(&a.out), &EvalOptions::default());
-        let ctx = ReportContext {
-            dataset: a.dataset.display().to_string(),
-            protocol: Default::default(),
-        };
-        print!("{}", render(Format::Table, &[ev], &ctx));
+        print_table(a, &episodes);
     }
     Ok(if summary.failed.is_empty() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
+}
+
+fn print_table(a: &RunArgs, episodes: &[Episode]) {
+    let ev = evaluate_run(episodes, &RunDir::new(&a.out), &EvalOptions::default());
+    let ctx = ReportContext {
+        dataset: a.dataset.display().to_string(),
+        protocol: Default::default(),
+    };
+    print!("{}", render(Format::Table, &[ev], &ctx));
+}
+
+/// Without `--headless`: the run in the viewer. One episode opens at once and is followed
+/// step by step; several start as a batch shown in the browser (R reruns the selected one,
+/// p pauses, x stops). The eval table follows when the viewer is closed.
+fn live(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
+    use crate::cli::view::{ProtocolArg, ViewArgs, build, interactive};
+    use crate::tui::live::LiveRunner;
+    let view_args = ViewArgs {
+        dataset: a.dataset.clone(),
+        depth: a.depth_dir.clone(),
+        ..ViewArgs::default()
+    };
+    let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
+    let code = interactive(
+        "agrivln run",
+        ProtocolArg::Auto,
+        |protocol, images, events| {
+            let mut app = build(&view_args, protocol, images)?;
+            let mut runner = LiveRunner::new(cfg, events)?;
+            runner
+                .start(shared.clone())
+                .map_err(|e| anyhow::anyhow!(e))?;
+            app.attach_runner(runner);
+            if let [one] = shared.as_slice()
+                && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
+            {
+                app.open(i);
+                app.view.follow = true;
+            }
+            Ok(app)
+        },
+    )?;
+    if !a.quiet {
+        print_table(a, &episodes);
+    }
+    Ok(code)
 }

@@ -14,7 +14,8 @@ use crate::tui::data::{DepthSource, Episodes, RunData};
 use crate::tui::images::ImageClient;
 use crate::tui::keymap::KeyMap;
 use crate::tui::theme::Theme;
-use crate::tui::{event, run_loop, terminal};
+use crate::tui::{AppEvent, event, run_loop, terminal};
+use std::sync::mpsc::Sender;
 
 /// How images reach the terminal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -45,7 +46,8 @@ pub struct ViewArgs {
     #[arg(long = "run", short, value_name = "RUN")]
     pub runs: Vec<PathBuf>,
     /// Depth arrays: DIR/{place}_{id}/frame_{a}'{b}.npz, or the reference cache layout
-    /// DIR/{estimator}/output/{place}_{id}/… with --estimator.
+    /// DIR/{estimator}/output/{place}_{id}/… with --estimator. Without it, synthetic
+    /// episodes show their exact (ground-truth) depth.
     #[arg(long, value_name = "DIR")]
     pub depth: Option<PathBuf>,
     /// The estimator whose cache under --depth to show.
@@ -92,7 +94,7 @@ fn parse_matrix(s: &str) -> Result<(usize, usize), String> {
 }
 
 /// The checks that need no terminal, so that mistakes are reported before it is taken over.
-fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
+pub fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
     if a.estimator.is_some() && a.depth.is_none() {
         bail!(
             "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
@@ -158,6 +160,7 @@ pub fn build(
             depth: DepthSource {
                 dir: a.depth.clone(),
                 estimator: a.estimator.clone(),
+                synthetic: true,
             },
             matrix: a.matrix,
             theme,
@@ -194,26 +197,56 @@ fn picker(p: ProtocolArg) -> Picker {
     picker
 }
 
+/// Makes the image client for a theme (the worker threads draw the cursor in its colour).
+pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize)>;
+
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     check_args(&a)?;
+    interactive("agrivln view", a.protocol, |protocol, images, _| {
+        build(&a, protocol, images)
+    })
+}
+
+/// Takes over the terminal for an app made by `make` (given the detected protocol, the
+/// image client maker and the app's event channel) and runs it until the user quits; the
+/// terminal is restored on every exit, panic included. A live run still going is then
+/// stopped, and its writes in flight finish.
+pub fn interactive(
+    what: &str,
+    protocol: ProtocolArg,
+    make: impl FnOnce(ProtocolType, ImagesFor, Sender<AppEvent>) -> anyhow::Result<App>,
+) -> anyhow::Result<ExitCode> {
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         bail!(
-            "agrivln view needs an interactive terminal (stdin and stdout must be a tty); use `agrivln check` or `agrivln eval` in scripts"
+            "{what} needs an interactive terminal (stdin and stdout must be a tty); use `agrivln check` or `agrivln eval` in scripts"
         );
     }
     // The terminal must be asked before anything reads input.
-    let picker = picker(a.protocol);
+    let picker = picker(protocol);
     let protocol = picker.protocol_type();
     let (tx, rx) = event::channel_pair();
     let worker_tx = tx.clone();
-    let mut app = build(&a, protocol, |theme| {
-        let outline = theme.cursor_rgb();
-        let font = picker.font_size();
-        (ImageClient::spawn(picker.clone(), outline, worker_tx), font)
-    })?;
-    let (mut term, _guard) = terminal::enter()?;
+    let mut app = make(
+        protocol,
+        Box::new(move |theme: &Theme| {
+            let outline = theme.cursor_rgb();
+            let font = picker.font_size();
+            (ImageClient::spawn(picker, outline, worker_tx), font)
+        }),
+        tx.clone(),
+    )?;
+    let (mut term, guard) = terminal::enter()?;
     event::spawn_input(tx);
-    run_loop(&mut term, &mut app, &rx, true)?;
+    let r = run_loop(&mut term, &mut app, &rx, true);
+    drop(term);
+    drop(guard);
+    if let Some(runner) = app.runner.take() {
+        if runner.state() != crate::tui::live::LiveState::Idle {
+            eprintln!("stopping the live run: letting the writes in flight finish");
+        }
+        runner.shutdown();
+    }
+    r?;
     Ok(ExitCode::SUCCESS)
 }

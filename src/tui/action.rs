@@ -96,4 +96,24 @@ actions! {
     CursorUp = "cursor_up", "cursor up";
     /// Cursor one matrix cell down.
     CursorDown = "cursor_down", "cursor down";
+    /// Live: run the method on the open (or selected) episode.
+    RunLive = "run_live", "live: run the method on this episode";
+    /// Live: pause or resume the run between steps.
+    PauseLive = "pause_live", "live: pause / resume";
+    /// Live: stop the run (the step in flight is dropped, nothing half-written).
+    StopLive = "stop_live", "live: stop";
+    /// Annotation: FORWARD for the frame on screen.
+    Forward = "forward", "annotate FORWARD (0.2 s)";
+    /// Annotation: LEFT ROTATE.
+    LeftRotate = "left_rotate", "annotate LEFT ROTATE";
+    /// Annotation: RIGHT ROTATE.
+    RightRotate = "right_rotate", "annotate RIGHT ROTATE";
+    /// Annotation: STOP (asks for confirmation).
+    Stop = "stop", "annotate STOP (then confirm)";
+    /// Annotation: confirm a STOP, ending the episode.
+    Confirm = "confirm", "confirm STOP";
+    /// Annotation: take back the last step.
+    Undo = "undo", "undo the last step";
+    /// Annotation: write a note (thought) for the next action.
+    Thought = "thought", "write a note for this step";
 }

@@ -13,14 +13,16 @@ use ratatui_image::FontSize;
 use ratatui_image::picker::ProtocolType;
 
 use super::action::Action;
+use super::annotation::Annotation;
 use super::data::{DepthSource, Episodes, RunData, RunEpisode, score};
 use super::depth_adapter::{self, Units};
 use super::event::{AppEvent, LiveEvent};
 use super::images::{
-    self, ByteLru, DepthInfo, ImageClient, ImageKey, Job, Outline, Rendered, Source,
+    self, ByteLru, DepthInfo, ImageClient, ImageFrom, ImageKey, Job, Outline, Rendered, Source,
 };
 use super::keymap::{Context, Key, KeyMap};
 use super::layout::{self, EpisodeLayout, Panel};
+use super::live::LiveRunner;
 use super::theme::Theme;
 use crate::episode::{Episode, EpisodeId, Place, TimeKey};
 use crate::eval::EpisodeScore;
@@ -44,6 +46,8 @@ pub enum Screen {
     Browser,
     /// One episode.
     Episode,
+    /// Annotation mode: one frame at a time, actions entered by hand.
+    Annotate,
 }
 
 /// Browser sort orders.
@@ -122,6 +126,8 @@ pub struct ViewState {
     pub zoom: Option<Panel>,
     /// The misalignment cursor: matrix cell `(col, row)`.
     pub cursor: Option<(usize, usize)>,
+    /// Follow the live run: each new step is shown as it starts.
+    pub follow: bool,
 }
 
 /// A live step in progress.
@@ -177,6 +183,10 @@ pub struct App {
     pub shown: HashMap<Source, (EpisodeId, Arc<Rendered>)>,
     /// Live steps per (run, episode).
     pub live: HashMap<(String, EpisodeId), LiveStep>,
+    /// Annotation mode's session, when annotating.
+    pub annotation: Option<Annotation>,
+    /// The live runner (`agrivln run` without `--headless`).
+    pub runner: Option<LiveRunner>,
     /// Something changed since the last draw.
     pub dirty: bool,
     images: ImageClient,
@@ -245,6 +255,8 @@ impl App {
             depth_info: ByteLru::new(16 << 20),
             shown: HashMap::new(),
             live: HashMap::new(),
+            annotation: None,
+            runner: None,
             dirty: true,
             images,
             pending: HashSet::new(),
@@ -296,6 +308,13 @@ impl App {
             .iter()
             .position(|p| p.key() == Some(key))?;
         Some((&run.predictions()[idx], score.judges.get(idx).copied()))
+    }
+
+    /// Whether the open episode has depth to show (a depth folder, or the exact depth of a
+    /// synthetic episode).
+    pub fn has_depth(&self) -> bool {
+        self.episode()
+            .is_some_and(|e| self.depth.locate(e, self.key()).is_some())
     }
 
     /// The depth of the current step: `None` while it loads or without a depth folder.
@@ -384,12 +403,18 @@ impl App {
                 vec![Context::Cursor, Context::Episode, Context::Global]
             }
             Screen::Episode => vec![Context::Episode, Context::Global],
+            Screen::Annotate => vec![Context::Annotate, Context::Global],
         }
     }
 
     /// The layout of the episode view at the current size.
     pub fn episode_layout(&self) -> EpisodeLayout {
-        layout::episode(self.area, self.view.zoom, self.runs.len())
+        match (&self.annotation, self.screen) {
+            (Some(a), Screen::Annotate) => {
+                layout::annotate(self.area, self.view.zoom.is_some(), a.show_depth, a.reveal)
+            }
+            _ => layout::episode(self.area, self.view.zoom, self.runs.len()),
+        }
     }
 
     /// How long to wait for input before the next playback tick (`None`: no timer, so an
@@ -408,6 +433,10 @@ impl App {
                 self.status = None;
                 if self.browser.typing && self.screen == Screen::Browser {
                     self.type_search(k.code);
+                    return;
+                }
+                if self.screen == Screen::Annotate && self.typing_note() {
+                    self.type_note(k.code);
                     return;
                 }
                 let action =
@@ -481,9 +510,16 @@ impl App {
         match a {
             Action::Quit => self.quit = true,
             Action::Help => self.help = !self.help,
+            Action::RunLive | Action::PauseLive | Action::StopLive
+                if self.screen != Screen::Annotate =>
+            {
+                self.live_key(a)
+            }
             Action::Back => {
                 if self.help {
                     self.help = false;
+                } else if self.screen == Screen::Annotate {
+                    self.annotate_back();
                 } else if self.screen == Screen::Episode {
                     if self.view.cursor.is_some() {
                         self.view.cursor = None;
@@ -500,6 +536,7 @@ impl App {
             _ => match self.screen {
                 Screen::Browser => self.update_browser(a),
                 Screen::Episode => self.update_episode(a),
+                Screen::Annotate => self.update_annotate(a),
             },
         }
     }
@@ -573,7 +610,7 @@ impl App {
         self.set_step(0);
     }
 
-    fn set_step(&mut self, step: usize) {
+    pub(super) fn set_step(&mut self, step: usize) {
         let step = step.min(self.view.steps.len().saturating_sub(1));
         if step != self.view.step || self.generation == 0 {
             self.view.scroll = 0;
@@ -587,6 +624,12 @@ impl App {
         let last = self.view.steps.len().saturating_sub(1);
         let step = self.view.step;
         let (cols, rows) = self.sample_points_shape();
+        if matches!(
+            a,
+            Action::StepBack | Action::StepForward | Action::First | Action::Last
+        ) {
+            self.view.follow = false;
+        }
         match a {
             Action::StepBack => self.set_step(step.saturating_sub(1)),
             Action::StepForward => self.set_step((step + 1).min(last)),
@@ -737,6 +780,8 @@ impl App {
 
     fn mouse(&mut self, m: MouseEvent) {
         match self.screen {
+            // Annotators use the keys; a stray click must not change anything.
+            Screen::Annotate => {}
             Screen::Browser => match m.kind {
                 MouseEventKind::ScrollDown => self.update(Action::Down),
                 MouseEventKind::ScrollUp => self.update(Action::Up),
@@ -836,6 +881,17 @@ impl App {
     fn live(&mut self, l: LiveEvent) {
         match l {
             LiveEvent::StepStarted { run, episode, key } => {
+                if self.screen == Screen::Episode && self.episode().map(|e| e.id) == Some(episode) {
+                    if !self.view.steps.contains(&key) {
+                        self.view.steps.push(key);
+                        self.view.steps.sort();
+                    }
+                    let i = self.view.steps.iter().position(|k| *k == key).unwrap_or(0);
+                    // Follow when asked to, or when the view was on the step just before.
+                    if self.view.follow || self.view.step + 1 == i {
+                        self.set_step(i);
+                    }
+                }
                 self.live.insert(
                     (run, episode),
                     LiveStep {
@@ -850,6 +906,11 @@ impl App {
                     .or_default()
                     .text
                     .push_str(&text);
+            }
+            LiveEvent::Idle { run, message } => {
+                self.live.retain(|(r, _), _| *r != run);
+                self.view.follow = false;
+                self.status = Some(message);
             }
             LiveEvent::StepFinished {
                 run,
@@ -908,12 +969,19 @@ impl App {
             self.area = area;
         }
         self.visible.clear();
-        if self.screen != Screen::Episode {
+        if self.screen == Screen::Browser {
             return;
         }
         let Some(ep) = self.episode().cloned() else {
             return;
         };
+        let annotating_done = self
+            .annotation
+            .as_ref()
+            .is_some_and(|a| a.session.current().is_none());
+        if self.view.steps.is_empty() || annotating_done {
+            return;
+        }
         let l = self.episode_layout();
         let n = self.view.steps.len();
         let cur = self.view.step;
@@ -930,14 +998,15 @@ impl App {
         for (i, &s) in order.iter().enumerate() {
             let key = self.view.steps[s];
             let urgent = i == 0;
-            if let Some(path) = self.depth.path(ep.id, key)
+            let depth = self.depth.locate(&ep, key);
+            if let Some(depth) = depth.clone()
                 && self.depth_info.peek(&(ep.id, key)).is_none()
                 && self.pending_depth.insert((ep.id, key))
             {
                 self.images.submit(Job::Depth {
                     episode: ep.id,
                     key,
-                    path,
+                    depth,
                     cols,
                     rows,
                     generation: self.generation,
@@ -955,17 +1024,17 @@ impl App {
                 if self.rendered.peek(&ik).is_some() || self.pending.contains(&ik) {
                     continue;
                 }
-                let path = match p {
-                    Panel::Frame => ep.frame_path(key),
-                    _ => match self.depth.path(ep.id, key) {
-                        Some(p) => p,
+                let from = match p {
+                    Panel::Frame => ImageFrom::Frame(ep.frame_path(key)),
+                    _ => match depth.clone() {
+                        Some(d) => ImageFrom::Depth(d),
                         None => continue,
                     },
                 };
                 self.pending.insert(ik.clone());
                 self.images.submit(Job::Image {
                     key: ik,
-                    path,
+                    from,
                     cols,
                     rows,
                     generation: self.generation,

@@ -112,13 +112,53 @@ impl Episodes {
     }
 }
 
-/// Where depth arrays come from: `--depth DIR`, optionally with `--estimator NAME`.
-#[derive(Debug, Clone, Default)]
+/// Where one step's depth comes from.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum DepthRef {
+    /// An npz file (`key` "depth").
+    Npz(PathBuf),
+    /// The exact depth of a synthetic episode, rendered (then cached) by the synth module.
+    Synthetic {
+        /// The episode folder.
+        dir: PathBuf,
+        /// The step.
+        key: TimeKey,
+    },
+}
+
+impl DepthRef {
+    /// A path naming this depth uniquely (the npz itself, or a name beside the frame), for
+    /// caches and messages.
+    pub fn cache_path(&self) -> PathBuf {
+        match self {
+            DepthRef::Npz(p) => p.clone(),
+            DepthRef::Synthetic { dir, key } => {
+                dir.join("ground-truth").join(format!("frame_{key}.npz"))
+            }
+        }
+    }
+}
+
+/// Where depth arrays come from: `--depth DIR`, optionally with `--estimator NAME`; without
+/// a folder, synthetic episodes still show their exact depth.
+#[derive(Debug, Clone)]
 pub struct DepthSource {
     /// The folder.
     pub dir: Option<PathBuf>,
     /// The estimator (the reference layout `DIR/{estimator}/output/{place}_{id}/`).
     pub estimator: Option<String>,
+    /// Without a folder, use the synthetic episodes' ground truth.
+    pub synthetic: bool,
+}
+
+impl Default for DepthSource {
+    fn default() -> Self {
+        DepthSource {
+            dir: None,
+            estimator: None,
+            synthetic: true,
+        }
+    }
 }
 
 impl DepthSource {
@@ -140,6 +180,18 @@ impl DepthSource {
             }
         };
         Some(folder.join(name))
+    }
+
+    /// The depth of a step of `ep`: from the folder, or the ground truth of a synthetic
+    /// episode; `None` when neither applies.
+    pub fn locate(&self, ep: &Episode, key: TimeKey) -> Option<DepthRef> {
+        if let Some(p) = self.path(ep.id, key) {
+            return Some(DepthRef::Npz(p));
+        }
+        (self.synthetic && ep.info.raw.get("synth").is_some()).then(|| DepthRef::Synthetic {
+            dir: ep.dir.clone(),
+            key,
+        })
     }
 
     /// The units of the values.

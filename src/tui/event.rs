@@ -57,6 +57,13 @@ pub enum LiveEvent {
         /// The parsed prediction, as written to predict.json.
         prediction: Box<Prediction>,
     },
+    /// The run ended (finished, stopped or failed), with one line saying how.
+    Idle {
+        /// The run's folder name.
+        run: String,
+        /// What happened.
+        message: String,
+    },
 }
 
 /// A new event channel.

@@ -16,8 +16,10 @@ use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
 use ratatui_image::{FontSize, Resize};
 
+use super::data::DepthRef;
 use super::depth_adapter::{self, SamplePoints};
 use super::event::AppEvent;
+use crate::depth::SyntheticTruth;
 use crate::episode::{EpisodeId, TimeKey};
 
 /// Bytes of decoded sources each worker keeps (one for frames, one for depth maps): about
@@ -105,6 +107,15 @@ pub struct DepthInfo {
     pub step: usize,
 }
 
+/// The source of an image job.
+#[derive(Debug, Clone)]
+pub enum ImageFrom {
+    /// A JPEG frame.
+    Frame(PathBuf),
+    /// A depth array, coloured.
+    Depth(DepthRef),
+}
+
 /// A piece of work.
 #[derive(Debug, Clone)]
 pub enum Job {
@@ -114,8 +125,8 @@ pub enum Job {
         episode: EpisodeId,
         /// The step.
         key: TimeKey,
-        /// The npz file.
-        path: PathBuf,
+        /// Where the depth is.
+        depth: DepthRef,
         /// Matrix columns.
         cols: usize,
         /// Matrix rows.
@@ -129,8 +140,8 @@ pub enum Job {
     Image {
         /// What to produce.
         key: ImageKey,
-        /// The JPEG (frames) or npz (depth maps) to read.
-        path: PathBuf,
+        /// What to read: the JPEG of a frame, or the depth of a depth map.
+        from: ImageFrom,
         /// Matrix shape, to sample depth read on the way.
         cols: usize,
         /// Matrix rows.
@@ -233,21 +244,29 @@ enum Decoded {
     Depth(Arc<DepthInfo>, Arc<RgbImage>),
 }
 
-/// The worker's state: the protocol picker and the source cache.
+/// The worker's state: the protocol picker, the source cache, and the synthetic episodes'
+/// ground truth (shared between workers: each scene is rebuilt once).
 pub struct Worker {
     picker: Picker,
     outline: [u8; 3],
     sources: ByteLru<(PathBuf, bool), Result<Decoded, String>>,
+    truth: Arc<SyntheticTruth>,
 }
 
 impl Worker {
     /// A worker encoding for `picker`'s protocol, drawing outlines in `outline` (the
     /// theme's cursor colour).
     pub fn new(picker: Picker, outline: [u8; 3]) -> Self {
+        Worker::with_truth(picker, outline, Arc::default())
+    }
+
+    /// A worker sharing `truth` with others.
+    pub fn with_truth(picker: Picker, outline: [u8; 3], truth: Arc<SyntheticTruth>) -> Self {
         Worker {
             picker,
             outline,
             sources: ByteLru::new(SOURCE_CACHE_BYTES),
+            truth,
         }
     }
 
@@ -257,22 +276,22 @@ impl Worker {
             Job::Depth {
                 episode,
                 key,
-                path,
+                depth,
                 cols,
                 rows,
                 ..
             } => {
-                let r = self.depth(&path, cols, rows).map(|(info, _)| info);
+                let r = self.depth(&depth, cols, rows).map(|(info, _)| info);
                 AppEvent::DepthReady(episode, key, r)
             }
             Job::Image {
                 key,
-                path,
+                from,
                 cols,
                 rows,
                 ..
             } => {
-                let r = self.image(&key, &path, cols, rows);
+                let r = self.image(&key, &from, cols, rows);
                 AppEvent::ImageReady(key, r)
             }
         }
@@ -280,15 +299,15 @@ impl Worker {
 
     fn depth(
         &mut self,
-        path: &Path,
+        depth: &DepthRef,
         cols: usize,
         rows: usize,
     ) -> Result<(Arc<DepthInfo>, Arc<RgbImage>), String> {
-        let k = (path.to_path_buf(), true);
+        let k = (depth.cache_path(), true);
         let d = match self.sources.get(&k) {
             Some(d) => d,
             None => {
-                let d = load_depth(path, cols, rows);
+                let d = load_depth(depth, &self.truth, cols, rows);
                 let bytes = match &d {
                     // The map is kept; the array itself is dropped once sampled.
                     Ok(Decoded::Depth(_, m)) => m.as_raw().len() + 4096,
@@ -329,13 +348,13 @@ impl Worker {
     fn image(
         &mut self,
         key: &ImageKey,
-        path: &Path,
+        from: &ImageFrom,
         cols: usize,
         rows: usize,
     ) -> Result<Arc<Rendered>, String> {
-        let src = match key.source {
-            Source::Frame => self.frame(path)?,
-            Source::DepthMap => self.depth(path, cols, rows)?.1,
+        let src = match from {
+            ImageFrom::Frame(path) => self.frame(path)?,
+            ImageFrom::Depth(d) => self.depth(d, cols, rows)?.1,
         };
         encode(&self.picker, &src, key.cells, key.outline, self.outline).map(Arc::new)
     }
@@ -367,14 +386,24 @@ fn load_frame(path: &Path) -> Result<RgbImage, String> {
         .map_err(|e| format!("cannot decode {name}: {e}"))
 }
 
-fn load_depth(path: &Path, cols: usize, rows: usize) -> Result<Decoded, String> {
-    let d = crate::depth::npz::read_depth(path).map_err(|e| {
-        if !path.exists() {
-            format!("no depth for this step: {}", short_path(path))
-        } else {
-            format!("{}: {}", short_path(path), e.what)
-        }
-    })?;
+fn load_depth(
+    depth: &DepthRef,
+    truth: &SyntheticTruth,
+    cols: usize,
+    rows: usize,
+) -> Result<Decoded, String> {
+    let d = match depth {
+        DepthRef::Npz(path) => crate::depth::npz::read_depth(path).map_err(|e| {
+            if !path.exists() {
+                format!("no depth for this step: {}", short_path(path))
+            } else {
+                format!("{}: {}", short_path(path), e.what)
+            }
+        })?,
+        DepthRef::Synthetic { dir, key } => truth
+            .depth(dir, *key)
+            .map_err(|e| format!("no ground-truth depth: {e}"))?,
+    };
     let (matrix, points) = depth_adapter::sample_matrix(&d, cols, rows);
     let (map, lo, hi) = depth_adapter::colorize(&d);
     let (h, w) = d.dim();
@@ -473,11 +502,13 @@ pub enum ImageClient {
 impl ImageClient {
     /// Starts the worker threads sending results to `events`.
     pub fn spawn(picker: Picker, outline: [u8; 3], events: Sender<AppEvent>) -> ImageClient {
+        let truth = Arc::new(SyntheticTruth::new());
         let start = |name: &str, picker: Picker, events: Sender<AppEvent>| {
             let (tx, rx) = channel::<Job>();
+            let worker = Worker::with_truth(picker, outline, truth.clone());
             thread::Builder::new()
                 .name(name.into())
-                .spawn(move || worker_loop(Worker::new(picker, outline), rx, events))
+                .spawn(move || worker_loop(worker, rx, events))
                 .expect("spawn image worker");
             tx
         };

@@ -25,15 +25,18 @@ pub enum Context {
     Episode,
     /// The episode view while the misalignment cursor is on.
     Cursor,
+    /// Annotation mode (`agrivln annotate`).
+    Annotate,
 }
 
 impl Context {
     /// Every context, in file order.
-    pub const ALL: [Context; 4] = [
+    pub const ALL: [Context; 5] = [
         Context::Global,
         Context::Browser,
         Context::Episode,
         Context::Cursor,
+        Context::Annotate,
     ];
 
     /// The section name in key map files.
@@ -43,6 +46,7 @@ impl Context {
             Context::Browser => "browser",
             Context::Episode => "episode",
             Context::Cursor => "cursor",
+            Context::Annotate => "annotate",
         }
     }
 }
@@ -247,7 +251,7 @@ impl KeyMap {
                 .find(|c| c.name() == section)
                 .ok_or_else(|| {
                     format!(
-                        "unknown section [{section}]: expected global, browser, episode or cursor"
+                        "unknown section [{section}]: expected global, browser, episode, cursor or annotate"
                     )
                 })?;
             let actions = v

@@ -21,6 +21,8 @@ pub enum Panel {
     Timeline,
     /// The episode's metrics per run.
     Metrics,
+    /// Annotation mode: instruction, the steps entered, the note, the STOP question.
+    Annotation,
 }
 
 impl Panel {
@@ -153,6 +155,71 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
     }
 }
 
+/// The annotation screen: the frame (and the depth map with `show_depth`) beside the
+/// annotation pane; with `reveal` the timeline and metrics too. `zoom` gives the frame the
+/// whole body.
+pub fn annotate(area: Rect, zoom: bool, show_depth: bool, reveal: bool) -> EpisodeLayout {
+    let rows = RLayout::default()
+        .direction(Direction::Vertical)
+        .constraints([
+            Constraint::Length(1),
+            Constraint::Min(0),
+            Constraint::Length(1),
+        ])
+        .split(area);
+    let (header, body, footer) = (rows[0], rows[1], rows[2]);
+    if zoom {
+        return EpisodeLayout {
+            header,
+            footer,
+            panels: vec![(Panel::Frame, body)],
+            compact_metrics: true,
+        };
+    }
+    let mut panels = Vec::new();
+    let main = if reveal {
+        let v = RLayout::default()
+            .direction(Direction::Vertical)
+            .constraints([Constraint::Min(0), Constraint::Length(5)])
+            .split(body);
+        panels.push((Panel::Timeline, v[1]));
+        v[0]
+    } else {
+        body
+    };
+    let cols = RLayout::default()
+        .direction(Direction::Horizontal)
+        .constraints([Constraint::Percentage(62), Constraint::Percentage(38)])
+        .split(main);
+    if show_depth {
+        let v = RLayout::default()
+            .direction(Direction::Vertical)
+            .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
+            .split(cols[0]);
+        panels.push((Panel::Frame, v[0]));
+        panels.push((Panel::DepthMap, v[1]));
+    } else {
+        panels.push((Panel::Frame, cols[0]));
+    }
+    let wide = reveal && area.height >= 30;
+    if wide {
+        let v = RLayout::default()
+            .direction(Direction::Vertical)
+            .constraints([Constraint::Min(0), Constraint::Length(8)])
+            .split(cols[1]);
+        panels.push((Panel::Annotation, v[0]));
+        panels.push((Panel::Metrics, v[1]));
+    } else {
+        panels.push((Panel::Annotation, cols[1]));
+    }
+    EpisodeLayout {
+        header,
+        footer,
+        panels,
+        compact_metrics: reveal && !wide,
+    }
+}
+
 /// Inside a bordered panel.
 pub fn inner(r: Rect) -> Rect {
     Rect {
@@ -199,6 +266,19 @@ mod tests {
                 );
             }
             assert_eq!(l.get(Panel::Metrics).is_some(), w >= 120);
+        }
+        for (zoom, depth, reveal) in [
+            (false, false, false),
+            (false, true, true),
+            (true, true, false),
+        ] {
+            let l = annotate(Rect::new(0, 0, 80, 24), zoom, depth, reveal);
+            for (p, r) in &l.panels {
+                assert!(r.right() <= 80 && r.bottom() <= 24 && r.width >= 10 && r.height >= 3);
+                assert!(*p != Panel::Matrix && *p != Panel::Thought, "{p:?}");
+            }
+            assert_eq!(l.get(Panel::DepthMap).is_some(), depth && !zoom);
+            assert_eq!(l.get(Panel::Timeline).is_some(), reveal && !zoom);
         }
         let z = episode(Rect::new(0, 0, 80, 24), Some(Panel::Frame), 1);
         assert_eq!(z.panels, vec![(Panel::Frame, Rect::new(0, 1, 80, 22))]);

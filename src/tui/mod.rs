@@ -3,6 +3,7 @@
 //! [`images`], and every event through one channel ([`event`]) so live runs can feed it.
 
 pub mod action;
+pub mod annotation;
 pub mod app;
 pub mod data;
 pub mod depth_adapter;
@@ -11,6 +12,7 @@ pub mod event;
 pub mod images;
 pub mod keymap;
 pub mod layout;
+pub mod live;
 pub mod panels;
 pub mod terminal;
 pub mod theme;

@@ -5,7 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::Receiver;
 
-use agrivln::cli::view::{ViewArgs, build};
+use agrivln::cli::annotate::{self, AnnotateArgs};
+use agrivln::cli::view::{ImagesFor, ViewArgs, build};
 use agrivln::depth::npz::write_depth;
 use agrivln::episode::TimeKey;
 use agrivln::run::dir::{write_log, write_predictions, write_stl, write_tokens};
@@ -272,13 +273,36 @@ pub fn args(dataset: &Path, runs: &[PathBuf], depth: Option<&Path>) -> ViewArgs 
 impl Harness {
     /// Builds the app for `args` on a `w × h` terminal (synchronous image work).
     pub fn new(args: &ViewArgs, w: u16, h: u16) -> Harness {
-        let (tx, rx) = channel_pair();
-        let app = build(args, ProtocolType::Halfblocks, |_| {
-            let picker = Picker::halfblocks();
-            let font = picker.font_size();
-            (ImageClient::inline(picker, [255, 0, 255], tx), font)
+        Harness::try_with(w, h, |images, _| {
+            build(args, ProtocolType::Halfblocks, images)
         })
-        .expect("app builds");
+        .expect("app builds")
+    }
+
+    /// Builds the app in annotation mode for `args`.
+    pub fn annotate(args: &AnnotateArgs, w: u16, h: u16) -> anyhow::Result<Harness> {
+        Harness::try_with(w, h, |images, _| {
+            annotate::build(args, ProtocolType::Halfblocks, images)
+        })
+    }
+
+    /// Builds an app with `make` (given the synchronous halfblocks image client and the
+    /// app's event channel, for live runs).
+    pub fn try_with(
+        w: u16,
+        h: u16,
+        make: impl FnOnce(ImagesFor, std::sync::mpsc::Sender<AppEvent>) -> anyhow::Result<App>,
+    ) -> anyhow::Result<Harness> {
+        let (tx, rx) = channel_pair();
+        let events = tx.clone();
+        let app = make(
+            Box::new(move |_: &agrivln::tui::theme::Theme| {
+                let picker = Picker::halfblocks();
+                let font = picker.font_size();
+                (ImageClient::inline(picker, [255, 0, 255], tx), font)
+            }),
+            events,
+        )?;
         let mut h = Harness {
             app,
             rx,
@@ -288,7 +312,7 @@ impl Harness {
             w,
             h.term.size().unwrap().height,
         )));
-        h
+        Ok(h)
     }
 
     /// Lets every requested image and depth arrive.

@@ -102,13 +102,16 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 
     let table = table_rect(app);
     let title = format!(
-        " episodes · sort {}{} ",
+        " episodes · sort {}{}{} ",
         b.sort.label(),
         if filters.is_empty() {
             String::new()
         } else {
             format!(" · filter {}", filters.join(", "))
-        }
+        },
+        app.live_badge()
+            .map(|l| format!(" · {l}"))
+            .unwrap_or_default()
     );
     f.render_widget(block(t, title, false), table);
     let inner = crate::tui::layout::inner(table);
@@ -251,6 +254,11 @@ fn short_name(a: Action) -> &'static str {
         Action::NextRun => "run",
         Action::ToggleRaw => "raw",
         Action::Back => "back",
+        Action::Forward => "FORWARD",
+        Action::LeftRotate => "LEFT",
+        Action::RightRotate => "RIGHT",
+        Action::Stop => "STOP",
+        Action::Thought => "note",
         _ => a.name(),
     }
 }

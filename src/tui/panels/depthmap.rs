@@ -29,8 +29,14 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         area,
     );
     let body = inner(area);
-    if app.depth.dir.is_none() {
-        message(f, body, t, "no depth source: start with --depth DIR", false);
+    if !app.has_depth() {
+        message(
+            f,
+            body,
+            t,
+            "no depth source: start with --depth DIR (synthetic episodes show their exact depth)",
+            false,
+        );
         return;
     }
     match current_image(app, Panel::DepthMap, area) {

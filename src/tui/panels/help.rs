@@ -7,6 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Clear, Paragraph};
 
 use super::block;
+use crate::tui::action::Action;
 use crate::tui::app::App;
 use crate::tui::keymap::Context;
 
@@ -19,7 +20,14 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         contexts.insert(0, Context::Cursor);
     }
     for ctx in contexts.iter().rev() {
-        let b = app.keys.bindings(*ctx);
+        let live = |a: &Action| matches!(a, Action::RunLive | Action::PauseLive | Action::StopLive);
+        // Live keys only mean something with a live runner.
+        let b: Vec<_> = app
+            .keys
+            .bindings(*ctx)
+            .into_iter()
+            .filter(|(a, _)| app.runner.is_some() || !live(a))
+            .collect();
         if b.is_empty() {
             continue;
         }
@@ -35,14 +43,16 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ]));
         }
     }
-    lines.push(Line::from(Span::styled(
-        "mouse: click a matrix cell or an image",
-        t.dimmed(),
-    )));
-    lines.push(Line::from(Span::styled(
-        "to place the cursor; the timeline to jump",
-        t.dimmed(),
-    )));
+    if app.screen != crate::tui::app::Screen::Annotate {
+        lines.push(Line::from(Span::styled(
+            "mouse: click a matrix cell or an image",
+            t.dimmed(),
+        )));
+        lines.push(Line::from(Span::styled(
+            "to place the cursor; the timeline to jump",
+            t.dimmed(),
+        )));
+    }
     // Two columns when one does not fit and the terminal is wide enough.
     let max_h = area.height.saturating_sub(2) as usize;
     let col_w: u16 = 72;

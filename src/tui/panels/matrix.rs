@@ -51,8 +51,14 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         area,
     );
     let d = match depth {
-        _ if app.depth.dir.is_none() => {
-            return message(f, body, t, "no depth source: start with --depth DIR", false);
+        _ if !app.has_depth() => {
+            return message(
+                f,
+                body,
+                t,
+                "no depth source: start with --depth DIR (synthetic episodes show their exact depth)",
+                false,
+            );
         }
         None => return message(f, body, t, "loading…", false),
         Some(Err(e)) => return message(f, body, t, e, true),

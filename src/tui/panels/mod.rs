@@ -1,5 +1,6 @@
 //! One file per panel; each draws from the app state alone.
 
+pub mod annotate;
 pub mod browser;
 pub mod depthmap;
 pub mod frame;

@@ -1,0 +1,120 @@
+//! `agrivln annotate`: the viewer in annotation mode, for the human baseline.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::bail;
+use ratatui_image::picker::ProtocolType;
+
+use super::view::{ImagesFor, ProtocolArg, ViewArgs, check_args, interactive};
+use crate::annotate::Session;
+use crate::batch::shard;
+use crate::tui::App;
+use crate::tui::annotation::Annotation;
+
+/// Arguments of `agrivln annotate`.
+#[derive(Debug, Clone, clap::Args)]
+#[command(after_help = "\
+Keys: 1/w/↑ FORWARD, 2/a LEFT ROTATE, 3/d RIGHT ROTATE, 4/s STOP (then y to confirm),
+t note for the step, u undo, z zoom the frame, ? help, q quit. Every step is saved at once;
+run the same command again to resume. Remap keys in the [annotate] section of
+~/.config/agrivln/keys.toml or with --keys PATH.
+
+Score the result with `agrivln eval --dataset DATASET --run RUN` (the Human row), and compare
+two annotators with `agrivln eval --dataset DATASET --agreement RUN_A RUN_B`.")]
+pub struct AnnotateArgs {
+    /// The A2A dataset (a folder of {place}_{id} episodes, or one episode folder).
+    #[arg(value_name = "DATASET")]
+    pub dataset: PathBuf,
+    /// Who annotates: stored with every step, so a folder is never continued by someone else.
+    #[arg(long, value_name = "NAME")]
+    pub annotator: String,
+    /// The run folder to write (created if missing; resumed if it holds your steps).
+    #[arg(long, value_name = "RUN")]
+    pub out: PathBuf,
+    /// Only episodes whose {place}_{id} matches (repeatable), e.g. 'farm_*'.
+    #[arg(long = "episodes", value_name = "GLOB")]
+    pub episodes: Vec<String>,
+    /// Show the depth map beside the frame (ground truth of synthetic episodes, or --depth).
+    #[arg(long)]
+    pub show_depth: bool,
+    /// Show the ground truth while annotating: the labels on a timeline and the metrics.
+    #[arg(long)]
+    pub reveal: bool,
+    /// Depth arrays for --show-depth, as in `agrivln view --depth`.
+    #[arg(long, value_name = "DIR")]
+    pub depth: Option<PathBuf>,
+    /// The estimator whose cache under --depth to show.
+    #[arg(long, value_name = "NAME")]
+    pub estimator: Option<String>,
+    /// Image protocol.
+    #[arg(long, value_enum, default_value_t = ProtocolArg::Auto)]
+    pub protocol: ProtocolArg,
+    /// Theme: dark, light, high-contrast, or a TOML file.
+    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
+    pub theme: String,
+    /// Key map file (default: ~/.config/agrivln/keys.toml when present).
+    #[arg(long, value_name = "PATH")]
+    pub keys: Option<PathBuf>,
+}
+
+impl AnnotateArgs {
+    fn view_args(&self) -> ViewArgs {
+        ViewArgs {
+            dataset: self.dataset.clone(),
+            runs: Vec::new(),
+            depth: self.depth.clone(),
+            estimator: self.estimator.clone(),
+            protocol: self.protocol,
+            theme: self.theme.clone(),
+            keys: self.keys.clone(),
+            episode: None,
+            ..ViewArgs::default()
+        }
+    }
+
+    /// The checks that need no terminal.
+    fn check(&self) -> anyhow::Result<()> {
+        if self.annotator.trim().is_empty() {
+            bail!("--annotator must name the annotator, e.g. --annotator alice");
+        }
+        check_args(&self.view_args())?;
+        shard::globs(&self.episodes)?;
+        Ok(())
+    }
+}
+
+/// Loads the dataset, opens (or resumes) the session and builds the app in annotation mode
+/// (without a terminal; tests use this too).
+pub fn build(a: &AnnotateArgs, protocol: ProtocolType, images: ImagesFor) -> anyhow::Result<App> {
+    a.check()?;
+    let mut app = super::view::build(&a.view_args(), protocol, images)?;
+    let globs = shard::globs(&a.episodes)?;
+    let chosen: Vec<_> = app
+        .episodes
+        .loaded
+        .iter()
+        .filter(|e| globs.as_ref().is_none_or(|g| g.is_match(e.id.to_string())))
+        .cloned()
+        .collect();
+    if chosen.is_empty() {
+        bail!(
+            "no episode of {} matches --episodes {}",
+            a.dataset.display(),
+            a.episodes.join(" ")
+        );
+    }
+    let session = Session::open(chosen, &a.out, a.annotator.trim())?;
+    app.start_annotation(Annotation::new(session, a.show_depth, a.reveal));
+    Ok(app)
+}
+
+/// Runs the command.
+pub fn run(a: AnnotateArgs) -> anyhow::Result<ExitCode> {
+    a.check()?;
+    // The app (and the session) is built before the terminal is taken over, so a folder
+    // that cannot be used is reported as a plain error.
+    interactive("agrivln annotate", a.protocol, |protocol, images, _| {
+        build(&a, protocol, images)
+    })
+}

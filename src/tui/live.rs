@@ -1,0 +1,321 @@
+//! Live runs in the viewer: the runner's batch loop on a background runtime, its events
+//! turned into [`LiveEvent`]s on the app's channel, and pause / stop from the keys. The
+//! result is an ordinary run folder, exactly as `agrivln run --headless` writes it.
+
+use std::sync::Arc;
+use std::sync::mpsc::Sender;
+use std::time::Duration;
+
+use tokio::sync::{mpsc, watch};
+
+use super::action::Action;
+use super::app::{App, Screen};
+use super::data::RunData;
+use super::event::{AppEvent, LiveEvent};
+use crate::agent::policy::{BoxFuture, Decision, Prepared, StepContext};
+use crate::agent::vlm::Token;
+use crate::agent::{Cancel, EpisodeEvent, Policy};
+use crate::batch::{BatchConfig, run_batch};
+use crate::episode::{Episode, EpisodeId, TimeKey};
+
+/// A policy that waits while the viewer has paused the run (between steps: a call in
+/// flight always finishes, so nothing is half-written).
+struct Pausable {
+    inner: Arc<dyn Policy>,
+    paused: watch::Receiver<bool>,
+}
+
+impl Policy for Pausable {
+    fn name(&self) -> String {
+        self.inner.name()
+    }
+    fn calls_model(&self) -> bool {
+        self.inner.calls_model()
+    }
+    fn reports_tokens(&self) -> bool {
+        self.inner.reports_tokens()
+    }
+    fn prepare(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Prepared> {
+        self.inner.prepare(ep, key)
+    }
+    fn decide<'a>(&'a self, cx: StepContext<'a>) -> BoxFuture<'a, anyhow::Result<Decision>> {
+        Box::pin(async move {
+            let mut rx = self.paused.clone();
+            let _ = rx.wait_for(|p| !*p).await;
+            self.inner.decide(cx).await
+        })
+    }
+}
+
+/// The state of the live run.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum LiveState {
+    /// Nothing running.
+    Idle,
+    /// Running these episodes.
+    Running(Vec<EpisodeId>),
+}
+
+/// Starts, pauses and stops runs of one configured method into one run folder.
+pub struct LiveRunner {
+    rt: tokio::runtime::Runtime,
+    cfg: BatchConfig,
+    name: String,
+    events: Sender<AppEvent>,
+    paused: watch::Sender<bool>,
+    cancel: Option<watch::Sender<bool>>,
+    task: Option<tokio::task::JoinHandle<()>>,
+    running: Vec<EpisodeId>,
+}
+
+impl std::fmt::Debug for LiveRunner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "LiveRunner({}, {:?})", self.name, self.running)
+    }
+}
+
+impl LiveRunner {
+    /// A runner for `cfg` (its progress output is silenced: the viewer owns the terminal),
+    /// reporting to `events` under the run folder's name.
+    pub fn new(mut cfg: BatchConfig, events: Sender<AppEvent>) -> anyhow::Result<LiveRunner> {
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .worker_threads(2)
+            .thread_name("agrivln-live")
+            .build()?;
+        let (paused, rx) = watch::channel(false);
+        for lane in &mut cfg.lanes {
+            lane.policy = Arc::new(Pausable {
+                inner: lane.policy.clone(),
+                paused: rx.clone(),
+            });
+        }
+        cfg.quiet = true;
+        // A stopped episode continues where it stopped when started again.
+        cfg.loop_opts.resume = true;
+        let name = cfg
+            .out
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "live".into());
+        Ok(LiveRunner {
+            rt,
+            cfg,
+            name,
+            events,
+            paused,
+            cancel: None,
+            task: None,
+            running: Vec::new(),
+        })
+    }
+
+    /// The run folder's name (the run's name in the viewer).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The run folder.
+    pub fn out(&self) -> &std::path::Path {
+        &self.cfg.out
+    }
+
+    /// What is running.
+    pub fn state(&self) -> LiveState {
+        match &self.task {
+            Some(t) if !t.is_finished() => LiveState::Running(self.running.clone()),
+            _ => LiveState::Idle,
+        }
+    }
+
+    /// True while paused.
+    pub fn paused(&self) -> bool {
+        *self.paused.borrow()
+    }
+
+    /// Starts the loop on `episodes` (finished ones are skipped, partial ones resumed).
+    /// Refused while a run is in progress.
+    pub fn start(&mut self, episodes: Vec<Arc<Episode>>) -> Result<(), String> {
+        if let LiveState::Running(ids) = self.state() {
+            return Err(format!(
+                "{} is running {}: stop it first",
+                self.name,
+                ids.first().map(ToString::to_string).unwrap_or_default()
+            ));
+        }
+        let _ = self.paused.send(false);
+        self.running = episodes.iter().map(|e| e.id).collect();
+        let (cancel_tx, cancel) = Cancel::new();
+        let (ev_tx, ev_rx) = mpsc::unbounded_channel();
+        let cfg = self.cfg.clone();
+        let (name, events) = (self.name.clone(), self.events.clone());
+        self.task = Some(self.rt.spawn(async move {
+            let bridge = tokio::spawn(forward(ev_rx, name.clone(), events.clone()));
+            let r = run_batch(episodes, cfg, cancel, Some(ev_tx)).await;
+            let _ = bridge.await;
+            let message = match r {
+                Ok(s) if s.interrupted => format!("{name}: stopped; start again to continue"),
+                Ok(s) => match (&s.fatal, s.failed.first()) {
+                    (Some(f), _) => format!("{name}: stopped: {f}"),
+                    (None, Some((id, why))) => format!("{name}: {id} failed: {why}"),
+                    (None, None) if s.finished == 0 && s.skipped > 0 => {
+                        format!("{name}: already finished (remove its folder to run it again)")
+                    }
+                    (None, None) => format!("{name}: finished {} episode(s)", s.finished),
+                },
+                Err(e) => format!("{name}: {e:#}"),
+            };
+            let _ = events.send(AppEvent::Live(LiveEvent::Idle { run: name, message }));
+        }));
+        self.cancel = Some(cancel_tx);
+        Ok(())
+    }
+
+    /// Pauses or resumes (between steps); returns whether it is now paused.
+    pub fn toggle_pause(&mut self) -> bool {
+        let now = !self.paused();
+        let _ = self.paused.send(now);
+        now
+    }
+
+    /// Stops the run: no new step starts, the step in flight is dropped unwritten.
+    pub fn stop(&mut self) {
+        if let Some(c) = &self.cancel {
+            let _ = c.send(true);
+        }
+        // A paused loop must wake to see the stop.
+        let _ = self.paused.send(false);
+    }
+
+    /// Stops and waits (a few seconds at most) for the writes in flight.
+    pub fn shutdown(mut self) {
+        self.stop();
+        if let Some(t) = self.task.take() {
+            let _ = self
+                .rt
+                .block_on(async { tokio::time::timeout(Duration::from_secs(10), t).await });
+        }
+        self.rt.shutdown_timeout(Duration::from_secs(1));
+    }
+}
+
+/// Turns the loop's events into the viewer's.
+async fn forward(
+    mut rx: mpsc::UnboundedReceiver<EpisodeEvent>,
+    run: String,
+    events: Sender<AppEvent>,
+) {
+    while let Some(e) = rx.recv().await {
+        let live = match e {
+            EpisodeEvent::StepStarted { id, key } => LiveEvent::StepStarted {
+                run: run.clone(),
+                episode: id,
+                key,
+            },
+            EpisodeEvent::Token { id, token, .. } => LiveEvent::Token {
+                run: run.clone(),
+                episode: id,
+                text: match token {
+                    Token::Content(t) | Token::Reasoning(t) => t,
+                },
+            },
+            EpisodeEvent::StepDone { id, prediction, .. } => LiveEvent::StepFinished {
+                run: run.clone(),
+                episode: id,
+                prediction,
+            },
+            EpisodeEvent::Started { .. } | EpisodeEvent::Finished { .. } => continue,
+        };
+        if events.send(AppEvent::Live(live)).is_err() {
+            return;
+        }
+    }
+}
+
+impl App {
+    /// Attaches a live runner: its run folder is shown as a run (read from disk when it
+    /// exists, so a resumed run shows its earlier steps).
+    pub fn attach_runner(&mut self, r: LiveRunner) {
+        if !self.runs.iter().any(|x| x.name == r.name()) {
+            let data = if r.out().is_dir() {
+                RunData::load(r.out(), &self.episodes.loaded).ok()
+            } else {
+                None
+            };
+            self.runs.push(data.unwrap_or_else(|| RunData {
+                name: r.name().to_string(),
+                root: r.out().to_path_buf(),
+                episodes: Default::default(),
+                unknown: Vec::new(),
+            }));
+        }
+        self.runner = Some(r);
+        self.dirty = true;
+    }
+
+    /// `● live farm_1 (paused)` while a live run is in progress.
+    pub fn live_badge(&self) -> Option<String> {
+        let r = self.runner.as_ref()?;
+        match r.state() {
+            LiveState::Idle => None,
+            LiveState::Running(ids) => {
+                let what = match ids.as_slice() {
+                    [one] => one.to_string(),
+                    many => format!("{} episodes", many.len()),
+                };
+                Some(format!(
+                    "● live {what}{}",
+                    if r.paused() { " (paused)" } else { "" }
+                ))
+            }
+        }
+    }
+
+    /// Starts, pauses or stops the live run.
+    pub(super) fn live_key(&mut self, a: Action) {
+        let target = match self.screen {
+            Screen::Episode => self.episode().cloned(),
+            _ => self
+                .browser_rows()
+                .get(self.browser.selected)
+                .and_then(|i| self.episodes.loaded.get(*i))
+                .cloned(),
+        };
+        let Some(r) = self.runner.as_mut() else {
+            self.status = Some(
+                "no live runner: start the viewer with `agrivln run DATASET --method … --out RUN` (without --headless)"
+                    .into(),
+            );
+            return;
+        };
+        self.status = Some(match a {
+            Action::RunLive => match target {
+                None => "no episode selected".into(),
+                Some(ep) => {
+                    let id = ep.id;
+                    match r.start(vec![Arc::new(ep)]) {
+                        Ok(()) => {
+                            self.view.follow = self.screen == Screen::Episode;
+                            format!("{}: running {id}", r.name())
+                        }
+                        Err(e) => e,
+                    }
+                }
+            },
+            Action::PauseLive if r.state() == LiveState::Idle => "nothing is running".into(),
+            Action::PauseLive => {
+                if r.toggle_pause() {
+                    "paused after the step in flight".into()
+                } else {
+                    "resumed".into()
+                }
+            }
+            Action::StopLive if r.state() == LiveState::Idle => "nothing is running".into(),
+            _ => {
+                r.stop();
+                "stopping: the step in flight is dropped, nothing half-written".into()
+            }
+        });
+        self.dirty = true;
+    }
+}
