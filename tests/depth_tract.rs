@@ -296,3 +296,80 @@ fn bad_models_give_one_sentence_and_fail() {
     assert_eq!(code, 1);
     assert!(err.contains("unknown estimator \"midas\""), "{err}");
 }
+
+#[test]
+fn run_estimates_onnx_depth_ahead_then_reads_it_as_a_cache() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    make_dataset(&data, &[("garden_1", 6), ("farm_2", 6)]);
+    let model = write_tiny_model(tmp.path());
+    let preset = write_tiny_preset(tmp.path());
+    let depth = tmp.path().join("depth");
+    let out = tmp.path().join("runs/rule");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            data.to_str().unwrap(),
+            "--estimator",
+            "custom",
+            "--model",
+            model.to_str().unwrap(),
+            "--preset-file",
+            preset.to_str().unwrap(),
+            "--depth-dir",
+            depth.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--headless",
+            "--episodes",
+            "garden_*",
+        ];
+        args.extend_from_slice(extra);
+        agrivln(&args)
+    };
+    // No --method: depth-rule, the offline default, on the model's depth.
+    let (code, stdout, stderr) = run(&[]);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        stderr.contains("estimating depth ahead with custom"),
+        "{stderr}"
+    );
+    assert!(stdout.contains("rule"), "the eval table follows: {stdout}");
+    let store = DepthStore::flat(&depth);
+    let g: EpisodeId = "garden_1".parse().unwrap();
+    assert!(store.contains(g, TimeKey::ZERO) && store.contains(g, TimeKey::from_step(1)));
+    // Only the chosen episodes are estimated.
+    assert!(!depth.join("farm_2").exists());
+    let meta: DepthMeta = agrivln::fsio::read_json(&depth.join("meta.json")).unwrap();
+    assert_eq!(meta.frames_estimated, 6);
+    // The steps saw the model's depth: each thought names the nearest values ahead.
+    let predict = std::fs::read_to_string(out.join("garden_1/predict.json")).unwrap();
+    assert!(predict.contains("nearest in the band ahead"), "{predict}");
+    // A second run estimates nothing again.
+    std::fs::remove_dir_all(&out).unwrap();
+    let (code, _, stderr) = run(&[]);
+    assert_eq!(code, 0, "{stderr}");
+    let meta: DepthMeta = agrivln::fsio::read_json(&depth.join("meta.json")).unwrap();
+    assert_eq!(
+        (meta.frames_estimated, meta.frames_cached),
+        (0, 6),
+        "{meta:?}"
+    );
+    // A preset file without custom, or custom without one: one sentence each.
+    let (code, _, stderr) = agrivln(&[
+        "run",
+        data.to_str().unwrap(),
+        "--estimator",
+        "custom",
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--headless",
+    ]);
+    assert_eq!(code, 1);
+    assert!(
+        stderr.contains("--estimator custom needs --preset-file"),
+        "{stderr}"
+    );
+}

@@ -254,6 +254,40 @@ fn make_estimator(a: &RunArgs) -> anyhow::Result<Box<dyn Estimator>> {
     }
 }
 
+/// An ONNX estimator for `agrivln run`: a built-in preset, or custom from a preset file.
+pub(crate) fn onnx_estimator(
+    name: &str,
+    model: PathBuf,
+    backend: Backend,
+    ort_lib: Option<PathBuf>,
+    providers: Vec<Provider>,
+    preset_file: Option<PathBuf>,
+) -> anyhow::Result<Box<dyn Estimator>> {
+    let preset = match (name, preset_file) {
+        ("custom", Some(f)) => Preset::from_toml_file(&f)?,
+        ("custom", None) => {
+            bail!("--estimator custom needs --preset-file FILE (input size, mean/std, output)")
+        }
+        (_, Some(_)) => {
+            bail!("--preset-file goes with --estimator custom; the {name} preset is built in")
+        }
+        (n, None) => Preset::builtin(n).with_context(|| {
+            format!(
+                "unknown estimator {n:?}: expected ground-truth, cache, custom or one of {}",
+                PRESET_NAMES.join(", ")
+            )
+        })?,
+    };
+    Ok(Box::new(OnnxEstimator::load(OnnxOptions {
+        model,
+        preset,
+        backend,
+        ort_lib,
+        providers,
+        threads: None,
+    })?))
+}
+
 fn preset_from_args(name: &str, a: &RunArgs) -> anyhow::Result<Preset> {
     let overrides = a.input_name.is_some()
         || a.input_size.is_some()

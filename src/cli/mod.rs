@@ -2,7 +2,7 @@
 
 pub mod annotate;
 mod check;
-mod depth;
+pub mod depth;
 mod eval;
 pub mod run;
 mod synth;

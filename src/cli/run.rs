@@ -13,7 +13,7 @@ use crate::agent::prompt::{Representation, Templates};
 use crate::agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
 use crate::agent::{Cancel, LoopOptions, Policy};
 use crate::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
-use crate::episode::{Dataset, Episode};
+use crate::episode::{Dataset, Episode, EpisodeDir};
 use crate::eval::report::{Format, ReportContext, render};
 use crate::eval::{EvalOptions, evaluate_run};
 use crate::run::RunDir;
@@ -86,14 +86,32 @@ pub struct RunArgs {
     /// The method (default: depth-rule when depth is available; see the error otherwise).
     #[arg(long, value_enum)]
     pub method: Option<Method>,
-    /// Where depth comes from: ground-truth (synthetic episodes; the default for them) or
-    /// cache (npz from `agrivln depth run`, with --depth-dir). For an ONNX model, estimate
-    /// first with `agrivln depth run`, then use cache.
+    /// Where depth comes from: ground-truth (synthetic episodes; the default for them),
+    /// cache (npz from `agrivln depth run`, with --depth-dir), or an ONNX preset with
+    /// --model (depth-anything-v2, depth-pro, pixel-perfect-depth, custom, …): estimated
+    /// ahead for the chosen episodes and cached, then read like cache.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
     /// The npz folder for --estimator cache (or ground truth written by `synth --depth`).
+    /// With an ONNX model, where its depth is estimated ahead (default: a folder named
+    /// after the model in the agrivln cache, ~/.cache/agrivln or $AGRIVLN_CACHE).
     #[arg(long, value_name = "DIR")]
     pub depth_dir: Option<PathBuf>,
+    /// The ONNX model for --estimator PRESET (see `agrivln depth run --help`).
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
+    /// ONNX backend: tract (built in) or onnxruntime (needs --ort-lib or ORT_DYLIB_PATH).
+    #[arg(long, default_value = "tract")]
+    pub backend: crate::depth::onnx::Backend,
+    /// Path of libonnxruntime.so (or its folder) for --backend onnxruntime.
+    #[arg(long, value_name = "PATH")]
+    pub ort_lib: Option<PathBuf>,
+    /// ONNX Runtime execution provider (repeatable): cuda or tensorrt; an error if missing.
+    #[arg(long = "ep", value_name = "PROVIDER")]
+    pub providers: Vec<crate::depth::onnx::Provider>,
+    /// --estimator custom: the preset as a TOML file.
+    #[arg(long, value_name = "FILE")]
+    pub preset_file: Option<PathBuf>,
     /// The run folder to write.
     #[arg(long, value_name = "RUN")]
     pub out: PathBuf,
@@ -168,6 +186,12 @@ pub struct RunArgs {
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Live viewer: image protocol.
+    #[arg(long, value_enum, default_value_t = crate::cli::view::ProtocolArg::Auto)]
+    pub protocol: crate::cli::view::ProtocolArg,
+    /// Live viewer: theme (dark, light, high-contrast, or a TOML file).
+    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
+    pub theme: String,
 }
 
 fn secs(s: f64, flag: &str) -> anyhow::Result<Duration> {
@@ -217,9 +241,58 @@ fn depth_inputs(
         }
         ("cache", None) => bail!("--estimator cache reads npz files: pass --depth-dir DIR"),
         (other, _) => bail!(
-            "--estimator {other:?}: to use an ONNX model, estimate the depth first with `agrivln depth run DATASET --estimator {other} --model PATH --out DIR`, then pass --estimator cache --depth-dir DIR"
+            "--estimator {other} runs an ONNX model: pass --model PATH/TO/model.onnx (or --estimator cache --depth-dir DIR for depth estimated before)"
         ),
     }
+}
+
+/// `--estimator PRESET --model PATH`: the depth of the chosen episodes is estimated ahead
+/// (frames already in the folder are skipped, so this resumes) and then read as a cache.
+/// Returns the folder.
+fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Result<PathBuf> {
+    let model = a.model.clone().context("no --model")?;
+    let dir = match &a.depth_dir {
+        Some(d) => d.clone(),
+        None => {
+            // Named after the model file and its size, so another model never reuses it.
+            let len = std::fs::metadata(&model)
+                .map_err(|e| anyhow::anyhow!("{}: cannot read the model ({e})", model.display()))?
+                .len();
+            let stem = model
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            crate::synth::cache_root()
+                .join("depth")
+                .join(format!("{name}-{stem}-{len:x}"))
+        }
+    };
+    let mut est = crate::cli::depth::onnx_estimator(
+        name,
+        model,
+        a.backend,
+        a.ort_lib.clone(),
+        a.providers.clone(),
+        a.preset_file.clone(),
+    )?;
+    let subset = Dataset {
+        root: a.dataset.clone(),
+        episodes: chosen.to_vec(),
+    };
+    if !a.quiet {
+        eprintln!("estimating depth ahead with {name} into {}", dir.display());
+    }
+    crate::depth::run::run_depth(
+        &subset,
+        est.as_mut(),
+        &crate::depth::run::RunOptions {
+            out: dir.clone(),
+            maps: false,
+            colormap: Default::default(),
+            progress: !a.quiet,
+        },
+    )?;
+    Ok(dir)
 }
 
 /// What a run command resolves to: the batch and its episodes.
@@ -247,15 +320,23 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
 
 /// Checks the arguments and builds the batch (no network, nothing written).
 pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
-    let depth = depth_inputs(&a.dataset, a.estimator.as_deref(), a.depth_dir.as_deref())?;
+    let onnx = a
+        .estimator
+        .as_deref()
+        .filter(|e| !matches!(*e, "ground-truth" | "cache") && a.model.is_some());
+    let mut depth = match onnx {
+        // Estimated once the episodes are chosen, below.
+        Some(_) => None,
+        None => depth_inputs(&a.dataset, a.estimator.as_deref(), a.depth_dir.as_deref())?,
+    };
     let method = match a.method {
         Some(m) => m,
-        None if depth.is_some() => Method::DepthRule,
+        None if depth.is_some() || onnx.is_some() => Method::DepthRule,
         None => bail!(
             "no --method given and no depth available for the offline default depth-rule: pass --method random --seed 1 or --method fixed (no server needed), or --method agrivln --vlm URL"
         ),
     };
-    if method.needs_depth() && depth.is_none() {
+    if method.needs_depth() && depth.is_none() && onnx.is_none() {
         bail!(
             "--method {} needs depth: pass --estimator ground-truth (synthetic episodes), cache or an ONNX preset",
             method.name()
@@ -264,7 +345,6 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     if a.concurrency == 0 {
         bail!("--concurrency must be at least 1");
     }
-    let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
     let (cols, rows) = match a.matrix.as_str() {
         "32x18" => (32, 18),
         "64x36" => (64, 36),
@@ -282,6 +362,11 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
             a.dataset.display()
         );
     }
+    if let Some(name) = onnx {
+        let dir = estimate_ahead(a, name, &chosen)?;
+        depth = depth_inputs(&a.dataset, Some("cache"), Some(&dir))?;
+    }
+    let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
     let mut episodes = Vec::with_capacity(chosen.len());
     for d in &chosen {
         let (ep, _) = Episode::load(d.id, &d.dir).map_err(|e| {
@@ -465,33 +550,32 @@ fn print_table(a: &RunArgs, episodes: &[Episode]) {
 /// step by step; several start as a batch shown in the browser (R reruns the selected one,
 /// p pauses, x stops). The eval table follows when the viewer is closed.
 fn live(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
-    use crate::cli::view::{ProtocolArg, ViewArgs, build, interactive};
+    use crate::cli::view::{ViewArgs, build, interactive};
     use crate::tui::live::LiveRunner;
     let view_args = ViewArgs {
         dataset: a.dataset.clone(),
         depth: a.depth_dir.clone(),
+        protocol: a.protocol,
+        theme: a.theme.clone(),
         ..ViewArgs::default()
     };
+    crate::cli::view::check_args(&view_args)?;
     let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
-    let code = interactive(
-        "agrivln run",
-        ProtocolArg::Auto,
-        |protocol, images, events| {
-            let mut app = build(&view_args, protocol, images)?;
-            let mut runner = LiveRunner::new(cfg, events)?;
-            runner
-                .start(shared.clone())
-                .map_err(|e| anyhow::anyhow!(e))?;
-            app.attach_runner(runner);
-            if let [one] = shared.as_slice()
-                && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
-            {
-                app.open(i);
-                app.view.follow = true;
-            }
-            Ok(app)
-        },
-    )?;
+    let code = interactive("agrivln run", a.protocol, |protocol, images, events| {
+        let mut app = build(&view_args, protocol, images)?;
+        let mut runner = LiveRunner::new(cfg, events)?;
+        runner
+            .start(shared.clone())
+            .map_err(|e| anyhow::anyhow!(e))?;
+        app.attach_runner(runner);
+        if let [one] = shared.as_slice()
+            && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
+        {
+            app.open(i);
+            app.view.follow = true;
+        }
+        Ok(app)
+    })?;
     if !a.quiet {
         print_table(a, &episodes);
     }
