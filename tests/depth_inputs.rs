@@ -185,7 +185,7 @@ async fn depth_rule_walks_until_the_wall_is_close() {
     let p: Vec<serde_json::Value> =
         serde_json::from_slice(&std::fs::read(out.join("predict.json")).unwrap()).unwrap();
     let actions: Vec<&str> = p.iter().map(|e| e["action"].as_str().unwrap()).collect();
-    // Clear while the wall is farther than 1.5 m (t < 2.5 s), then boxed in below 0.6 m.
+    // Clear while the wall is farther than 1.5 m (t < 2.5 s), then it stops in front of it.
     assert!(
         actions[..13].iter().all(|a| *a == "[FORWARD]"),
         "{actions:?}"

@@ -552,4 +552,13 @@ fn the_offline_default_runs_depth_rule_on_the_shipped_episodes() {
             .iter()
             .all(|p| p.parsed_action().is_some())
     );
+    // It walks up to the target and stops in front of it: a success by the A2A protocol.
+    let last = preds.predictions().last().unwrap();
+    assert_eq!(last.action.as_deref(), Some("[STOP]"));
+    let ev = agrivln::eval::evaluate_run(
+        &[ep],
+        &agrivln::run::RunDir::new(&out),
+        &agrivln::eval::EvalOptions::default(),
+    );
+    assert_eq!(ev.scores[0].sr, 1, "{:?}", ev.scores[0]);
 }

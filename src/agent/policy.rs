@@ -219,35 +219,33 @@ pub struct DepthRule {
     pub size: (usize, usize),
 }
 
-/// Metres of free space straight ahead that let the robot walk on.
+/// Metres of free space straight ahead that let the robot walk on; nearer than this, it has
+/// walked up to something.
 pub const CLEAR_AHEAD_M: f32 = 1.5;
-/// Metres: closer than this on every side means the robot has walked up to something.
-pub const ARRIVED_M: f32 = 0.6;
 
 /// Share of the farther side's distance the centre needs, on relative depth, to walk on.
 pub const CLEAR_AHEAD_RELATIVE: f32 = 0.5;
 
 /// A deterministic heuristic on a depth matrix (rows top to bottom, columns left to right).
 ///
-/// It looks at the middle third of the rows (the band at the camera's height, where
-/// obstacles and targets stand; the bottom rows are the ground just in front) split into
-/// left, centre and right thirds of the columns, and takes the nearest value of each:
-/// - centre farther than [`CLEAR_AHEAD_M`] → `[FORWARD]`;
-/// - every third nearer than [`ARRIVED_M`] → `[STOP]` (the robot is up against whatever it
-///   was walking towards, usually the instruction's goal);
-/// - otherwise → rotate towards the side whose nearest value is farther (`[LEFT ROTATE]`
-///   on a tie).
-///
-/// Relative depth (disparity-like, larger = nearer) has no scale: values become `1 / v`,
-/// the robot walks on when the centre is at least [`CLEAR_AHEAD_RELATIVE`] of the farther
-/// side's distance, otherwise rotates as above, and never stops (arrival needs metres).
+/// It looks at the band of rows from a third of the way down to the middle row (the
+/// horizon of A2A's level camera: what stands at the camera's height; below the middle the
+/// ground itself comes within a few metres), split into left, centre and right thirds of
+/// the columns, and takes the nearest value of each:
+/// - metres: centre farther than [`CLEAR_AHEAD_M`] → `[FORWARD]`, else `[STOP]` — A2A
+///   walks end in front of the person or thing the instruction names, and this rule stops
+///   at the first thing in its way;
+/// - relative depth (disparity-like, larger = nearer) has no scale: values become `1 / v`,
+///   the robot walks on when the centre is at least [`CLEAR_AHEAD_RELATIVE`] of the farther
+///   side's distance, otherwise rotates towards the side whose nearest value is farther
+///   (`[LEFT ROTATE]` on a tie), and never stops (arrival needs metres).
 pub fn depth_rule(m: &[Vec<f32>], units: DepthUnits) -> (Action, String) {
     let rows = m.len();
     let cols = m.iter().map(Vec::len).min().unwrap_or(0);
     if rows == 0 || cols == 0 {
         return (Action::Forward, "empty depth matrix: walking on".into());
     }
-    let band = &m[rows / 3..((2 * rows).div_ceil(3)).max(rows / 3 + 1)];
+    let band = &m[rows / 3..=rows / 2];
     let to_dist = |v: f32| match units {
         DepthUnits::Metres => v,
         DepthUnits::Relative if v > 0.0 => 1.0 / v,
@@ -269,24 +267,22 @@ pub fn depth_rule(m: &[Vec<f32>], units: DepthUnits) -> (Action, String) {
         f32::INFINITY
     };
     let why = format!("nearest in the band ahead: left {l:.2}, centre {c:.2}, right {r:.2}");
-    let (clear, arrived) = match units {
+    match units {
+        DepthUnits::Metres if c > CLEAR_AHEAD_M => {
+            (Action::Forward, format!("{why}; the way ahead is clear"))
+        }
         DepthUnits::Metres => (
-            c > CLEAR_AHEAD_M,
-            l < ARRIVED_M && c < ARRIVED_M && r < ARRIVED_M,
+            Action::Stop,
+            format!("{why}; something is close ahead, so this is where the walk ends"),
         ),
-        DepthUnits::Relative => (c >= CLEAR_AHEAD_RELATIVE * l.max(r).min(f32::MAX), false),
-    };
-    if clear {
-        (Action::Forward, format!("{why}; the way ahead is clear"))
-    } else if arrived {
-        (Action::Stop, format!("{why}; close on every side, arrived"))
-    } else if r > l {
-        (
+        DepthUnits::Relative if c >= CLEAR_AHEAD_RELATIVE * l.max(r).min(f32::MAX) => {
+            (Action::Forward, format!("{why}; the way ahead is clear"))
+        }
+        DepthUnits::Relative if r > l => (
             Action::RightRotate,
             format!("{why}; more room on the right"),
-        )
-    } else {
-        (Action::LeftRotate, format!("{why}; more room on the left"))
+        ),
+        DepthUnits::Relative => (Action::LeftRotate, format!("{why}; more room on the left")),
     }
 }
 
@@ -420,21 +416,40 @@ mod tests {
     }
 
     #[test]
-    fn depth_rule_walks_turns_and_stops() {
-        let open = m(&[&[9.0; 6], &[9.0; 6], &[9.0; 6]]);
+    fn depth_rule_walks_stops_and_turns_on_relative_depth() {
+        // Rows 0–2 (sky, canopy) and the bottom rows (the ground) are not looked at.
+        let sky_and_ground = |band: &[f32]| {
+            let mut rows = vec![vec![0.2; 6]; 9];
+            rows[3] = band.to_vec();
+            rows[4] = band.to_vec();
+            for r in &mut rows[5..] {
+                *r = vec![0.5; 6];
+            }
+            rows
+        };
+        let open = sky_and_ground(&[9.0; 6]);
         assert_eq!(depth_rule(&open, DepthUnits::Metres).0, Action::Forward);
-        let wall_right_open = m(&[&[9.0; 6], &[1.0, 1.0, 0.5, 0.5, 3.0, 3.0], &[0.3; 6]]);
+        let post_ahead = sky_and_ground(&[9.0, 9.0, 1.2, 1.4, 9.0, 9.0]);
+        let (a, why) = depth_rule(&post_ahead, DepthUnits::Metres);
+        assert_eq!(a, Action::Stop);
+        assert!(why.contains("centre 1.20"), "{why}");
+        // Something close at the side only: walk on.
+        let bush_left = sky_and_ground(&[0.5, 0.5, 3.0, 3.0, 9.0, 9.0]);
         assert_eq!(
-            depth_rule(&wall_right_open, DepthUnits::Metres).0,
+            depth_rule(&bush_left, DepthUnits::Metres).0,
+            Action::Forward
+        );
+        // Relative (larger = nearer): turn towards the room, never stop.
+        let wall_right_open = sky_and_ground(&[1.0, 1.0, 2.0, 2.0, 0.1, 0.1]);
+        assert_eq!(
+            depth_rule(&wall_right_open, DepthUnits::Relative).0,
             Action::RightRotate
         );
-        let wall_left_open = m(&[&[9.0; 6], &[3.0, 3.0, 0.5, 0.5, 1.0, 1.0], &[0.3; 6]]);
+        let wall_left_open = sky_and_ground(&[0.1, 0.1, 2.0, 2.0, 1.0, 1.0]);
         assert_eq!(
-            depth_rule(&wall_left_open, DepthUnits::Metres).0,
+            depth_rule(&wall_left_open, DepthUnits::Relative).0,
             Action::LeftRotate
         );
-        let boxed = m(&[&[9.0; 6], &[0.4; 6], &[0.3; 6]]);
-        assert_eq!(depth_rule(&boxed, DepthUnits::Metres).0, Action::Stop);
         assert_eq!(depth_rule(&[], DepthUnits::Metres).0, Action::Forward);
     }
 }
