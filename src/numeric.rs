@@ -78,15 +78,61 @@ pub fn percentiles_f32_select(values: &mut [f32], ps: &[f64]) -> Option<Vec<f32>
 /// only that bucket's values are selected from (two passes over the data instead of a
 /// partial sort). Non-finite values are ignored. Gives exactly the select version's results.
 pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
-    const BUCKET_SHIFT: u32 = 16;
+    percentiles_and_extremes_f32(values, ps).map(|(p, _, _)| p)
+}
+
+/// Bucket width of the percentile histogram, in bits of the order key.
+const BUCKET_SHIFT: u32 = 16;
+
+/// Below this many values one thread does the passes (splitting costs more than it saves).
+const PARALLEL_MIN: usize = 1 << 16;
+
+/// The histogram of order keys of the finite values, with their count, min and max.
+fn histogram(values: &[f32]) -> (Vec<u32>, usize, f32, f32) {
+    if values.len() >= PARALLEL_MIN {
+        let (a, b) = values.split_at(values.len() / 2);
+        let ((mut h, n, lo, hi), (h2, n2, lo2, hi2)) =
+            rayon::join(|| histogram(a), || histogram(b));
+        h.iter_mut().zip(&h2).for_each(|(x, y)| *x += y);
+        return (h, n + n2, lo.min(lo2), hi.max(hi2));
+    }
     let mut hist = vec![0u32; 1 << (32 - BUCKET_SHIFT)];
-    let mut n = 0usize;
+    let (mut n, mut lo, mut hi) = (0usize, f32::INFINITY, f32::NEG_INFINITY);
     for &v in values {
         if v.is_finite() {
             hist[(order_key(v) >> BUCKET_SHIFT) as usize] += 1;
             n += 1;
+            lo = lo.min(v);
+            hi = hi.max(v);
         }
     }
+    (hist, n, lo, hi)
+}
+
+/// The finite values falling in each of the `wanted` buckets.
+fn gather(values: &[f32], wanted: &[usize]) -> Vec<Vec<f32>> {
+    if values.len() >= PARALLEL_MIN {
+        let (a, b) = values.split_at(values.len() / 2);
+        let (mut m, m2) = rayon::join(|| gather(a, wanted), || gather(b, wanted));
+        m.iter_mut().zip(m2).for_each(|(x, y)| x.extend(y));
+        return m;
+    }
+    let mut members: Vec<Vec<f32>> = vec![Vec::new(); wanted.len()];
+    for &v in values {
+        if v.is_finite() {
+            let b = (order_key(v) >> BUCKET_SHIFT) as usize;
+            if let Some(i) = wanted.iter().position(|&w| w == b) {
+                members[i].push(v);
+            }
+        }
+    }
+    members
+}
+
+/// [`percentiles_f32_finite`] together with the minimum and maximum of the finite values,
+/// from the same passes (split over two threads for large arrays).
+pub fn percentiles_and_extremes_f32(values: &[f32], ps: &[f64]) -> Option<(Vec<f32>, f32, f32)> {
+    let (hist, n, min, max) = histogram(values);
     if n == 0 {
         return None;
     }
@@ -120,18 +166,7 @@ pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
     }
     let mut wanted: Vec<usize> = located.iter().map(|l| l.1).collect();
     wanted.dedup();
-    let mut members: Vec<Vec<f32>> = wanted
-        .iter()
-        .map(|&b| Vec::with_capacity(hist[b] as usize))
-        .collect();
-    for &v in values {
-        if v.is_finite() {
-            let b = (order_key(v) >> BUCKET_SHIFT) as usize;
-            if let Some(i) = wanted.iter().position(|&w| w == b) {
-                members[i].push(v);
-            }
-        }
-    }
+    let mut members = gather(values, &wanted);
     // Selecting reorders a bucket, which leaves later selections in it correct.
     let mut value_of = |r: usize| -> f32 {
         let &(_, b, off) = located.iter().find(|l| l.0 == r).expect("rank located");
@@ -141,15 +176,15 @@ pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
             .expect("bucket gathered");
         *members[i].select_nth_unstable_by(off, f32::total_cmp).1
     };
-    Some(
-        plan.iter()
-            .map(|&(lo, hi, g)| {
-                let a = value_of(lo);
-                let b = if hi == lo { a } else { value_of(hi) };
-                lerp_f32(a, b, g)
-            })
-            .collect(),
-    )
+    let p = plan
+        .iter()
+        .map(|&(lo, hi, g)| {
+            let a = value_of(lo);
+            let b = if hi == lo { a } else { value_of(hi) };
+            lerp_f32(a, b, g)
+        })
+        .collect();
+    Some((p, min, max))
 }
 
 /// Maps a finite f32 to a u32 with the same order (`f32::total_cmp`'s order).
@@ -260,6 +295,10 @@ mod tests {
                     percentiles_f32_select(&mut sel, &ps),
                     "n={n} spread={spread}"
                 );
+                let (_, lo, hi) = percentiles_and_extremes_f32(&v, &ps).unwrap();
+                let min = v.iter().copied().fold(f32::INFINITY, f32::min);
+                let max = v.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                assert_eq!((lo, hi), (min, max), "n={n} spread={spread}");
             }
         }
         // Many equal values and a NaN / inf that are ignored.

@@ -411,10 +411,6 @@ impl Policy for Vlm {
 mod tests {
     use super::*;
 
-    fn m(rows: &[&[f32]]) -> Vec<Vec<f32>> {
-        rows.iter().map(|r| r.to_vec()).collect()
-    }
-
     #[test]
     fn depth_rule_walks_stops_and_turns_on_relative_depth() {
         // Rows 0–2 (sky, canopy) and the bottom rows (the ground) are not looked at.

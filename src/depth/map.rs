@@ -19,7 +19,9 @@ use ndarray::Array2;
 
 use super::colormap::Colormap;
 use crate::fsio::{self, FileError};
-use crate::numeric::percentiles_f32_finite;
+use rayon::prelude::*;
+
+use crate::numeric::percentiles_and_extremes_f32;
 
 /// Lower clip percentile.
 pub const LOW_PERCENTILE: f64 = 1.0;
@@ -44,17 +46,10 @@ pub struct MapRange {
 
 /// Computes the clip range; `None` when no value is finite.
 pub fn map_range(depth: &Array2<f32>) -> Option<MapRange> {
-    let (mut dmin, mut dmax) = (f32::INFINITY, f32::NEG_INFINITY);
-    for &v in depth.iter().filter(|v| v.is_finite()) {
-        dmin = dmin.min(v);
-        dmax = dmax.max(v);
-    }
-    let p = match depth.as_slice() {
-        Some(s) => percentiles_f32_finite(s, &[LOW_PERCENTILE, HIGH_PERCENTILE])?,
-        None => percentiles_f32_finite(
-            &depth.iter().copied().collect::<Vec<_>>(),
-            &[LOW_PERCENTILE, HIGH_PERCENTILE],
-        )?,
+    let ps = [LOW_PERCENTILE, HIGH_PERCENTILE];
+    let (p, dmin, dmax) = match depth.as_slice() {
+        Some(s) => percentiles_and_extremes_f32(s, &ps)?,
+        None => percentiles_and_extremes_f32(&depth.iter().copied().collect::<Vec<_>>(), &ps)?,
     };
     let (p_low, p_high) = (p[0], p[1]);
     // np.clip is minimum(maximum(v, lo), hi), and monotone: the clipped extremes are the
@@ -96,10 +91,15 @@ pub fn render_depth_map(depth: &Array2<f32>, colormap: Colormap) -> RgbImage {
         px.copy_from_slice(&table[i]);
     };
     match depth.as_slice() {
+        // Rows in parallel: the two cores halve the time of the largest pass.
         Some(s) => out
-            .chunks_exact_mut(3)
-            .zip(s)
-            .for_each(|(px, &v)| colour(px, v)),
+            .par_chunks_mut(w * 3)
+            .zip(s.par_chunks(w))
+            .for_each(|(row, vals)| {
+                row.chunks_exact_mut(3)
+                    .zip(vals)
+                    .for_each(|(px, &v)| colour(px, v))
+            }),
         None => out
             .chunks_exact_mut(3)
             .zip(depth.iter())
