@@ -2,9 +2,9 @@
 //! `agrivln eval --write-evaluate` does: load labels and run files, score, write
 //! evaluate.json and the judges.
 //!
-//! Two cases: a first evaluation (judges still "null", no evaluate.json: every predict.json
-//! is rewritten), and a re-evaluation of an already evaluated run (files compared, left
-//! alone).
+//! Three cases: a first evaluation (judges still "null", no evaluate.json: every
+//! predict.json is rewritten), writing every evaluate.json of a run whose judges are
+//! current, and a re-evaluation of an already evaluated run (files compared, left alone).
 
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -50,6 +50,9 @@ fn bench_eval(c: &mut Criterion) {
                 // Restore the unevaluated run; the copy is not timed.
                 let _ = std::fs::remove_dir_all(&run_root);
                 copy_dir(&pristine.path().join("runs/scale-run"), &run_root);
+                // A run being evaluated was written long before: its files are on disk, not
+                // waiting in the page cache to be written while we measure.
+                let _ = std::process::Command::new("sync").status();
                 let t = Instant::now();
                 std::hint::black_box(evaluate(&ds_root, &run));
                 total += t.elapsed();
@@ -57,6 +60,25 @@ fn bench_eval(c: &mut Criterion) {
             total
         })
     });
+    g.bench_function(
+        "writing every evaluate.json (judges already current)",
+        |b| {
+            evaluate(&ds_root, &run);
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                for _ in 0..iters {
+                    for e in std::fs::read_dir(&run_root).unwrap() {
+                        let _ = std::fs::remove_file(e.unwrap().path().join("evaluate.json"));
+                    }
+                    let _ = std::process::Command::new("sync").status();
+                    let t = Instant::now();
+                    std::hint::black_box(evaluate(&ds_root, &run));
+                    total += t.elapsed();
+                }
+                total
+            })
+        },
+    );
     g.bench_function("re-evaluation (files already current)", |b| {
         evaluate(&ds_root, &run);
         b.iter(|| evaluate(&ds_root, &run))

@@ -50,6 +50,11 @@ fn io_what(e: &std::io::Error) -> String {
 /// Parses JSON bytes into `T`. Syntax errors give line and column; type errors give the
 /// path of the offending field (`[3].time_range[1]`).
 pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, FileError> {
+    // Most files are well formed: parse without tracking the path (it costs a third of the
+    // time on large runs) and only parse again with it to describe an error.
+    if let Ok(v) = serde_json::from_slice(bytes) {
+        return Ok(v);
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
     let value = result.map_err(|e| {
@@ -98,6 +103,50 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
 /// Writes `bytes` to `path` atomically: a temporary file in the same folder, then a rename,
 /// so a reader (or a crash) only ever sees the old or the new content.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    stage(path, bytes)?.commit()
+}
+
+/// A file written under a temporary name beside its destination, waiting for
+/// [`Staged::commit`] to rename it into place (dropped uncommitted, it is removed).
+///
+/// Batches stage every file first and commit them afterwards: on ext4, creating a file
+/// right after replacing others makes the inode allocator step over every inode just freed
+/// (`recently_deleted`), so interleaving creates and replaces over a large run costs time
+/// that grows with the number of files; all creates first keeps each one cheap.
+#[derive(Debug)]
+#[must_use = "a staged file is only written by commit"]
+pub struct Staged {
+    tmp: PathBuf,
+    path: PathBuf,
+    done: bool,
+}
+
+impl Staged {
+    /// The destination.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Renames the file into place.
+    pub fn commit(mut self) -> Result<(), FileError> {
+        self.done = true;
+        fs::rename(&self.tmp, &self.path).map_err(|e| {
+            let _ = fs::remove_file(&self.tmp);
+            FileError::new(&self.path, format!("cannot be written ({e})"))
+        })
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes `bytes` to a temporary file beside `path` (creating the folder); see [`Staged`].
+pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -116,28 +165,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let result = (|| -> std::io::Result<()> {
         let mut f = fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.flush()?;
-        drop(f);
-        fs::rename(&tmp, path)
+        f.flush()
     })();
-    result.map_err(|e| {
-        let _ = fs::remove_file(&tmp);
-        FileError::new(path, format!("cannot be written ({e})"))
-    })
+    match result {
+        Ok(()) => Ok(Staged {
+            tmp,
+            path: path.to_path_buf(),
+            done: false,
+        }),
+        Err(e) => {
+            let _ = fs::remove_file(&tmp);
+            Err(FileError::new(path, format!("cannot be written ({e})")))
+        }
+    }
 }
 
-/// Like [`write_atomic`], but leaves the file alone when it already holds exactly `bytes`.
-/// Replacing a file costs far more than reading it on journalling file systems (the rename
-/// forces the new data out), and re-evaluating an unchanged run should not touch it.
-/// Returns whether the file was written.
-pub fn write_atomic_if_changed(path: &Path, bytes: &[u8]) -> Result<bool, FileError> {
+/// [`stage`], unless the file already holds exactly `bytes` (then `None`).
+pub fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, FileError> {
     if let Ok(old) = fs::read(path)
         && old == bytes
     {
-        return Ok(false);
+        return Ok(None);
     }
-    write_atomic(path, bytes)?;
-    Ok(true)
+    stage(path, bytes).map(Some)
 }
 
 fn unique_suffix() -> u64 {
@@ -174,6 +224,34 @@ pub fn to_json_bytes<T: Serialize + ?Sized>(value: &T, indent: usize) -> Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn staged_files_appear_only_on_commit() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("sub/a.json");
+        let files = |d: &Path| {
+            let mut v: Vec<String> = fs::read_dir(d.join("sub"))
+                .unwrap()
+                .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+                .collect();
+            v.sort();
+            v
+        };
+        write_atomic(&p, b"old").unwrap();
+        let s = stage(&p, b"new").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"old", "not replaced before commit");
+        assert_eq!(s.path(), p);
+        s.commit().unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"new");
+        assert_eq!(files(d.path()), vec!["a.json"], "no temporary file left");
+        // Dropped without commit: the old file stays, the temporary one goes.
+        drop(stage(&p, b"newer").unwrap());
+        assert_eq!(fs::read(&p).unwrap(), b"new");
+        assert_eq!(files(d.path()), vec!["a.json"]);
+        assert!(stage_if_changed(&p, b"new").unwrap().is_none());
+        assert!(stage_if_changed(&p, b"other").unwrap().is_some());
+        assert_eq!(files(d.path()), vec!["a.json"]);
+    }
 
     #[derive(Debug, serde::Deserialize)]
     #[allow(dead_code)]

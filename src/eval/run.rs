@@ -11,7 +11,7 @@ use super::episode::{EpisodeScore, evaluate_file, score_episode};
 use super::judge::judge_str;
 use super::params::{Params, Protocol};
 use crate::episode::{Episode, EpisodeId};
-use crate::fsio::FileError;
+use crate::fsio::{self, FileError, Staged};
 use crate::problem::Problem;
 use crate::run::{EvalRun, RunDir, dir as rundir};
 
@@ -51,16 +51,26 @@ pub struct RunEvaluation {
 /// Evaluates `run` over `episodes`.
 pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> RunEvaluation {
     let (run_ids, warnings) = run.episodes();
-    let results: Vec<(EpisodeScore, Vec<FileError>)> = episodes
+    let results: Vec<(EpisodeScore, Vec<FileError>, Vec<Staged>)> = episodes
         .par_iter()
         .map(|ep| evaluate_one(ep, run, &run_ids, opts))
         .collect();
     let mut scores = Vec::with_capacity(results.len());
     let mut errors = Vec::new();
-    for (s, e) in results {
+    let mut staged = Vec::new();
+    for (s, e, w) in results {
         scores.push(s);
         errors.extend(e);
+        staged.extend(w);
     }
+    // Every file was written under a temporary name first; now they replace the old ones
+    // (see `fsio::Staged` for why in two phases).
+    errors.extend(
+        staged
+            .into_par_iter()
+            .filter_map(|w| w.commit().err())
+            .collect::<Vec<_>>(),
+    );
     let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
     let unknown = run_ids
         .iter()
@@ -85,28 +95,48 @@ fn evaluate_one(
     run: &RunDir,
     run_ids: &[EpisodeId],
     opts: &EvalOptions,
-) -> (EpisodeScore, Vec<FileError>) {
+) -> (EpisodeScore, Vec<FileError>, Vec<Staged>) {
     if run_ids.binary_search(&ep.id).is_err() {
         return (
             score_episode(ep, None, &opts.params, opts.protocol),
             Vec::new(),
+            Vec::new(),
         );
     }
     let dir = run.episode_dir(ep.id);
-    let loaded = match EvalRun::load(&dir) {
+    // With --write-evaluate predict.json is parsed once, into raw entries the judges are
+    // written back into and the cores scored here.
+    let text = opts
+        .write_evaluate
+        .then(|| std::fs::read(dir.join(crate::run::names::PREDICT)).ok())
+        .flatten();
+    // Only worth it when judges will change (a run never evaluated): the typed loader is
+    // quicker when they are current.
+    let unjudged = |t: &&[u8]| {
+        memchr::memmem::find(t, b"\"judge\": \"null\"").is_some()
+            || memchr::memmem::find(t, b"\"judge\"").is_none()
+    };
+    let raw = text.as_deref().filter(unjudged).and_then(rundir::parse_raw);
+    let (entries, loaded) = match raw {
+        Some((entries, cores)) => (Some(entries), EvalRun::load_with(&dir, Some(cores))),
+        None => (None, EvalRun::load(&dir)),
+    };
+    let loaded = match loaded {
         Ok(r) => r,
         Err(e) => {
             let mut s = score_episode(ep, Some(&EvalRun::default()), &opts.params, opts.protocol);
             s.missing = false;
-            return (s, vec![e]);
+            return (s, vec![e], Vec::new());
         }
     };
     let score = score_episode(ep, Some(&loaded), &opts.params, opts.protocol);
     let mut errors = Vec::new();
+    let mut staged = Vec::new();
     if opts.write_evaluate {
         let file = evaluate_file(&score, &run.name, ep, opts.protocol);
-        if let Err(e) = rundir::write_evaluate(&dir, &file) {
-            errors.push(e);
+        match rundir::stage_evaluate(&dir, &file) {
+            Ok(w) => staged.extend(w),
+            Err(e) => errors.push(e),
         }
         // Rewrite predict.json only when a judge changes: a second evaluation leaves the
         // file (and its modification time) alone. Only then is the whole file (thoughts
@@ -116,11 +146,21 @@ fn evaluate_one(
             .iter()
             .zip(&score.judges)
             .any(|(p, &ok)| p.judge.as_ref().and_then(Value::as_str) != Some(judge_str(ok)));
-        if stale && let Err(e) = rundir::rewrite_judges(&dir, &judges(&score)) {
-            errors.push(e);
+        if stale {
+            let judged = match (&entries, &text) {
+                (Some(entries), Some(text)) => {
+                    let bytes = rundir::render_judges(entries, &judges(&score), text.len());
+                    fsio::stage(&dir.join(crate::run::names::PREDICT), &bytes)
+                }
+                _ => rundir::stage_judges(&dir, &judges(&score)),
+            };
+            match judged {
+                Ok(w) => staged.push(w),
+                Err(e) => errors.push(e),
+            }
         }
     }
-    (score, errors)
+    (score, errors, staged)
 }
 
 fn judges(score: &EpisodeScore) -> Vec<&'static str> {

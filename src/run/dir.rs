@@ -142,6 +142,11 @@ impl EvalRun {
     /// Reads what evaluation needs from an episode's run folder.
     pub fn load(dir: &Path) -> Result<EvalRun, FileError> {
         let preds: Option<Vec<PredictionCore>> = read_optional(&dir.join(names::PREDICT))?;
+        Self::load_with(dir, preds)
+    }
+
+    /// Like [`EvalRun::load`] with the predictions already read.
+    pub fn load_with(dir: &Path, preds: Option<Vec<PredictionCore>>) -> Result<EvalRun, FileError> {
         let stl: Option<Vec<serde::de::IgnoredAny>> = read_optional(&dir.join(names::STL))?;
         Ok(EvalRun {
             has_predictions: preds.is_some(),
@@ -191,22 +196,66 @@ pub fn write_stl(dir: &Path, stl: &[Subtask]) -> Result<(), FileError> {
 
 /// Writes evaluate.json atomically (untouched when it already holds the same verdict).
 pub fn write_evaluate(dir: &Path, e: &EvaluateFile) -> Result<(), FileError> {
+    match stage_evaluate(dir, e)? {
+        Some(s) => s.commit(),
+        None => Ok(()),
+    }
+}
+
+/// [`write_evaluate`] staged for a batch (`None` when the file is already current).
+pub fn stage_evaluate(dir: &Path, e: &EvaluateFile) -> Result<Option<fsio::Staged>, FileError> {
     let bytes = fsio::to_json_bytes(e, EVALUATE_INDENT);
-    fsio::write_atomic_if_changed(&dir.join(names::EVALUATE), &bytes).map(|_| ())
+    fsio::stage_if_changed(&dir.join(names::EVALUATE), &bytes)
 }
 
 /// Sets the `judge` of every prediction in predict.json to the given values and writes the
 /// file back atomically. Every other field is copied byte for byte (thoughts are neither
 /// unescaped nor re-escaped), which keeps this cheap on large runs.
 pub fn rewrite_judges(dir: &Path, judges: &[&str]) -> Result<(), FileError> {
+    stage_judges(dir, judges)?.commit()
+}
+
+/// [`rewrite_judges`] staged for a batch.
+pub fn stage_judges(dir: &Path, judges: &[&str]) -> Result<fsio::Staged, FileError> {
     let path = dir.join(names::PREDICT);
     let text = fsio::read_bytes(&path)?;
     // Read with plain serde_json: raw values need its borrowing deserializer. The file has
     // just been read by the typed loader, so errors here are rare; they still name the file.
     let entries: Vec<RawEntry<'_>> = serde_json::from_slice(&text)
         .map_err(|e| FileError::new(&path, fsio::describe_json_error(".", &e)))?;
+    fsio::stage(&path, &render_judges(&entries, judges, text.len()))
+}
+
+/// predict.json parsed once into raw entries (to write judges back into) and the cores the
+/// evaluator reads; `None` when it does not parse that way (the typed loader then reports
+/// what is wrong).
+pub fn parse_raw(text: &[u8]) -> Option<(Vec<RawEntry<'_>>, Vec<PredictionCore>)> {
+    let entries: Vec<RawEntry<'_>> = serde_json::from_slice(text).ok()?;
+    let cores = entries
+        .iter()
+        .map(|e| {
+            let get = |k: &str| e.0.iter().find(|(key, _)| key == k).map(|(_, v)| v.get());
+            Some(PredictionCore {
+                time: serde_json::from_str(get("time")?).ok()?,
+                action: match get("action") {
+                    Some(v) => serde_json::from_str(v).ok()?,
+                    None => None,
+                },
+                judge: match get("judge") {
+                    Some(v) => serde_json::from_str(v).ok()?,
+                    None => None,
+                },
+            })
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some((entries, cores))
+}
+
+/// predict.json's text with each entry's `judge` set (added last where missing) and every
+/// other field copied byte for byte.
+pub fn render_judges(entries: &[RawEntry<'_>], judges: &[&str], size_hint: usize) -> Vec<u8> {
     let pad = " ".repeat(PREDICT_INDENT);
-    let mut out = Vec::with_capacity(text.len() + entries.len() * 8);
+    let mut out = Vec::with_capacity(size_hint + entries.len() * 8);
     out.extend_from_slice(b"[");
     for (i, entry) in entries.iter().enumerate() {
         out.extend_from_slice(if i == 0 { b"\n" } else { b",\n" });
@@ -215,37 +264,45 @@ pub fn rewrite_judges(dir: &Path, judges: &[&str]) -> Result<(), FileError> {
         let judge = judges.get(i).copied();
         let mut wrote_judge = false;
         let mut first = true;
-        let mut field = |out: &mut Vec<u8>, key: &str, value: &str| {
+        let mut field = |out: &mut Vec<u8>, key: &str, value: &[&str]| {
             out.extend_from_slice(if first { b"\n" } else { b",\n" });
             first = false;
             out.extend_from_slice(pad.as_bytes());
             out.extend_from_slice(pad.as_bytes());
-            out.extend_from_slice(serde_json::Value::from(key).to_string().as_bytes());
+            if key.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') {
+                out.push(b'"');
+                out.extend_from_slice(key.as_bytes());
+                out.push(b'"');
+            } else {
+                out.extend_from_slice(serde_json::Value::from(key).to_string().as_bytes());
+            }
             out.extend_from_slice(b": ");
-            out.extend_from_slice(value.as_bytes());
+            for v in value {
+                out.extend_from_slice(v.as_bytes());
+            }
         };
         for (key, value) in &entry.0 {
             match (key.as_ref(), judge) {
                 ("judge", Some(j)) => {
-                    field(&mut out, key, &format!("\"{j}\""));
+                    field(&mut out, key, &["\"", j, "\""]);
                     wrote_judge = true;
                 }
-                _ => field(&mut out, key, value.get()),
+                _ => field(&mut out, key, &[value.get()]),
             }
         }
         if let (false, Some(j)) = (wrote_judge, judge) {
-            field(&mut out, "judge", &format!("\"{j}\""));
+            field(&mut out, "judge", &["\"", j, "\""]);
         }
         out.extend_from_slice(b"\n");
         out.extend_from_slice(pad.as_bytes());
         out.extend_from_slice(b"}");
     }
     out.extend_from_slice(if entries.is_empty() { b"]\n" } else { b"\n]\n" });
-    fsio::write_atomic(&path, &out)
+    out
 }
 
 /// One JSON object with its values kept as raw text, in file order.
-struct RawEntry<'a>(Vec<(std::borrow::Cow<'a, str>, &'a serde_json::value::RawValue)>);
+pub struct RawEntry<'a>(Vec<(std::borrow::Cow<'a, str>, &'a serde_json::value::RawValue)>);
 
 impl<'de: 'a, 'a> serde::Deserialize<'de> for RawEntry<'a> {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
@@ -347,6 +404,29 @@ mod tests {
                 .unwrap()
                 .starts_with("[\n   {\n      \"time\": \"0'0\",\n")
         );
+    }
+
+    #[test]
+    fn the_single_parse_agrees_with_the_typed_loader() {
+        let text = br#"[{"time": "0'0", "action": "[FORWARD]", "thought": "x\"y", "judge": "null", "we\"ird key": [1]},
+                        {"time": "0'2", "action": null}, {"time": "0'4"}]"#;
+        let (entries, cores) = parse_raw(text).unwrap();
+        let typed: Vec<PredictionCore> = fsio::parse_json(Path::new("p"), text).unwrap();
+        assert_eq!(cores, typed);
+        let out = render_judges(&entries, &["True", "False", "True"], text.len());
+        let v: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        assert_eq!(
+            v[0]["we\"ird key"][0], 1,
+            "escaped keys are written escaped"
+        );
+        assert_eq!(v[0]["thought"], "x\"y");
+        assert_eq!(
+            (&v[1]["judge"], &v[2]["judge"]),
+            (&"False".into(), &"True".into())
+        );
+        // A wrong type is left to the typed loader, which names the field.
+        assert!(parse_raw(br#"[{"time": 5}]"#).is_none());
+        assert!(parse_raw(b"[{").is_none());
     }
 
     #[test]
