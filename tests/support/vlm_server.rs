@@ -137,6 +137,9 @@ impl Server {
                     let Ok((sock, _)) = listener.accept().await else {
                         continue;
                     };
+                    // As Ollama (Go) and vLLM (uvicorn) do: without it, Nagle's algorithm holds
+                    // each streamed piece until the client's delayed ACK (40 ms) comes back.
+                    let _ = sock.set_nodelay(true);
                     let s = s.clone();
                     tokio::spawn(async move {
                         let _ = s.serve(sock).await;
