@@ -30,13 +30,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     );
     let body = inner(area);
     if !app.has_depth() {
-        message(
-            f,
-            body,
-            t,
-            "no depth source: start with --depth DIR (synthetic episodes show their exact depth)",
-            false,
-        );
+        message(f, body, t, "no depth source: start with --depth DIR", false);
         return;
     }
     match current_image(app, Panel::DepthMap, area) {

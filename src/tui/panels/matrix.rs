@@ -52,13 +52,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     );
     let d = match depth {
         _ if !app.has_depth() => {
-            return message(
-                f,
-                body,
-                t,
-                "no depth source: start with --depth DIR (synthetic episodes show their exact depth)",
-                false,
-            );
+            return message(f, body, t, "no depth source: start with --depth DIR", false);
         }
         None => return message(f, body, t, "loading…", false),
         Some(Err(e)) => return message(f, body, t, e, true),
