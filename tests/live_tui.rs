@@ -121,7 +121,8 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     // Pause: no new step starts.
     h.keys("p");
     assert!(h.screen().contains("(paused)"));
-    std::thread::sleep(Duration::from_millis(300));
+    // The step in flight when pausing still finishes; give it time on a loaded machine.
+    std::thread::sleep(Duration::from_millis(800));
     h.settle();
     let paused_at = steps_on_disk(&farm);
     let calls = server.count();

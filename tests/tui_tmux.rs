@@ -69,8 +69,9 @@ fn view_runs_in_tmux() {
     let pane = wait("0'4");
     assert!(pane.contains("0'4"), "stepped twice: {pane}");
     t(&["send-keys", "-t", &session, "?"]);
-    let pane = wait("keys ·");
-    assert!(pane.contains("next frame"), "help: {pane}");
+    // Wait for the overlay's body, not its title: a capture can land mid-draw.
+    let pane = wait("next frame");
+    assert!(pane.contains("keys ·"), "help: {pane}");
     t(&["send-keys", "-t", &session, "Escape"]);
     t(&["send-keys", "-t", &session, "q"]);
     let pane = wait("EXITED-");
