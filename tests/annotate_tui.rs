@@ -5,7 +5,6 @@
 mod tui_support;
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use agrivln::annotate::{ANNOTATOR_FIELD, WALL_TIME_FIELD};
 use agrivln::cli::annotate::AnnotateArgs;
@@ -13,17 +12,7 @@ use agrivln::episode::Dataset;
 use agrivln::eval::{EvalOptions, evaluate_run};
 use agrivln::run::{EpisodeRun, RunDir, StopType};
 use ratatui::crossterm::event::KeyCode;
-use tui_support::{Harness, scrub, write_fixture};
-
-fn fixture() -> &'static Path {
-    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let d = tempfile::tempdir().unwrap();
-        write_fixture(d.path());
-        d
-    })
-    .path()
-}
+use tui_support::{Harness, scrub, shared_fixture as fixture};
 
 fn args(out: &Path, annotator: &str) -> AnnotateArgs {
     AnnotateArgs {

@@ -5,24 +5,13 @@
 mod tui_support;
 
 use std::path::{Path, PathBuf};
-use std::sync::OnceLock;
 
 use agrivln::run::Prediction;
 use agrivln::tui::app::Screen;
 use agrivln::tui::event::{AppEvent, LiveEvent};
 use agrivln::tui::layout::Panel;
 use ratatui::crossterm::event::KeyCode;
-use tui_support::{Harness, args, scrub, write_fixture};
-
-fn fixture() -> &'static Path {
-    static DIR: OnceLock<tempfile::TempDir> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let d = tempfile::tempdir().unwrap();
-        write_fixture(d.path());
-        d
-    })
-    .path()
-}
+use tui_support::{Harness, args, scrub, shared_fixture as fixture};
 
 fn runs(names: &[&str]) -> Vec<PathBuf> {
     names

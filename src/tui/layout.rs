@@ -67,8 +67,8 @@ impl EpisodeLayout {
     }
 }
 
-/// Computes the episode view's layout for `area` with `runs` run rows on the timeline.
-pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
+/// A title line, the body and a key-hint line.
+fn frame_rows(area: Rect) -> (Rect, Rect, Rect) {
     let rows = RLayout::default()
         .direction(Direction::Vertical)
         .constraints([
@@ -77,7 +77,12 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
             Constraint::Length(1),
         ])
         .split(area);
-    let (header, body, footer) = (rows[0], rows[1], rows[2]);
+    (rows[0], rows[1], rows[2])
+}
+
+/// Computes the episode view's layout for `area` with `runs` run rows on the timeline.
+pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
+    let (header, body, footer) = frame_rows(area);
     if let Some(p) = zoom {
         return EpisodeLayout {
             header,
@@ -159,15 +164,7 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
 /// annotation pane; with `reveal` the timeline and metrics too. `zoom` gives the frame the
 /// whole body.
 pub fn annotate(area: Rect, zoom: bool, show_depth: bool, reveal: bool) -> EpisodeLayout {
-    let rows = RLayout::default()
-        .direction(Direction::Vertical)
-        .constraints([
-            Constraint::Length(1),
-            Constraint::Min(0),
-            Constraint::Length(1),
-        ])
-        .split(area);
-    let (header, body, footer) = (rows[0], rows[1], rows[2]);
+    let (header, body, footer) = frame_rows(area);
     if zoom {
         return EpisodeLayout {
             header,

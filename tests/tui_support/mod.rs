@@ -28,6 +28,17 @@ use serde_json::json;
 /// The label stop of `farm_1`.
 pub const T_STOP: f64 = 5.0;
 
+/// The fixture of [`write_fixture`], written once per test binary.
+pub fn shared_fixture() -> &'static Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = tempfile::tempdir().unwrap();
+        write_fixture(d.path());
+        d
+    })
+    .path()
+}
+
 /// Writes the dataset and runs into `root`: `dataset/{farm_1, garden_2}`, `depth/`,
 /// `runs/good-run` (both episodes and `village_7`, which the dataset lacks) and
 /// `runs/drifting-run` (farm_1 only, ends by deviation).
