@@ -119,6 +119,15 @@ pub struct Staged {
     tmp: PathBuf,
     path: PathBuf,
     done: bool,
+    /// Length and modification time the destination must still have at commit.
+    unchanged: Option<(u64, Option<std::time::SystemTime>)>,
+}
+
+/// What [`Staged::if_unchanged_since`] compares: a file's length and modification time.
+pub fn file_stamp(path: &Path) -> Option<(u64, Option<std::time::SystemTime>)> {
+    fs::metadata(path)
+        .ok()
+        .map(|m| (m.len(), m.modified().ok()))
 }
 
 impl Staged {
@@ -127,8 +136,24 @@ impl Staged {
         &self.path
     }
 
+    /// Commits only if the destination still has this stamp (see [`file_stamp`]): a file
+    /// another program rewrote after we read it is left alone rather than replaced by a
+    /// version made from the old content.
+    pub fn if_unchanged_since(mut self, stamp: (u64, Option<std::time::SystemTime>)) -> Self {
+        self.unchanged = Some(stamp);
+        self
+    }
+
     /// Renames the file into place.
     pub fn commit(mut self) -> Result<(), FileError> {
+        if let Some(stamp) = self.unchanged
+            && file_stamp(&self.path) != Some(stamp)
+        {
+            return Err(FileError::new(
+                &self.path,
+                "changed while it was being evaluated, so it was left as it is: evaluate again",
+            ));
+        }
         self.done = true;
         fs::rename(&self.tmp, &self.path).map_err(|e| {
             let _ = fs::remove_file(&self.tmp);
@@ -172,6 +197,7 @@ pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
             tmp,
             path: path.to_path_buf(),
             done: false,
+            unchanged: None,
         }),
         Err(e) => {
             let _ = fs::remove_file(&tmp);
@@ -248,6 +274,16 @@ mod tests {
         drop(stage(&p, b"newer").unwrap());
         assert_eq!(fs::read(&p).unwrap(), b"new");
         assert_eq!(files(d.path()), vec!["a.json"]);
+        // Guarded: not committed over a file changed since it was read.
+        let stamp = file_stamp(&p).unwrap();
+        let s = stage(&p, b"from the old content")
+            .unwrap()
+            .if_unchanged_since(stamp);
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        fs::write(&p, b"written meanwhile by someone else").unwrap();
+        assert!(s.commit().is_err());
+        assert_eq!(fs::read(&p).unwrap(), b"written meanwhile by someone else");
+        write_atomic(&p, b"new").unwrap();
         assert!(stage_if_changed(&p, b"new").unwrap().is_none());
         assert!(stage_if_changed(&p, b"other").unwrap().is_some());
         assert_eq!(files(d.path()), vec!["a.json"]);

@@ -225,6 +225,26 @@ fn annotation_keys_are_remappable() {
     h.keys("?");
     let s = h.screen();
     assert!(s.contains("annotate FORWARD") && s.contains("f "), "{s}");
+    h.key(KeyCode::Esc);
+    // A pending STOP is taken back by any key, bound or not, help included.
+    for k in ['k', '?'] {
+        h.keys("s");
+        assert!(h.app.annotation.as_ref().unwrap().session.confirming_stop());
+        h.keys(&k.to_string());
+        let s = h.screen();
+        assert!(
+            s.contains("STOP cancelled") && !s.contains("keys ·"),
+            "{k}: {s}"
+        );
+    }
+    // Ctrl-C quits even while a note is being typed.
+    h.keys("t");
+    h.keys("half a note");
+    h.key_mod(
+        KeyCode::Char('c'),
+        ratatui::crossterm::event::KeyModifiers::CONTROL,
+    );
+    assert!(h.app.quit);
 }
 
 #[test]

@@ -53,6 +53,8 @@ pub struct Session {
     draft_thought: Option<String>,
     confirming_stop: bool,
     shown_at: Instant,
+    /// Episodes finished in this session, in order (where undo goes back to).
+    finished_here: Vec<usize>,
 }
 
 impl Session {
@@ -68,6 +70,7 @@ impl Session {
             draft_thought: None,
             confirming_stop: false,
             shown_at: Instant::now(),
+            finished_here: Vec::new(),
         };
         s.index = s.episodes.len();
         for i in 0..s.episodes.len() {
@@ -215,7 +218,11 @@ impl Session {
             thought: self.draft_thought.take(),
             wall_time_s: (wall * 1000.0).round() / 1000.0,
         });
-        self.save()?;
+        if let Err(e) = self.save() {
+            // Not on disk, so not taken: memory and files must agree.
+            self.draft_thought = self.steps.pop().and_then(|s| s.thought);
+            return Err(e);
+        }
         self.shown_at = Instant::now();
         if self.finished(self.index, &self.steps) {
             self.advance_episode()
@@ -225,6 +232,7 @@ impl Session {
     }
 
     fn advance_episode(&mut self) -> Result<Outcome, FileError> {
+        self.finished_here.push(self.index);
         self.index += 1;
         self.steps.clear();
         while self.index < self.episodes.len() {
@@ -243,19 +251,35 @@ impl Session {
     pub fn undo(&mut self) -> Result<Outcome, FileError> {
         self.confirming_stop = false;
         if self.steps.is_empty() {
-            let Some(prev) = self.index.checked_sub(1) else {
+            // Back into the episode finished last in this session (episodes finished before
+            // it were skipped over), else the one before this.
+            let Some(prev) = self
+                .finished_here
+                .last()
+                .copied()
+                .or_else(|| self.index.checked_sub(1))
+            else {
                 return Ok(Outcome::Nothing);
             };
             let steps = self.load_steps(prev)?;
             if steps.is_empty() {
                 return Ok(Outcome::Nothing);
             }
+            self.finished_here.pop();
             self.index = prev;
             self.steps = steps;
         }
-        let last = self.steps.pop();
-        self.draft_thought = last.and_then(|s| s.thought);
-        self.save()?;
+        let Some(last) = self.steps.pop() else {
+            return Ok(Outcome::Nothing);
+        };
+        if let Err(e) = self.save() {
+            self.steps.push(last);
+            return Err(e);
+        }
+        // A note typed for the next step is kept; else the undone step's note comes back.
+        if self.draft_thought.is_none() {
+            self.draft_thought = last.thought;
+        }
         self.shown_at = Instant::now();
         Ok(Outcome::Saved)
     }
@@ -351,6 +375,41 @@ mod tests {
                 },
             ]),
         }
+    }
+
+    #[test]
+    fn undo_goes_back_to_the_episode_finished_last_not_one_skipped_over() {
+        let out = tempfile::tempdir().unwrap();
+        let (a, b, c) = (
+            episode("farm_1", 3.0),
+            episode("forest_2", 3.0),
+            episode("garden_3", 3.0),
+        );
+        // forest_2 was finished in an earlier session.
+        let mut s = Session::open(vec![b.clone()], out.path(), "ana").unwrap();
+        s.act(Action::Forward).unwrap();
+        s.act(Action::Stop).unwrap();
+        s.confirm_stop().unwrap();
+        let mut s = Session::open(vec![a, b, c], out.path(), "ana").unwrap();
+        assert_eq!(s.current().unwrap().id.to_string(), "farm_1");
+        s.act(Action::Stop).unwrap();
+        assert_eq!(s.confirm_stop().unwrap(), Outcome::EpisodeDone);
+        assert_eq!(s.current().unwrap().id.to_string(), "garden_3");
+        s.set_thought("typed before undo");
+        s.undo().unwrap();
+        assert_eq!(s.current().unwrap().id.to_string(), "farm_1");
+        assert!(s.steps().is_empty());
+        assert_eq!(
+            s.draft_thought(),
+            Some("typed before undo"),
+            "a typed note is kept"
+        );
+        let forest = EpisodeRun::load(&out.path().join("forest_2")).unwrap();
+        assert_eq!(
+            forest.predictions().len(),
+            2,
+            "the skipped episode is untouched"
+        );
     }
 
     #[test]

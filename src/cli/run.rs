@@ -240,6 +240,12 @@ fn depth_inputs(
             Ok(Some(Arc::new(EstimatorInputs::new(est.preparer(), units))))
         }
         ("cache", None) => bail!("--estimator cache reads npz files: pass --depth-dir DIR"),
+        (other, _) if other != "custom" && !crate::depth::preset::PRESET_NAMES.contains(&other) => {
+            bail!(
+                "unknown estimator {other:?}: expected ground-truth, cache, custom or one of {}",
+                crate::depth::preset::PRESET_NAMES.join(", ")
+            )
+        }
         (other, _) => bail!(
             "--estimator {other} runs an ONNX model: pass --model PATH/TO/model.onnx (or --estimator cache --depth-dir DIR for depth estimated before)"
         ),
@@ -255,6 +261,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
         Some(d) => d.clone(),
         None => {
             // Named after the model file and its size, so another model never reuses it.
+            use std::hash::{Hash, Hasher};
             let len = std::fs::metadata(&model)
                 .map_err(|e| anyhow::anyhow!("{}: cannot read the model ({e})", model.display()))?
                 .len();
@@ -262,9 +269,16 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default();
+            // What changes the output: the model (by size), a custom preset, the backend.
+            let mut h = std::hash::DefaultHasher::new();
+            len.hash(&mut h);
+            format!("{:?}", a.backend).hash(&mut h);
+            if let Some(p) = &a.preset_file {
+                std::fs::read(p).unwrap_or_default().hash(&mut h);
+            }
             crate::synth::cache_root()
                 .join("depth")
-                .join(format!("{name}-{stem}-{len:x}"))
+                .join(format!("{name}-{stem}-{:016x}", h.finish()))
         }
     };
     let mut est = crate::cli::depth::onnx_estimator(
@@ -301,15 +315,21 @@ pub struct Plan {
     pub cfg: BatchConfig,
     /// The chosen episodes, loaded.
     pub episodes: Vec<Episode>,
+    /// The npz folder the steps read depth from, if any (the viewer shows the same).
+    pub depth_dir: Option<PathBuf>,
 }
 
 /// Runs the command.
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
-    let Plan { cfg, episodes } = plan(&a)?;
+    let Plan {
+        cfg,
+        episodes,
+        depth_dir,
+    } = plan(&a)?;
     if !a.headless {
         use std::io::IsTerminal;
         if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
-            return live(&a, cfg, episodes);
+            return live(&a, cfg, episodes, depth_dir);
         }
         if !a.quiet {
             eprintln!("note: not a terminal, so running headless (--headless says so)");
@@ -318,7 +338,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     headless(&a, cfg, episodes)
 }
 
-/// Checks the arguments and builds the batch (no network, nothing written).
+/// Checks the arguments and builds the batch (no network). With an ONNX estimator the
+/// chosen episodes' depth is then estimated ahead into its cache folder, after every other
+/// check.
 pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     let onnx = a
         .estimator
@@ -362,11 +384,6 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
             a.dataset.display()
         );
     }
-    if let Some(name) = onnx {
-        let dir = estimate_ahead(a, name, &chosen)?;
-        depth = depth_inputs(&a.dataset, Some("cache"), Some(&dir))?;
-    }
-    let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
     let mut episodes = Vec::with_capacity(chosen.len());
     for d in &chosen {
         let (ep, _) = Episode::load(d.id, &d.dir).map_err(|e| {
@@ -394,6 +411,23 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         max_retries: a.retries,
         ..RetryPolicy::default()
     };
+    if method.representation().is_some() && a.vlm.is_empty() {
+        bail!(
+            "--method {} needs a model server: pass --vlm ollama://HOST:PORT/MODEL or --vlm openai://HOST:PORT/v1/MODEL",
+            method.name()
+        );
+    }
+    if method == Method::Replay && a.replay.is_none() {
+        bail!("--method replay needs --replay RUN, the run whose predictions to repeat");
+    }
+    // Last, once every argument is known to be usable: estimating may take long.
+    let mut depth_dir = a.depth_dir.clone();
+    if let Some(name) = onnx {
+        let dir = estimate_ahead(a, name, &chosen)?;
+        depth = depth_inputs(&a.dataset, Some("cache"), Some(&dir))?;
+        depth_dir = Some(dir);
+    }
+    let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
     let client = |url: &str| -> anyhow::Result<ChatClient> {
         ChatClient::new(
             Endpoint::parse(url, a.api, key.clone())?,
@@ -403,31 +437,24 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         )
     };
     let lanes: Vec<Lane> = match method.representation() {
-        Some(rep) => {
-            if a.vlm.is_empty() {
-                bail!(
-                    "--method {} needs a model server: pass --vlm ollama://HOST:PORT/MODEL or --vlm openai://HOST:PORT/v1/MODEL",
-                    method.name()
-                );
-            }
-            a.vlm
-                .iter()
-                .map(|u| {
-                    let policy: Arc<dyn Policy> = Arc::new(Vlm {
-                        client: client(u)?,
-                        templates: templates.clone(),
-                        representation: rep,
-                        depth: depth.clone(),
-                        size: (cols, rows),
-                        max_image_side: a.max_image_side,
-                    });
-                    Ok(Lane {
-                        policy,
-                        concurrency: a.concurrency,
-                    })
+        Some(rep) => a
+            .vlm
+            .iter()
+            .map(|u| {
+                let policy: Arc<dyn Policy> = Arc::new(Vlm {
+                    client: client(u)?,
+                    templates: templates.clone(),
+                    representation: rep,
+                    depth: depth.clone(),
+                    size: (cols, rows),
+                    max_image_side: a.max_image_side,
+                });
+                Ok(Lane {
+                    policy,
+                    concurrency: a.concurrency,
                 })
-                .collect::<anyhow::Result<_>>()?
-        }
+            })
+            .collect::<anyhow::Result<_>>()?,
         None => {
             let policy: Arc<dyn Policy> = match method {
                 Method::Random => Arc::new(Random { seed: a.seed }),
@@ -476,7 +503,11 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         lanes,
         quiet: a.quiet,
     };
-    Ok(Plan { cfg, episodes })
+    Ok(Plan {
+        cfg,
+        episodes,
+        depth_dir,
+    })
 }
 
 fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
@@ -549,12 +580,17 @@ fn print_table(a: &RunArgs, episodes: &[Episode]) {
 /// Without `--headless`: the run in the viewer. One episode opens at once and is followed
 /// step by step; several start as a batch shown in the browser (R reruns the selected one,
 /// p pauses, x stops). The eval table follows when the viewer is closed.
-fn live(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
+fn live(
+    a: &RunArgs,
+    cfg: BatchConfig,
+    episodes: Vec<Episode>,
+    depth_dir: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
     use crate::cli::view::{ViewArgs, build, interactive};
     use crate::tui::live::LiveRunner;
     let view_args = ViewArgs {
         dataset: a.dataset.clone(),
-        depth: a.depth_dir.clone(),
+        depth: depth_dir,
         protocol: a.protocol,
         theme: a.theme.clone(),
         ..ViewArgs::default()

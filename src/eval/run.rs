@@ -106,9 +106,15 @@ fn evaluate_one(
     let dir = run.episode_dir(ep.id);
     // With --write-evaluate predict.json is parsed once, into raw entries the judges are
     // written back into and the cores scored here.
+    let predict = dir.join(crate::run::names::PREDICT);
+    // Taken before reading: a runner still writing this run must not lose a step to us.
+    let stamp = opts
+        .write_evaluate
+        .then(|| fsio::file_stamp(&predict))
+        .flatten();
     let text = opts
         .write_evaluate
-        .then(|| std::fs::read(dir.join(crate::run::names::PREDICT)).ok())
+        .then(|| std::fs::read(&predict).ok())
         .flatten();
     // Only worth it when judges will change (a run never evaluated): the typed loader is
     // quicker when they are current.
@@ -150,12 +156,15 @@ fn evaluate_one(
             let judged = match (&entries, &text) {
                 (Some(entries), Some(text)) => {
                     let bytes = rundir::render_judges(entries, &judges(&score), text.len());
-                    fsio::stage(&dir.join(crate::run::names::PREDICT), &bytes)
+                    fsio::stage(&predict, &bytes)
                 }
                 _ => rundir::stage_judges(&dir, &judges(&score)),
             };
             match judged {
-                Ok(w) => staged.push(w),
+                Ok(w) => staged.push(match stamp {
+                    Some(st) => w.if_unchanged_since(st),
+                    None => w,
+                }),
                 Err(e) => errors.push(e),
             }
         }

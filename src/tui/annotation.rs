@@ -3,7 +3,7 @@
 //! one the view is moved to the session's episode and time, so the frame panel, the image
 //! prefetch and (with `--reveal`) the timeline show exactly what is being annotated.
 
-use ratatui::crossterm::event::KeyCode;
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
 use super::action::Action;
 use super::app::{App, Screen};
@@ -63,14 +63,19 @@ impl App {
     }
 
     /// Types into the note being written; Enter keeps it for the next action, Esc drops it.
-    pub(super) fn type_note(&mut self, code: KeyCode) {
+    pub(super) fn type_note(&mut self, key: KeyEvent) {
+        if key.modifiers.contains(KeyModifiers::CONTROL) && key.code == KeyCode::Char('c') {
+            // Ctrl-C quits from anywhere; the note was not kept yet, the steps are saved.
+            self.quit = true;
+            return;
+        }
         let Some(an) = self.annotation.as_mut() else {
             return;
         };
         let Some(text) = an.typing.as_mut() else {
             return;
         };
-        match code {
+        match key.code {
             KeyCode::Char(c) => text.push(c),
             KeyCode::Backspace => {
                 text.pop();
@@ -101,29 +106,35 @@ impl App {
 
     /// Esc in annotation mode: cancels a pending STOP, else leaves the zoom.
     pub(super) fn annotate_back(&mut self) {
-        if let Some(an) = self.annotation.as_mut()
-            && an.session.confirming_stop()
-        {
-            an.session.cancel_stop();
-            self.status = Some("STOP cancelled".into());
-        } else {
+        if !self.cancel_pending_stop() {
             self.view.zoom = None;
         }
     }
 
+    /// Takes back a pending STOP (a STOP ends the episode, so it must never happen by a
+    /// slip); returns whether one was pending.
+    pub(super) fn cancel_pending_stop(&mut self) -> bool {
+        let Some(an) = self.annotation.as_mut() else {
+            return false;
+        };
+        if !an.session.confirming_stop() {
+            return false;
+        }
+        an.session.cancel_stop();
+        self.status = Some("STOP cancelled".into());
+        self.dirty = true;
+        true
+    }
+
     /// Applies an action in annotation mode.
     pub(super) fn update_annotate(&mut self, a: Action) {
+        if a != Action::Confirm && self.cancel_pending_stop() {
+            return;
+        }
         let Some(an) = self.annotation.as_mut() else {
             return;
         };
         let s = &mut an.session;
-        if s.confirming_stop() && a != Action::Confirm {
-            // Anything but the confirmation takes the STOP back: a STOP ends the episode, so
-            // it must never happen by a slip.
-            s.cancel_stop();
-            self.status = Some("STOP cancelled".into());
-            return;
-        }
         let r = match a {
             Action::Forward => s.act(Move::Forward),
             Action::LeftRotate => s.act(Move::LeftRotate),

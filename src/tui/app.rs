@@ -436,11 +436,17 @@ impl App {
                     return;
                 }
                 if self.screen == Screen::Annotate && self.typing_note() {
-                    self.type_note(k.code);
+                    self.type_note(k);
                     return;
                 }
                 let action =
                     Key::from_event(&k).and_then(|key| self.keys.lookup(&self.contexts(), key));
+                if self.screen == Screen::Annotate && action != Some(Action::Confirm) {
+                    // Any key but the confirmation takes a pending STOP back, bound or not.
+                    if self.cancel_pending_stop() {
+                        return;
+                    }
+                }
                 if let Some(a) = action {
                     self.update(a);
                 }
@@ -933,6 +939,24 @@ impl App {
                         self.runs.len() - 1
                     }
                 };
+                let key = prediction.key();
+                // The step is on disk when this arrives: read the episode back, so subtasks,
+                // log and scores are exactly what `eval` will see (a broken entry is replaced
+                // too). Without a folder the prediction is added to what is in memory.
+                let root = self.runs[idx].root.clone();
+                let from_disk = (!root.as_os_str().is_empty())
+                    .then(|| EpisodeRun::load(&root.join(episode.to_string())).ok())
+                    .flatten();
+                if let Some(run) = from_disk {
+                    let s = score(ep, &run);
+                    self.runs[idx].episodes.insert(
+                        episode,
+                        RunEpisode::Loaded {
+                            run: Box::new(run),
+                            score: Box::new(s),
+                        },
+                    );
+                }
                 let entry =
                     self.runs[idx]
                         .episodes
@@ -941,19 +965,20 @@ impl App {
                             run: Box::default(),
                             score: Box::new(score(ep, &EpisodeRun::default())),
                         });
+                // The event's prediction wins for its step (the same as on disk when the
+                // runner wrote it first).
                 if let RunEpisode::Loaded { run, score: s } = entry {
-                    let key = prediction.key();
                     let preds = run.predictions.get_or_insert_with(Vec::new);
                     preds.retain(|p| p.key().is_none() || p.key() != key);
                     preds.push(*prediction);
                     **s = score(ep, run);
-                    if let Some(k) = key
-                        && self.episode().map(|e| e.id) == Some(episode)
-                        && !self.view.steps.contains(&k)
-                    {
-                        self.view.steps.push(k);
-                        self.view.steps.sort();
-                    }
+                }
+                if let Some(k) = key
+                    && self.episode().map(|e| e.id) == Some(episode)
+                    && !self.view.steps.contains(&k)
+                {
+                    self.view.steps.push(k);
+                    self.view.steps.sort();
                 }
             }
         }

@@ -194,8 +194,22 @@ impl DepthSource {
         })
     }
 
-    /// The units of the values.
+    /// The units of the values: from the folder's meta.json (written by `agrivln depth
+    /// run`) when it has one, else guessed from the estimator or folder name.
     pub fn units(&self) -> Units {
+        let meta = self.dir.as_ref().and_then(|d| {
+            let d = match &self.estimator {
+                Some(est) => d.join(est).join("output"),
+                None => d.clone(),
+            };
+            crate::fsio::read_json::<crate::depth::cache::DepthMeta>(&d.join("meta.json")).ok()
+        });
+        if let Some(m) = meta {
+            return match m.units {
+                crate::depth::Units::Metres => Units::Metres,
+                crate::depth::Units::Relative => Units::Relative,
+            };
+        }
         let name = self.estimator.clone().or_else(|| {
             self.dir
                 .as_ref()
@@ -203,5 +217,38 @@ impl DepthSource {
                 .map(|n| n.to_string_lossy().into_owned())
         });
         depth_adapter::units(name.as_deref())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_come_from_meta_json_before_the_folder_name() {
+        let d = tempfile::tempdir().unwrap();
+        // A name that would be guessed as metres.
+        let dir = d.path().join("my-model");
+        std::fs::create_dir_all(&dir).unwrap();
+        let src = DepthSource {
+            dir: Some(dir.clone()),
+            ..DepthSource::default()
+        };
+        assert_eq!(src.units(), Units::Metres);
+        let meta = crate::depth::cache::DepthMeta {
+            estimator: "onnx".into(),
+            model: None,
+            preset: Some("custom".into()),
+            backend: Some("tract".into()),
+            execution_providers: Vec::new(),
+            input_size: None,
+            output_size: [360, 640],
+            units: crate::depth::Units::Relative,
+            frames_estimated: 1,
+            frames_cached: 0,
+            mean_ms_per_frame: None,
+        };
+        crate::fsio::write_json(&dir.join("meta.json"), &meta, 2).unwrap();
+        assert_eq!(src.units(), Units::Relative);
     }
 }

@@ -2,6 +2,7 @@
 //! turned into [`LiveEvent`]s on the app's channel, and pause / stop from the keys. The
 //! result is an ordinary run folder, exactly as `agrivln run --headless` writes it.
 
+use std::collections::HashSet;
 use std::sync::Arc;
 use std::sync::mpsc::Sender;
 use std::time::Duration;
@@ -66,6 +67,10 @@ pub struct LiveRunner {
     cancel: Option<watch::Sender<bool>>,
     task: Option<tokio::task::JoinHandle<()>>,
     running: Vec<EpisodeId>,
+    /// `--resume` was given.
+    user_resume: bool,
+    /// Episodes this runner has started: stopped, they continue where they stopped.
+    started: HashSet<EpisodeId>,
 }
 
 impl std::fmt::Debug for LiveRunner {
@@ -91,8 +96,7 @@ impl LiveRunner {
             });
         }
         cfg.quiet = true;
-        // A stopped episode continues where it stopped when started again.
-        cfg.loop_opts.resume = true;
+        let user_resume = cfg.loop_opts.resume;
         let name = cfg
             .out
             .file_name()
@@ -107,6 +111,8 @@ impl LiveRunner {
             cancel: None,
             task: None,
             running: Vec::new(),
+            user_resume,
+            started: HashSet::new(),
         })
     }
 
@@ -147,21 +153,27 @@ impl LiveRunner {
         self.running = episodes.iter().map(|e| e.id).collect();
         let (cancel_tx, cancel) = Cancel::new();
         let (ev_tx, ev_rx) = mpsc::unbounded_channel();
-        let cfg = self.cfg.clone();
+        let mut cfg = self.cfg.clone();
+        // Partial folders are continued as headless does: with --resume, or when this
+        // runner wrote them (started here, then stopped).
+        cfg.loop_opts.resume =
+            self.user_resume || self.running.iter().all(|id| self.started.contains(id));
+        self.started.extend(self.running.iter().copied());
         let (name, events) = (self.name.clone(), self.events.clone());
         self.task = Some(self.rt.spawn(async move {
             let bridge = tokio::spawn(forward(ev_rx, name.clone(), events.clone()));
             let r = run_batch(episodes, cfg, cancel, Some(ev_tx)).await;
             let _ = bridge.await;
+            // A fatal endpoint error also stops the batch: say why before saying it stopped.
             let message = match r {
-                Ok(s) if s.interrupted => format!("{name}: stopped; start again to continue"),
                 Ok(s) => match (&s.fatal, s.failed.first()) {
                     (Some(f), _) => format!("{name}: stopped: {f}"),
                     (None, Some((id, why))) => format!("{name}: {id} failed: {why}"),
-                    (None, None) if s.finished == 0 && s.skipped > 0 => {
+                    _ if s.interrupted => format!("{name}: stopped; start again to continue"),
+                    _ if s.finished == 0 && s.skipped > 0 => {
                         format!("{name}: already finished (remove its folder to run it again)")
                     }
-                    (None, None) => format!("{name}: finished {} episode(s)", s.finished),
+                    _ => format!("{name}: finished {} episode(s)", s.finished),
                 },
                 Err(e) => format!("{name}: {e:#}"),
             };
