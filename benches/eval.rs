@@ -18,6 +18,10 @@ use agrivln::run::RunDir;
 #[path = "support/scale.rs"]
 mod scale;
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+use common::copy_dir;
+
 fn load(root: &Path) -> Vec<Episode> {
     let (ds, _) = Dataset::discover(root).unwrap();
     ds.load_all().into_iter().map(|r| r.unwrap().0).collect()
@@ -84,19 +88,6 @@ fn bench_eval(c: &mut Criterion) {
         b.iter(|| evaluate(&ds_root, &run))
     });
     g.finish();
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap() {
-        let e = e.unwrap();
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target);
-        } else {
-            std::fs::copy(e.path(), target).unwrap();
-        }
-    }
 }
 
 criterion_group!(benches, bench_eval);

@@ -21,6 +21,20 @@ pub fn virtual_index(n: usize, p: f64) -> (usize, f64) {
     (lo as usize, virt - lo)
 }
 
+/// The two ranks percentile `p` of `n > 0` sorted values falls between, and the lerp weight
+/// (numpy's float64 virtual index `(n-1)·p/100`, clamped to the ends).
+fn rank_pair(n: usize, p: f64) -> (usize, usize, f64) {
+    let virt = (n as f64 - 1.0) * (p / 100.0);
+    if virt >= (n - 1) as f64 {
+        (n - 1, n - 1, 0.0)
+    } else if virt < 0.0 {
+        (0, 0, 0.0)
+    } else {
+        let lo = virt.floor();
+        (lo as usize, lo as usize + 1, virt - lo)
+    }
+}
+
 /// numpy's `_lerp`.
 pub fn lerp(a: f64, b: f64, t: f64) -> f64 {
     let diff = b - a;
@@ -46,16 +60,7 @@ pub fn percentiles_f32_select(values: &mut [f32], ps: &[f64]) -> Option<Vec<f32>
     // Everything before `done` is ≤ everything from `done` on (select partitions).
     let mut done = 0;
     for &p in ps {
-        let q = p / 100.0;
-        let virt = (n as f64 - 1.0) * q;
-        let (lo, hi, gamma) = if virt >= (n - 1) as f64 {
-            (n - 1, n - 1, 0.0)
-        } else if virt < 0.0 {
-            (0, 0, 0.0)
-        } else {
-            let lo = virt.floor();
-            (lo as usize, lo as usize + 1, virt - lo)
-        };
+        let (lo, hi, gamma) = rank_pair(n, p);
         let a = rank_value(values, &mut done, lo);
         let b = if hi == lo {
             a
@@ -137,20 +142,7 @@ pub fn percentiles_and_extremes_f32(values: &[f32], ps: &[f64]) -> Option<(Vec<f
         return None;
     }
     // The ranks each percentile needs (lower and upper neighbour) and the lerp weight.
-    let plan: Vec<(usize, usize, f64)> = ps
-        .iter()
-        .map(|&p| {
-            let virt = (n as f64 - 1.0) * (p / 100.0);
-            if virt >= (n - 1) as f64 {
-                (n - 1, n - 1, 0.0)
-            } else if virt < 0.0 {
-                (0, 0, 0.0)
-            } else {
-                let lo = virt.floor();
-                (lo as usize, lo as usize + 1, virt - lo)
-            }
-        })
-        .collect();
+    let plan: Vec<(usize, usize, f64)> = ps.iter().map(|&p| rank_pair(n, p)).collect();
     let mut ranks: Vec<usize> = plan.iter().flat_map(|&(a, b, _)| [a, b]).collect();
     ranks.sort_unstable();
     ranks.dedup();

@@ -164,6 +164,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
         .collect();
     let ev = evaluate_run(&eps, &RunDir::new(&out), &EvalOptions::default());
     assert_eq!(ev.scores[0].kind, score.kind);
+    assert_eq!(ev.scores[0].isr, score.isr, "subtasks and log as on disk");
     assert_eq!(ev.scores[0].sr, 0);
     h.app.runner.take().unwrap().shutdown();
 }

@@ -254,6 +254,8 @@ fn live_events_stream_into_the_thought_and_append_predictions() {
         run: "good-run".into(),
         episode: ep,
         prediction: Box::new(p),
+        log: None,
+        tokens: None,
     }));
     let s = snap(&mut h);
     assert!(s.contains("Turning to find the post."), "{s}");

@@ -284,12 +284,23 @@ impl Session {
         Ok(Outcome::Saved)
     }
 
-    /// Writes the current episode's run files: predict.json (with the annotator and the
-    /// per-step wall time as extra fields), log.json, STL.json and token.json (zero tokens).
+    /// Writes the current episode's run files (see [`Session::episode_run`]).
     fn save(&self) -> Result<(), FileError> {
-        let Some(ep) = self.current() else {
+        let Some(run) = self.episode_run() else {
             return Ok(());
         };
+        let dir = &run.dir;
+        rundir::write_stl(dir, run.stl.as_deref().unwrap_or_default())?;
+        rundir::write_log(dir, run.log.as_deref().unwrap_or_default())?;
+        rundir::write_tokens(dir, run.tokens.as_deref().unwrap_or_default())?;
+        rundir::write_predictions(dir, run.predictions())
+    }
+
+    /// The current episode's run files as they are saved: predict.json (with the annotator
+    /// and the per-step wall time as extra fields), log.json, STL.json and token.json (zero
+    /// tokens). `None` when every episode is done.
+    pub fn episode_run(&self) -> Option<EpisodeRun> {
+        let ep = self.current()?;
         let dir = self.episode_dir(self.index);
         let preds: Vec<Prediction> = self
             .steps
@@ -339,10 +350,13 @@ impl Session {
                 extra: Default::default(),
             })
             .collect();
-        rundir::write_stl(&dir, &stl)?;
-        rundir::write_log(&dir, &log)?;
-        rundir::write_tokens(&dir, &tokens)?;
-        rundir::write_predictions(&dir, &preds)
+        Some(EpisodeRun {
+            dir,
+            stl: Some(stl),
+            log: Some(log),
+            predictions: Some(preds),
+            tokens: Some(tokens),
+        })
     }
 }
 

@@ -101,11 +101,7 @@ pub fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
         );
     }
     Dataset::discover(&a.dataset)?;
-    if let Some(d) = &a.depth
-        && !d.is_dir()
-    {
-        bail!("depth folder not found: {}", d.display());
-    }
+    DepthSource::open(a.depth.as_deref(), a.estimator.as_deref())?;
     for r in &a.runs {
         crate::run::RunDir::open(r)?;
     }
@@ -139,6 +135,7 @@ pub fn build(
     for r in &a.runs {
         runs.push(RunData::load(r, &episodes.loaded)?);
     }
+    let depth = DepthSource::open(a.depth.as_deref(), a.estimator.as_deref())?;
     let theme = Theme::load(&a.theme)?;
     let keys = KeyMap::load(a.keys.as_deref())?;
     let (client, font) = images(&theme);
@@ -157,11 +154,7 @@ pub fn build(
             root: a.dataset.clone(),
             episodes,
             runs,
-            depth: DepthSource {
-                dir: a.depth.clone(),
-                estimator: a.estimator.clone(),
-                synthetic: true,
-            },
+            depth,
             matrix: a.matrix,
             theme,
             keys,

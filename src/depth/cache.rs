@@ -40,7 +40,7 @@ impl DepthStore {
 
     /// Finds the layout of `dir`: `dir/{estimator}/output` when `estimator` is given or when
     /// `dir` holds exactly one `*/output` folder of episodes; else `dir` itself when it holds
-    /// episode folders.
+    /// episode folders, or `dir/output` (`dir` is one estimator's folder).
     pub fn detect(dir: &Path, estimator: Option<&str>) -> anyhow::Result<DepthStore> {
         if !dir.is_dir() {
             bail!(
@@ -60,6 +60,9 @@ impl DepthStore {
         }
         if !episode_dirs(dir).is_empty() {
             return Ok(DepthStore::flat(dir));
+        }
+        if !episode_dirs(&dir.join("output")).is_empty() {
+            return Ok(DepthStore::flat(dir.join("output")));
         }
         let mut nested: Vec<String> = std::fs::read_dir(dir)
             .map_err(|e| anyhow!("{}: cannot list folder ({e})", dir.display()))?
@@ -296,6 +299,9 @@ mod tests {
         assert_eq!(found.episodes(), [id]);
         let flat = DepthStore::detect(&dir.path().join("depth_pro/output"), None).unwrap();
         assert_eq!(flat.read(id, key).unwrap(), d);
+        // One estimator's folder, given itself.
+        let own = DepthStore::detect(&dir.path().join("depth_pro"), None).unwrap();
+        assert_eq!(own, nested);
         DepthStore::reference(dir.path(), "da_v2")
             .write(id, key, &d)
             .unwrap();

@@ -11,7 +11,6 @@ use super::data::{RunData, RunEpisode, score};
 use super::layout::Panel;
 use crate::annotate::{Outcome, Session};
 use crate::episode::Action as Move;
-use crate::run::EpisodeRun;
 
 /// The annotation state the app holds.
 #[derive(Debug)]
@@ -186,25 +185,19 @@ impl App {
             self.view.steps = self.episodes.loaded[i].step_keys();
             self.view.cursor = None;
         }
-        if an.reveal {
-            let dir = an.session.out().join(id.to_string());
-            let entry = match EpisodeRun::load(&dir) {
-                Ok(run) => {
-                    let s = score(&self.episodes.loaded[i], &run);
-                    Some(RunEpisode::Loaded {
-                        run: Box::new(run),
-                        score: Box::new(s),
-                    })
-                }
-                Err(_) if !dir.exists() => None,
-                Err(e) => Some(RunEpisode::Broken(e.to_string())),
-            };
-            if let Some(r) = self.runs.first_mut() {
-                match entry {
-                    Some(e) => r.episodes.insert(id, e),
-                    None => r.episodes.remove(&id),
-                };
-            }
+        if an.reveal
+            && let Some(run) = an.session.episode_run()
+            && let Some(r) = self.runs.first_mut()
+        {
+            // The session holds exactly what it saved: no need to read it back.
+            let s = score(&self.episodes.loaded[i], &run);
+            r.episodes.insert(
+                id,
+                RunEpisode::Loaded {
+                    run: Box::new(run),
+                    score: Box::new(s),
+                },
+            );
         }
         self.set_step(n);
     }

@@ -922,6 +922,8 @@ impl App {
                 run,
                 episode,
                 prediction,
+                log,
+                tokens,
             } => {
                 self.live.remove(&(run.clone(), episode));
                 let Some(ep) = self.episodes.loaded.iter().find(|e| e.id == episode) else {
@@ -940,14 +942,19 @@ impl App {
                     }
                 };
                 let key = prediction.key();
-                // The step is on disk when this arrives: read the episode back, so subtasks,
-                // log and scores are exactly what `eval` will see (a broken entry is replaced
-                // too). Without a folder the prediction is added to what is in memory.
+                // The first step seen of an episode: read what is on disk (its subtask list,
+                // earlier steps), so scores are what `eval` will see. Later steps come
+                // complete in their events; the UI thread does no file work for them.
                 let root = self.runs[idx].root.clone();
-                let from_disk = (!root.as_os_str().is_empty())
-                    .then(|| EpisodeRun::load(&root.join(episode.to_string())).ok())
-                    .flatten();
-                if let Some(run) = from_disk {
+                let known = matches!(
+                    self.runs[idx].episodes.get(&episode),
+                    Some(RunEpisode::Loaded { .. })
+                );
+                if !known {
+                    let run = (!root.as_os_str().is_empty())
+                        .then(|| EpisodeRun::load(&root.join(episode.to_string())).ok())
+                        .flatten()
+                        .unwrap_or_default();
                     let s = score(ep, &run);
                     self.runs[idx].episodes.insert(
                         episode,
@@ -957,20 +964,23 @@ impl App {
                         },
                     );
                 }
-                let entry =
-                    self.runs[idx]
-                        .episodes
-                        .entry(episode)
-                        .or_insert_with(|| RunEpisode::Loaded {
-                            run: Box::default(),
-                            score: Box::new(score(ep, &EpisodeRun::default())),
-                        });
-                // The event's prediction wins for its step (the same as on disk when the
-                // runner wrote it first).
-                if let RunEpisode::Loaded { run, score: s } = entry {
+                // The event's step replaces the same step read from disk.
+                if let Some(RunEpisode::Loaded { run, score: s }) =
+                    self.runs[idx].episodes.get_mut(&episode)
+                {
                     let preds = run.predictions.get_or_insert_with(Vec::new);
                     preds.retain(|p| p.key().is_none() || p.key() != key);
                     preds.push(*prediction);
+                    if let Some(l) = log {
+                        let logs = run.log.get_or_insert_with(Vec::new);
+                        logs.retain(|e| e.time != l.time);
+                        logs.push(*l);
+                    }
+                    if let Some(t) = tokens {
+                        let toks = run.tokens.get_or_insert_with(Vec::new);
+                        toks.retain(|e| e.time != t.time);
+                        toks.push(t);
+                    }
                     **s = score(ep, run);
                 }
                 if let Some(k) = key

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use crate::depth::cache::{DepthStore, META_FILE};
 use crate::episode::{Dataset, Episode, EpisodeId, TimeKey};
 use crate::eval::{EpisodeScore, Params, Protocol, score_episode};
 use crate::fsio::FileError;
@@ -139,13 +140,14 @@ impl DepthRef {
     }
 }
 
-/// Where depth arrays come from: `--depth DIR`, optionally with `--estimator NAME`; without
-/// a folder, synthetic episodes still show their exact depth.
+/// Where depth arrays come from: `--depth DIR` (either layout, found once by
+/// [`DepthStore::detect`]); without a folder, synthetic episodes still show their exact
+/// depth.
 #[derive(Debug, Clone)]
 pub struct DepthSource {
-    /// The folder.
-    pub dir: Option<PathBuf>,
-    /// The estimator (the reference layout `DIR/{estimator}/output/{place}_{id}/`).
+    /// The npz folder.
+    pub store: Option<DepthStore>,
+    /// The estimator named with `--estimator` (used to guess units without a meta.json).
     pub estimator: Option<String>,
     /// Without a folder, use the synthetic episodes' ground truth.
     pub synthetic: bool,
@@ -154,7 +156,7 @@ pub struct DepthSource {
 impl Default for DepthSource {
     fn default() -> Self {
         DepthSource {
-            dir: None,
+            store: None,
             estimator: None,
             synthetic: true,
         }
@@ -162,24 +164,19 @@ impl Default for DepthSource {
 }
 
 impl DepthSource {
+    /// The source for `--depth DIR [--estimator NAME]`, its layout found now (a folder
+    /// without depth episodes is an error); without a folder, ground truth only.
+    pub fn open(dir: Option<&Path>, estimator: Option<&str>) -> anyhow::Result<DepthSource> {
+        Ok(DepthSource {
+            store: dir.map(|d| DepthStore::detect(d, estimator)).transpose()?,
+            estimator: estimator.map(str::to_string),
+            synthetic: true,
+        })
+    }
+
     /// The npz of a step, or `None` without a depth folder.
     pub fn path(&self, id: EpisodeId, key: TimeKey) -> Option<PathBuf> {
-        let dir = self.dir.as_ref()?;
-        let name = format!("frame_{key}.npz");
-        let ep = id.to_string();
-        let folder = match &self.estimator {
-            Some(est) => dir.join(est).join("output").join(&ep),
-            None => {
-                let direct = dir.join(&ep);
-                let output = dir.join("output").join(&ep);
-                if !direct.is_dir() && output.is_dir() {
-                    output
-                } else {
-                    direct
-                }
-            }
-        };
-        Some(folder.join(name))
+        Some(self.store.as_ref()?.npz_path(id, key))
     }
 
     /// The depth of a step of `ep`: from the folder, or the ground truth of a synthetic
@@ -197,12 +194,9 @@ impl DepthSource {
     /// The units of the values: from the folder's meta.json (written by `agrivln depth
     /// run`) when it has one, else guessed from the estimator or folder name.
     pub fn units(&self) -> Units {
-        let meta = self.dir.as_ref().and_then(|d| {
-            let d = match &self.estimator {
-                Some(est) => d.join(est).join("output"),
-                None => d.clone(),
-            };
-            crate::fsio::read_json::<crate::depth::cache::DepthMeta>(&d.join("meta.json")).ok()
+        let root = self.store.as_ref().map(|s| s.root.clone());
+        let meta = root.as_ref().and_then(|r| {
+            crate::fsio::read_json::<crate::depth::cache::DepthMeta>(&r.join(META_FILE)).ok()
         });
         if let Some(m) = meta {
             return match m.units {
@@ -210,11 +204,15 @@ impl DepthSource {
                 crate::depth::Units::Relative => Units::Relative,
             };
         }
+        // `…/{estimator}/output` is named by its parent.
         let name = self.estimator.clone().or_else(|| {
-            self.dir
-                .as_ref()
-                .and_then(|d| d.file_name())
-                .map(|n| n.to_string_lossy().into_owned())
+            let r = root?;
+            let named = if r.ends_with("output") {
+                r.parent()?
+            } else {
+                &r
+            };
+            named.file_name().map(|n| n.to_string_lossy().into_owned())
         });
         depth_adapter::units(name.as_deref())
     }
@@ -230,10 +228,8 @@ mod tests {
         // A name that would be guessed as metres.
         let dir = d.path().join("my-model");
         std::fs::create_dir_all(&dir).unwrap();
-        let src = DepthSource {
-            dir: Some(dir.clone()),
-            ..DepthSource::default()
-        };
+        std::fs::create_dir_all(dir.join("farm_1")).unwrap();
+        let src = DepthSource::open(Some(&dir), None).unwrap();
         assert_eq!(src.units(), Units::Metres);
         let meta = crate::depth::cache::DepthMeta {
             estimator: "onnx".into(),

@@ -9,7 +9,7 @@ use ratatui::crossterm::event::{self, Event};
 
 use super::images::{DepthInfo, ImageKey, Rendered};
 use crate::episode::{EpisodeId, TimeKey};
-use crate::run::Prediction;
+use crate::run::{LogEntry, Prediction, TokenEntry};
 
 /// Everything that can wake the main loop.
 #[derive(Debug)]
@@ -56,6 +56,10 @@ pub enum LiveEvent {
         episode: EpisodeId,
         /// The parsed prediction, as written to predict.json.
         prediction: Box<Prediction>,
+        /// The log entry written with it (subtask states from the next step on).
+        log: Option<Box<LogEntry>>,
+        /// Its token counts, when the run records them.
+        tokens: Option<TokenEntry>,
     },
     /// The run ended (finished, stopped or failed), with one line saying how.
     Idle {

@@ -231,10 +231,18 @@ async fn forward(
                     Token::Content(t) | Token::Reasoning(t) => t,
                 },
             },
-            EpisodeEvent::StepDone { id, prediction, .. } => LiveEvent::StepFinished {
+            EpisodeEvent::StepDone {
+                id,
+                prediction,
+                log,
+                tokens,
+                ..
+            } => LiveEvent::StepFinished {
                 run: run.clone(),
                 episode: id,
                 prediction,
+                log: Some(log),
+                tokens: Some(tokens),
             },
             EpisodeEvent::Started { .. } | EpisodeEvent::Finished { .. } => continue,
         };
