@@ -273,3 +273,20 @@ fn raw_reply_and_scrolling() {
     let s = snap(&mut h);
     assert!(s.contains("<thought>raw text at 0'0</thought>"), "{s}");
 }
+
+#[test]
+fn without_runs_the_panels_say_how_to_make_one() {
+    let root = fixture();
+    let mut h = Harness::new(&args(&root.join("dataset"), &[], None), 140, 40);
+    h.key(KeyCode::Enter);
+    let s = snap(&mut h);
+    assert!(
+        s.contains(" subtasks ─") && s.contains(" thought · 0'0 "),
+        "{s}"
+    );
+    assert!(
+        !s.contains("·  ·") && !s.contains("· ─"),
+        "no empty run name: {s}"
+    );
+    assert!(s.contains("make one with `agrivln run"), "{s}");
+}

@@ -59,7 +59,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             height: body.height.saturating_sub(1),
             ..body
         };
-        return message(f, rest, t, "no run: start with --run RUN", false);
+        return message(f, rest, t, super::NO_RUN, false);
     }
     for (i, run) in app.runs.iter().enumerate() {
         let style = if i == app.view.run {

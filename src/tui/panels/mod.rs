@@ -21,6 +21,17 @@ use super::app::App;
 use super::images::Rendered;
 use super::theme::Theme;
 
+/// What a run panel says without `--run`.
+pub const NO_RUN: &str = "no run: start with --run RUN";
+
+/// ` · {run}` for the focused run in a panel title, nothing without runs.
+pub fn run_suffix(app: &App) -> String {
+    app.runs
+        .get(app.view.run)
+        .map(|r| format!(" · {}", r.name))
+        .unwrap_or_default()
+}
+
 /// A bordered panel block in the theme's colours.
 pub fn block<'a>(theme: &Theme, title: impl Into<Line<'a>>, focused: bool) -> Block<'a> {
     Block::default()

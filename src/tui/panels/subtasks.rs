@@ -23,18 +23,17 @@ pub fn state_at(log: &[LogEntry], key: TimeKey) -> Option<&LogEntry> {
 /// Draws the subtask panel.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
-    let run_name = app.runs.get(app.view.run).map_or("", |r| r.name.as_str());
     f.render_widget(
         block(
             t,
-            format!(" subtasks · {run_name} "),
+            format!(" subtasks{} ", super::run_suffix(app)),
             app.view.zoom == Some(Panel::Subtasks),
         ),
         area,
     );
     let body = inner(area);
     if app.runs.is_empty() {
-        return message(f, body, t, "no run: start with --run RUN", false);
+        return message(f, body, t, super::NO_RUN, false);
     }
     if let Some(p) = app.run_problem(app.view.run) {
         return message(f, body, t, &p, true);

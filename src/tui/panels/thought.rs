@@ -17,12 +17,17 @@ const RAW_FIELDS: [&str; 3] = ["raw_reply", "raw", "reply"];
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let what = if app.view.raw { "raw reply" } else { "thought" };
-    let run_name = app.runs.get(app.view.run).map_or("", |r| r.name.as_str());
-    let title = format!(" {what} · {run_name} · {} ", app.key());
+    let title = format!(" {what}{} · {} ", super::run_suffix(app), app.key());
     f.render_widget(block(t, title, app.view.zoom == Some(Panel::Thought)), area);
     let body = inner(area);
     if app.runs.is_empty() {
-        return message(f, body, t, "no run: start with --run RUN", false);
+        // The largest panel says how to get a run, the others only that there is none.
+        let hint = format!(
+            "{}; make one with `agrivln run {} --headless --out runs/NAME`",
+            super::NO_RUN,
+            app.root.display()
+        );
+        return message(f, body, t, &hint, false);
     }
     let run = &app.runs[app.view.run];
     let live = app
