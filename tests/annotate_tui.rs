@@ -24,9 +24,10 @@ fn args(out: &Path, annotator: &str) -> AnnotateArgs {
         reveal: false,
         depth: None,
         estimator: None,
-        protocol: agrivln::cli::view::ProtocolArg::Halfblocks,
-        theme: "dark".into(),
-        keys: None,
+        display: agrivln::cli::view::DisplayArgs {
+            protocol: agrivln::cli::view::ProtocolArg::Halfblocks,
+            ..Default::default()
+        },
     }
 }
 
@@ -205,7 +206,7 @@ fn annotation_keys_are_remappable() {
     .unwrap();
     let out = tmp.path().join("human");
     let mut a = args(&out, "ana");
-    a.keys = Some(keys);
+    a.display.keys = Some(keys);
     let mut h = Harness::annotate(&a, 100, 30).unwrap();
     h.keys("ff1");
     let run = EpisodeRun::load(&out.join("farm_1")).unwrap();

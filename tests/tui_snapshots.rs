@@ -140,7 +140,7 @@ fn help_lists_the_live_bindings() {
     std::fs::write(&keys, "[episode]\nstep_forward = [\"ctrl+f\"]\n").unwrap();
     let root = fixture();
     let mut a = args(&root.join("dataset"), &runs(&["good-run"]), None);
-    a.keys = Some(keys);
+    a.display.keys = Some(keys);
     let mut h = Harness::new(&a, 120, 40);
     h.key(KeyCode::Enter);
     h.keys("?");

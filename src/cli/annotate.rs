@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use ratatui_image::picker::ProtocolType;
 
-use super::view::{ImagesFor, ProtocolArg, ViewArgs, check_args, interactive};
+use super::view::{DisplayArgs, ImagesFor, ViewArgs, check_args, interactive};
 use crate::annotate::Session;
 use crate::batch::shard;
 use crate::tui::App;
@@ -47,15 +47,9 @@ pub struct AnnotateArgs {
     /// The estimator whose cache under --depth to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
-    /// Image protocol.
-    #[arg(long, value_enum, default_value_t = ProtocolArg::Auto)]
-    pub protocol: ProtocolArg,
-    /// Theme: dark, light, high-contrast, or a TOML file.
-    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
-    pub theme: String,
-    /// Key map file (default: ~/.config/agrivln/keys.toml when present).
-    #[arg(long, value_name = "PATH")]
-    pub keys: Option<PathBuf>,
+    /// How the terminal UI looks and reacts.
+    #[command(flatten)]
+    pub display: DisplayArgs,
 }
 
 impl AnnotateArgs {
@@ -65,9 +59,7 @@ impl AnnotateArgs {
             runs: Vec::new(),
             depth: self.depth.clone(),
             estimator: self.estimator.clone(),
-            protocol: self.protocol,
-            theme: self.theme.clone(),
-            keys: self.keys.clone(),
+            display: self.display.clone(),
             episode: None,
             ..ViewArgs::default()
         }
@@ -114,7 +106,9 @@ pub fn run(a: AnnotateArgs) -> anyhow::Result<ExitCode> {
     a.check()?;
     // The app (and the session) is built before the terminal is taken over, so a folder
     // that cannot be used is reported as a plain error.
-    interactive("agrivln annotate", a.protocol, |protocol, images, _| {
-        build(&a, protocol, images)
-    })
+    interactive(
+        "agrivln annotate",
+        a.display.protocol,
+        |protocol, images, _| build(&a, protocol, images),
+    )
 }

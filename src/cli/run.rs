@@ -186,12 +186,9 @@ pub struct RunArgs {
     /// No progress output.
     #[arg(long, short)]
     pub quiet: bool,
-    /// Live viewer: image protocol.
-    #[arg(long, value_enum, default_value_t = crate::cli::view::ProtocolArg::Auto)]
-    pub protocol: crate::cli::view::ProtocolArg,
-    /// Live viewer: theme (dark, light, high-contrast, or a TOML file).
-    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
-    pub theme: String,
+    /// The live viewer's look (without --headless).
+    #[command(flatten)]
+    pub display: crate::cli::view::DisplayArgs,
 }
 
 fn secs(s: f64, flag: &str) -> anyhow::Result<Duration> {
@@ -591,27 +588,30 @@ fn live(
     let view_args = ViewArgs {
         dataset: a.dataset.clone(),
         depth: depth_dir,
-        protocol: a.protocol,
-        theme: a.theme.clone(),
+        display: a.display.clone(),
         ..ViewArgs::default()
     };
     crate::cli::view::check_args(&view_args)?;
     let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
-    let code = interactive("agrivln run", a.protocol, |protocol, images, events| {
-        let mut app = build(&view_args, protocol, images)?;
-        let mut runner = LiveRunner::new(cfg, events)?;
-        runner
-            .start(shared.clone())
-            .map_err(|e| anyhow::anyhow!(e))?;
-        app.attach_runner(runner);
-        if let [one] = shared.as_slice()
-            && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
-        {
-            app.open(i);
-            app.view.follow = true;
-        }
-        Ok(app)
-    })?;
+    let code = interactive(
+        "agrivln run",
+        a.display.protocol,
+        |protocol, images, events| {
+            let mut app = build(&view_args, protocol, images)?;
+            let mut runner = LiveRunner::new(cfg, events)?;
+            runner
+                .start(shared.clone())
+                .map_err(|e| anyhow::anyhow!(e))?;
+            app.attach_runner(runner);
+            if let [one] = shared.as_slice()
+                && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
+            {
+                app.open(i);
+                app.view.follow = true;
+            }
+            Ok(app)
+        },
+    )?;
     if !a.quiet {
         print_table(a, &episodes);
     }

@@ -32,6 +32,31 @@ pub enum ProtocolArg {
     Halfblocks,
 }
 
+/// The terminal UI's image protocol, theme and key map (shared by every command that opens
+/// the viewer).
+#[derive(Debug, Clone, clap::Args)]
+pub struct DisplayArgs {
+    /// Image protocol.
+    #[arg(long, value_enum, default_value_t = ProtocolArg::Auto)]
+    pub protocol: ProtocolArg,
+    /// Theme: dark, light, high-contrast, or a TOML file.
+    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
+    pub theme: String,
+    /// Key map file (default: ~/.config/agrivln/keys.toml when present).
+    #[arg(long, value_name = "PATH")]
+    pub keys: Option<PathBuf>,
+}
+
+impl Default for DisplayArgs {
+    fn default() -> Self {
+        DisplayArgs {
+            protocol: ProtocolArg::Auto,
+            theme: "dark".into(),
+            keys: None,
+        }
+    }
+}
+
 /// Arguments of `agrivln view`.
 #[derive(Debug, Clone, clap::Args)]
 #[command(after_help = "\
@@ -53,15 +78,9 @@ pub struct ViewArgs {
     /// The estimator whose cache under --depth to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
-    /// Image protocol.
-    #[arg(long, value_enum, default_value_t = ProtocolArg::Auto)]
-    pub protocol: ProtocolArg,
-    /// Theme: dark, light, high-contrast, or a TOML file.
-    #[arg(long, value_name = "NAME|PATH", default_value = "dark")]
-    pub theme: String,
-    /// Key map file (default: ~/.config/agrivln/keys.toml when present).
-    #[arg(long, value_name = "PATH")]
-    pub keys: Option<PathBuf>,
+    /// How the terminal UI looks and reacts.
+    #[command(flatten)]
+    pub display: DisplayArgs,
     /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36).
     #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = parse_matrix)]
     pub matrix: (usize, usize),
@@ -105,8 +124,8 @@ pub fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
     for r in &a.runs {
         crate::run::RunDir::open(r)?;
     }
-    Theme::load(&a.theme)?;
-    KeyMap::load(a.keys.as_deref())?;
+    Theme::load(&a.display.theme)?;
+    KeyMap::load(a.display.keys.as_deref())?;
     Ok(())
 }
 
@@ -136,8 +155,8 @@ pub fn build(
         runs.push(RunData::load(r, &episodes.loaded)?);
     }
     let depth = DepthSource::open(a.depth.as_deref(), a.estimator.as_deref())?;
-    let theme = Theme::load(&a.theme)?;
-    let keys = KeyMap::load(a.keys.as_deref())?;
+    let theme = Theme::load(&a.display.theme)?;
+    let keys = KeyMap::load(a.display.keys.as_deref())?;
     let (client, font) = images(&theme);
     let open = match &a.episode {
         Some(id) => Some(
@@ -196,7 +215,7 @@ pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::Font
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     check_args(&a)?;
-    interactive("agrivln view", a.protocol, |protocol, images, _| {
+    interactive("agrivln view", a.display.protocol, |protocol, images, _| {
         build(&a, protocol, images)
     })
 }

@@ -276,7 +276,6 @@ pub fn args(dataset: &Path, runs: &[PathBuf], depth: Option<&Path>) -> ViewArgs 
         dataset: dataset.to_path_buf(),
         runs: runs.to_vec(),
         depth: depth.map(Path::to_path_buf),
-        theme: "dark".into(),
         ..Default::default()
     }
 }
