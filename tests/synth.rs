@@ -6,9 +6,9 @@ use std::process::Command;
 
 use agrivln::check::{CheckOptions, check};
 use agrivln::depth::npz::{encode_depth, read_depth};
-use agrivln::episode::{Action, Dataset, Place};
-use agrivln::synth::writer::{WriteOptions, write_depth_folder, write_episode};
-use agrivln::synth::{GroundTruth, SKY_DEPTH, SynthEpisode, SynthSpec};
+use agrivln::episode::{Action, Dataset, Place, TimeKey};
+use agrivln::synth::writer::{WriteOptions, encode_jpeg, write_depth_folder, write_episode};
+use agrivln::synth::{FRAME_SIZE, GroundTruth, SKY_DEPTH, SynthEpisode, SynthSpec};
 
 /// Small frames keep the debug-build test quick; depth is always 360×640.
 fn small() -> WriteOptions {
@@ -40,6 +40,29 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     }
     out.sort();
     out
+}
+
+/// The shipped episodes are what `agrivln synth --out episodes --seed 1 --quality 50` makes
+/// (the README's regeneration command). Renderer changes that move a pixel (a faster tree
+/// that breaks exact ties between coincident faces differently, say) fail here and need a
+/// new generator version. Two frames keep the debug build quick; greenhouse frames have
+/// many coincident faces.
+#[test]
+fn shipped_frames_are_what_the_generator_makes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+    for (episode, frame) in [("greenhouse_1", "3'0"), ("mountain_1", "2'0")] {
+        let dir = root.join(episode);
+        let info: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join("info.json")).unwrap()).unwrap();
+        let ep = SynthEpisode::generate(SynthSpec::from_json(&info["synth"]).unwrap()).unwrap();
+        let key: TimeKey = frame.parse().unwrap();
+        let img = ep.frame(key, FRAME_SIZE.0, FRAME_SIZE.1);
+        let shipped = std::fs::read(dir.join(format!("frames/frame_{frame}.jpg"))).unwrap();
+        assert!(
+            encode_jpeg(&img, 50) == shipped,
+            "{episode} frame {frame} differs from the shipped one"
+        );
+    }
 }
 
 #[test]

@@ -171,6 +171,47 @@ impl Plane {
 /// Most planes a hull may have.
 pub const MAX_PLANES: usize = 6;
 
+/// Plane slots in [`HullPlanes`]: two 4-wide groups.
+const PLANE_SLOTS: usize = 8;
+
+/// A hull's planes as the intersection test reads them: one array per component, so four
+/// planes are tested at once. Unused slots hold a plane that never cuts (zero normal,
+/// offset 1: parallel to every ray, and every point is inside it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C, align(16))]
+pub struct HullPlanes {
+    nx: [f32; PLANE_SLOTS],
+    ny: [f32; PLANE_SLOTS],
+    nz: [f32; PLANE_SLOTS],
+    d: [f32; PLANE_SLOTS],
+}
+
+impl HullPlanes {
+    fn new(planes: &[Plane]) -> HullPlanes {
+        let mut h = HullPlanes {
+            nx: [0.0; PLANE_SLOTS],
+            ny: [0.0; PLANE_SLOTS],
+            nz: [0.0; PLANE_SLOTS],
+            d: [1.0; PLANE_SLOTS],
+        };
+        for (i, p) in planes.iter().enumerate() {
+            h.nx[i] = p.n.x;
+            h.ny[i] = p.n.y;
+            h.nz[i] = p.n.z;
+            h.d[i] = p.d;
+        }
+        h
+    }
+
+    /// Plane `i`.
+    fn plane(&self, i: usize) -> Plane {
+        Plane {
+            n: Vec3::new(self.nx[i], self.ny[i], self.nz[i]),
+            d: self.d[i],
+        }
+    }
+}
+
 /// A primitive shape. Positions are world coordinates in metres.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
@@ -183,12 +224,16 @@ pub enum Shape {
         /// Turn about the vertical.
         yaw: Yaw,
     },
-    /// An ellipsoid with centre `c` and radii `r` in its own frame, turned by `yaw`.
+    /// An ellipsoid with centre `c` and radii `r` in its own frame, turned by `yaw`
+    /// (build it with [`Shape::ellipsoid`]).
     Ellipsoid {
         /// Centre.
         c: Vec3,
         /// Radii.
         r: Vec3,
+        /// `1 / r`, component-wise: the intersection scales by it, and dividing once here
+        /// saves three divisions per ray test.
+        inv: Vec3,
         /// Turn about the vertical.
         yaw: Yaw,
     },
@@ -217,10 +262,8 @@ pub enum Shape {
         c: Vec3,
         /// Turn about the vertical.
         yaw: Yaw,
-        /// Bounding planes (the first `count` are used).
-        planes: [Plane; MAX_PLANES],
-        /// Planes in use.
-        count: usize,
+        /// Bounding planes.
+        planes: HullPlanes,
         /// Local bounding box, low corner (for the acceleration structure).
         lo: Vec3,
         /// Local bounding box, high corner.
@@ -245,18 +288,22 @@ impl Shape {
             planes.len() <= MAX_PLANES,
             "a hull has at most {MAX_PLANES} planes"
         );
-        let mut ps = [Plane {
-            n: Vec3::splat(0.0),
-            d: 0.0,
-        }; MAX_PLANES];
-        ps[..planes.len()].copy_from_slice(planes);
         Shape::Hull {
             c,
             yaw,
-            planes: ps,
-            count: planes.len(),
+            planes: HullPlanes::new(planes),
             lo,
             hi,
+        }
+    }
+
+    /// An ellipsoid with centre `c`, radii `r` and turn `yaw`.
+    pub fn ellipsoid(c: Vec3, r: Vec3, yaw: Yaw) -> Shape {
+        Shape::Ellipsoid {
+            c,
+            r,
+            inv: Vec3::new(1.0 / r.x, 1.0 / r.y, 1.0 / r.z),
+            yaw,
         }
     }
 
@@ -271,7 +318,7 @@ impl Shape {
                     hi: c + e,
                 }
             }
-            Shape::Ellipsoid { c, r, yaw } => {
+            Shape::Ellipsoid { c, r, yaw, .. } => {
                 let (ex, ez) = yaw.extents(r.x, r.z);
                 let e = Vec3::new(ex, r.y, ez);
                 Aabb {
@@ -308,10 +355,9 @@ impl Shape {
                     n: yaw.to_world(n),
                 })
             }
-            Shape::Ellipsoid { c, r: rad, yaw } => {
+            Shape::Ellipsoid { c, inv, yaw, .. } => {
                 let o = yaw.to_local(r.o - c);
                 let d = yaw.to_local(r.d);
-                let inv = Vec3::new(1.0 / rad.x, 1.0 / rad.y, 1.0 / rad.z);
                 let os = o.mul_elem(inv);
                 let ds = d.mul_elem(inv);
                 let t = nearest_root(ds.dot(ds), 2.0 * os.dot(ds), os.dot(os) - 1.0, tmax)?;
@@ -325,15 +371,11 @@ impl Shape {
             Shape::Cylinder { base, r: rad, h } => cylinder(r, base, rad, h, tmax),
             Shape::Cone { base, r: rad, h } => cone(r, base, rad, h, tmax),
             Shape::Hull {
-                c,
-                yaw,
-                ref planes,
-                count,
-                ..
+                c, yaw, ref planes, ..
             } => {
                 let o = yaw.to_local(r.o - c);
                 let d = yaw.to_local(r.d);
-                hull_local(o, d, &planes[..count], tmax).map(|(t, n)| ShapeHit {
+                hull_local(o, d, planes, tmax).map(|(t, n)| ShapeHit {
                     t,
                     n: yaw.to_world(n),
                 })
@@ -352,10 +394,9 @@ impl Shape {
             Shape::Box { c, h, yaw } => {
                 box_local(yaw.to_local(r.o - c), yaw.to_local(r.d), h, tmax).is_some()
             }
-            Shape::Ellipsoid { c, r: rad, yaw } => {
+            Shape::Ellipsoid { c, inv, yaw, .. } => {
                 let o = yaw.to_local(r.o - c);
                 let d = yaw.to_local(r.d);
-                let inv = Vec3::new(1.0 / rad.x, 1.0 / rad.y, 1.0 / rad.z);
                 let os = o.mul_elem(inv);
                 let ds = d.mul_elem(inv);
                 nearest_root(ds.dot(ds), 2.0 * os.dot(ds), os.dot(os) - 1.0, tmax).is_some()
@@ -363,18 +404,8 @@ impl Shape {
             Shape::Cylinder { base, r: rad, h } => cylinder(r, base, rad, h, tmax).is_some(),
             Shape::Cone { base, r: rad, h } => cone(r, base, rad, h, tmax).is_some(),
             Shape::Hull {
-                c,
-                yaw,
-                ref planes,
-                count,
-                ..
-            } => hull_local(
-                yaw.to_local(r.o - c),
-                yaw.to_local(r.d),
-                &planes[..count],
-                tmax,
-            )
-            .is_some(),
+                c, yaw, ref planes, ..
+            } => hull_local(yaw.to_local(r.o - c), yaw.to_local(r.d), planes, tmax).is_some(),
         }
     }
 }
@@ -538,13 +569,79 @@ fn cone(r: &Ray, base: Vec3, rad: f32, h: f32, tmax: f32) -> Option<ShapeHit> {
     best
 }
 
-/// Clips the ray against every plane; the entry is where the last plane is crossed inward.
+/// Clips the ray against every plane; the entry is where the last plane is crossed inward
+/// (the first such plane on a tie), the exit where the first is crossed outward.
+#[cfg(target_arch = "x86_64")]
 #[inline]
-fn hull_local(o: Vec3, d: Vec3, planes: &[Plane], tmax: f32) -> Option<(f32, Vec3)> {
+fn hull_local(o: Vec3, d: Vec3, planes: &HullPlanes, tmax: f32) -> Option<(f32, Vec3)> {
+    use std::arch::x86_64::*;
+    // SAFETY: SSE2 is part of the x86_64 baseline; the aligned loads read 4 floats at
+    // offsets 0 and 4 of 8-float arrays in a 16-byte-aligned struct.
+    unsafe {
+        let splat = _mm_set1_ps;
+        let (ox, oy, oz) = (splat(o.x), splat(o.y), splat(o.z));
+        let (dx, dy, dz) = (splat(d.x), splat(d.y), splat(d.z));
+        let zero = _mm_setzero_ps();
+        let abs = _mm_castsi128_ps(_mm_set1_epi32(0x7fff_ffff));
+        let neg_inf = splat(f32::NEG_INFINITY);
+        let pos_inf = splat(f32::INFINITY);
+        let select =
+            |m: __m128, a: __m128, b: __m128| _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
+        let mut tn4 = neg_inf;
+        let mut tf4 = pos_inf;
+        let mut ts = [zero; 2];
+        let mut enters = [zero; 2];
+        for g in 0..2 {
+            let at = |a: &[f32; PLANE_SLOTS]| _mm_load_ps(a.as_ptr().add(4 * g));
+            let (nx, ny, nz) = (at(&planes.nx), at(&planes.ny), at(&planes.nz));
+            // Same operation order as `Vec3::dot`, so every lane equals the scalar value.
+            let dot = |x: __m128, y: __m128, z: __m128| {
+                _mm_add_ps(
+                    _mm_add_ps(_mm_mul_ps(nx, x), _mm_mul_ps(ny, y)),
+                    _mm_mul_ps(nz, z),
+                )
+            };
+            let denom = dot(dx, dy, dz);
+            let dist = _mm_sub_ps(at(&planes.d), dot(ox, oy, oz));
+            let parallel = _mm_cmplt_ps(_mm_and_ps(denom, abs), splat(1e-12));
+            if _mm_movemask_ps(_mm_and_ps(parallel, _mm_cmplt_ps(dist, zero))) != 0 {
+                return None;
+            }
+            let t = _mm_div_ps(dist, denom);
+            let enter = _mm_andnot_ps(parallel, _mm_cmplt_ps(denom, zero));
+            let exit = _mm_andnot_ps(parallel, _mm_cmpge_ps(denom, zero));
+            tn4 = _mm_max_ps(tn4, select(enter, t, neg_inf));
+            tf4 = _mm_min_ps(tf4, select(exit, t, pos_inf));
+            ts[g] = t;
+            enters[g] = enter;
+        }
+        let tn4 = _mm_max_ps(tn4, _mm_movehl_ps(tn4, tn4));
+        let tn = _mm_cvtss_f32(_mm_max_ss(tn4, _mm_shuffle_ps(tn4, tn4, 1)));
+        let tf4 = _mm_min_ps(tf4, _mm_movehl_ps(tf4, tf4));
+        let tf = _mm_cvtss_f32(_mm_min_ss(tf4, _mm_shuffle_ps(tf4, tf4, 1)));
+        let tf = if tmax < tf { tmax } else { tf };
+        if !(tn > T_MIN && tn <= tf) {
+            return None;
+        }
+        for g in 0..2 {
+            let m = _mm_movemask_ps(_mm_and_ps(enters[g], _mm_cmpeq_ps(ts[g], splat(tn))));
+            if m != 0 {
+                return Some((tn, planes.plane(4 * g + m.trailing_zeros() as usize).n));
+            }
+        }
+        // Unreachable: `tn` is the largest entering lane's `t`, compared exactly.
+        None
+    }
+}
+
+/// Portable form of [`hull_local`], one plane at a time (also the SIMD form's oracle).
+#[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+#[inline]
+fn hull_local_scalar(o: Vec3, d: Vec3, planes: &HullPlanes, tmax: f32) -> Option<(f32, Vec3)> {
     let mut tn = f32::NEG_INFINITY;
     let mut tf = tmax;
     let mut n = Vec3::splat(0.0);
-    for p in planes {
+    for p in (0..PLANE_SLOTS).map(|i| planes.plane(i)) {
         let denom = p.n.dot(d);
         let dist = p.d - p.n.dot(o);
         if denom.abs() < 1e-12 {
@@ -568,6 +665,9 @@ fn hull_local(o: Vec3, d: Vec3, planes: &[Plane], tmax: f32) -> Option<(f32, Vec
     }
     (tn > T_MIN && tn <= tf).then_some((tn, n))
 }
+
+#[cfg(not(target_arch = "x86_64"))]
+use hull_local_scalar as hull_local;
 
 #[cfg(test)]
 mod tests {
@@ -609,11 +709,11 @@ mod tests {
 
     #[test]
     fn round_shapes() {
-        let s = Shape::Ellipsoid {
-            c: Vec3::new(0.0, 0.0, 10.0),
-            r: Vec3::new(2.0, 1.0, 3.0),
-            yaw: Yaw::ZERO,
-        };
+        let s = Shape::ellipsoid(
+            Vec3::new(0.0, 0.0, 10.0),
+            Vec3::new(2.0, 1.0, 3.0),
+            Yaw::ZERO,
+        );
         let h = s
             .intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]), 100.0)
             .unwrap();
@@ -645,6 +745,65 @@ mod tests {
             cone.intersect(&ray([0.0, 2.5, 0.0], [0.0, 0.0, 1.0]), 100.0)
                 .is_none()
         );
+    }
+
+    #[test]
+    fn hull_test_four_planes_at_once_matches_one_at_a_time() {
+        let mut rng = super::super::rng::Rng::new(11);
+        let mut hits = 0;
+        for _ in 0..400 {
+            let count = rng.int(1, MAX_PLANES as u32) as usize;
+            let planes: Vec<Plane> = (0..count)
+                .map(|_| {
+                    let n = Vec3::new(
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                        rng.range(-1.0, 1.0),
+                    );
+                    // Some planes exactly level, so the level rays below run parallel to them.
+                    let n = if rng.chance(0.3) {
+                        Vec3::new(0.0, n.y, 0.0)
+                    } else {
+                        n
+                    };
+                    Plane::through(
+                        n,
+                        Vec3::new(
+                            rng.range(-1.0, 1.0),
+                            rng.range(0.0, 1.0),
+                            rng.range(-1.0, 1.0),
+                        ),
+                    )
+                })
+                .collect();
+            let hp = HullPlanes::new(&planes);
+            for _ in 0..50 {
+                let o = Vec3::new(
+                    rng.range(-4.0, 4.0),
+                    rng.range(-1.0, 3.0),
+                    rng.range(-4.0, 4.0),
+                );
+                let mut d = Vec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                );
+                if rng.chance(0.2) {
+                    d.y = 0.0;
+                }
+                let d = d.normalized();
+                let tmax = rng.range(0.5, 20.0);
+                let fast = hull_local(o, d, &hp, tmax);
+                let slow = hull_local_scalar(o, d, &hp, tmax);
+                assert_eq!(
+                    fast.map(|(t, n)| (t.to_bits(), n)),
+                    slow.map(|(t, n)| (t.to_bits(), n))
+                );
+                hits += usize::from(fast.is_some());
+            }
+        }
+        // Enough hits and misses that both paths were exercised.
+        assert!((1000..19000).contains(&hits), "{hits}");
     }
 
     #[test]

@@ -63,8 +63,13 @@ impl Material {
             Tex::Plain => c * (0.92 + 0.16 * vnoise(p * 1.7)),
             Tex::Leaves => {
                 let big = vnoise(p * 2.3);
-                let small = vnoise(p * 9.0);
-                let v = 0.55 + 0.6 * big + fine * 0.35 * (small - 0.5);
+                // Far away `fine` is 0 and the fine term exactly 0: skip its noise there.
+                let detail = if fine > 0.0 {
+                    fine * 0.35 * (vnoise(p * 9.0) - 0.5)
+                } else {
+                    0.0
+                };
+                let v = 0.55 + 0.6 * big + detail;
                 (c * v).mul_elem(Vec3::new(1.0 + 0.25 * (big - 0.5), 1.0, 1.0))
             }
             Tex::Bark => {
@@ -72,8 +77,12 @@ impl Material {
                 c * (0.7 + 0.5 * v)
             }
             Tex::Rock => {
-                let v =
-                    0.6 * vnoise(p * 1.3) + 0.3 * vnoise(p * 4.1) + fine * 0.2 * vnoise(p * 13.0);
+                let detail = if fine > 0.0 {
+                    fine * 0.2 * vnoise(p * 13.0)
+                } else {
+                    0.0
+                };
+                let v = 0.6 * vnoise(p * 1.3) + 0.3 * vnoise(p * 4.1) + detail;
                 c * (0.55 + 0.7 * v)
             }
             Tex::Planks => {
@@ -155,9 +164,43 @@ pub fn vnoise(p: Vec3) -> f32 {
     y0 + (y1 - y0) * sz
 }
 
+/// [`vnoise`] on the plane y = 0 (the ground, the cloud layer): the same value, bit for
+/// bit, from four lattice hashes instead of eight. At y = 0 the y fade weight is exactly
+/// zero, so the upper lattice layer never contributes.
+#[inline]
+pub fn vnoise_flat(x: f32, z: f32) -> f32 {
+    let (fx, fz) = (floor(x), floor(z));
+    let (ix, iz) = (fx as i32 as u32, fz as i32 as u32);
+    let (tx, tz) = (x - fx, z - fz);
+    let (sx, sz) = (tx * tx * (3.0 - 2.0 * tx), tz * tz * (3.0 - 2.0 * tz));
+    let v = |dx: u32, dz: u32| hash3_unit(ix.wrapping_add(dx), 0, iz.wrapping_add(dz));
+    let x00 = v(0, 0) + (v(1, 0) - v(0, 0)) * sx;
+    let x01 = v(0, 1) + (v(1, 1) - v(0, 1)) * sx;
+    x00 + (x01 - x00) * sz
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn flat_noise_is_the_noise_at_height_zero() {
+        let mut rng = super::super::rng::Rng::new(4);
+        for _ in 0..20_000 {
+            let (x, z) = (rng.range(-500.0, 500.0), rng.range(-500.0, 500.0));
+            let s = [1.0, 0.05, 14.0][rng.int(0, 2) as usize];
+            let want = vnoise(Vec3::new(x, 0.0, z) * s);
+            assert_eq!(
+                vnoise_flat(x * s, z * s).to_bits(),
+                want.to_bits(),
+                "{x} {z} {s}"
+            );
+        }
+        assert_eq!(
+            vnoise_flat(-0.0, 3.0).to_bits(),
+            vnoise(Vec3::new(-0.0, 0.0, 3.0)).to_bits()
+        );
+    }
 
     #[test]
     fn fast_floor_matches_the_library() {

@@ -77,15 +77,15 @@ pub fn tree(b: &mut SceneBuilder, c: &Common, rng: &mut Rng, x: f32, z: f32, h: 
         let off = if k == 0 { 0.0 } else { crown * 0.45 };
         let r = crown * rng.range(0.7, 1.0);
         b.add(
-            Shape::Ellipsoid {
-                c: Vec3::new(
+            Shape::ellipsoid(
+                Vec3::new(
                     x + a.sin() * off,
                     trunk_h + crown * (if k == 0 { 1.0 } else { 0.75 }),
                     z + a.cos() * off,
                 ),
-                r: Vec3::new(r, r * 0.85, r),
-                yaw: Yaw::ZERO,
-            },
+                Vec3::new(r, r * 0.85, r),
+                Yaw::ZERO,
+            ),
             *rng.pick(&c.leaves),
         );
     }
@@ -123,11 +123,11 @@ pub fn conifer(b: &mut SceneBuilder, c: &Common, x: f32, z: f32, h: f32) {
 pub fn bush(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32) {
     let ry = r * rng.range(0.6, 0.85);
     b.add(
-        Shape::Ellipsoid {
-            c: Vec3::new(x, ry * 0.7, z),
-            r: Vec3::new(r, ry, r * rng.range(0.8, 1.1)),
-            yaw: Yaw::new(rng.range(0.0, std::f32::consts::PI)),
-        },
+        Shape::ellipsoid(
+            Vec3::new(x, ry * 0.7, z),
+            Vec3::new(r, ry, r * rng.range(0.8, 1.1)),
+            Yaw::new(rng.range(0.0, std::f32::consts::PI)),
+        ),
         m,
     );
 }
@@ -136,11 +136,11 @@ pub fn bush(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32)
 pub fn rock(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32) {
     let ry = r * rng.range(0.5, 0.8);
     b.add(
-        Shape::Ellipsoid {
-            c: Vec3::new(x, ry * 0.35, z),
-            r: Vec3::new(r * rng.range(0.8, 1.2), ry, r * rng.range(0.7, 1.1)),
-            yaw: Yaw::new(rng.range(0.0, std::f32::consts::PI)),
-        },
+        Shape::ellipsoid(
+            Vec3::new(x, ry * 0.35, z),
+            Vec3::new(r * rng.range(0.8, 1.2), ry, r * rng.range(0.7, 1.1)),
+            Yaw::new(rng.range(0.0, std::f32::consts::PI)),
+        ),
         m,
     );
 }
@@ -266,11 +266,7 @@ pub fn person(b: &mut SceneBuilder, c: &Common, shirt: u16, x: f32, z: f32, yaw:
         block(b, ax, az, 0.78, yaw, Vec3::new(0.055, 0.31, 0.06), shirt);
     }
     b.add(
-        Shape::Ellipsoid {
-            c: Vec3::new(x, 1.57, z),
-            r: Vec3::new(0.1, 0.125, 0.11),
-            yaw: y,
-        },
+        Shape::ellipsoid(Vec3::new(x, 1.57, z), Vec3::new(0.1, 0.125, 0.11), y),
         c.skin,
     );
 }
@@ -297,11 +293,11 @@ pub fn blue_box(
         let o = yw.to_world(Vec3::new(u, 0.0, rng.range(-0.06, 0.06)));
         let r = rng.range(0.1, 0.15);
         b.add(
-            Shape::Ellipsoid {
-                c: Vec3::new(x + o.x, y0 + 0.33 + r * 0.8, z + o.z),
-                r: Vec3::new(r, r * 1.2, r),
-                yaw: Yaw::ZERO,
-            },
+            Shape::ellipsoid(
+                Vec3::new(x + o.x, y0 + 0.33 + r * 0.8, z + o.z),
+                Vec3::new(r, r * 1.2, r),
+                Yaw::ZERO,
+            ),
             *rng.pick(&c.leaves),
         );
     }
@@ -351,11 +347,11 @@ pub fn planter(
                 c.leaves[0]
             };
             b.add(
-                Shape::Ellipsoid {
-                    c: Vec3::new(x + o.x, h + r * 0.7, z + o.z),
-                    r: Vec3::splat(r),
-                    yaw: Yaw::ZERO,
-                },
+                Shape::ellipsoid(
+                    Vec3::new(x + o.x, h + r * 0.7, z + o.z),
+                    Vec3::splat(r),
+                    Yaw::ZERO,
+                ),
                 m,
             );
         }

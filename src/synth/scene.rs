@@ -3,7 +3,7 @@
 
 use super::bvh::Bvh;
 use super::geometry::{Ray, Shape};
-use super::material::vnoise;
+use super::material::vnoise_flat;
 use super::material::{Material, srgb};
 use super::math::{Vec3, smoothstep};
 
@@ -57,6 +57,8 @@ impl Ground {
 
     /// Distance from (x, z) to the path's centre line.
     pub fn path_distance(&self, x: f32, z: f32) -> f32 {
+        // Squared distances, one square root at the end: sqrt is monotonic and correctly
+        // rounded, so the minimum is the same.
         let mut best = f32::INFINITY;
         for w in self.path_line.windows(2) {
             let (ax, az) = w[0];
@@ -69,22 +71,22 @@ impl Ground {
                 0.0
             };
             let (px, pz) = (ax + dx * t - x, az + dz * t - z);
-            best = best.min((px * px + pz * pz).sqrt());
+            best = best.min(px * px + pz * pz);
         }
         if self.path_line.len() == 1 {
             let (ax, az) = self.path_line[0];
-            best = ((x - ax).powi(2) + (z - az).powi(2)).sqrt();
+            best = (x - ax).powi(2) + (z - az).powi(2);
         }
-        best
+        best.sqrt()
     }
 
     /// Ground colour at (x, z) seen from `dist` metres.
     pub fn albedo(&self, x: f32, z: f32, dist: f32) -> Vec3 {
         let fine = 1.0 - smoothstep(3.0, 12.0, dist);
-        let p = Vec3::new(x, 0.0, z);
-        let m = smoothstep(0.35, 0.65, vnoise(p * (1.0 / self.patch_size)));
+        let k = 1.0 / self.patch_size;
+        let m = smoothstep(0.35, 0.65, vnoise_flat(x * k, z * k));
         let mut c = self.base.lerp(self.patches, m);
-        c = c * (0.85 + 0.3 * vnoise(p * 0.9));
+        c = c * (0.85 + 0.3 * vnoise_flat(x * 0.9, z * 0.9));
         if self.furrows > 0.0 && self.path_line.len() >= 2 {
             let (ax, az) = self.path_line[0];
             let (bx, bz) = self.path_line[1];
@@ -99,17 +101,17 @@ impl Ground {
         }
         if self.path_half > 0.0 {
             let d = self.path_distance(x, z);
-            let edge = vnoise(p * 1.5) * 0.35;
+            let edge = vnoise_flat(x * 1.5, z * 1.5) * 0.35;
             let w = 1.0
                 - smoothstep(
                     self.path_half - 0.15 + edge,
                     self.path_half + 0.25 + edge,
                     d,
                 );
-            c = c.lerp(self.path * (0.9 + 0.2 * vnoise(p * 2.5)), w);
+            c = c.lerp(self.path * (0.9 + 0.2 * vnoise_flat(x * 2.5, z * 2.5)), w);
         }
         if self.grain > 0.0 && fine > 0.0 {
-            let g = vnoise(p * 14.0) - 0.5;
+            let g = vnoise_flat(x * 14.0, z * 14.0) - 0.5;
             c = c * (1.0 + self.grain * fine * g);
         }
         c
@@ -160,7 +162,7 @@ impl Sky {
             // Clouds on a plane 1 km up, seen in perspective.
             let s = 1.0 / d.y;
             let q = Vec3::new(d.x * s * 0.6, 0.0, d.z * s * 0.6);
-            let v = 0.65 * vnoise(q) + 0.35 * vnoise(q * 2.7);
+            let v = 0.65 * vnoise_flat(q.x, q.z) + 0.35 * vnoise_flat(q.x * 2.7, q.z * 2.7);
             let cover = smoothstep(1.0 - self.clouds, 1.05 - self.clouds * 0.6, v)
                 * smoothstep(0.02, 0.2, d.y);
             c = c.lerp(srgb(0.97, 0.97, 0.98), cover * 0.9);

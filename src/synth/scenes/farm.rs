@@ -33,11 +33,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         let (x, z) = (x + jitter.range(-0.04, 0.04), z + jitter.range(-0.04, 0.04));
         if lay.clear(x, z, r) {
             b.add(
-                Shape::Ellipsoid {
-                    c: Vec3::new(x, r * 0.9, z),
-                    r: Vec3::new(r, r * jitter.range(1.1, 1.6), r),
-                    yaw: Yaw::ZERO,
-                },
+                Shape::ellipsoid(
+                    Vec3::new(x, r * 0.9, z),
+                    Vec3::new(r, r * jitter.range(1.1, 1.6), r),
+                    Yaw::ZERO,
+                ),
                 crop,
             );
         }
@@ -93,11 +93,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         let dist = rng.range(140.0, 220.0);
         let r = rng.range(60.0, 110.0);
         b.add(
-            Shape::Ellipsoid {
-                c: Vec3::new(a.sin() * dist, -r * 0.75, a.cos() * dist),
-                r: Vec3::new(r * 1.6, r, r),
-                yaw: Yaw::new(a),
-            },
+            Shape::ellipsoid(
+                Vec3::new(a.sin() * dist, -r * 0.75, a.cos() * dist),
+                Vec3::new(r * 1.6, r, r),
+                Yaw::new(a),
+            ),
             hill,
         );
     }

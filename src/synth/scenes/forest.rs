@@ -55,11 +55,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     let target = match rng.int(0, 2) {
         0 => {
             b.add(
-                Shape::Ellipsoid {
-                    c: Vec3::new(tx, 0.25, tz),
-                    r: Vec3::new(0.65, 0.7, 0.55),
-                    yaw: Yaw::new(lay.end_yaw),
-                },
+                Shape::ellipsoid(
+                    Vec3::new(tx, 0.25, tz),
+                    Vec3::new(0.65, 0.7, 0.55),
+                    Yaw::new(lay.end_yaw),
+                ),
                 moss,
             );
             "the big mossy rock"

@@ -111,11 +111,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                     // A lone seedling in an otherwise empty box.
                     let r = 0.07;
                     b.add(
-                        Shape::Ellipsoid {
-                            c: Vec3::new(x, 0.36, z),
-                            r: Vec3::new(r, r * 1.4, r),
-                            yaw: Yaw::ZERO,
-                        },
+                        Shape::ellipsoid(
+                            Vec3::new(x, 0.36, z),
+                            Vec3::new(r, r * 1.4, r),
+                            Yaw::ZERO,
+                        ),
                         c.leaves[2],
                     );
                 }
@@ -141,15 +141,15 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     for k in 0..3 {
         let a = k as f32 * 2.1;
         b.add(
-            Shape::Ellipsoid {
-                c: Vec3::new(
+            Shape::ellipsoid(
+                Vec3::new(
                     tx + a.sin() * 0.12,
                     0.62 + 0.05 * k as f32,
                     tz + a.cos() * 0.12,
                 ),
-                r: Vec3::splat(0.045),
-                yaw: Yaw::ZERO,
-            },
+                Vec3::splat(0.045),
+                Yaw::ZERO,
+            ),
             fruit,
         );
     }

@@ -77,11 +77,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             for k in 0..4 {
                 let r = 0.32 - k as f32 * 0.06;
                 b.add(
-                    Shape::Ellipsoid {
-                        c: Vec3::new(tx, 0.1 + k as f32 * 0.22, tz),
-                        r: Vec3::new(r, 0.13, r * 0.9),
-                        yaw: Yaw::new(k as f32),
-                    },
+                    Shape::ellipsoid(
+                        Vec3::new(tx, 0.1 + k as f32 * 0.22, tz),
+                        Vec3::new(r, 0.13, r * 0.9),
+                        Yaw::new(k as f32),
+                    ),
                     c.rock,
                 );
             }
@@ -89,11 +89,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         }
         1 => {
             b.add(
-                Shape::Ellipsoid {
-                    c: Vec3::new(tx, 0.3, tz),
-                    r: Vec3::new(0.8, 0.75, 0.6),
-                    yaw: Yaw::new(lay.end_yaw),
-                },
+                Shape::ellipsoid(
+                    Vec3::new(tx, 0.3, tz),
+                    Vec3::new(0.8, 0.75, 0.6),
+                    Yaw::new(lay.end_yaw),
+                ),
                 c.rock,
             );
             "the large boulder"
