@@ -170,14 +170,47 @@ impl Drop for Staged {
     }
 }
 
+/// Commits every staged file, several at a time, and returns the failures.
+///
+/// More threads than cores: replacing an existing file makes ext4 start writing the new
+/// one out (`auto_da_alloc`), and much of that is spent waiting for the disk queue and the
+/// journal rather than computing, so eight renames in flight finish sooner than two.
+pub fn commit_all(staged: Vec<Staged>) -> Vec<FileError> {
+    const IN_FLIGHT: usize = 8;
+    let threads = staged.len().min(IN_FLIGHT);
+    if threads <= 1 {
+        return staged
+            .into_iter()
+            .filter_map(|w| w.commit().err())
+            .collect();
+    }
+    let queue = std::sync::Mutex::new(staged);
+    std::thread::scope(|s| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut errors = Vec::new();
+                    loop {
+                        let next = queue.lock().unwrap_or_else(|e| e.into_inner()).pop();
+                        let Some(w) = next else { break errors };
+                        errors.extend(w.commit().err());
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| w.join().unwrap_or_default())
+            .collect()
+    })
+}
+
 /// Writes `bytes` to a temporary file beside `path` (creating the folder); see [`Staged`].
 pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    fs::create_dir_all(&dir)
-        .map_err(|e| FileError::new(&dir, format!("cannot create folder ({e})")))?;
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -187,11 +220,20 @@ pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
         std::process::id(),
         unique_suffix()
     ));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = fs::File::create(&tmp)?;
+    // The folder usually exists: create it only when the file cannot be (one system call
+    // per file saved, thousands in an evaluation).
+    let created = match fs::File::create(&tmp) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            fs::create_dir_all(&dir)
+                .map_err(|e| FileError::new(&dir, format!("cannot create folder ({e})")))?;
+            fs::File::create(&tmp)
+        }
+        other => other,
+    };
+    let result = created.and_then(|mut f| {
         f.write_all(bytes)?;
         f.flush()
-    })();
+    });
     match result {
         Ok(()) => Ok(Staged {
             tmp,

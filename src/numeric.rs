@@ -209,20 +209,33 @@ pub fn lerp_f32(a: f32, b: f32, t: f64) -> f32 {
     }
 }
 
-/// Tukey's fences: values inside `[Q1 − 1.5·IQR, Q3 + 1.5·IQR]` (numpy quartiles).
-pub fn tukey_keep(values: &[f64]) -> Vec<f64> {
-    let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
-    sorted.sort_by(f64::total_cmp);
-    let (Some(q1), Some(q3)) = (
-        percentile_sorted(&sorted, 25.0),
-        percentile_sorted(&sorted, 75.0),
-    ) else {
-        return sorted;
+/// The mean of the finite values inside Tukey's fences `[Q1 − 1.5·IQR, Q3 + 1.5·IQR]`
+/// (numpy quartiles), `None` when there are none. The quartiles come from selections, not
+/// a sort (the evaluator pools every step's token counts, ~100 000 values per split), so
+/// `values` is reordered, and the kept values are summed in that order: for whole numbers
+/// such as token counts every order gives the same sum.
+pub fn tukey_mean(values: &mut Vec<f64>) -> Option<f64> {
+    values.retain(|v| v.is_finite());
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    let mut rank = |k: usize| {
+        let (_, v, _) = values.select_nth_unstable_by(k, f64::total_cmp);
+        *v
     };
+    let mut quartile = |p: f64| {
+        let (lo, hi, gamma) = rank_pair(n, p);
+        lerp(rank(lo), rank(hi), gamma)
+    };
+    let (q1, q3) = (quartile(25.0), quartile(75.0));
     let iqr = q3 - q1;
     let (lo, hi) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
-    sorted.retain(|&v| v >= lo && v <= hi);
-    sorted
+    let (sum, kept) = values
+        .iter()
+        .filter(|&&v| v >= lo && v <= hi)
+        .fold((0.0, 0usize), |(s, k), &v| (s + v, k + 1));
+    (kept > 0).then(|| sum / kept as f64)
 }
 
 /// Arithmetic mean, `None` for no values.
@@ -306,8 +319,34 @@ mod tests {
     #[test]
     fn tukey_drops_outliers() {
         // Q1 = 10.75, Q3 = 12.25, IQR 1.5 → fences 8.5 and 14.5.
-        let kept = tukey_keep(&[10.0, 11.0, 12.0, 11.0, 12.0, 100.0, 10.0, 13.0]);
-        assert_eq!(kept, [10.0, 10.0, 11.0, 11.0, 12.0, 12.0, 13.0]);
+        let mut v = vec![10.0, 11.0, 12.0, 11.0, 12.0, 100.0, 10.0, 13.0, f64::NAN];
+        assert_eq!(tukey_mean(&mut v), Some(79.0 / 7.0));
+        assert_eq!(tukey_mean(&mut vec![5.0]), Some(5.0));
+        assert_eq!(tukey_mean(&mut vec![f64::INFINITY]), None);
+        assert_eq!(tukey_mean(&mut Vec::new()), None);
+        // Against a sort, on token-like counts with outliers.
+        let mut state = 7u64;
+        let mut counts: Vec<f64> = (0..5000)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let c = 1200 + (state >> 33) % 300;
+                (if state % 97 == 0 { c * 20 } else { c }) as f64
+            })
+            .collect();
+        let mut sorted = counts.clone();
+        sorted.sort_by(f64::total_cmp);
+        let (q1, q3) = (
+            percentile_sorted(&sorted, 25.0).unwrap(),
+            percentile_sorted(&sorted, 75.0).unwrap(),
+        );
+        let kept: Vec<f64> = sorted
+            .into_iter()
+            .filter(|&v| v >= q1 - 1.5 * (q3 - q1) && v <= q3 + 1.5 * (q3 - q1))
+            .collect();
+        assert!(kept.len() < 5000);
+        assert_eq!(tukey_mean(&mut counts), mean(&kept));
         assert_eq!(mean(&[1.0, 2.0]), Some(1.5));
         assert_eq!(mean(&[]), None);
     }

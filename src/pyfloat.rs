@@ -6,14 +6,41 @@ pub fn round(x: f64, digits: usize) -> f64 {
     if !x.is_finite() {
         return x;
     }
-    let s = format!("{x:.digits$}");
-    let r: f64 = s.parse().unwrap_or(x);
+    let r = round_fast(x, digits).unwrap_or_else(|| round_exact(x, digits));
     // Python keeps the sign of a negative value that rounds to zero.
     if r == 0.0 && x.is_sign_negative() {
         -0.0
     } else {
         r
     }
+}
+
+/// `round` without formatting, for values that are not close to a tie (nearly all of them:
+/// the evaluator rounds every time value it compares). `y = x·10^d` is off the exact
+/// product by at most 2⁻²³ while |y| < 2³⁰, so when its fraction is farther than 10⁻⁶ from
+/// ½ the exact value rounds to the same integer `k`; and `k / 10^d`, both exact, divides to
+/// the double nearest `k·10⁻ᵈ`, which is what Python's round returns.
+#[inline]
+fn round_fast(x: f64, digits: usize) -> Option<f64> {
+    const POW10: [f64; 10] = [1.0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
+    let p = *POW10.get(digits)?;
+    let y = x * p;
+    if y.abs() >= (1u64 << 30) as f64 {
+        return None;
+    }
+    let floor = y.floor();
+    let frac = y - floor;
+    if (frac - 0.5).abs() <= 1e-6 {
+        return None;
+    }
+    let k = if frac < 0.5 { floor } else { floor + 1.0 };
+    Some(k / p)
+}
+
+/// `round` through Rust's formatter, which rounds the exact binary value half to even.
+fn round_exact(x: f64, digits: usize) -> f64 {
+    let s = format!("{x:.digits$}");
+    s.parse().unwrap_or(x)
 }
 
 /// `round(x, 1)`, used on every time value in the stop scan.
@@ -103,5 +130,40 @@ mod tests {
         assert_eq!(round(1.23456, 3), 1.235);
         assert_eq!(round1(2.0 + 0.2), 2.2);
         assert_eq!(round1(6.000000000000001), 6.0);
+        assert_eq!(round(-0.04, 1).to_bits(), (-0.0f64).to_bits());
+    }
+
+    #[test]
+    fn the_fast_path_agrees_with_formatting() {
+        // Times as the stop scan makes them, NE-like values, ties and near-ties, negatives.
+        let mut xs: Vec<f64> = Vec::new();
+        let mut t = 2.0;
+        for _ in 0..2000 {
+            xs.extend([t, t - 4.0, t * 1.3, t / 7.0, -t, t + 0.05, t - 0.05]);
+            t = round1(t + 0.2);
+        }
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        for _ in 0..200_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            xs.push((u - 0.3) * 10f64.powi((state % 9) as i32 - 3));
+        }
+        for &x in &xs {
+            for digits in [0, 1, 2, 3, 6] {
+                let slow = round_exact(x, digits);
+                let slow = if slow == 0.0 && x.is_sign_negative() {
+                    -0.0
+                } else {
+                    slow
+                };
+                assert_eq!(
+                    round(x, digits).to_bits(),
+                    slow.to_bits(),
+                    "round({x:e}, {digits})"
+                );
+            }
+        }
     }
 }

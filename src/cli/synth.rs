@@ -51,8 +51,13 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     if let Some(d) = &a.depth {
         ensure_writable(d, a.force)?;
     }
-    let mut scenes = a.scenes.clone();
-    scenes.dedup();
+    // Each scene once, in the order given (`garden,farm,garden` is garden and farm).
+    let mut scenes = Vec::new();
+    for &p in &a.scenes {
+        if !scenes.contains(&p) {
+            scenes.push(p);
+        }
+    }
     let mut jobs = Vec::new();
     for &place in &scenes {
         for i in 1..=a.per_scene {

@@ -4,7 +4,7 @@ use serde::Serialize;
 
 use super::episode::EpisodeScore;
 use crate::episode::{Complexity, Place};
-use crate::numeric::{mean, tukey_keep};
+use crate::numeric::tukey_mean;
 use crate::run::StopType;
 
 /// Means over a set of episodes.
@@ -53,7 +53,7 @@ pub fn aggregate<'a>(scores: impl IntoIterator<Item = &'a EpisodeScore>) -> Opti
                 all.extend_from_slice(v);
             }
         }
-        any.then(|| mean(&tukey_keep(&all))).flatten()
+        any.then(|| tukey_mean(&mut all)).flatten()
     };
     let count = |k: StopType| scores.iter().filter(|s| s.kind == k).count();
     Some(Aggregate {

@@ -65,12 +65,7 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
     }
     // Every file was written under a temporary name first; now they replace the old ones
     // (see `fsio::Staged` for why in two phases).
-    errors.extend(
-        staged
-            .into_par_iter()
-            .filter_map(|w| w.commit().err())
-            .collect::<Vec<_>>(),
-    );
+    errors.extend(fsio::commit_all(staged));
     let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
     let unknown = run_ids
         .iter()

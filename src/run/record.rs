@@ -45,7 +45,7 @@ macro_rules! record {
                     fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<$name, A::Error> {
                         $( let mut $field: Option<$ty> = None; )*
                         let mut extra = serde_json::Map::new();
-                        while let Some(key) = map.next_key::<std::borrow::Cow<'de, str>>()? {
+                        while let Some($crate::run::record::Key(key)) = map.next_key()? {
                             match key.as_ref() {
                                 $( $key => $field = Some(map.next_value()?), )*
                                 _ => {
@@ -76,3 +76,48 @@ macro_rules! record {
 }
 
 pub(crate) use record;
+
+/// A field name, borrowed from the input when it holds no escapes. (serde's own
+/// `Cow<str>` always copies: one allocation per key, most of the allocations of a large
+/// evaluation.)
+pub struct Key<'de>(pub std::borrow::Cow<'de, str>);
+
+impl<'de> serde::Deserialize<'de> for Key<'de> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Key<'de>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a field name")
+            }
+            fn visit_borrowed_str<E: serde::de::Error>(self, v: &'de str) -> Result<Key<'de>, E> {
+                Ok(Key(std::borrow::Cow::Borrowed(v)))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Key<'de>, E> {
+                Ok(Key(std::borrow::Cow::Owned(v.to_owned())))
+            }
+            fn visit_string<E: serde::de::Error>(self, v: String) -> Result<Key<'de>, E> {
+                Ok(Key(std::borrow::Cow::Owned(v)))
+            }
+        }
+        d.deserialize_str(V)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Key;
+
+    #[test]
+    fn keys_borrow_unless_escaped() {
+        let plain: Key<'_> = serde_json::from_str("\"time\"").unwrap();
+        assert!(matches!(plain.0, std::borrow::Cow::Borrowed("time")));
+        let escaped: Key<'_> = serde_json::from_str("\"ti\\u006de\"").unwrap();
+        assert_eq!(escaped.0, "time");
+        // Records still read escaped keys and keep unknown ones.
+        let e: crate::run::LogEntry =
+            serde_json::from_str(r#"{"t\u0069me": "0'2", "subtask_list": [], "x\"y": 1}"#).unwrap();
+        assert_eq!(e.time, "0'2");
+        assert_eq!(e.extra["x\"y"], 1);
+    }
+}

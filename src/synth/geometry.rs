@@ -343,6 +343,83 @@ impl Shape {
         }
     }
 
+    /// World boxes that together hold the shape, for the acceleration structure. A hull is
+    /// cut into slabs about `piece` metres thick along its longer horizontal axis and each
+    /// slab gets the box of its cut polytope's corners: a long sloping hull turned off the
+    /// axes (a mountain slope, a roof) fills a small part of its one box, so without this
+    /// most rays that test it miss. Other shapes get [`Shape::bounds`].
+    pub fn pieces(&self, piece: f32) -> Vec<Aabb> {
+        let Shape::Hull {
+            c,
+            yaw,
+            ref planes,
+            lo,
+            hi,
+        } = *self
+        else {
+            return vec![self.bounds()];
+        };
+        let ext = hi - lo;
+        let axis = if ext.x >= ext.z { 0 } else { 2 };
+        let n = ((ext.axis(axis) / piece).ceil() as usize).clamp(1, 8);
+        let hull: Vec<([f64; 3], f64)> = (0..PLANE_SLOTS)
+            .map(|i| planes.plane(i))
+            .filter(|p| p.n != Vec3::splat(0.0))
+            .map(|p| ([p.n.x as f64, p.n.y as f64, p.n.z as f64], p.d as f64))
+            .collect();
+        let span = |k: usize| lo.axis(axis) as f64 + ext.axis(axis) as f64 * k as f64 / n as f64;
+        let mut out = Vec::with_capacity(n);
+        for k in 0..n {
+            let mut ps = hull.clone();
+            for a in 0..3 {
+                let (l, h) = if a == axis {
+                    (span(k), span(k + 1))
+                } else {
+                    (lo.axis(a) as f64, hi.axis(a) as f64)
+                };
+                let mut e = [0.0; 3];
+                e[a] = 1.0;
+                ps.push((e, h));
+                e[a] = -1.0;
+                ps.push((e, -l));
+            }
+            let corners = polytope_corners(&ps);
+            if corners.is_empty() {
+                continue;
+            }
+            let (cs, sn) = (yaw.c as f64, yaw.s as f64);
+            let mut b = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+            for v in corners {
+                // `Yaw::to_world`, in f64.
+                let w = [
+                    c.x as f64 + cs * v[0] + sn * v[2],
+                    c.y as f64 + v[1],
+                    c.z as f64 - sn * v[0] + cs * v[2],
+                ];
+                for a in 0..3 {
+                    b[0][a] = b[0][a].min(w[a]);
+                    b[1][a] = b[1][a].max(w[a]);
+                }
+            }
+            // A margin far above the f32 rounding of the ray tests, so every hit the shape
+            // test finds lies inside some piece's box.
+            let bound = |a: usize, side: usize| {
+                let v = b[side][a];
+                let pad = 1e-3 + 1e-5 * v.abs();
+                (if side == 0 { v - pad } else { v + pad }) as f32
+            };
+            out.push(Aabb {
+                lo: Vec3::new(bound(0, 0), bound(1, 0), bound(2, 0)),
+                hi: Vec3::new(bound(0, 1), bound(1, 1), bound(2, 1)),
+            });
+        }
+        if out.is_empty() {
+            vec![self.bounds()]
+        } else {
+            out
+        }
+    }
+
     /// The nearest intersection with `r` in `(T_MIN, tmax)`.
     #[inline]
     pub fn intersect(&self, r: &Ray, tmax: f32) -> Option<ShapeHit> {
@@ -408,6 +485,43 @@ impl Shape {
             } => hull_local(yaw.to_local(r.o - c), yaw.to_local(r.d), planes, tmax).is_some(),
         }
     }
+}
+
+/// The corners of the bounded polytope `n·p ≤ d` over `planes`: every point where three
+/// planes meet that no plane excludes.
+fn polytope_corners(planes: &[([f64; 3], f64)]) -> Vec<[f64; 3]> {
+    let det = |a: [f64; 3], b: [f64; 3], c: [f64; 3]| {
+        a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0])
+    };
+    let mut out = Vec::new();
+    for i in 0..planes.len() {
+        for j in i + 1..planes.len() {
+            for k in j + 1..planes.len() {
+                let ((a, da), (b, db), (c, dc)) = (planes[i], planes[j], planes[k]);
+                let m = det(a, b, c);
+                if m.abs() < 1e-9 {
+                    continue;
+                }
+                // Cramer's rule: column q replaced by the offsets.
+                let col = |q: usize| {
+                    let r = |mut p: [f64; 3], d: f64| {
+                        p[q] = d;
+                        p
+                    };
+                    det(r(a, da), r(b, db), r(c, dc)) / m
+                };
+                let v = [col(0), col(1), col(2)];
+                let inside = planes.iter().all(|&(n, d)| {
+                    n[0] * v[0] + n[1] * v[1] + n[2] * v[2] <= d + 1e-6 * (1.0 + d.abs())
+                });
+                if inside {
+                    out.push(v);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The smaller root of `a t² + b t + c` in `(T_MIN, tmax)`, else the larger one there.
@@ -669,6 +783,18 @@ fn hull_local_scalar(o: Vec3, d: Vec3, planes: &HullPlanes, tmax: f32) -> Option
 #[cfg(not(target_arch = "x86_64"))]
 use hull_local_scalar as hull_local;
 
+/// A test slope: a wedge 12 m wide (local x 0..12) rising to 5 m, 4 m long (z −2..2).
+#[cfg(test)]
+pub(crate) fn slope_planes() -> [Plane; 5] {
+    [
+        Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::splat(0.0)),
+        Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 2.0)),
+        Plane::through(Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 0.0, -2.0)),
+        Plane::through(Vec3::new(1.0, 0.0, 0.0), Vec3::new(12.0, 0.0, 0.0)),
+        Plane::through(Vec3::new(-5.0, 12.0, 0.0), Vec3::splat(0.0)),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -804,6 +930,53 @@ mod tests {
         }
         // Enough hits and misses that both paths were exercised.
         assert!((1000..19000).contains(&hits), "{hits}");
+    }
+
+    #[test]
+    fn hull_pieces_hold_the_hull_and_are_tighter() {
+        // A turned mountain-slope wedge: 12 m wide, rising to 5 m, 4 m long.
+        let planes = slope_planes();
+        let (lo, hi) = (Vec3::new(0.0, 0.0, -2.0), Vec3::new(12.0, 5.0, 2.0));
+        let yaw = Yaw::new(0.7);
+        let c = Vec3::new(3.0, 0.0, 9.0);
+        let w = Shape::hull(c, yaw, &planes, lo, hi);
+        let pieces = w.pieces(2.0);
+        assert_eq!(pieces.len(), 6);
+        let volume = |b: &Aabb| {
+            let e = b.hi - b.lo;
+            e.x * e.y * e.z
+        };
+        let total: f32 = pieces.iter().map(volume).sum();
+        assert!(
+            total < 0.5 * volume(&w.bounds()),
+            "{total} vs {}",
+            volume(&w.bounds())
+        );
+        let mut rng = super::super::rng::Rng::new(2);
+        let mut inside = 0;
+        while inside < 3000 {
+            let p = Vec3::new(
+                rng.range(0.0, 12.0),
+                rng.range(0.0, 5.0),
+                rng.range(-2.0, 2.0),
+            );
+            if planes.iter().any(|q| q.n.dot(p) > q.d) {
+                continue;
+            }
+            inside += 1;
+            let wp = c + yaw.to_world(p);
+            let held = pieces
+                .iter()
+                .any(|b| (0..3).all(|a| b.lo.axis(a) <= wp.axis(a) && wp.axis(a) <= b.hi.axis(a)));
+            assert!(held, "{p:?} → {wp:?} is in no piece");
+        }
+        // Other shapes keep their one box.
+        let b = Shape::Box {
+            c,
+            h: Vec3::splat(1.0),
+            yaw,
+        };
+        assert_eq!(b.pieces(2.0), vec![b.bounds()]);
     }
 
     #[test]

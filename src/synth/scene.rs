@@ -10,6 +10,9 @@ use super::math::{Vec3, smoothstep};
 /// Rays stop here: beyond it everything is sky (and fog has long hidden it).
 pub const FAR: f32 = 400.0;
 
+/// Thickness of the slabs a hull is cut into for the acceleration structure (metres).
+const PIECE: f32 = 2.0;
+
 /// One object: a shape and an index into the scene's materials.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Object {
@@ -222,12 +225,25 @@ pub struct Hit {
 impl Scene {
     /// Builds the acceleration structure over `objects`.
     pub fn new(objects: Vec<Object>, materials: Vec<Material>, ground: Ground, sky: Sky) -> Scene {
-        let bounds: Vec<_> = objects.iter().map(|o| o.shape.bounds()).collect();
+        // One entry per piece: a shape cut into several tight boxes is listed once per box
+        // (testing it twice finds the same distance, and only a nearer hit or a tie with a
+        // higher index replaces the best).
+        let (owner, bounds): (Vec<u32>, Vec<_>) = objects
+            .iter()
+            .enumerate()
+            .flat_map(|(i, o)| {
+                o.shape
+                    .pieces(PIECE)
+                    .into_iter()
+                    .map(move |b| (i as u32, b))
+            })
+            .unzip();
         let bvh = Bvh::build(&bounds);
         let packed = bvh
             .order()
             .iter()
-            .map(|&i| {
+            .map(|&k| {
+                let i = owner[k as usize];
                 let o = &objects[i as usize];
                 Packed {
                     shape: o.shape.clone(),
@@ -262,12 +278,16 @@ impl Scene {
         let packed = &self.packed;
         let t = self.bvh.traverse(r, tmax, |k, tmax| {
             let o = &packed[k as usize];
-            if let Some(h) = o.shape.intersect(r, tmax) {
+            // Hits at exactly `tmax` count too: an exact tie (coincident faces) goes to the
+            // lower object index, so a frame does not depend on the order the tree visits
+            // shapes in. An object never wins a tie with the ground.
+            if let Some(h) = o.shape.intersect(r, just_above(tmax))
+                && (h.t < tmax || best.is_some_and(|(i, _)| o.index < i))
+            {
                 best = Some((o.index, h.n));
-                Some(h.t)
-            } else {
-                Some(tmax)
+                return Some(h.t);
             }
+            Some(tmax)
         });
         match best {
             Some((i, n)) => Some(Hit {
@@ -302,6 +322,12 @@ impl Scene {
     }
 }
 
+/// The next float above a positive finite `t` (`f32::next_up`, newer than our MSRV).
+#[inline]
+fn just_above(t: f32) -> f32 {
+    f32::from_bits(t.to_bits() + 1)
+}
+
 /// Collects materials and objects while a scene generator runs.
 #[derive(Debug, Default)]
 pub struct SceneBuilder {
@@ -326,5 +352,113 @@ impl SceneBuilder {
     /// Finishes the scene.
     pub fn finish(self, ground: Ground, sky: Sky) -> Scene {
         Scene::new(self.objects, self.materials, ground, sky)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::geometry::Yaw;
+    use super::super::rng::Rng;
+    use super::*;
+
+    /// Many boxes, some in exactly coincident pairs, and turned sloping hulls (cut into
+    /// pieces for the tree).
+    fn crowded() -> Scene {
+        let mut rng = Rng::new(21);
+        let mut b = SceneBuilder::default();
+        let m = b.material(Material::new(
+            srgb(0.5, 0.5, 0.5),
+            super::super::material::Tex::Plain,
+        ));
+        for _ in 0..150 {
+            let c = Vec3::new(
+                rng.range(-15.0, 15.0),
+                rng.range(0.2, 2.0),
+                rng.range(2.0, 40.0),
+            );
+            let h = Vec3::splat(rng.range(0.1, 0.7));
+            let yaw = Yaw::new(rng.range(0.0, 3.0));
+            b.add(Shape::Box { c, h, yaw }, m);
+        }
+        for k in 0..40 {
+            // A box, then a smaller one (nearer centre, so the tree tends to visit it first)
+            // whose front face lies in the same plane z = z0: rays from z = 0 meet both at
+            // exactly t = z0 / d.z, and the first (lower index) must win.
+            let z0 = (4 + k % 20) as f32;
+            let (x, y) = (rng.range(-6.0, 6.0), rng.range(0.6, 1.5));
+            let h = Vec3::new(0.6, 0.5, 0.5);
+            b.add(
+                Shape::Box {
+                    c: Vec3::new(x, y, z0 + 0.5),
+                    h,
+                    yaw: Yaw::ZERO,
+                },
+                m,
+            );
+            b.add(
+                Shape::Box {
+                    c: Vec3::new(x, y, z0 + 0.25),
+                    h: h * 0.5,
+                    yaw: Yaw::ZERO,
+                },
+                m,
+            );
+        }
+        for k in 0..6 {
+            let planes = super::super::geometry::slope_planes();
+            b.add(
+                Shape::hull(
+                    Vec3::new(3.0 * k as f32 - 8.0, 0.0, 10.0 + 4.0 * k as f32),
+                    Yaw::new(0.3 + 0.4 * k as f32),
+                    &planes,
+                    Vec3::new(0.0, 0.0, -2.0),
+                    Vec3::new(12.0, 5.0, 2.0),
+                ),
+                m,
+            );
+        }
+        b.finish(Ground::plain(srgb(0.4, 0.4, 0.4)), Sky::default())
+    }
+
+    /// The nearest hit by testing every object: ties to the lowest index, never over the
+    /// ground.
+    fn brute(scene: &Scene, r: &Ray) -> Option<(f32, Surface)> {
+        let ground = (r.d.y < -1e-7 && r.o.y > 0.0).then(|| -r.o.y / r.d.y);
+        let mut best: Option<(f32, Surface)> =
+            ground.filter(|&t| t < FAR).map(|t| (t, Surface::Ground));
+        let limit = best.map_or(FAR, |(t, _)| t);
+        for (i, o) in scene.objects.iter().enumerate() {
+            if let Some(h) = o.shape.intersect(r, limit)
+                && best.is_none_or(|(t, _)| h.t < t)
+            {
+                best = Some((h.t, Surface::Object(i as u32)));
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn nearest_hits_and_ties_do_not_depend_on_the_tree() {
+        let scene = crowded();
+        let mut rng = Rng::new(5);
+        let (mut objects, mut twins) = (0, 0);
+        for _ in 0..4000 {
+            let o = Vec3::new(rng.range(-3.0, 3.0), rng.range(0.3, 4.0), 0.0);
+            let d = Vec3::new(rng.range(-0.8, 0.8), rng.range(-0.4, 0.3), 1.0);
+            let r = Ray::new(o, d);
+            let want = brute(&scene, &r);
+            let got = scene.intersect(&r).map(|h| (h.t, h.surface));
+            assert_eq!(got, want, "ray {o:?} {d:?}");
+            if let Some((t, Surface::Object(i))) = got {
+                objects += 1;
+                // A pair's first box won a tie with the second.
+                let second = scene.objects.get(i as usize + 1);
+                twins += usize::from(
+                    second.is_some_and(|o| o.shape.intersect(&r, FAR).is_some_and(|h| h.t == t)),
+                );
+            }
+        }
+        // The rays met objects, and exact ties (the lower index must win) among them.
+        assert!(objects > 1000 && twins > 50, "{objects} {twins}");
     }
 }

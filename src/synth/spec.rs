@@ -19,8 +19,10 @@ use crate::episode::{Action, Complexity, Place, TimeKey};
 /// Version of the generator. Bump it whenever output for a given spec changes, so cached
 /// ground-truth depth from an older generator is never mistaken for the current one.
 /// (2: the faster BVH visits shapes in another order, which changes which of two exactly
-/// coincident surfaces a few pixels show.)
-pub const VERSION: u32 = 2;
+/// coincident surfaces a few pixels show. 3: the village gate stands across the path, not
+/// edge-on along it; exact ties between coincident faces go to the lower object index, so
+/// later changes to the tree leave pixels alone.)
+pub const VERSION: u32 = 3;
 
 /// Colour frame size (A2A).
 pub const FRAME_SIZE: (usize, usize) = (1280, 720);

@@ -100,12 +100,14 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 tx,
                 tz,
                 0.0,
-                lay.end_yaw + std::f32::consts::FRAC_PI_2,
+                // Across the path (thin along the heading), facing the robot.
+                lay.end_yaw,
                 Vec3::new(0.9, 0.6, 0.04),
                 green,
             );
+            // Posts either side of the panel, across the heading.
             for u in [-1.05f32, 1.05] {
-                let (s, cy) = (lay.end_yaw + std::f32::consts::FRAC_PI_2).sin_cos();
+                let (s, cy) = lay.end_yaw.sin_cos();
                 props::block(
                     &mut b,
                     tx + cy * u,
