@@ -104,9 +104,11 @@ pub fn run_depth(
         let todo = &todo;
         s.spawn(move || {
             for f in todo {
+                let t0 = Instant::now();
                 let r = preparer.prepare(f);
+                let took = t0.elapsed();
                 let failed = r.is_err();
-                if prep_tx.send((f, r)).is_err() || failed {
+                if prep_tx.send((f, r, took)).is_err() || failed {
                     break;
                 }
             }
@@ -126,13 +128,15 @@ pub fn run_depth(
             }
         });
         let result = (|| -> anyhow::Result<()> {
-            for (f, prepared) in prep_rx {
+            for (f, prepared, prep_time) in prep_rx {
                 let prepared = prepared?;
                 let t0 = Instant::now();
                 let depth = estimator
                     .estimate(prepared)
                     .with_context(|| format!("{} {}", f.episode, f.key))?;
-                infer_time += t0.elapsed();
+                // A frame's cost is its preparation (decoding and resizing, or rendering the
+                // exact depth for ground-truth) plus the estimate itself.
+                infer_time += prep_time + t0.elapsed();
                 if depth.data.dim() != (DEPTH_HEIGHT, DEPTH_WIDTH) {
                     bail!("estimator gave {:?}, not 360×640", depth.data.dim());
                 }
