@@ -21,7 +21,9 @@ Protocols:
           stop adds the FORWARD steps taken after it to NE, and no_stop is scored with the
           forward path still ahead of the robot as NE (never a success).
 
-Dataset episodes without a folder in a run count as failures and are named on stderr.")]
+Dataset episodes without a folder in a run count as failures and are named on stderr.
+
+With --write-evaluate every file is staged under a temporary name and renamed into place at the end; Ctrl-C before then leaves the run exactly as it was. Exit status: 0, 1 when a file could not be read or written, 130 after Ctrl-C.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -48,6 +50,27 @@ pub struct EvalArgs {
     /// Evaluation rules.
     #[arg(long, value_enum, default_value_t = Protocol::A2a)]
     pub protocol: Protocol,
+}
+
+/// Calls `f` on the first Ctrl-C (from a watcher thread); a second Ctrl-C quits at once.
+/// Without it the process would die between writing temporary files and renaming them.
+fn on_ctrl_c(f: fn()) {
+    std::thread::spawn(move || {
+        let Ok(rt) = tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+        else {
+            return;
+        };
+        rt.block_on(async {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                f();
+                if tokio::signal::ctrl_c().await.is_ok() {
+                    std::process::exit(130);
+                }
+            }
+        });
+    });
 }
 
 /// Runs the command.
@@ -85,11 +108,21 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         write_evaluate: a.write_evaluate,
         params: Params::default(),
     };
+    if a.write_evaluate {
+        on_ctrl_c(crate::eval::interrupt);
+    }
     let mut evaluations = Vec::new();
     let mut failed = false;
     for root in &a.runs {
         let run = RunDir::open(root)?;
         let ev = evaluate_run(&episodes, &run, &opts);
+        if ev.interrupted {
+            eprintln!(
+                "interrupted: {} was left as it was (no evaluate.json or judge written)",
+                root.display()
+            );
+            return Ok(ExitCode::from(130));
+        }
         for w in &ev.warnings {
             eprintln!("{w}");
         }

@@ -14,4 +14,4 @@ pub mod scan;
 pub use aggregate::{Aggregate, Splits};
 pub use episode::{EpisodeScore, score_episode};
 pub use params::{Params, Protocol};
-pub use run::{EvalOptions, RunEvaluation, evaluate_run};
+pub use run::{EvalOptions, RunEvaluation, evaluate_run, interrupt, interrupted};

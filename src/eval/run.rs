@@ -2,6 +2,7 @@
 //! judges back, as the reference does.
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 use serde_json::Value;
@@ -46,6 +47,24 @@ pub struct RunEvaluation {
     pub warnings: Vec<Problem>,
     /// Aggregates.
     pub splits: Splits,
+    /// [`interrupt`] came before anything was written: the run folder is as it was.
+    pub interrupted: bool,
+}
+
+/// Set by [`interrupt`]; once set, evaluations stage nothing more and commit nothing.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Asks every evaluation in progress to stop writing (a Ctrl-C handler calls this): files
+/// staged so far are removed instead of renamed into place, so an interrupted
+/// `--write-evaluate` leaves the run as it was (no half-judged run, no temporary files).
+/// Renames already under way finish; each is atomic.
+pub fn interrupt() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// True once [`interrupt`] was called.
+pub fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
 }
 
 /// Evaluates `run` over `episodes`.
@@ -65,7 +84,15 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
     }
     // Every file was written under a temporary name first; now they replace the old ones
     // (see `fsio::Staged` for why in two phases).
-    errors.extend(fsio::commit_all(staged));
+    // Checked once, here: renames that have begun all finish (a run is then fully
+    // evaluated), and before them nothing is written at all.
+    let stopped = interrupted();
+    if stopped {
+        // Dropping them removes the temporary files.
+        drop(staged);
+    } else {
+        errors.extend(fsio::commit_all(staged));
+    }
     let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
     let unknown = run_ids
         .iter()
@@ -82,6 +109,7 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
         errors,
         warnings,
         splits,
+        interrupted: stopped,
     }
 }
 
@@ -133,7 +161,7 @@ fn evaluate_one(
     let score = score_episode(ep, Some(&loaded), &opts.params, opts.protocol);
     let mut errors = Vec::new();
     let mut staged = Vec::new();
-    if opts.write_evaluate {
+    if opts.write_evaluate && !interrupted() {
         let file = evaluate_file(&score, &run.name, ep, opts.protocol);
         match rundir::stage_evaluate(&dir, &file) {
             Ok(w) => staged.extend(w),

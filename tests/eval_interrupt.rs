@@ -1,0 +1,85 @@
+//! Ctrl-C during `agrivln eval --write-evaluate`: the run is left exactly as it was (no
+//! evaluate.json, no judge, no temporary file) and the exit status is 130.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+#[path = "../benches/support/scale.rs"]
+mod scale;
+
+#[path = "common/mod.rs"]
+mod common;
+use common::copy_dir;
+
+/// Every file under `dir` with its bytes, sorted.
+fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((p.clone(), std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+#[test]
+fn ctrl_c_leaves_the_run_as_it_was() {
+    let tree = tempfile::tempdir().unwrap();
+    scale::write_tree(tree.path(), 400, 60);
+    let pristine = tree.path().join("runs/scale-run");
+    let before = snapshot(&pristine);
+    let mut interrupted = 0;
+    // The signal must land after the handler is installed and before the evaluation ends:
+    // try later and later until the run finishes first.
+    for delay_ms in [40u64, 80, 160, 320, 640, 1280] {
+        let work = tempfile::tempdir().unwrap();
+        let run = work.path().join("scale-run");
+        copy_dir(&pristine, &run);
+        let child = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+            .args(["eval", "--write-evaluate", "--dataset"])
+            .arg(tree.path().join("dataset"))
+            .arg("--run")
+            .arg(&run)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+        let start = Instant::now();
+        let out = child.wait_with_output().unwrap();
+        assert!(start.elapsed() < Duration::from_secs(60));
+        match out.status.code() {
+            Some(130) => {
+                interrupted += 1;
+                let stderr = String::from_utf8_lossy(&out.stderr);
+                assert!(stderr.contains("interrupted"), "{stderr}");
+                let after = snapshot(&run);
+                let rel = |v: Vec<(PathBuf, Vec<u8>)>, root: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+                    v.into_iter()
+                        .map(|(p, b)| (p.strip_prefix(root).unwrap().to_path_buf(), b))
+                        .collect()
+                };
+                assert!(
+                    rel(after, &run) == rel(before.clone(), &pristine),
+                    "an interrupted evaluation changed the run"
+                );
+            }
+            // Finished before the signal: later delays would too.
+            Some(0) => break,
+            // Killed before the handler was installed (no code): try later.
+            _ => {}
+        }
+    }
+    assert!(interrupted > 0, "no attempt was interrupted mid-way");
+}
