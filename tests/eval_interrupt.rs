@@ -1,7 +1,6 @@
 //! Ctrl-C during `agrivln eval --write-evaluate`: the run is left exactly as it was (no
 //! evaluate.json, no judge, no temporary file) and the exit status is 130.
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -10,32 +9,14 @@ mod scale;
 
 #[path = "common/mod.rs"]
 mod common;
-use common::copy_dir;
-
-/// Every file under `dir` with its bytes, sorted.
-fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.push((p.clone(), std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
-}
+use common::{copy_dir, files};
 
 #[test]
 fn ctrl_c_leaves_the_run_as_it_was() {
     let tree = tempfile::tempdir().unwrap();
     scale::write_tree(tree.path(), 400, 60);
     let pristine = tree.path().join("runs/scale-run");
-    let before = snapshot(&pristine);
+    let before = files(&pristine);
     let mut interrupted = 0;
     // The signal must land after the handler is installed and before the evaluation ends:
     // try later and later until the run finishes first.
@@ -64,14 +45,8 @@ fn ctrl_c_leaves_the_run_as_it_was() {
                 interrupted += 1;
                 let stderr = String::from_utf8_lossy(&out.stderr);
                 assert!(stderr.contains("interrupted"), "{stderr}");
-                let after = snapshot(&run);
-                let rel = |v: Vec<(PathBuf, Vec<u8>)>, root: &Path| -> Vec<(PathBuf, Vec<u8>)> {
-                    v.into_iter()
-                        .map(|(p, b)| (p.strip_prefix(root).unwrap().to_path_buf(), b))
-                        .collect()
-                };
                 assert!(
-                    rel(after, &run) == rel(before.clone(), &pristine),
+                    files(&run) == before,
                     "an interrupted evaluation changed the run"
                 );
             }

@@ -10,6 +10,10 @@ use agrivln::episode::{Action, Dataset, Place, TimeKey};
 use agrivln::synth::writer::{WriteOptions, encode_jpeg, write_depth_folder, write_episode};
 use agrivln::synth::{FRAME_SIZE, GroundTruth, SKY_DEPTH, SynthEpisode, SynthSpec};
 
+#[path = "common/mod.rs"]
+mod common;
+use common::files;
+
 /// Small frames keep the debug-build test quick; depth is always 360×640.
 fn small() -> WriteOptions {
     WriteOptions {
@@ -22,24 +26,6 @@ fn write(dir: &Path, seed: u64, place: Place, index: u32) -> SynthEpisode {
     let ep = SynthEpisode::generate(SynthSpec::derive(seed, place, index)).unwrap();
     write_episode(&dir.join(format!("{place}_{index}")), &ep, &small(), &|| {}).unwrap();
     ep
-}
-
-fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
-                out.push((rel, std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 /// The shipped episodes are what `agrivln synth --out episodes --seed 1 --quality 50` makes
