@@ -184,6 +184,11 @@ pub fn commit_all(staged: Vec<Staged>) -> Vec<FileError> {
             .filter_map(|w| w.commit().err())
             .collect();
     }
+    // Same-named files together, so renames in flight are in different folders: a rename
+    // holds its folder's lock while ext4 writes the new file out, and a second rename in
+    // that folder would only wait for it.
+    let mut staged = staged;
+    staged.sort_by(|a, b| a.path.file_name().cmp(&b.path.file_name()));
     let queue = std::sync::Mutex::new(staged);
     std::thread::scope(|s| {
         let workers: Vec<_> = (0..threads)
