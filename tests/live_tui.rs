@@ -102,6 +102,29 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
         h.screen().contains("running farm_1"),
         "R in the browser runs the selection"
     );
+    // R right after x (before the stop's end reaches the viewer) waits for the stop to
+    // finish, then runs.
+    for c in ['x', 'R'] {
+        let key = ratatui::crossterm::event::KeyEvent::new(
+            ratatui::crossterm::event::KeyCode::Char(c),
+            ratatui::crossterm::event::KeyModifiers::NONE,
+        );
+        h.app.handle_event(agrivln::tui::event::AppEvent::Input(
+            ratatui::crossterm::event::Event::Key(key),
+        ));
+    }
+    assert!(
+        h.screen().contains("starts once the stop finishes"),
+        "{}",
+        h.screen()
+    );
+    wait(&mut h, "the queued start", |h| {
+        h.app
+            .status
+            .as_deref()
+            .is_some_and(|s| s.contains("running farm_1"))
+            && h.app.runner.as_ref().unwrap().state() != LiveState::Idle
+    });
     h.keys("x");
     wait(&mut h, "the first stop", idle);
     // Open farm_1 and run it from the episode view: the view follows the live step and the

@@ -917,6 +917,14 @@ impl App {
                 self.live.retain(|(r, _), _| *r != run);
                 self.view.follow = false;
                 self.status = Some(message);
+                // R pressed while the run was stopping: start it now.
+                if let Some(r) = self.runner.as_mut()
+                    && let Some(ids) = r.on_idle()
+                {
+                    self.view.follow = self.screen == Screen::Episode;
+                    let first = ids.first().map(ToString::to_string).unwrap_or_default();
+                    self.status = Some(format!("{}: running {first}", r.name()));
+                }
             }
             LiveEvent::StepFinished {
                 run,

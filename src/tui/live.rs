@@ -71,6 +71,19 @@ pub struct LiveRunner {
     user_resume: bool,
     /// Episodes this runner has started: stopped, they continue where they stopped.
     started: HashSet<EpisodeId>,
+    /// A stop was asked for and the run has not ended yet.
+    stopping: bool,
+    /// Episodes to start once the stopping run ends (R pressed right after x).
+    queued: Option<Vec<Arc<Episode>>>,
+}
+
+/// How [`LiveRunner::start`] took the episodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Started {
+    /// Running now.
+    Now,
+    /// Waiting for the run being stopped to end; they start then.
+    Queued,
 }
 
 impl std::fmt::Debug for LiveRunner {
@@ -113,6 +126,8 @@ impl LiveRunner {
             running: Vec::new(),
             user_resume,
             started: HashSet::new(),
+            stopping: false,
+            queued: None,
         })
     }
 
@@ -140,15 +155,38 @@ impl LiveRunner {
     }
 
     /// Starts the loop on `episodes` (finished ones are skipped, partial ones resumed).
-    /// Refused while a run is in progress.
-    pub fn start(&mut self, episodes: Vec<Arc<Episode>>) -> Result<(), String> {
+    /// While a run is being stopped they wait for it to end ([`LiveRunner::on_idle`]);
+    /// while one runs, this is refused.
+    pub fn start(&mut self, episodes: Vec<Arc<Episode>>) -> Result<Started, String> {
         if let LiveState::Running(ids) = self.state() {
+            if self.stopping {
+                self.queued = Some(episodes);
+                return Ok(Started::Queued);
+            }
             return Err(format!(
                 "{} is running {}: stop it first",
                 self.name,
                 ids.first().map(ToString::to_string).unwrap_or_default()
             ));
         }
+        self.launch(episodes);
+        Ok(Started::Now)
+    }
+
+    /// The run ended (its `Idle` event reached the viewer): starts what
+    /// [`LiveRunner::start`] queued while it was stopping, and returns their ids.
+    pub fn on_idle(&mut self) -> Option<Vec<EpisodeId>> {
+        self.stopping = false;
+        let episodes = self.queued.take()?;
+        // The ended task sends `Idle` last; it may not have returned yet, and is done.
+        self.task = None;
+        let ids = episodes.iter().map(|e| e.id).collect();
+        self.launch(episodes);
+        Some(ids)
+    }
+
+    fn launch(&mut self, episodes: Vec<Arc<Episode>>) {
+        self.stopping = false;
         let _ = self.paused.send(false);
         self.running = episodes.iter().map(|e| e.id).collect();
         let (cancel_tx, cancel) = Cancel::new();
@@ -180,7 +218,6 @@ impl LiveRunner {
             let _ = events.send(AppEvent::Live(LiveEvent::Idle { run: name, message }));
         }));
         self.cancel = Some(cancel_tx);
-        Ok(())
     }
 
     /// Pauses or resumes (between steps); returns whether it is now paused.
@@ -194,6 +231,7 @@ impl LiveRunner {
     pub fn stop(&mut self) {
         if let Some(c) = &self.cancel {
             let _ = c.send(true);
+            self.stopping = self.state() != LiveState::Idle;
         }
         // A paused loop must wake to see the stop.
         let _ = self.paused.send(false);
@@ -314,9 +352,12 @@ impl App {
                 Some(ep) => {
                     let id = ep.id;
                     match r.start(vec![Arc::new(ep)]) {
-                        Ok(()) => {
+                        Ok(Started::Now) => {
                             self.view.follow = self.screen == Screen::Episode;
                             format!("{}: running {id}", r.name())
+                        }
+                        Ok(Started::Queued) => {
+                            format!("{}: {id} starts once the stop finishes", r.name())
                         }
                         Err(e) => e,
                     }
