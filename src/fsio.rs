@@ -203,10 +203,13 @@ pub fn commit_all(staged: Vec<Staged>) -> Vec<FileError> {
                 })
             })
             .collect();
-        workers
+        let mut errors: Vec<FileError> = workers
             .into_iter()
-            .flat_map(|w| w.join().unwrap_or_default())
-            .collect()
+            .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect();
+        // Reported in path order whichever thread met them.
+        errors.sort_by(|a, b| a.path.cmp(&b.path));
+        errors
     })
 }
 

@@ -20,7 +20,7 @@ fn ctrl_c_leaves_the_run_as_it_was() {
     let mut interrupted = 0;
     // The signal must land after the handler is installed and before the evaluation ends:
     // try later and later until the run finishes first.
-    for delay_ms in [40u64, 80, 160, 320, 640, 1280] {
+    for delay_ms in [20u64, 40, 60, 80, 120, 160, 240, 320, 480, 640, 960, 1280] {
         let work = tempfile::tempdir().unwrap();
         let run = work.path().join("scale-run");
         copy_dir(&pristine, &run);
@@ -50,10 +50,14 @@ fn ctrl_c_leaves_the_run_as_it_was() {
                     "an interrupted evaluation changed the run"
                 );
             }
-            // Finished before the signal: later delays would too.
+            // Finished before the signal (or it landed once renaming had begun, which
+            // then finishes): later delays would too.
             Some(0) => break,
-            // Killed before the handler was installed (no code): try later.
-            _ => {}
+            // Killed before the handler was installed (no code): nothing was staged yet.
+            _ => assert!(
+                files(&run) == before,
+                "killed before the handler, yet the run changed"
+            ),
         }
     }
     assert!(interrupted > 0, "no attempt was interrupted mid-way");

@@ -54,15 +54,32 @@ pub struct EvalArgs {
 
 /// Calls `f` on the first Ctrl-C (from a watcher thread); a second Ctrl-C quits at once.
 /// Without it the process would die between writing temporary files and renaming them.
+/// The handler is registered before this returns, so no Ctrl-C after it is missed.
 fn on_ctrl_c(f: fn()) {
+    let Ok(rt) = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+    else {
+        return;
+    };
+    #[cfg(unix)]
+    let signal = {
+        let _guard = rt.enter();
+        tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
+    };
     std::thread::spawn(move || {
-        let Ok(rt) = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-        else {
-            return;
-        };
         rt.block_on(async {
+            #[cfg(unix)]
+            {
+                let Ok(mut signal) = signal else { return };
+                if signal.recv().await.is_some() {
+                    f();
+                    if signal.recv().await.is_some() {
+                        std::process::exit(130);
+                    }
+                }
+            }
+            #[cfg(not(unix))]
             if tokio::signal::ctrl_c().await.is_ok() {
                 f();
                 if tokio::signal::ctrl_c().await.is_ok() {

@@ -181,7 +181,8 @@ pub struct DepthMeta {
     pub frames_estimated: usize,
     /// Frames found already cached by the last run.
     pub frames_cached: usize,
-    /// Mean milliseconds per estimated frame (inference + resize), last run; `null` if none.
+    /// Mean milliseconds per estimated frame (preparation — decoding, resizing or rendering
+    /// — plus inference), last run; `null` if none.
     pub mean_ms_per_frame: Option<f64>,
 }
 

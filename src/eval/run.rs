@@ -57,7 +57,8 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 /// Asks every evaluation in progress to stop writing (a Ctrl-C handler calls this): files
 /// staged so far are removed instead of renamed into place, so an interrupted
 /// `--write-evaluate` leaves the run as it was (no half-judged run, no temporary files).
-/// Renames already under way finish; each is atomic.
+/// Renames already under way finish; each is atomic. For the process's lifetime: a later
+/// evaluation in the same process writes nothing either.
 pub fn interrupt() {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }
@@ -119,6 +120,14 @@ fn evaluate_one(
     run_ids: &[EpisodeId],
     opts: &EvalOptions,
 ) -> (EpisodeScore, Vec<FileError>, Vec<Staged>) {
+    // Interrupted: nothing will be written or shown, so skip the work.
+    if interrupted() {
+        return (
+            score_episode(ep, None, &opts.params, opts.protocol),
+            Vec::new(),
+            Vec::new(),
+        );
+    }
     if run_ids.binary_search(&ep.id).is_err() {
         return (
             score_episode(ep, None, &opts.params, opts.protocol),

@@ -347,7 +347,7 @@ impl Shape {
     /// cut into slabs about `piece` metres thick along its longer horizontal axis and each
     /// slab gets the box of its cut polytope's corners: a long sloping hull turned off the
     /// axes (a mountain slope, a roof) fills a small part of its one box, so without this
-    /// most rays that test it miss. Other shapes get [`Shape::bounds`].
+    /// most rays that test it miss. Other shapes get [`Shape::bounds`], slightly padded.
     pub fn pieces(&self, piece: f32) -> Vec<Aabb> {
         let Shape::Hull {
             c,
@@ -357,7 +357,15 @@ impl Shape {
             hi,
         } = *self
         else {
-            return vec![self.bounds()];
+            // Padded: a box's f32 entry distance can round a step above the shape's own
+            // hit distance on a face that lies in the box's face, and the tree would then
+            // skip a shape that ties exactly with the nearest hit.
+            let b = self.bounds();
+            let pad = |v: f32, s: f32| v + s * (1e-4 + 1e-6 * v.abs());
+            return vec![Aabb {
+                lo: Vec3::new(pad(b.lo.x, -1.0), pad(b.lo.y, -1.0), pad(b.lo.z, -1.0)),
+                hi: Vec3::new(pad(b.hi.x, 1.0), pad(b.hi.y, 1.0), pad(b.hi.z, 1.0)),
+            }];
         };
         let ext = hi - lo;
         let axis = if ext.x >= ext.z { 0 } else { 2 };
@@ -970,13 +978,17 @@ mod tests {
                 .any(|b| (0..3).all(|a| b.lo.axis(a) <= wp.axis(a) && wp.axis(a) <= b.hi.axis(a)));
             assert!(held, "{p:?} → {wp:?} is in no piece");
         }
-        // Other shapes keep their one box.
+        // Other shapes keep their one box, a little larger.
         let b = Shape::Box {
             c,
             h: Vec3::splat(1.0),
             yaw,
         };
-        assert_eq!(b.pieces(2.0), vec![b.bounds()]);
+        let (one, bounds) = (b.pieces(2.0), b.bounds());
+        assert_eq!(one.len(), 1);
+        assert!((0..3).all(|a| one[0].lo.axis(a) < bounds.lo.axis(a)
+            && one[0].hi.axis(a) > bounds.hi.axis(a)
+            && one[0].hi.axis(a) - bounds.hi.axis(a) < 1e-3));
     }
 
     #[test]

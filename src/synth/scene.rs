@@ -282,7 +282,7 @@ impl Scene {
             // lower object index, so a frame does not depend on the order the tree visits
             // shapes in. An object never wins a tie with the ground.
             if let Some(h) = o.shape.intersect(r, just_above(tmax))
-                && (h.t < tmax || best.is_some_and(|(i, _)| o.index < i))
+                && (h.t < tmax || (h.t == tmax && best.is_some_and(|(i, _)| o.index < i)))
             {
                 best = Some((o.index, h.n));
                 return Some(h.t);
