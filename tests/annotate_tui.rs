@@ -22,8 +22,7 @@ fn args(out: &Path, annotator: &str) -> AnnotateArgs {
         episodes: Vec::new(),
         show_depth: false,
         reveal: false,
-        depth: None,
-        estimator: None,
+        depth: Default::default(),
         display: agrivln::cli::view::DisplayArgs {
             protocol: agrivln::cli::view::ProtocolArg::Halfblocks,
             ..Default::default()
@@ -155,7 +154,7 @@ fn ground_truth_and_depth_only_when_asked() {
     let mut a = args(&out, "ana");
     a.reveal = true;
     a.show_depth = true;
-    a.depth = Some(fixture().join("depth"));
+    a.depth.dir = Some(fixture().join("depth"));
     let mut h = Harness::annotate(&a, 120, 36).unwrap();
     let s = h.screen();
     assert!(s.contains("timeline") && s.contains("label stop"), "{s}");
@@ -254,7 +253,7 @@ fn snapshot_of_the_annotation_screen() {
     let out = tmp.path().join("human");
     let mut a = args(&out, "ana");
     a.show_depth = true;
-    a.depth = Some(fixture().join("depth"));
+    a.depth.dir = Some(fixture().join("depth"));
     let mut h = Harness::annotate(&a, 100, 30).unwrap();
     h.keys("w2");
     h.keys("t");

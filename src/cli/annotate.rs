@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use ratatui_image::picker::ProtocolType;
 
-use super::view::{DisplayArgs, ImagesFor, ViewArgs, check_args, interactive};
+use super::view::{DepthSourceArgs, DisplayArgs, ImagesFor, ViewArgs, check_args, interactive};
 use crate::annotate::Session;
 use crate::batch::shard;
 use crate::tui::App;
@@ -41,12 +41,9 @@ pub struct AnnotateArgs {
     /// Show the ground truth while annotating: the labels on a timeline and the metrics.
     #[arg(long)]
     pub reveal: bool,
-    /// Depth arrays for --show-depth, as in `agrivln view --depth`.
-    #[arg(long, value_name = "DIR")]
-    pub depth: Option<PathBuf>,
-    /// The estimator whose cache under --depth to show.
-    #[arg(long, value_name = "NAME")]
-    pub estimator: Option<String>,
+    /// Where the depth for --show-depth comes from, as in `agrivln view`.
+    #[command(flatten)]
+    pub depth: DepthSourceArgs,
     /// How the terminal UI looks and reacts.
     #[command(flatten)]
     pub display: DisplayArgs,
@@ -58,7 +55,6 @@ impl AnnotateArgs {
             dataset: self.dataset.clone(),
             runs: Vec::new(),
             depth: self.depth.clone(),
-            estimator: self.estimator.clone(),
             display: self.display.clone(),
             episode: None,
             ..ViewArgs::default()

@@ -587,7 +587,10 @@ fn live(
     use crate::tui::live::LiveRunner;
     let view_args = ViewArgs {
         dataset: a.dataset.clone(),
-        depth: depth_dir,
+        depth: crate::cli::view::DepthSourceArgs {
+            dir: depth_dir,
+            estimator: None,
+        },
         display: a.display.clone(),
         ..ViewArgs::default()
     };

@@ -32,6 +32,26 @@ pub enum ProtocolArg {
     Halfblocks,
 }
 
+/// The depth the viewer shows (shared by the commands that open it).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DepthSourceArgs {
+    /// Depth arrays: DIR/{place}_{id}/frame_{a}'{b}.npz, or the reference cache layout
+    /// DIR/{estimator}/output/{place}_{id}/… with --estimator. Without it, synthetic
+    /// episodes show their exact (ground-truth) depth.
+    #[arg(long = "depth", value_name = "DIR")]
+    pub dir: Option<PathBuf>,
+    /// The estimator whose cache under --depth to show.
+    #[arg(long, value_name = "NAME")]
+    pub estimator: Option<String>,
+}
+
+impl DepthSourceArgs {
+    /// The depth source these arguments name (its layout found now).
+    pub fn open(&self) -> anyhow::Result<DepthSource> {
+        DepthSource::open(self.dir.as_deref(), self.estimator.as_deref())
+    }
+}
+
 /// The terminal UI's image protocol, theme and key map (shared by every command that opens
 /// the viewer).
 #[derive(Debug, Clone, clap::Args)]
@@ -70,14 +90,9 @@ pub struct ViewArgs {
     /// A run folder to show against the labels; repeat for several.
     #[arg(long = "run", short, value_name = "RUN")]
     pub runs: Vec<PathBuf>,
-    /// Depth arrays: DIR/{place}_{id}/frame_{a}'{b}.npz, or the reference cache layout
-    /// DIR/{estimator}/output/{place}_{id}/… with --estimator. Without it, synthetic
-    /// episodes show their exact (ground-truth) depth.
-    #[arg(long, value_name = "DIR")]
-    pub depth: Option<PathBuf>,
-    /// The estimator whose cache under --depth to show.
-    #[arg(long, value_name = "NAME")]
-    pub estimator: Option<String>,
+    /// Where depth comes from.
+    #[command(flatten)]
+    pub depth: DepthSourceArgs,
     /// How the terminal UI looks and reacts.
     #[command(flatten)]
     pub display: DisplayArgs,
@@ -114,13 +129,8 @@ fn parse_matrix(s: &str) -> Result<(usize, usize), String> {
 
 /// The checks that need no terminal, so that mistakes are reported before it is taken over.
 pub fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
-    if a.estimator.is_some() && a.depth.is_none() {
-        bail!(
-            "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
-        );
-    }
     Dataset::discover(&a.dataset)?;
-    DepthSource::open(a.depth.as_deref(), a.estimator.as_deref())?;
+    a.depth.open()?;
     for r in &a.runs {
         crate::run::RunDir::open(r)?;
     }
@@ -135,11 +145,6 @@ pub fn build(
     protocol: ProtocolType,
     images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
 ) -> anyhow::Result<App> {
-    if a.estimator.is_some() && a.depth.is_none() {
-        bail!(
-            "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
-        );
-    }
     let (dataset, _) = Dataset::discover(&a.dataset)?;
     let episodes = Episodes::load(&dataset);
     if episodes.loaded.is_empty() {
@@ -154,7 +159,7 @@ pub fn build(
     for r in &a.runs {
         runs.push(RunData::load(r, &episodes.loaded)?);
     }
-    let depth = DepthSource::open(a.depth.as_deref(), a.estimator.as_deref())?;
+    let depth = a.depth.open()?;
     let theme = Theme::load(&a.display.theme)?;
     let keys = KeyMap::load(a.display.keys.as_deref())?;
     let (client, font) = images(&theme);

@@ -31,6 +31,14 @@ impl Units {
         }
     }
 
+    /// The short label shown beside values: `m`, or `relative`.
+    pub fn label(self) -> &'static str {
+        match self {
+            Units::Metres => "m",
+            Units::Relative => "relative",
+        }
+    }
+
     /// How prompts and viewers describe the values: only metric depth may say metres.
     pub fn describe(self) -> &'static str {
         match self {

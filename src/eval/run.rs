@@ -120,15 +120,8 @@ fn evaluate_one(
     run_ids: &[EpisodeId],
     opts: &EvalOptions,
 ) -> (EpisodeScore, Vec<FileError>, Vec<Staged>) {
-    // Interrupted: nothing will be written or shown, so skip the work.
-    if interrupted() {
-        return (
-            score_episode(ep, None, &opts.params, opts.protocol),
-            Vec::new(),
-            Vec::new(),
-        );
-    }
-    if run_ids.binary_search(&ep.id).is_err() {
+    // No folder (or interrupted: nothing will be written or shown, so skip the work).
+    if interrupted() || run_ids.binary_search(&ep.id).is_err() {
         return (
             score_episode(ep, None, &opts.params, opts.protocol),
             Vec::new(),

@@ -361,11 +361,9 @@ impl Shape {
             // hit distance on a face that lies in the box's face, and the tree would then
             // skip a shape that ties exactly with the nearest hit.
             let b = self.bounds();
-            let pad = |v: f32, s: f32| v + s * (1e-4 + 1e-6 * v.abs());
-            return vec![Aabb {
-                lo: Vec3::new(pad(b.lo.x, -1.0), pad(b.lo.y, -1.0), pad(b.lo.z, -1.0)),
-                hi: Vec3::new(pad(b.hi.x, 1.0), pad(b.hi.y, 1.0), pad(b.hi.z, 1.0)),
-            }];
+            let lo = [b.lo.x, b.lo.y, b.lo.z].map(f64::from);
+            let hi = [b.hi.x, b.hi.y, b.hi.z].map(f64::from);
+            return vec![padded_box(lo, hi, 1e-4, 1e-6)];
         };
         let ext = hi - lo;
         let axis = if ext.x >= ext.z { 0 } else { 2 };
@@ -411,15 +409,7 @@ impl Shape {
             }
             // A margin far above the f32 rounding of the ray tests, so every hit the shape
             // test finds lies inside some piece's box.
-            let bound = |a: usize, side: usize| {
-                let v = b[side][a];
-                let pad = 1e-3 + 1e-5 * v.abs();
-                (if side == 0 { v - pad } else { v + pad }) as f32
-            };
-            out.push(Aabb {
-                lo: Vec3::new(bound(0, 0), bound(1, 0), bound(2, 0)),
-                hi: Vec3::new(bound(0, 1), bound(1, 1), bound(2, 1)),
-            });
+            out.push(padded_box(b[0], b[1], 1e-3, 1e-5));
         }
         if out.is_empty() {
             vec![self.bounds()]
@@ -492,6 +482,15 @@ impl Shape {
                 c, yaw, ref planes, ..
             } => hull_local(yaw.to_local(r.o - c), yaw.to_local(r.d), planes, tmax).is_some(),
         }
+    }
+}
+
+/// The box `lo..hi` grown on every side by `abs + rel·|coordinate|`.
+fn padded_box(lo: [f64; 3], hi: [f64; 3], abs: f64, rel: f64) -> Aabb {
+    let grow = |v: f64, dir: f64| (v + dir * (abs + rel * v.abs())) as f32;
+    Aabb {
+        lo: Vec3::new(grow(lo[0], -1.0), grow(lo[1], -1.0), grow(lo[2], -1.0)),
+        hi: Vec3::new(grow(hi[0], 1.0), grow(hi[1], 1.0), grow(hi[2], 1.0)),
     }
 }
 

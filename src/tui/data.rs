@@ -167,6 +167,11 @@ impl DepthSource {
     /// The source for `--depth DIR [--estimator NAME]`, its layout found now (a folder
     /// without depth episodes is an error); without a folder, ground truth only.
     pub fn open(dir: Option<&Path>, estimator: Option<&str>) -> anyhow::Result<DepthSource> {
+        if estimator.is_some() && dir.is_none() {
+            anyhow::bail!(
+                "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
+            );
+        }
         Ok(DepthSource {
             store: dir.map(|d| DepthStore::detect(d, estimator)).transpose()?,
             estimator: estimator.map(str::to_string),
@@ -199,10 +204,7 @@ impl DepthSource {
             crate::fsio::read_json::<crate::depth::cache::DepthMeta>(&r.join(META_FILE)).ok()
         });
         if let Some(m) = meta {
-            return match m.units {
-                crate::depth::Units::Metres => Units::Metres,
-                crate::depth::Units::Relative => Units::Relative,
-            };
+            return m.units;
         }
         // `…/{estimator}/output` is named by its parent.
         let name = self.estimator.clone().or_else(|| {

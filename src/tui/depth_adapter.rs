@@ -99,24 +99,7 @@ fn turbo_r_table() -> &'static [[u8; 3]; 256] {
     TABLE.get_or_init(|| Colormap::TURBO_R.table())
 }
 
-/// What the numbers of a depth source mean.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Units {
-    /// Metric depth.
-    Metres,
-    /// Relative (disparity-like) values: larger is nearer, no unit.
-    Relative,
-}
-
-impl Units {
-    /// The label shown beside values.
-    pub fn label(self) -> &'static str {
-        match self {
-            Units::Metres => "m",
-            Units::Relative => "relative",
-        }
-    }
-}
+pub use crate::depth::Units;
 
 /// The units of an estimator's output. Depth Anything's relative checkpoints give
 /// disparity; every other source (metric models, ground truth, unnamed folders) metres.

@@ -275,7 +275,10 @@ pub fn args(dataset: &Path, runs: &[PathBuf], depth: Option<&Path>) -> ViewArgs 
     ViewArgs {
         dataset: dataset.to_path_buf(),
         runs: runs.to_vec(),
-        depth: depth.map(Path::to_path_buf),
+        depth: agrivln::cli::view::DepthSourceArgs {
+            dir: depth.map(Path::to_path_buf),
+            estimator: None,
+        },
         ..Default::default()
     }
 }
