@@ -1,26 +1,5 @@
 //! numpy-compatible statistics used by evaluation (token trimming) and depth maps.
 
-/// `numpy.percentile(values, p)` with numpy's default `linear` method, on values that are
-/// already sorted ascending. Reproduces numpy's arithmetic: virtual index `(n-1)·p/100`,
-/// and its two-sided lerp (`a + (b-a)·g` below g = 0.5, `b - (b-a)·(1-g)` from 0.5 up).
-pub fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
-    let n = sorted.len();
-    if n == 0 {
-        return None;
-    }
-    let (lo, gamma) = virtual_index(n, p);
-    let hi = (lo + 1).min(n - 1);
-    Some(lerp(sorted[lo], sorted[hi], gamma))
-}
-
-/// The lower rank and the fraction towards the next one, as numpy computes them.
-pub fn virtual_index(n: usize, p: f64) -> (usize, f64) {
-    let q = p / 100.0;
-    let virt = (n as f64 - 1.0) * q;
-    let lo = virt.floor().clamp(0.0, (n - 1) as f64);
-    (lo as usize, virt - lo)
-}
-
 /// The two ranks percentile `p` of `n > 0` sorted values falls between, and the lerp weight
 /// (numpy's float64 virtual index `(n-1)·p/100`, clamped to the ends).
 fn rank_pair(n: usize, p: f64) -> (usize, usize, f64) {
@@ -43,47 +22,6 @@ pub fn lerp(a: f64, b: f64, t: f64) -> f64 {
     } else {
         a + diff * t
     }
-}
-
-/// `numpy.percentile(a, p)` for each `p` in `ps` (ascending), for a float32 array and
-/// Python-number percentiles, computed exactly as numpy does: ranks from the float64 virtual
-/// index `(n-1)·p/100`, then numpy's two-sided lerp in float32 (weak scalar promotion casts
-/// the weight to float32). `values` must be finite; they are reordered: successive
-/// `select_nth_unstable` calls on shrinking slices replace a full sort (about 4× faster).
-pub fn percentiles_f32_select(values: &mut [f32], ps: &[f64]) -> Option<Vec<f32>> {
-    let n = values.len();
-    if n == 0 {
-        return None;
-    }
-    debug_assert!(ps.windows(2).all(|w| w[0] <= w[1]), "percentiles ascending");
-    let mut out = Vec::with_capacity(ps.len());
-    // Everything before `done` is ≤ everything from `done` on (select partitions).
-    let mut done = 0;
-    for &p in ps {
-        let (lo, hi, gamma) = rank_pair(n, p);
-        let a = rank_value(values, &mut done, lo);
-        let b = if hi == lo {
-            a
-        } else {
-            // The next rank is the smallest value above `lo`.
-            values[lo + 1..]
-                .iter()
-                .copied()
-                .min_by(f32::total_cmp)
-                .unwrap_or(a)
-        };
-        out.push(lerp_f32(a, b, gamma));
-    }
-    Some(out)
-}
-
-/// `numpy.percentile` of the finite values of `values` for each `p` in `ps`, with the same
-/// float32 arithmetic as [`percentiles_f32_select`], without copying or reordering: a
-/// 65 536-bucket histogram of order-preserving keys finds the bucket of each needed rank, and
-/// only that bucket's values are selected from (two passes over the data instead of a
-/// partial sort). Non-finite values are ignored. Gives exactly the select version's results.
-pub fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
-    percentiles_and_extremes_f32(values, ps).map(|(p, _, _)| p)
 }
 
 /// Bucket width of the percentile histogram, in bits of the order key.
@@ -134,8 +72,12 @@ fn gather(values: &[f32], wanted: &[usize]) -> Vec<Vec<f32>> {
     members
 }
 
-/// [`percentiles_f32_finite`] together with the minimum and maximum of the finite values,
-/// from the same passes (split over two threads for large arrays).
+/// `numpy.percentile` of the finite values of `values` for each `p` in `ps` (float32
+/// arithmetic as numpy: ranks from the float64 virtual index `(n-1)·p/100`, its two-sided
+/// lerp with the weight cast to float32), with the minimum and maximum of the finite values.
+/// No copy, no sort: a 65 536-bucket histogram of order-preserving keys finds the bucket of
+/// each needed rank and only that bucket's values are selected from (two passes over the
+/// data, split over two threads for large arrays). Non-finite values are ignored.
 pub fn percentiles_and_extremes_f32(values: &[f32], ps: &[f64]) -> Option<(Vec<f32>, f32, f32)> {
     let (hist, n, min, max) = histogram(values);
     if n == 0 {
@@ -189,15 +131,6 @@ fn order_key(v: f32) -> u32 {
     }
 }
 
-/// The value of rank `k`, selecting only within the part not yet partitioned.
-fn rank_value(values: &mut [f32], done: &mut usize, k: usize) -> f32 {
-    let start = (*done).min(k);
-    let (_, v, _) = values[start..].select_nth_unstable_by(k - start, f32::total_cmp);
-    let v = *v;
-    *done = k + 1;
-    v
-}
-
 /// numpy's `_lerp` on float32 operands with a Python-float weight: `a + (b-a)·t` below 0.5,
 /// `b - (b-a)·(1-t)` from 0.5 up, where `1-t` is computed in float64 before the cast.
 pub fn lerp_f32(a: f32, b: f32, t: f64) -> f32 {
@@ -246,6 +179,70 @@ pub fn mean(values: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // Oracles: the straightforward forms the fast paths are checked against.
+
+    /// `numpy.percentile(values, p)` with numpy's default `linear` method, on values that are
+    /// already sorted ascending. Reproduces numpy's arithmetic: virtual index `(n-1)·p/100`,
+    /// and its two-sided lerp (`a + (b-a)·g` below g = 0.5, `b - (b-a)·(1-g)` from 0.5 up).
+    fn percentile_sorted(sorted: &[f64], p: f64) -> Option<f64> {
+        let n = sorted.len();
+        if n == 0 {
+            return None;
+        }
+        let (lo, hi, gamma) = rank_pair(n, p);
+        Some(lerp(sorted[lo], sorted[hi], gamma))
+    }
+
+    /// `numpy.percentile(a, p)` for each `p` in `ps` (ascending), for a float32 array and
+    /// Python-number percentiles, computed exactly as numpy does: ranks from the float64 virtual
+    /// index `(n-1)·p/100`, then numpy's two-sided lerp in float32 (weak scalar promotion casts
+    /// the weight to float32). `values` must be finite; they are reordered: successive
+    /// `select_nth_unstable` calls on shrinking slices replace a full sort (about 4× faster).
+    fn percentiles_f32_select(values: &mut [f32], ps: &[f64]) -> Option<Vec<f32>> {
+        let n = values.len();
+        if n == 0 {
+            return None;
+        }
+        debug_assert!(ps.windows(2).all(|w| w[0] <= w[1]), "percentiles ascending");
+        let mut out = Vec::with_capacity(ps.len());
+        // Everything before `done` is ≤ everything from `done` on (select partitions).
+        let mut done = 0;
+        for &p in ps {
+            let (lo, hi, gamma) = rank_pair(n, p);
+            let a = rank_value(values, &mut done, lo);
+            let b = if hi == lo {
+                a
+            } else {
+                // The next rank is the smallest value above `lo`.
+                values[lo + 1..]
+                    .iter()
+                    .copied()
+                    .min_by(f32::total_cmp)
+                    .unwrap_or(a)
+            };
+            out.push(lerp_f32(a, b, gamma));
+        }
+        Some(out)
+    }
+
+    /// `numpy.percentile` of the finite values of `values` for each `p` in `ps`, with the same
+    /// float32 arithmetic as `percentiles_f32_select`, without copying or reordering: a
+    /// 65 536-bucket histogram of order-preserving keys finds the bucket of each needed rank, and
+    /// only that bucket's values are selected from (two passes over the data instead of a
+    /// partial sort). Non-finite values are ignored. Gives exactly the select version's results.
+    fn percentiles_f32_finite(values: &[f32], ps: &[f64]) -> Option<Vec<f32>> {
+        percentiles_and_extremes_f32(values, ps).map(|(p, _, _)| p)
+    }
+
+    /// The value of rank `k`, selecting only within the part not yet partitioned.
+    fn rank_value(values: &mut [f32], done: &mut usize, k: usize) -> f32 {
+        let start = (*done).min(k);
+        let (_, v, _) = values[start..].select_nth_unstable_by(k - start, f32::total_cmp);
+        let v = *v;
+        *done = k + 1;
+        v
+    }
 
     #[test]
     fn percentiles_match_numpy() {
