@@ -170,8 +170,8 @@ fn evaluate_one(
             Err(e) => errors.push(e),
         }
         // Rewrite predict.json only when a judge changes: a second evaluation leaves the
-        // file (and its modification time) alone. Only then is the whole file (thoughts
-        // included) read, to be written back with every field.
+        // file (and its modification time) alone. Every other field is copied from the
+        // text read above, byte for byte.
         let stale = loaded
             .predictions
             .iter()
@@ -183,7 +183,8 @@ fn evaluate_one(
                     let bytes = rundir::render_judges(entries, &judges(&score), text.len());
                     fsio::stage(&predict, &bytes)
                 }
-                _ => rundir::stage_judges(&dir, &judges(&score)),
+                (None, Some(text)) => rundir::stage_judges_from(&predict, text, &judges(&score)),
+                (_, None) => rundir::stage_judges(&dir, &judges(&score)),
             };
             match judged {
                 Ok(w) => staged.push(match stamp {

@@ -218,12 +218,20 @@ pub fn rewrite_judges(dir: &Path, judges: &[&str]) -> Result<(), FileError> {
 /// [`rewrite_judges`] staged for a batch.
 pub fn stage_judges(dir: &Path, judges: &[&str]) -> Result<fsio::Staged, FileError> {
     let path = dir.join(names::PREDICT);
-    let text = fsio::read_bytes(&path)?;
+    stage_judges_from(&path, &fsio::read_bytes(&path)?, judges)
+}
+
+/// [`stage_judges`] for predict.json's text already read from `path`.
+pub fn stage_judges_from(
+    path: &Path,
+    text: &[u8],
+    judges: &[&str],
+) -> Result<fsio::Staged, FileError> {
     // Read with plain serde_json: raw values need its borrowing deserializer. The file has
     // just been read by the typed loader, so errors here are rare; they still name the file.
-    let entries: Vec<RawEntry<'_>> = serde_json::from_slice(&text)
-        .map_err(|e| FileError::new(&path, fsio::describe_json_error(".", &e)))?;
-    fsio::stage(&path, &render_judges(&entries, judges, text.len()))
+    let entries: Vec<RawEntry<'_>> = serde_json::from_slice(text)
+        .map_err(|e| FileError::new(path, fsio::describe_json_error(".", &e)))?;
+    fsio::stage(path, &render_judges(&entries, judges, text.len()))
 }
 
 /// predict.json parsed once into raw entries (to write judges back into) and the cores the
