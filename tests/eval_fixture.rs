@@ -417,3 +417,32 @@ fn evaluates_one_episode_folder_directly() {
     assert_eq!(v["runs"][0]["episodes"].as_array().unwrap().len(), 1);
     assert_eq!(v["runs"][0]["aggregates"]["all"]["SR"], 1.0);
 }
+
+#[test]
+fn a_wrong_judge_in_a_judged_file_is_corrected_in_place() {
+    let dir = fixture_copy();
+    let ds = dir.path().join("dataset");
+    let run = dir.path().join("runs/demo-run");
+    let eval = || {
+        let out = agrivln(&[
+            "eval",
+            "--dataset",
+            ds.to_str().unwrap(),
+            "--run",
+            run.to_str().unwrap(),
+            "--write-evaluate",
+        ]);
+        assert!(out.status.success(), "{}", stderr(&out));
+    };
+    eval();
+    let path = run.join("farm_1/predict.json");
+    let judged = std::fs::read_to_string(&path).unwrap();
+    // Every judge already set, one of them wrong: the raw path for unjudged files is not
+    // taken, and only that judge may change.
+    let first = judged.find("\"judge\": \"True\"").expect("a True judge");
+    let mut wrong = judged.clone();
+    wrong.replace_range(first..first + 15, "\"judge\": \"False\"");
+    std::fs::write(&path, &wrong).unwrap();
+    eval();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), judged);
+}
