@@ -34,15 +34,131 @@ impl FileError {
     }
 }
 
-/// Reads a whole file, naming it in the error.
-pub fn read_bytes(path: &Path) -> Result<Vec<u8>, FileError> {
-    fs::read(path).map_err(|e| FileError::new(path, io_what(&e)))
+/// The kinds of file agrivln reads, each with the largest size it accepts. A file over its
+/// limit, or one that is not a regular file (a FIFO would block the reader for ever, a link
+/// to `/dev/zero` would fill memory), is refused before anything is allocated for it. The
+/// limits are far above what a real file of the kind holds; they are listed in the README.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FileKind {
+    /// info.json, label.json and the run files (predict, log, token, STL, evaluate).
+    Json,
+    /// Camera frames.
+    Jpeg,
+    /// Depth arrays (a 4K float64 frame is 66 MB).
+    Npz,
+    /// Prompt templates, key maps, themes, presets.
+    Text,
+    /// ONNX models (Depth Pro's is about 1.9 GB).
+    Model,
+}
+
+impl FileKind {
+    /// The largest file of this kind that is read, in bytes.
+    pub const fn limit(self) -> u64 {
+        const MIB: u64 = 1 << 20;
+        match self {
+            FileKind::Json => 256 * MIB,
+            FileKind::Jpeg => 64 * MIB,
+            FileKind::Npz => 512 * MIB,
+            FileKind::Text => 4 * MIB,
+            FileKind::Model => 8 * 1024 * MIB,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            FileKind::Json => "a JSON file",
+            FileKind::Jpeg => "a frame",
+            FileKind::Npz => "an npz depth file",
+            FileKind::Text => "a text file",
+            FileKind::Model => "a model",
+        }
+    }
+}
+
+/// Reads a whole regular file of `kind`, naming the file and the rule it broke in the error.
+pub fn read_bytes(path: &Path, kind: FileKind) -> Result<Vec<u8>, FileError> {
+    use std::io::Read;
+    let meta = fs::metadata(path).map_err(|e| FileError::new(path, io_what(&e)))?;
+    check_regular(path, &meta)?;
+    check_size(path, meta.len(), kind)?;
+    let file = fs::File::open(path).map_err(|e| FileError::new(path, io_what(&e)))?;
+    // The file may have been swapped or grown since the stat: never read past the limit.
+    let limit = kind.limit();
+    let mut bytes = Vec::with_capacity(meta.len().min(limit) as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| FileError::new(path, io_what(&e)))?;
+    check_size(path, bytes.len() as u64, kind)?;
+    Ok(bytes)
+}
+
+/// [`read_bytes`] for a file that may be absent (`Ok(None)`); any other failure is an error.
+pub fn read_optional_bytes(path: &Path, kind: FileKind) -> Result<Option<Vec<u8>>, FileError> {
+    match fs::metadata(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        _ => read_bytes(path, kind).map(Some),
+    }
+}
+
+/// Refuses anything but a regular file (after following links), saying what it is.
+pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    let what = if t.is_file() {
+        return Ok(());
+    } else if t.is_dir() {
+        "a folder"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a plain file"
+    };
+    Err(FileError::new(
+        path,
+        format!("is {what}, not a regular file: replace it with the file itself"),
+    ))
+}
+
+fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError> {
+    if len > kind.limit() {
+        return Err(FileError::new(
+            path,
+            format!(
+                "is {} MiB, over the {} MiB limit for {}: this is not a file agrivln writes or reads",
+                len.div_ceil(1 << 20),
+                kind.limit() >> 20,
+                kind.name()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Whether a process with this id is running on this machine (Linux: its `/proc` entry),
+/// for telling a dead writer's leftovers (temporary files, locks) from a live one's.
+pub fn pid_alive(pid: u32) -> bool {
+    pid != 0 && Path::new("/proc").join(pid.to_string()).exists()
+}
+
+/// This machine's host name, to tell whether a lock's holder is on this machine.
+pub fn host_name() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .or_else(|_| fs::read_to_string("/etc/hostname"))
+        .map(|s| s.trim().to_string())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "localhost".to_string())
 }
 
 fn io_what(e: &std::io::Error) -> String {
     match e.kind() {
         std::io::ErrorKind::NotFound => "file not found".to_string(),
-        std::io::ErrorKind::PermissionDenied => "permission denied".to_string(),
+        std::io::ErrorKind::PermissionDenied => "cannot be read: permission denied".to_string(),
         _ => format!("cannot be read ({e})"),
     }
 }
@@ -96,7 +212,7 @@ fn strip_position(msg: &str) -> String {
 
 /// Reads and parses a JSON file.
 pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
-    let bytes = read_bytes(path)?;
+    let bytes = read_bytes(path, FileKind::Json)?;
     parse_json(path, &bytes)
 }
 
@@ -258,7 +374,7 @@ pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
 
 /// [`stage`], unless the file already holds exactly `bytes` (then `None`).
 pub fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, FileError> {
-    if let Ok(old) = fs::read(path)
+    if let Ok(Some(old)) = read_optional_bytes(path, FileKind::Json)
         && old == bytes
     {
         return Ok(None);
@@ -300,6 +416,49 @@ pub fn to_json_bytes<T: Serialize + ?Sized>(value: &T, indent: usize) -> Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn refuses_what_is_not_a_regular_file_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("info.json");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.map(|s| s.success()).unwrap_or(false) {
+            let e = read_bytes(&fifo, FileKind::Json).unwrap_err();
+            assert!(e.what.contains("FIFO"), "{e}");
+        }
+        let e = read_bytes(dir.path(), FileKind::Json).unwrap_err();
+        assert!(e.what.contains("a folder"), "{e}");
+        let link = dir.path().join("frame_0'0.jpg");
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        let e = read_bytes(&link, FileKind::Jpeg).unwrap_err();
+        assert!(e.what.contains("a device"), "{e}");
+    }
+
+    #[test]
+    fn refuses_a_file_over_its_kind_limit_before_reading_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("user.txt");
+        // Sparse: costs no disk, and reading it would allocate the whole size.
+        fs::File::create(&p)
+            .unwrap()
+            .set_len(FileKind::Text.limit() + 1)
+            .unwrap();
+        let e = read_bytes(&p, FileKind::Text).unwrap_err();
+        assert!(e.what.contains("over the 4 MiB limit"), "{e}");
+        fs::write(&p, b"fine").unwrap();
+        assert_eq!(read_bytes(&p, FileKind::Text).unwrap(), b"fine");
+        assert_eq!(
+            read_optional_bytes(&dir.path().join("absent"), FileKind::Text).unwrap(),
+            None
+        );
+    }
+
+    #[test]
+    fn knows_its_own_process_is_alive() {
+        assert!(pid_alive(std::process::id()));
+        assert!(!pid_alive(0));
+        assert!(!host_name().is_empty());
+    }
 
     #[test]
     fn staged_files_appear_only_on_commit() {

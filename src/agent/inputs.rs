@@ -82,8 +82,7 @@ pub fn matrix_text(m: &[Vec<f32>]) -> String {
 /// The camera frame as JPEG bytes, shrunk so its longer side is at most `max_side`
 /// (servers such as qwen2.5vl on 32b models crash on large images).
 pub fn frame_jpeg(path: &Path, max_side: Option<u32>) -> anyhow::Result<Vec<u8>> {
-    let bytes =
-        std::fs::read(path).with_context(|| format!("{}: frame cannot be read", path.display()))?;
+    let bytes = crate::fsio::read_bytes(path, crate::fsio::FileKind::Jpeg)?;
     let Some(side) = max_side else {
         return Ok(bytes);
     };

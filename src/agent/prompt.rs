@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
 use serde_json::Value;
 
 use super::inputs::DepthUnits;
@@ -110,8 +109,10 @@ impl Templates {
         for (name, text) in &mut t.files {
             let p = dir.join(*name);
             if p.is_file() {
-                *text = std::fs::read_to_string(&p)
-                    .with_context(|| format!("{}: prompt template cannot be read", p.display()))?;
+                let bytes = crate::fsio::read_bytes(&p, crate::fsio::FileKind::Text)?;
+                *text = String::from_utf8(bytes).map_err(|_| {
+                    anyhow::anyhow!("{}: prompt template is not UTF-8 text", p.display())
+                })?;
             }
         }
         Ok(t)

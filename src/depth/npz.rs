@@ -14,7 +14,7 @@ pub const KEY: &str = "depth";
 
 /// Reads the `depth` array of an npz file.
 pub fn read_depth(path: &Path) -> Result<Array2<f32>, FileError> {
-    let bytes = fsio::read_bytes(path)?;
+    let bytes = fsio::read_bytes(path, fsio::FileKind::Npz)?;
     let mut npz = NpzReader::new(Cursor::new(bytes))
         .map_err(|e| FileError::new(path, format!("not an npz file ({e})")))?;
     npz.by_name(KEY).map_err(|e| {

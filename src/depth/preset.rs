@@ -3,8 +3,6 @@
 
 use std::path::Path;
 
-use anyhow::Context;
-
 use super::estimator::Units;
 use super::preprocess::InputSpec;
 
@@ -132,8 +130,10 @@ impl Preset {
 
     /// Reads a `custom` preset from a TOML file (the fields of [`Preset`]).
     pub fn from_toml_file(path: &Path) -> anyhow::Result<Preset> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read the preset file", path.display()))?;
+        let bytes = crate::fsio::read_bytes(path, crate::fsio::FileKind::Text)?;
+        let text = String::from_utf8(bytes).map_err(|_| {
+            anyhow::anyhow!("{}: the preset file is not UTF-8 text", path.display())
+        })?;
         let p: Preset = toml::from_str(&text).map_err(|e| {
             anyhow::anyhow!(
                 "{}: not a valid preset ({}); expected fields height, width, mean, std, output = \"relative\" | \"metres\" | \"inverse-depth-focal\", and optionally input_names, output_name, max_depth",

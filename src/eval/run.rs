@@ -139,7 +139,7 @@ fn evaluate_one(
         .flatten();
     let text = opts
         .write_evaluate
-        .then(|| std::fs::read(&predict).ok())
+        .then(|| fsio::read_bytes(&predict, fsio::FileKind::Json).ok())
         .flatten();
     // Only worth it when judges will change (a run never evaluated): the typed loader is
     // quicker when they are current.

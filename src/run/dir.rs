@@ -172,10 +172,9 @@ impl From<&EpisodeRun> for EvalRun {
 
 /// Reads a JSON file that may be absent.
 pub fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Option<T>, FileError> {
-    match fs::read(path) {
-        Ok(bytes) => fsio::parse_json(path, &bytes).map(Some),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(FileError::new(path, format!("cannot be read ({e})"))),
+    match fsio::read_optional_bytes(path, fsio::FileKind::Json)? {
+        Some(bytes) => fsio::parse_json(path, &bytes).map(Some),
+        None => Ok(None),
     }
 }
 
@@ -218,7 +217,11 @@ pub fn rewrite_judges(dir: &Path, judges: &[&str]) -> Result<(), FileError> {
 /// [`rewrite_judges`] staged for a batch.
 pub fn stage_judges(dir: &Path, judges: &[&str]) -> Result<fsio::Staged, FileError> {
     let path = dir.join(names::PREDICT);
-    stage_judges_from(&path, &fsio::read_bytes(&path)?, judges)
+    stage_judges_from(
+        &path,
+        &fsio::read_bytes(&path, fsio::FileKind::Json)?,
+        judges,
+    )
 }
 
 /// [`stage_judges`] for predict.json's text already read from `path`.

@@ -377,9 +377,12 @@ fn load_frame(path: &Path) -> Result<RgbImage, String> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => format!("frame not found: {}", short_path(path)),
-        _ => format!("cannot read {name}: {e}"),
+    let bytes = crate::fsio::read_bytes(path, crate::fsio::FileKind::Jpeg).map_err(|e| {
+        if path.exists() {
+            format!("{name}: {}", e.what)
+        } else {
+            format!("frame not found: {}", short_path(path))
+        }
     })?;
     image::load_from_memory_with_format(&bytes, ImageFormat::Jpeg)
         .map(|i| i.to_rgb8())

@@ -236,7 +236,8 @@ impl KeyMap {
         let Some(path) = path else {
             return Ok(KeyMap::defaults());
         };
-        let text = String::from_utf8_lossy(&fsio::read_bytes(&path)?).into_owned();
+        let text =
+            String::from_utf8_lossy(&fsio::read_bytes(&path, fsio::FileKind::Text)?).into_owned();
         KeyMap::with_overrides(&text)
             .map_err(|e| FileError::new(&path, format!("bad key map: {e}")))
     }

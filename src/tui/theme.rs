@@ -163,7 +163,8 @@ impl Theme {
                 ),
             ));
         }
-        let text = String::from_utf8_lossy(&fsio::read_bytes(path)?).into_owned();
+        let text =
+            String::from_utf8_lossy(&fsio::read_bytes(path, fsio::FileKind::Text)?).into_owned();
         Theme::parse(&text).map_err(|e| FileError::new(path, format!("bad theme: {e}")))
     }
 

@@ -80,15 +80,17 @@ pub struct PreparedModel {
 
 /// Reads, recognises, checks and rewrites a model for `preset`.
 pub fn load_model(path: &Path, preset: &Preset) -> Result<PreparedModel, ModelError> {
-    let bytes = std::fs::read(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => ModelError::Missing {
+    if !path.exists() {
+        return Err(ModelError::Missing {
             path: path.to_path_buf(),
             preset: preset.name.clone(),
-        },
-        _ => ModelError::Unreadable {
+        });
+    }
+    let bytes = crate::fsio::read_bytes(path, crate::fsio::FileKind::Model).map_err(|e| {
+        ModelError::Unreadable {
             path: path.to_path_buf(),
-            reason: e.to_string(),
-        },
+            reason: e.what,
+        }
     })?;
     let not_onnx = |found: String| ModelError::NotOnnx {
         path: path.to_path_buf(),
