@@ -15,5 +15,6 @@ pub mod numeric;
 pub mod problem;
 pub mod pyfloat;
 pub mod run;
+pub mod stats;
 pub mod synth;
 pub mod tui;

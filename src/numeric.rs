@@ -153,15 +153,10 @@ pub fn tukey_mean(values: &mut Vec<f64>) -> Option<f64> {
     if n == 0 {
         return None;
     }
-    let mut rank = |k: usize| {
-        let (_, v, _) = values.select_nth_unstable_by(k, f64::total_cmp);
-        *v
-    };
-    let mut quartile = |p: f64| {
-        let (lo, hi, gamma) = rank_pair(n, p);
-        lerp(rank(lo), rank(hi), gamma)
-    };
-    let (q1, q3) = (quartile(25.0), quartile(75.0));
+    let (q1, q3) = (
+        percentile_by_selection(values, 25.0),
+        percentile_by_selection(values, 75.0),
+    );
     let iqr = q3 - q1;
     let (lo, hi) = (q1 - 1.5 * iqr, q3 + 1.5 * iqr);
     let (sum, kept) = values
@@ -169,6 +164,25 @@ pub fn tukey_mean(values: &mut Vec<f64>) -> Option<f64> {
         .filter(|&&v| v >= lo && v <= hi)
         .fold((0.0, 0usize), |(s, k), &v| (s + v, k + 1));
     (kept > 0).then(|| sum / kept as f64)
+}
+
+/// `numpy.percentile(values, p)` (default `linear` method, float64) of non-empty `values`,
+/// found by two selections instead of a sort; `values` is reordered.
+pub fn percentile_by_selection(values: &mut [f64], p: f64) -> f64 {
+    let (lo, hi, gamma) = rank_pair(values.len(), p);
+    let mut rank = |k: usize| *values.select_nth_unstable_by(k, f64::total_cmp).1;
+    let a = rank(lo);
+    // After selecting rank `lo`, rank `lo + 1` is the least of what lies above it.
+    let b = if hi == lo {
+        a
+    } else {
+        values[lo + 1..]
+            .iter()
+            .copied()
+            .min_by(f64::total_cmp)
+            .unwrap_or(a)
+    };
+    lerp(a, b, gamma)
 }
 
 /// Arithmetic mean, `None` for no values.

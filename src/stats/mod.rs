@@ -1,0 +1,12 @@
+//! Uncertainty and significance for the evaluator's tables: percentile-bootstrap confidence
+//! intervals of per-episode means, paired comparisons of two runs on the same episodes, and
+//! the exact McNemar test for success rates. Pure functions of their inputs and a seed: the
+//! same seed gives the same intervals on every machine and with any number of threads.
+
+mod bootstrap;
+mod mcnemar;
+mod rng;
+
+pub use bootstrap::{Interval, ResampledMeans, bootstrap_p_value, resample_means};
+pub use mcnemar::{McNemar, mcnemar_exact};
+pub use rng::Rng;
