@@ -223,6 +223,8 @@ fn table_looks_like_the_paper() {
         root.join("dataset").to_str().unwrap(),
         "-r",
         root.join("runs/demo-run").to_str().unwrap(),
+        "--ci",
+        "none",
     ]);
     assert!(out.status.success());
     let text = stdout(&out);
@@ -238,11 +240,34 @@ fn table_looks_like_the_paper() {
     assert_eq!(
         cells,
         [
-            "demo-run", "0.33", "0.43", "1,100", "143", "0.00", "2.38", "1,350", "180", "0.20",
-            "1.21", "1,200", "150"
-        ]
+            "demo-run", "0.33", "0.43‡", "1,100", "143", "0.00", "2.38‡", "1,350", "180", "0.20",
+            "1.21‡", "1,200", "150"
+        ],
+        "the paper's cells; ‡ on every NE that counts no-stop episodes as 0 m"
     );
     assert!(text.contains("By scene"));
+    assert!(
+        text.contains("‡: NE counts episodes with no stop seen as 0 m")
+            && text.contains("demo-run (3 of 5)"),
+        "{text}"
+    );
+    let outcomes = lines
+        .iter()
+        .position(|l| l.starts_with("Outcomes"))
+        .unwrap();
+    let row: Vec<&str> = lines[outcomes + 2]
+        .split_whitespace()
+        .filter(|c| *c != "│")
+        .collect();
+    assert_eq!(
+        row,
+        ["demo-run", "1", "1", "3", "1", "1", "(1", "step)"],
+        "stop, deviation, no_stop, missing, failed steps"
+    );
+    assert!(
+        !text.contains("percentile-bootstrap"),
+        "--ci none shows no interval note"
+    );
 }
 
 #[test]
@@ -261,6 +286,8 @@ fn other_formats() {
             run.to_str().unwrap(),
             "--format",
             f,
+            "--ci",
+            "none",
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
         stdout(&o)
@@ -269,14 +296,16 @@ fn other_formats() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "run,split,episodes,SR,NE,ISR,TU_p,TU_c,valid_stop,deviation,no_stop,missing"
+        "run,split,episodes,SR,NE,ISR,TU_p,TU_c,valid_stop,deviation,no_stop,missing,\
+SR_lo,SR_hi,NE_lo,NE_hi,ISR_lo,ISR_hi,failed_episodes,failed_steps,\
+baseline,paired,dSR,dSR_lo,dSR_hi,p_SR,dNE,dNE_lo,dNE_hi,p_NE,dISR,dISR_lo,dISR_hi,p_ISR"
     );
     assert_eq!(
         lines.next().unwrap(),
-        "demo-run,low,3,0.3333,0.4333,0.5000,1100.0000,142.5000,1,0,2,1"
+        "demo-run,low,3,0.3333,0.4333,0.5000,1100.0000,142.5000,1,0,2,1,,,,,,,0,0,,,,,,,,,,,,,,"
     );
     assert!(
-        csv.contains("demo-run,forest,1,0.0000,4.7500,0.3333,,,0,1,0,0"),
+        csv.contains("demo-run,forest,1,0.0000,4.7500,0.3333,,,0,1,0,0,"),
         "{csv}"
     );
     let latex = fmt("latex");
@@ -286,13 +315,18 @@ fn other_formats() {
             && latex.contains("\\cmidrule(lr){2-5}")
     );
     assert!(
-        latex.contains("demo-run & 0.33 & 0.43 & 1{,}100 & 143"),
+        latex.contains("demo-run & 0.33 & 0.43$^{\\ddagger}$ & 1{,}100 & 143"),
         "{latex}"
     );
+    let tabular = &latex[..latex.find("\\bottomrule").unwrap()];
     assert_eq!(
-        latex.matches("\\\\\n").count(),
+        tabular.matches("\\\\\n").count(),
         4,
         "two header rows and two runs: {latex}"
+    );
+    assert!(
+        latex.contains("$^{\\ddagger}$") && latex.contains("$\\ddagger$: NE counts"),
+        "{latex}"
     );
     assert!(!latex.contains("\\textbf"), "tied runs are not set in bold");
     let md = fmt("markdown");

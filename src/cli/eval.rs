@@ -7,6 +7,7 @@ use anyhow::bail;
 
 use crate::episode::{Dataset, Episode};
 use crate::eval::report::{Format, ReportContext, render};
+use crate::eval::uncertainty::{self, UncertaintyOptions};
 use crate::eval::{EvalOptions, Params, Protocol, evaluate_run};
 use crate::run::RunDir;
 
@@ -50,6 +51,64 @@ pub struct EvalArgs {
     /// Evaluation rules.
     #[arg(long, value_enum, default_value_t = Protocol::A2a)]
     pub protocol: Protocol,
+    /// Confidence level of the intervals shown beside SR and NE (ISR too in CSV and JSON):
+    /// a number between 0 and 1 such as 0.9, or `none` for the bare point estimates.
+    #[arg(long, value_name = "LEVEL|none", default_value = "0.95", value_parser = parse_ci)]
+    pub ci: CiLevel,
+    /// Bootstrap resamples per split (more: steadier interval ends, slower).
+    #[arg(long, value_name = "N", default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(100..=1_000_000))]
+    pub resamples: u32,
+    /// Seed of the resampling: the same seed gives the same intervals and p-values.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Compare every other run with this one on the episodes both have: Δ with its interval
+    /// and p-value per split (SR: exact McNemar test; NE, ISR: paired bootstrap), † in the
+    /// tables where p < 1 − level. RUN is one of the --run folders (its path or its name).
+    #[arg(long, value_name = "RUN")]
+    pub baseline: Option<PathBuf>,
+}
+
+/// `--ci`: a level in (0, 1), or none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CiLevel(pub Option<f64>);
+
+fn parse_ci(s: &str) -> Result<CiLevel, String> {
+    if s.eq_ignore_ascii_case("none") {
+        return Ok(CiLevel(None));
+    }
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v < 1.0 => Ok(CiLevel(Some(v))),
+        _ => Err(format!(
+            "{s:?} is not a confidence level: give a number between 0 and 1 (exclusive), such as 0.95, or `none`"
+        )),
+    }
+}
+
+/// The index of `--baseline` among the runs: the same path, or a run folder of that name.
+fn baseline_index(baseline: &std::path::Path, runs: &[PathBuf]) -> anyhow::Result<usize> {
+    let canon = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let want = canon(baseline);
+    if let Some(i) = runs.iter().position(|r| canon(r) == want) {
+        return Ok(i);
+    }
+    let named: Vec<usize> = (0..runs.len())
+        .filter(|&i| runs[i].file_name() == Some(baseline.as_os_str()))
+        .collect();
+    match named.as_slice() {
+        [i] => Ok(*i),
+        [] => bail!(
+            "--baseline {}: not one of the --run folders; pass one of them ({})",
+            baseline.display(),
+            runs.iter()
+                .map(|r| r.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        _ => bail!(
+            "--baseline {}: several --run folders have that name; pass the baseline's path",
+            baseline.display()
+        ),
+    }
 }
 
 /// Calls `f` on the first Ctrl-C (from a watcher thread); a second Ctrl-C quits at once.
@@ -120,6 +179,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             dataset_root.display()
         );
     }
+    let baseline = match &a.baseline {
+        Some(b) => Some(baseline_index(b, &a.runs)?),
+        None => None,
+    };
+    if baseline.is_some() && a.runs.len() < 2 {
+        bail!("--baseline needs at least one other --run to compare with it");
+    }
     let opts = EvalOptions {
         protocol: a.protocol,
         write_evaluate: a.write_evaluate,
@@ -171,9 +237,20 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         }
         evaluations.push(ev);
     }
+    let uncertainty = (a.ci.0.is_some() || baseline.is_some()).then(|| {
+        let opts = UncertaintyOptions {
+            level: a.ci.0.unwrap_or(0.95),
+            resamples: a.resamples as usize,
+            seed: a.seed,
+        };
+        let mut u = uncertainty::compute(&evaluations, baseline, &opts);
+        u.show_intervals = a.ci.0.is_some();
+        u
+    });
     let ctx = ReportContext {
         dataset: dataset_root.display().to_string(),
         protocol: a.protocol,
+        uncertainty,
     };
     print!("{}", render(a.format, &evaluations, &ctx));
     if failed {

@@ -570,6 +570,7 @@ fn print_table(a: &RunArgs, episodes: &[Episode]) {
     let ctx = ReportContext {
         dataset: a.dataset.display().to_string(),
         protocol: Default::default(),
+        uncertainty: None,
     };
     print!("{}", render(Format::Table, &[ev], &ctx));
 }

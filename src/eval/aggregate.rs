@@ -35,6 +35,10 @@ pub struct Aggregate {
     pub no_stop: usize,
     /// Episodes the run has no folder for.
     pub missing: usize,
+    /// Episodes with at least one failed step (a prediction with no action).
+    pub failed_episodes: usize,
+    /// Failed steps over all the episodes.
+    pub failed_steps: usize,
 }
 
 /// Aggregates the given scores; `None` for an empty set.
@@ -67,6 +71,8 @@ pub fn aggregate<'a>(scores: impl IntoIterator<Item = &'a EpisodeScore>) -> Opti
         deviation: count(StopType::Deviation),
         no_stop: count(StopType::NoStop),
         missing: scores.iter().filter(|s| s.missing).count(),
+        failed_episodes: scores.iter().filter(|s| s.failed_steps > 0).count(),
+        failed_steps: scores.iter().map(|s| s.failed_steps).sum(),
     })
 }
 

@@ -40,6 +40,9 @@ pub struct EpisodeScore {
     pub tokens_completion: Option<Vec<f64>>,
     /// The run had no folder for this episode (scored as a failure).
     pub missing: bool,
+    /// Predictions with no action: steps the model failed (an error from the server, or a
+    /// reply with no action in it).
+    pub failed_steps: usize,
 }
 
 impl EpisodeScore {
@@ -116,6 +119,7 @@ pub fn score_episode(
                 .collect()
         }),
         missing: run.is_none(),
+        failed_steps: preds.iter().filter(|p| p.action.is_none()).count(),
     }
 }
 

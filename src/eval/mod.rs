@@ -10,6 +10,7 @@ pub mod params;
 pub mod report;
 pub mod run;
 pub mod scan;
+pub mod uncertainty;
 
 pub use aggregate::{Aggregate, Splits};
 pub use episode::{EpisodeScore, score_episode};

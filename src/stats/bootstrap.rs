@@ -78,7 +78,7 @@ pub fn resample_means(
     ResampledMeans { means }
 }
 
-/// A confidence interval.
+/// A confidence interval (serialised as `[lo, hi]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interval {
     /// Lower end.
@@ -109,19 +109,10 @@ impl Interval {
     }
 }
 
-/// The two-sided bootstrap p-value of "no difference" for resampled differences: twice the
-/// smaller share of resamples on either side of 0, counted as `(1 + k) / (1 + R)` so that it
-/// is never 0 (with R resamples nothing below `2/(R+1)` can be resolved), capped at 1. It is
-/// below `1 − level` exactly when the percentile interval at `level` leaves out 0 (up to the
-/// resolution of R), so the table's mark and its interval never disagree.
-pub fn bootstrap_p_value(diffs: &[f64]) -> Option<f64> {
-    if diffs.is_empty() {
-        return None;
+impl serde::Serialize for Interval {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        [self.lo, self.hi].serialize(s)
     }
-    let below = diffs.iter().filter(|&&d| d <= 0.0).count();
-    let above = diffs.iter().filter(|&&d| d >= 0.0).count();
-    let k = below.min(above) as f64;
-    Some((2.0 * (1.0 + k) / (1.0 + diffs.len() as f64)).min(1.0))
 }
 
 #[cfg(test)]
@@ -232,16 +223,5 @@ mod tests {
                 "n {n}: {w} vs {expected}"
             );
         }
-    }
-
-    #[test]
-    fn p_value_is_never_zero_and_one_for_no_difference() {
-        assert_eq!(bootstrap_p_value(&[0.0; 100]), Some(1.0));
-        let p = bootstrap_p_value(&[1.0; 99]).unwrap();
-        assert!((p - 0.02).abs() < 1e-12, "{p}");
-        let mixed: Vec<f64> = (0..1000).map(|i| if i < 10 { -1.0 } else { 1.0 }).collect();
-        let p = bootstrap_p_value(&mixed).unwrap();
-        assert!((p - 2.0 * 11.0 / 1001.0).abs() < 1e-12);
-        assert_eq!(bootstrap_p_value(&[]), None);
     }
 }

@@ -6,7 +6,9 @@
 mod bootstrap;
 mod mcnemar;
 mod rng;
+mod sign_flip;
 
-pub use bootstrap::{Interval, ResampledMeans, bootstrap_p_value, resample_means};
+pub use bootstrap::{Interval, ResampledMeans, resample_means};
 pub use mcnemar::{McNemar, mcnemar_exact};
 pub use rng::Rng;
+pub use sign_flip::sign_flip_p;

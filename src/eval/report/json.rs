@@ -7,13 +7,39 @@ use crate::eval::run::RunEvaluation;
 
 /// Renders the JSON document.
 pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
+    let u = ctx.uncertainty.as_ref();
+    let baseline = u.and_then(|u| u.baseline).and_then(|b| runs.get(b));
     let runs: Vec<Value> = runs
         .iter()
-        .map(|r| {
+        .enumerate()
+        .map(|(ri, r)| {
             let mut scenes = Map::new();
             for (p, a) in &r.splits.scenes {
                 scenes.insert(p.to_string(), json!(a));
             }
+            let mut intervals = Map::new();
+            for (split, iv) in u
+                .filter(|u| u.show_intervals)
+                .and_then(|u| u.intervals.get(ri))
+                .into_iter()
+                .flatten()
+            {
+                intervals.insert(split.name(), json!(iv));
+            }
+            let comparison = match (baseline, u.and_then(|u| u.comparisons.get(ri)?.as_ref())) {
+                (Some(b), Some(c)) => {
+                    let mut splits = Map::new();
+                    for (split, p) in &c.splits {
+                        splits.insert(split.name(), json!(p));
+                    }
+                    json!({
+                        "baseline": b.name,
+                        "excluded": c.excluded.iter().map(ToString::to_string).collect::<Vec<_>>(),
+                        "splits": splits,
+                    })
+                }
+                _ => Value::Null,
+            };
             let episodes: Vec<Value> = r
                 .scores
                 .iter()
@@ -37,6 +63,7 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                         "TU_p": tp,
                         "TU_c": tc,
                         "missing": s.missing,
+                        "failed_steps": s.failed_steps,
                     })
                 })
                 .collect();
@@ -49,6 +76,8 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                     "all": r.splits.all,
                     "scenes": scenes,
                 },
+                "intervals": intervals,
+                "comparison": comparison,
                 "missing_episodes": r.missing.iter().map(ToString::to_string).collect::<Vec<_>>(),
                 "unknown_episodes": r.unknown.iter().map(ToString::to_string).collect::<Vec<_>>(),
                 "errors": r.errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
@@ -57,6 +86,13 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
         })
         .collect();
     let doc = json!({
+        "uncertainty": u.map(|u| json!({
+            "level": u.options.level,
+            "resamples": u.options.resamples,
+            "seed": u.options.seed,
+            "method": "percentile bootstrap over episodes; differences with paired-bootstrap intervals; SR compared by the exact McNemar test, NE and ISR by the sign-flip permutation test",
+            "baseline": baseline.map(|b| b.name.clone()),
+        })),
         "protocol": ctx.protocol,
         "dataset": ctx.dataset,
         "runs": runs,

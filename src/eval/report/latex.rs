@@ -1,6 +1,7 @@
 //! A booktabs comparison table ready to paste into a paper.
 
-use super::{ReportContext, complexity_columns, fmt_tokens, fmt2};
+use super::cells::{Cell, Metric, cell, notes};
+use super::{ReportContext, complexity_columns, fmt_tokens};
 use crate::eval::run::RunEvaluation;
 
 /// Escapes LaTeX's special characters in a run name.
@@ -86,13 +87,14 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
         out.push_str(" & SR$\\uparrow$ & NE$\\downarrow$ & TU$_\\mathrm{p}$ & TU$_\\mathrm{c}$");
     }
     out.push_str(" \\\\\n\\midrule\n");
-    // Best SR (highest) and NE (lowest) per split are set in bold.
+    // Best SR (highest) and NE (lowest) per split are set in bold. An NE that counts
+    // no-stop episodes as 0 m may win that way: it carries ‡, explained under the table.
     let mut best_sr: [Vec<bool>; 3] = Default::default();
     let mut best_ne: [Vec<bool>; 3] = Default::default();
     for i in 0..3 {
         let col = |f: fn(&crate::eval::Aggregate) -> f64| -> Vec<Option<f64>> {
             runs.iter()
-                .map(|r| complexity_columns(r)[i].1.map(f))
+                .map(|r| complexity_columns(r)[i].2.map(f))
                 .collect()
         };
         best_sr[i] = best(&col(|a| a.sr), true);
@@ -100,18 +102,64 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     }
     for (ri, r) in runs.iter().enumerate() {
         out.push_str(&escape(&r.name));
-        for (i, (_, agg)) in complexity_columns(r).into_iter().enumerate() {
-            let bold = |s: String, on: bool| if on { format!("\\textbf{{{s}}}") } else { s };
+        for (i, (_, split, agg)) in complexity_columns(r).into_iter().enumerate() {
             out.push_str(&format!(
                 " & {} & {} & {} & {}",
-                bold(fmt2(agg.map(|a| a.sr)), best_sr[i][ri]),
-                bold(fmt2(agg.map(|a| a.ne)), best_ne[i][ri]),
+                latex_cell(&cell(ctx, ri, split, agg, Metric::Sr), best_sr[i][ri]),
+                latex_cell(&cell(ctx, ri, split, agg, Metric::Ne), best_ne[i][ri]),
                 fmt_tokens(agg.and_then(|a| a.tu_p)).replace(',', "{,}"),
                 fmt_tokens(agg.and_then(|a| a.tu_c)).replace(',', "{,}"),
             ));
         }
         out.push_str(" \\\\\n");
     }
-    out.push_str("\\bottomrule\n\\end{tabular}\n\\end{table*}\n");
+    out.push_str("\\bottomrule\n\\end{tabular}\n");
+    let notes = notes(runs, ctx);
+    if !notes.is_empty() {
+        // Below the tabular, so booktabs' rules stay as they are.
+        out.push_str("\\par\\smallskip\n{\\footnotesize\n");
+        for n in notes {
+            out.push_str(&latex_text(&n));
+            out.push_str("\\\\\n");
+        }
+        out.push_str("}\n");
+    }
+    out.push_str("\\end{table*}\n");
     out.replace('–', "--")
+}
+
+/// A metric cell: the value (bold when best), the interval in small type beside it, the
+/// marks as superscripts: `\textbf{0.32}\,{\scriptsize[0.30, 0.35]}$^{\dagger}$`.
+fn latex_cell(c: &Cell, bold: bool) -> String {
+    let mut s = if bold {
+        format!("\\textbf{{{}}}", c.value)
+    } else {
+        c.value.clone()
+    };
+    if let Some((lo, hi)) = &c.interval {
+        s.push_str(&format!("\\,{{\\scriptsize[{lo}, {hi}]}}"));
+    }
+    let mut marks = String::new();
+    if c.significant {
+        marks.push_str("\\dagger");
+    }
+    if c.no_stop_zeros {
+        marks.push_str("\\ddagger");
+    }
+    if !marks.is_empty() {
+        s.push_str(&format!("$^{{{marks}}}$"));
+    }
+    s
+}
+
+/// A note's text for LaTeX: marks as math symbols, specials escaped.
+fn latex_text(s: &str) -> String {
+    escape(s)
+        .replace('†', "$\\dagger$")
+        .replace('‡', "$\\ddagger$")
+        .replace('Δ', "$\\Delta$")
+        .replace('·', "$\\cdot$")
+        .replace('<', "$<$")
+        .replace("`--protocol strict`", "\\texttt{-{}-protocol strict}")
+        .replace('`', "")
 }

@@ -1,5 +1,6 @@
 //! Report writers: the paper-style table, Markdown, LaTeX (booktabs), CSV and JSON.
 
+mod cells;
 mod csv;
 mod json;
 mod latex;
@@ -8,6 +9,7 @@ mod table;
 use super::aggregate::Aggregate;
 use super::params::Protocol;
 use super::run::RunEvaluation;
+use super::uncertainty::{Split, Uncertainty};
 
 /// Output format of `agrivln eval`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -32,6 +34,8 @@ pub struct ReportContext {
     pub dataset: String,
     /// The protocol used.
     pub protocol: Protocol,
+    /// Intervals and comparisons with a baseline, when asked for.
+    pub uncertainty: Option<Uncertainty>,
 }
 
 /// Renders the evaluations in `format`.
@@ -40,17 +44,19 @@ pub fn render(format: Format, runs: &[RunEvaluation], ctx: &ReportContext) -> St
         Format::Table => table::render_text(runs, ctx),
         Format::Markdown => table::render_markdown(runs, ctx),
         Format::Latex => latex::render(runs, ctx),
-        Format::Csv => csv::render(runs),
+        Format::Csv => csv::render(runs, ctx),
         Format::Json => json::render(runs, ctx),
     }
 }
 
 /// The three complexity columns of the comparison table.
-pub(crate) fn complexity_columns(r: &RunEvaluation) -> [(&'static str, Option<&Aggregate>); 3] {
+pub(crate) fn complexity_columns(
+    r: &RunEvaluation,
+) -> [(&'static str, Split, Option<&Aggregate>); 3] {
     [
-        ("Low complexity", r.splits.low.as_ref()),
-        ("High complexity", r.splits.high.as_ref()),
-        ("All", r.splits.all.as_ref()),
+        ("Low complexity", Split::Low, r.splits.low.as_ref()),
+        ("High complexity", Split::High, r.splits.high.as_ref()),
+        ("All", Split::All, r.splits.all.as_ref()),
     ]
 }
 
