@@ -1,6 +1,7 @@
 //! The ONNX Runtime path (a separate test binary: ort's backend is process-wide, so this
-//! process uses ONNX Runtime only). Runs when `ORT_DYLIB_PATH` names libonnxruntime.so
-//! (`pip install onnxruntime`; see README); otherwise each test prints a note and passes.
+//! process uses ONNX Runtime only). Runs when `ORT_DYLIB_PATH` names libonnxruntime.so, as
+//! `tools/test` (the project's test command) arranges; otherwise each test prints a note
+//! on stderr, uncaptured, and passes.
 
 mod depth_support;
 
@@ -15,8 +16,12 @@ fn ort_lib() -> Option<std::path::PathBuf> {
     match std::env::var_os("ORT_DYLIB_PATH") {
         Some(p) if !p.is_empty() => Some(p.into()),
         _ => {
-            eprintln!(
-                "note: ORT_DYLIB_PATH is not set; skipping the ONNX Runtime test (see README: pip install onnxruntime)"
+            // Straight to the process's stderr: the test harness captures `eprintln!`, and a
+            // skipped comparison must show in the `cargo test` output.
+            use std::io::Write;
+            let _ = writeln!(
+                std::io::stderr(),
+                "note: ORT_DYLIB_PATH is not set; the ONNX Runtime test is skipped (tools/test provides the library; see README)"
             );
             None
         }
