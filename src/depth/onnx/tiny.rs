@@ -31,6 +31,85 @@ pub fn tiny_model(static_hw: Option<(i64, i64)>) -> Vec<u8> {
     )
 }
 
+/// How a variant of the tiny model hands back its depth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TinyOutput {
+    /// `depth` shaped `[H, W]`.
+    Plain,
+    /// `depth` shaped `[1, H, W]` (what [`tiny_model`] gives).
+    Batched,
+    /// `depth` shaped `[1, 1, H, W]`.
+    Channel,
+    /// Depth Pro's pair: `predicted_inverse_depth` `[1, H, W]` (the tiny formula read as
+    /// inverse depth) and `focallength_px`, a one-element tensor holding this value.
+    InverseDepthFocal(f32),
+    /// The same with `fov_deg`, the horizontal field of view in degrees, instead.
+    InverseDepthFov(f32),
+}
+
+/// The tiny model (dynamic H, W) with its depth output in one of the forms depth exports use,
+/// so the output handling is tested on real ONNX graphs with known values.
+pub fn tiny_model_with(output: TinyOutput) -> Vec<u8> {
+    let (h, w) = (Dim::Named("height"), Dim::Named("width"));
+    let input = [Dim::Fixed(1), Dim::Fixed(3), h, w];
+    let reduce = |axes: Vec<i64>, keep: i64| {
+        let axes = AttributeProto {
+            name: "axes".into(),
+            r#type: AttributeType::Ints as i32,
+            ints: axes,
+            ..Default::default()
+        };
+        let keepdims = AttributeProto {
+            name: "keepdims".into(),
+            r#type: AttributeType::Int as i32,
+            i: keep,
+            ..Default::default()
+        };
+        node("ReduceMean", &["image"], "mean", vec![axes, keepdims])
+    };
+    let (first, depth_name, out_dims): (NodeProto, &str, Vec<Dim>) = match output {
+        TinyOutput::Plain => (reduce(vec![0, 1], 0), "depth", vec![h, w]),
+        TinyOutput::Batched => (reduce(vec![1], 0), "depth", vec![Dim::Fixed(1), h, w]),
+        TinyOutput::Channel => (
+            reduce(vec![1], 1),
+            "depth",
+            vec![Dim::Fixed(1), Dim::Fixed(1), h, w],
+        ),
+        TinyOutput::InverseDepthFocal(_) | TinyOutput::InverseDepthFov(_) => (
+            reduce(vec![1], 0),
+            "predicted_inverse_depth",
+            vec![Dim::Fixed(1), h, w],
+        ),
+    };
+    let mut nodes = vec![
+        first,
+        node("Mul", &["mean", "scale"], "scaled", vec![]),
+        node("Add", &["scaled", "offset"], depth_name, vec![]),
+    ];
+    let mut initializer = vec![scalar("scale", TINY_SCALE), scalar("offset", TINY_OFFSET)];
+    let mut outputs = vec![value_info(depth_name, &out_dims)];
+    let second = match output {
+        TinyOutput::InverseDepthFocal(v) => Some(("focallength_px", v)),
+        TinyOutput::InverseDepthFov(v) => Some(("fov_deg", v)),
+        _ => None,
+    };
+    if let Some((name, v)) = second {
+        let mut t = scalar("second_value", v);
+        t.dims = vec![1];
+        initializer.push(t);
+        nodes.push(node("Identity", &["second_value"], name, vec![]));
+        outputs.push(value_info(name, &[Dim::Fixed(1)]));
+    }
+    model(GraphProto {
+        name: "agrivln-tiny-depth".into(),
+        node: nodes,
+        initializer,
+        input: vec![value_info("image", &input)],
+        output: outputs,
+        ..Default::default()
+    })
+}
+
 /// A model like the tiny one with a different image input (for the input-mismatch errors).
 pub fn model_with_input(name: &str, dims: &[i64]) -> Vec<u8> {
     let dims: Vec<Dim> = dims.iter().map(|&d| Dim::Fixed(d)).collect();
@@ -145,6 +224,10 @@ fn build(input: &str, in_dims: &[Dim], out_dims: &[Dim]) -> Vec<u8> {
         output: vec![value_info("depth", out_dims)],
         ..Default::default()
     };
+    model(graph)
+}
+
+fn model(graph: GraphProto) -> Vec<u8> {
     ModelProto {
         ir_version: 7,
         producer_name: "agrivln".into(),
