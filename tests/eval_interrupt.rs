@@ -1,6 +1,8 @@
 //! Ctrl-C during `agrivln eval --write-evaluate`: the run is left exactly as it was (no
 //! evaluate.json, no judge, no temporary file) and the exit status is 130.
 
+use std::os::unix::process::ExitStatusExt;
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -51,14 +53,48 @@ fn ctrl_c_leaves_the_run_as_it_was() {
                 );
             }
             // Finished before the signal (or it landed once renaming had begun, which
-            // then finishes): later delays would too.
-            Some(0) => break,
-            // Killed before the handler was installed (no code): nothing was staged yet.
-            _ => assert!(
+            // then finishes): the run must be wholly evaluated, and later delays would
+            // finish too.
+            Some(0) => {
+                assert_fully_evaluated(&run);
+                break;
+            }
+            // Killed by the signal itself, before the handler was installed: nothing was
+            // staged yet. Any other ending (a panic's 101, an error's 1) is a failure.
+            None if out.status.signal() == Some(2) => assert!(
                 files(&run) == before,
                 "killed before the handler, yet the run changed"
+            ),
+            _ => panic!(
+                "eval ended with {:?} after SIGINT at {delay_ms} ms: {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr)
             ),
         }
     }
     assert!(interrupted > 0, "no attempt was interrupted mid-way");
+}
+
+/// Every episode folder of the run has its evaluate.json and no unjudged prediction.
+fn assert_fully_evaluated(run: &Path) {
+    let mut episodes = 0;
+    for e in std::fs::read_dir(run).unwrap() {
+        let dir = e.unwrap().path();
+        if !dir.is_dir() {
+            continue;
+        }
+        episodes += 1;
+        assert!(
+            dir.join("evaluate.json").is_file(),
+            "{}: no evaluate.json after a finished evaluation",
+            dir.display()
+        );
+        let predict = std::fs::read_to_string(dir.join("predict.json")).unwrap();
+        assert!(
+            !predict.contains("\"judge\": \"null\""),
+            "{}: unjudged predictions after a finished evaluation",
+            dir.display()
+        );
+    }
+    assert!(episodes > 0);
 }
