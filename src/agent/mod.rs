@@ -6,6 +6,8 @@ pub mod inputs;
 pub mod mde;
 pub mod policy;
 pub mod prompt;
+pub mod prompt_import;
+pub mod prompt_literal;
 pub mod reply;
 pub mod stl;
 pub mod subtasks;

@@ -4,6 +4,7 @@ pub mod annotate;
 mod check;
 pub mod depth;
 mod eval;
+mod prompts;
 pub mod run;
 mod synth;
 pub mod view;
@@ -42,6 +43,9 @@ pub enum Command {
     /// Annotate episodes by hand for the human baseline: one action per frame, saved at
     /// once as a run folder, resumable.
     Annotate(annotate::AnnotateArgs),
+    /// Prompt folders for `run --prompts`: `prompts import REF_DIR --out DIR` reads the
+    /// reference implementation's texts from your own checkout.
+    Prompts(prompts::PromptsArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -55,6 +59,7 @@ pub fn main() -> ExitCode {
         Some(Command::Depth(a)) => depth::run(a),
         Some(Command::Run(a)) => run::run(*a),
         Some(Command::Annotate(a)) => annotate::run(a),
+        Some(Command::Prompts(a)) => prompts::run(a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {
