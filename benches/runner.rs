@@ -238,6 +238,9 @@ fn batch(
             concurrency,
         }],
         quiet: true,
+        manifest: None,
+        adopt: false,
+        steal_locks: false,
     };
     let t = Instant::now();
     let s = rt

@@ -174,6 +174,13 @@ pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize)
             "no episode folders: a run holds one {place}_{id} folder per episode",
         ));
     }
+    let manifest = match crate::run::RunManifest::load(root) {
+        Ok(m) => m,
+        Err(e) => {
+            problems.push(Problem::error(&e.path, None, e.what));
+            None
+        }
+    };
     let per: Vec<Vec<Problem>> = ids
         .par_iter()
         .map(|&id| {
@@ -190,11 +197,135 @@ pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize)
                 ));
             }
             p.extend(check_run_episode(&dir));
+            // Folders with run.json are agrivln's: one entry per step in every file.
+            if manifest.is_some() {
+                p.extend(check_steps(&dir));
+            }
             p
         })
         .collect();
     problems.extend(per.into_iter().flatten());
+    problems.extend(check_methods(&run, &ids, manifest.as_ref()));
     Ok((problems, ids.len()))
+}
+
+/// The method each episode's run_status.json names agrees with run.json, or (without
+/// run.json) with the other episodes': one folder holds one method's run.
+fn check_methods(
+    run: &RunDir,
+    ids: &[crate::episode::EpisodeId],
+    manifest: Option<&crate::run::RunManifest>,
+) -> Vec<Problem> {
+    let mut problems = Vec::new();
+    let mut first: Option<(String, crate::episode::EpisodeId)> = None;
+    for &id in ids {
+        let path = run
+            .episode_dir(id)
+            .join(crate::agent::episode_loop::STATUS_FILE);
+        let method = match read_optional::<Value>(&path) {
+            Ok(Some(v)) => v.get("method").and_then(Value::as_str).map(str::to_string),
+            Ok(None) => None,
+            Err(e) => {
+                problems.push(Problem::error(&e.path, None, e.what));
+                None
+            }
+        };
+        let Some(method) = method else { continue };
+        match (manifest, &first) {
+            (Some(m), _) if m.method != method => problems.push(Problem::error(
+                &path,
+                None,
+                format!(
+                    "method {method:?}, but run.json says {:?}: the episode was run by another method; run it again into its own folder",
+                    m.method
+                ),
+            )),
+            (None, Some((m, other))) if *m != method => problems.push(Problem::error(
+                &path,
+                None,
+                format!(
+                    "method {method:?}, but {other} was run by {m:?}: one run folder holds one method's run"
+                ),
+            )),
+            (None, None) => first = Some((method, id)),
+            _ => {}
+        }
+    }
+    problems
+}
+
+/// agrivln's per-step layout: predictions at 0'0, 0'2, … without gaps, log.json one entry
+/// more (the state at 0'0, then after each step) and token.json one entry per step; a crash
+/// may leave log.json and token.json one step ahead.
+fn check_steps(dir: &Path) -> Vec<Problem> {
+    let mut problems = Vec::new();
+    let predict_path = dir.join(names::PREDICT);
+    let Ok(Some(preds)) = read_optional::<Vec<Prediction>>(&predict_path) else {
+        return problems;
+    };
+    let n = preds.len();
+    if let Some((i, p)) = preds
+        .iter()
+        .enumerate()
+        .find(|(i, p)| p.time != TimeKey::from_step(*i).to_string())
+    {
+        problems.push(Problem::warning(
+            &predict_path,
+            entry(i),
+            format!(
+                "time {} where {} was expected: steps are every 0.2 s from 0'0 without gaps (resume from an earlier step, or run the episode again)",
+                p.time,
+                TimeKey::from_step(i)
+            ),
+        ));
+    }
+    let log_path = dir.join(names::LOG);
+    if let Ok(Some(log)) = read_optional::<Vec<LogEntry>>(&log_path) {
+        if log.len() != n + 1 && log.len() != n + 2 {
+            problems.push(Problem::warning(
+                &log_path,
+                None,
+                format!(
+                    "{} entries for {n} predictions, expected {}: `agrivln run --resume` runs the episode again from its last good step",
+                    log.len(),
+                    n + 1
+                ),
+            ));
+        }
+        let at = |j: usize| {
+            if j == 0 {
+                TimeKey::ZERO
+            } else {
+                TimeKey::from_step(j - 1).next_step()
+            }
+        };
+        if let Some((j, e)) = log
+            .iter()
+            .enumerate()
+            .find(|(j, e)| e.time != at(*j).to_string())
+        {
+            problems.push(Problem::warning(
+                &log_path,
+                entry(j),
+                format!("time {} where {} was expected", e.time, at(j)),
+            ));
+        }
+    }
+    let token_path = dir.join(names::TOKEN);
+    if let Ok(Some(tokens)) = read_optional::<Vec<TokenEntry>>(&token_path)
+        && tokens.len() != n
+        && tokens.len() != n + 1
+    {
+        problems.push(Problem::warning(
+            &token_path,
+            None,
+            format!(
+                "{} entries for {n} predictions, expected {n}: `agrivln run --resume` runs the episode again from its last good step",
+                tokens.len()
+            ),
+        ));
+    }
+    problems
 }
 
 fn load<T: serde::de::DeserializeOwned>(path: &Path, problems: &mut Vec<Problem>) -> Option<T> {

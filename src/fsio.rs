@@ -278,6 +278,23 @@ impl Staged {
     }
 }
 
+impl Staged {
+    /// Puts the file in place only if the destination does not exist yet, complete (a hard
+    /// link of the finished temporary file, which fails when the name is taken): `Ok(false)`
+    /// when another writer got there first, whose file is then left as it is.
+    pub fn commit_new(self) -> Result<bool, FileError> {
+        match fs::hard_link(&self.tmp, &self.path) {
+            Ok(()) => Ok(true),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
+            Err(e) => Err(FileError::new(
+                &self.path,
+                format!("cannot be created ({e}); the file system must support hard links"),
+            )),
+        }
+        // Dropped here uncommitted: the temporary name is removed.
+    }
+}
+
 impl Drop for Staged {
     fn drop(&mut self) {
         if !self.done {

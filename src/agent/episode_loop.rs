@@ -25,6 +25,7 @@ use crate::eval::Params;
 use crate::eval::scan::scan_a2a;
 use crate::fsio;
 use crate::run::dir::{read_optional, write_log, write_predictions, write_stl, write_tokens};
+use crate::run::resume::{Expect, inspect};
 use crate::run::{LogEntry, Prediction, PredictionCore, StopType, Subtask, TokenEntry};
 
 /// The per-episode status file.
@@ -250,15 +251,37 @@ struct State {
     states: SubtaskStates,
 }
 
-/// Loads what a previous run left, or starts afresh.
-fn open(job: &EpisodeJob, keys: &[TimeKey], resume: bool) -> anyhow::Result<(State, Vec<Subtask>)> {
+/// Loads what a previous run left, or starts afresh. With `resume` the steps that every
+/// file agrees on are kept (src/run/resume.rs) and the loop goes on after them; without it
+/// a folder holding predictions is refused.
+fn open(
+    job: &EpisodeJob,
+    keys: &[TimeKey],
+    resume: bool,
+) -> anyhow::Result<(State, Vec<Subtask>, bool)> {
     let dir = &job.out;
-    let stl: Vec<Subtask> = match read_optional(&dir.join(crate::run::names::STL))? {
-        Some(s) if resume => s,
+    let found = inspect(
+        dir,
+        Expect {
+            keys,
+            tokens: job.policy.reports_tokens(),
+        },
+    );
+    if found.started && !resume {
+        bail!(
+            "{}: holds a partial run of this episode; pass --resume to continue it, or choose a new --out",
+            dir.join(crate::run::names::PREDICT).display()
+        );
+    }
+    // Anything dropped is rewritten at once, so the files agree again before the first step.
+    let cut = found.kept() < found.on_disk || found.issue.is_some();
+    // The batch asks for no new list when the one on disk reads.
+    let kept = found.kept();
+    let stl = match found.stl {
+        Some(s) if resume && job.stl.is_empty() => s,
         _ => job.stl.clone(),
     };
-    let preds: Option<Vec<Prediction>> = read_optional(&dir.join(crate::run::names::PREDICT))?;
-    let Some(mut preds) = preds.filter(|p| !p.is_empty()) else {
+    if kept == 0 {
         let states = SubtaskStates::initial(&stl);
         return Ok((
             State {
@@ -268,51 +291,19 @@ fn open(job: &EpisodeJob, keys: &[TimeKey], resume: bool) -> anyhow::Result<(Sta
                 states,
             },
             stl,
+            true,
         ));
-    };
-    if !resume {
-        bail!(
-            "{}: holds a partial run of this episode; pass --resume to continue it, or choose a new --out",
-            dir.display()
-        );
     }
-    // A failed step is retried: drop it and everything after it.
-    if let Some(i) = preds.iter().position(|p| p.extra.contains_key("error")) {
-        preds.truncate(i);
-    }
-    for (i, p) in preds.iter().enumerate() {
-        if keys.get(i).map(ToString::to_string).as_deref() != Some(p.time.as_str()) {
-            bail!(
-                "{}: cannot resume: prediction {i} is at {:?}, not at the step key the loop expects; remove the folder to start the episode again",
-                dir.display(),
-                p.time
-            );
-        }
-    }
-    let mut log: Vec<LogEntry> =
-        read_optional(&dir.join(crate::run::names::LOG))?.unwrap_or_default();
-    let mut tokens: Vec<TokenEntry> =
-        read_optional(&dir.join(crate::run::names::TOKEN))?.unwrap_or_default();
-    // Files are written token → log → predict, so log and token may run one step ahead.
-    if log.len() < preds.len() + 1 {
-        bail!(
-            "{}: cannot resume: log.json has {} entries for {} predictions; remove the folder to start the episode again",
-            dir.display(),
-            log.len(),
-            preds.len()
-        );
-    }
-    log.truncate(preds.len() + 1);
-    tokens.truncate(preds.len());
-    let states = SubtaskStates::from_log(&log[preds.len()]);
+    let states = SubtaskStates::from_log(&found.log[kept]);
     Ok((
         State {
-            preds,
-            log,
-            tokens,
+            preds: found.preds,
+            log: found.log,
+            tokens: found.tokens,
             states,
         },
         stl,
+        cut,
     ))
 }
 
@@ -360,7 +351,7 @@ pub async fn run_episode(
     let ep = job.ep.clone();
     let dir = job.out.clone();
     let keys = ep.step_keys();
-    let (mut s, stl) = open(&job, &keys, opts.resume)?;
+    let (mut s, stl, rewrite) = open(&job, &keys, opts.resume)?;
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("{}: cannot create the episode's run folder", dir.display()))?;
     write_stl(&dir, &stl)?;
@@ -375,7 +366,7 @@ pub async fn run_episode(
         reason: None,
         fatal: false,
     };
-    if s.preds.is_empty() {
+    if rewrite {
         write_step(&dir, &s, job.policy.reports_tokens())?;
     }
     status.write(&dir)?;

@@ -1,7 +1,12 @@
 //! Prompt templates (A2A.md §3.1–3.2): text files with `{name}` placeholders, embedded from
 //! `prompts/` at build time; `--prompts DIR` replaces any of them by a file of the same name.
+//!
+//! Each file has a fixed set of placeholders it may hold, and each method needs some of them
+//! (a matrix method whose user.txt lacks `{depth_matrix}` would run without depth): a set
+//! that lacks a needed one, names an unknown one or leaves a used file empty is refused
+//! before anything runs ([`Templates::validate`]).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
@@ -71,18 +76,105 @@ const DEFAULTS: &[(&str, &str)] = &[
     ("stl_user.txt", include_str!("../../prompts/stl_user.txt")),
 ];
 
+/// The placeholders each file may hold; JSON braces such as `{"step": …}` are not
+/// placeholders (a placeholder is `{` + a lower-case identifier + `}`).
+const ALLOWED: &[(&str, &[&str])] = &[
+    ("system.txt", &["inputs"]),
+    ("inputs_none.txt", &["cols", "rows", "units"]),
+    ("inputs_matrix.txt", &["cols", "rows", "units"]),
+    ("inputs_map.txt", &["cols", "rows", "units"]),
+    ("inputs_hybrid.txt", &["cols", "rows", "units"]),
+    ("user.txt", &["subtask_list", "depth_matrix"]),
+    ("depth_matrix.txt", &["matrix"]),
+    ("stl_system.txt", &[]),
+    ("stl_user.txt", &["instruction"]),
+];
+
+/// What a run asks of the templates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TemplateUse {
+    /// The step prompts for this representation (`None`: no model steps).
+    pub steps: Option<Representation>,
+    /// Subtask lists are written by an LLM.
+    pub stl: bool,
+}
+
+impl TemplateUse {
+    /// The files the run reads and the placeholders it needs in each.
+    pub fn needs(self) -> Vec<(&'static str, &'static [&'static str])> {
+        let mut out: Vec<(&'static str, &'static [&'static str])> = Vec::new();
+        if let Some(rep) = self.steps {
+            out.push(("system.txt", &["inputs"]));
+            out.push((inputs_file(rep), &[]));
+            if rep.uses_matrix() {
+                out.push(("user.txt", &["subtask_list", "depth_matrix"]));
+                out.push(("depth_matrix.txt", &["matrix"]));
+            } else {
+                out.push(("user.txt", &["subtask_list"]));
+            }
+        }
+        if self.stl {
+            out.push(("stl_system.txt", &[]));
+            out.push(("stl_user.txt", &["instruction"]));
+        }
+        out
+    }
+}
+
+fn inputs_file(rep: Representation) -> &'static str {
+    match rep {
+        Representation::None => "inputs_none.txt",
+        Representation::Matrix => "inputs_matrix.txt",
+        Representation::Map => "inputs_map.txt",
+        Representation::Hybrid => "inputs_hybrid.txt",
+    }
+}
+
+/// One template: its name, text and the file it came from (`None`: built in).
+#[derive(Debug, Clone)]
+struct File {
+    name: &'static str,
+    text: String,
+    source: Option<PathBuf>,
+}
+
 /// A loaded set of templates.
 #[derive(Debug, Clone)]
 pub struct Templates {
-    files: Vec<(&'static str, String)>,
+    files: Vec<File>,
 }
 
 impl Default for Templates {
     fn default() -> Self {
         Templates {
-            files: DEFAULTS.iter().map(|(n, t)| (*n, t.to_string())).collect(),
+            files: DEFAULTS
+                .iter()
+                .map(|(n, t)| File {
+                    name: n,
+                    text: t.to_string(),
+                    source: None,
+                })
+                .collect(),
         }
     }
+}
+
+/// The `{identifier}` placeholders in a template, in order of first appearance.
+pub fn placeholders(text: &str) -> Vec<&str> {
+    let mut out: Vec<&str> = Vec::new();
+    let mut rest = text;
+    while let Some(open) = rest.find('{') {
+        rest = &rest[open + 1..];
+        let end = rest
+            .find(|c: char| !(c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_'))
+            .unwrap_or(rest.len());
+        let name = &rest[..end];
+        let starts_well = name.starts_with(|c: char| c.is_ascii_lowercase() || c == '_');
+        if starts_well && rest[end..].starts_with('}') && !out.contains(&name) {
+            out.push(name);
+        }
+    }
+    out
 }
 
 /// Replaces `{name}` by its value for each pair; other braces (JSON examples) stay.
@@ -106,23 +198,86 @@ impl Templates {
                 DEFAULTS.iter().map(|d| d.0).collect::<Vec<_>>().join(", ")
             );
         }
-        for (name, text) in &mut t.files {
-            let p = dir.join(*name);
-            if p.is_file() {
-                let bytes = crate::fsio::read_bytes(&p, crate::fsio::FileKind::Text)?;
-                *text = String::from_utf8(bytes).map_err(|_| {
+        for f in &mut t.files {
+            let p = dir.join(f.name);
+            if let Some(bytes) = crate::fsio::read_optional_bytes(&p, crate::fsio::FileKind::Text)?
+            {
+                f.text = String::from_utf8(bytes).map_err(|_| {
                     anyhow::anyhow!("{}: prompt template is not UTF-8 text", p.display())
                 })?;
+                f.source = Some(p);
             }
         }
         Ok(t)
     }
 
+    /// Refuses a template set the run cannot use: an unknown placeholder in any file, or a
+    /// file the run reads that is empty or lacks a placeholder it needs. The error names
+    /// the file and the fix.
+    pub fn validate(&self, usage: TemplateUse) -> anyhow::Result<()> {
+        for f in &self.files {
+            let allowed = ALLOWED
+                .iter()
+                .find(|(n, _)| *n == f.name)
+                .map_or(&[][..], |(_, a)| *a);
+            if let Some(bad) = placeholders(&f.text)
+                .into_iter()
+                .find(|p| !allowed.contains(p))
+            {
+                anyhow::bail!(
+                    "{}: unknown placeholder {{{bad}}}; {} may hold {}",
+                    self.origin(f),
+                    f.name,
+                    list_or_none(allowed)
+                );
+            }
+        }
+        for (name, needed) in usage.needs() {
+            let Some(f) = self.files.iter().find(|f| f.name == name) else {
+                continue;
+            };
+            if f.text.trim().is_empty() {
+                anyhow::bail!(
+                    "{}: prompt template is empty; write the prompt, or remove the file to use the built-in one",
+                    self.origin(f)
+                );
+            }
+            let found = placeholders(&f.text);
+            if let Some(missing) = needed.iter().find(|p| !found.contains(p)) {
+                anyhow::bail!(
+                    "{}: lacks the placeholder {{{missing}}}, which this method needs (without it {}); add it, or remove the file to use the built-in one",
+                    self.origin(f),
+                    why_needed(missing)
+                );
+            }
+        }
+        Ok(())
+    }
+
+    fn origin(&self, f: &File) -> String {
+        match &f.source {
+            Some(p) => p.display().to_string(),
+            None => format!("built-in {}", f.name),
+        }
+    }
+
+    /// Each template the run reads, with a hash of its text (recorded in run.json so that
+    /// a run is never continued with other prompts).
+    pub fn hashes(&self, usage: TemplateUse) -> Vec<(&'static str, String)> {
+        let mut out: Vec<(&'static str, String)> = Vec::new();
+        for (name, _) in usage.needs() {
+            if let Some(f) = self.files.iter().find(|f| f.name == name) {
+                out.push((f.name, crate::run::manifest::text_hash(f.text.as_bytes())));
+            }
+        }
+        out
+    }
+
     fn get(&self, name: &str) -> &str {
         self.files
             .iter()
-            .find(|(n, _)| *n == name)
-            .map_or("", |(_, t)| t.as_str())
+            .find(|f| f.name == name)
+            .map_or("", |f| f.text.as_str())
     }
 
     /// The system prompt for a representation and matrix size.
@@ -170,6 +325,28 @@ impl Templates {
             self.get("stl_system.txt").to_string(),
             fill(self.get("stl_user.txt"), &[("instruction", instruction)]),
         )
+    }
+}
+
+fn list_or_none(names: &[&str]) -> String {
+    if names.is_empty() {
+        return "no placeholders".into();
+    }
+    names
+        .iter()
+        .map(|n| format!("{{{n}}}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn why_needed(placeholder: &str) -> &'static str {
+    match placeholder {
+        "depth_matrix" => "the depth matrix never reaches the model",
+        "matrix" => "the depth matrix text is dropped",
+        "subtask_list" => "the model never sees the subtask list",
+        "inputs" => "the model is not told what it receives",
+        "instruction" => "the LLM never sees the instruction",
+        _ => "the prompt is incomplete",
     }
 }
 
@@ -222,5 +399,71 @@ mod tests {
         assert_eq!(t.stl("go").1, "Do: go");
         assert!(t.stl("go").0.contains("Stop when"));
         assert!(Templates::load(Some(&d.path().join("nope"))).is_err());
+    }
+
+    #[test]
+    fn placeholders_are_identifiers_in_braces() {
+        assert_eq!(
+            placeholders("{a} {\"step\": 1} {b_2} {a} {Cap} {} {x y}"),
+            ["a", "b_2"]
+        );
+    }
+
+    #[test]
+    fn the_built_in_set_is_valid_for_every_method() {
+        let t = Templates::default();
+        for rep in [
+            Representation::None,
+            Representation::Matrix,
+            Representation::Map,
+            Representation::Hybrid,
+        ] {
+            t.validate(TemplateUse {
+                steps: Some(rep),
+                stl: true,
+            })
+            .unwrap();
+        }
+    }
+
+    #[test]
+    fn a_set_missing_or_inventing_a_placeholder_is_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let matrix = TemplateUse {
+            steps: Some(Representation::Matrix),
+            stl: false,
+        };
+        std::fs::write(d.path().join("user.txt"), "{subtask_list}").unwrap();
+        let t = Templates::load(Some(d.path())).unwrap();
+        let e = t.validate(matrix).unwrap_err().to_string();
+        assert!(
+            e.contains("user.txt") && e.contains("{depth_matrix}"),
+            "{e}"
+        );
+        // The frame-only method does not need it.
+        t.validate(TemplateUse {
+            steps: Some(Representation::None),
+            stl: false,
+        })
+        .unwrap();
+        std::fs::write(
+            d.path().join("user.txt"),
+            "{subtask_list}{depth_matrix}{foo}",
+        )
+        .unwrap();
+        let e = Templates::load(Some(d.path()))
+            .unwrap()
+            .validate(matrix)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown placeholder {foo}"), "{e}");
+        std::fs::remove_file(d.path().join("user.txt")).unwrap();
+        std::fs::write(d.path().join("system.txt"), " \n").unwrap();
+        let e = Templates::load(Some(d.path()))
+            .unwrap()
+            .validate(matrix)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("system.txt") && e.contains("empty"), "{e}");
     }
 }

@@ -1,7 +1,12 @@
 //! Many episodes at once: a pool of endpoints with N episodes in flight on each, steps of
 //! one episode in order, finished episodes skipped, Ctrl-C honoured between writes.
+//!
+//! Before anything runs the run folder's run.json is created or compared
+//! (src/run/manifest.rs); each episode is locked while it runs (src/run/lock.rs), and
+//! whether it is finished is decided from its files (src/batch/resume.rs).
 
 pub mod progress;
+pub mod resume;
 pub mod shard;
 
 use std::collections::VecDeque;
@@ -17,7 +22,7 @@ use crate::agent::{
     Cancel, EpisodeEvent, EpisodeJob, LoopOptions, Policy, RunStatus, Status, run_episode,
 };
 use crate::episode::{Episode, EpisodeId};
-use crate::run::{RunDir, Subtask};
+use crate::run::{Claim, EpisodeLock, RunDir, RunManifest, Subtask};
 
 pub use progress::Totals;
 pub use shard::Shard;
@@ -74,6 +79,12 @@ pub struct BatchConfig {
     pub lanes: Vec<Lane>,
     /// No progress output at all.
     pub quiet: bool,
+    /// What run.json must say (`None`: not checked, for callers that write no run).
+    pub manifest: Option<RunManifest>,
+    /// Continue a folder that has episodes but no run.json.
+    pub adopt: bool,
+    /// Take over every episode lock, live or not (another host's crashed job).
+    pub steal_locks: bool,
 }
 
 /// How a batch went.
@@ -83,6 +94,11 @@ pub struct BatchSummary {
     pub selected: usize,
     /// Already finished before this run.
     pub skipped: usize,
+    /// Left to another process that holds their lock, and why.
+    pub busy: Vec<(EpisodeId, String)>,
+    /// Episodes whose files disagreed and were run again from their last good step: what
+    /// was wrong and where they went on from.
+    pub repaired: Vec<(EpisodeId, String)>,
     /// Ended in this run (finished or early exit).
     pub finished: usize,
     /// Failed episodes and why.
@@ -109,18 +125,50 @@ pub async fn run_batch(
     std::fs::create_dir_all(&cfg.out).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the run folder ({e})", cfg.out.display())
     })?;
+    if let Some(m) = &cfg.manifest {
+        m.claim(&cfg.out, cfg.adopt)?;
+    }
     let mut summary = BatchSummary {
         selected: episodes.len(),
         ..Default::default()
     };
+    let tokens = cfg.lanes.iter().any(|l| l.policy.reports_tokens());
     let mut todo = VecDeque::new();
+    let mut early_failed = Vec::new();
+    // Read without the lock: files are replaced whole, and an episode judged finished here
+    // has its status written after its last step.
     for ep in episodes {
-        match RunStatus::load(&run.episode_dir(ep.id))? {
-            Some(s) if s.is_done() => summary.skipped += 1,
+        match resume::judge(&run.episode_dir(ep.id), &ep, &cfg.loop_opts, tokens) {
+            resume::Verdict::Finished => summary.skipped += 1,
+            resume::Verdict::Repair { why, from } if !cfg.loop_opts.resume => {
+                early_failed.push((
+                    ep.id,
+                    format!("{why}; pass --resume to run it again from {from}"),
+                ));
+            }
             _ => todo.push_back(ep),
         }
     }
     let to_run = todo.len();
+    let busy: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
+    let repaired: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
+    let held: Arc<Mutex<Vec<Arc<EpisodeLock>>>> = Arc::new(Mutex::new(Vec::new()));
+    // Finished by another process between the first look and the lock.
+    let late_skips = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let heartbeat = {
+        let held = held.clone();
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(crate::run::lock::HEARTBEAT);
+            loop {
+                tick.tick().await;
+                let locks: Vec<Arc<EpisodeLock>> =
+                    held.lock().map(|h| h.clone()).unwrap_or_default();
+                for l in locks {
+                    l.refresh();
+                }
+            }
+        })
+    };
     let queue = Arc::new(Mutex::new(todo));
     let (stop_tx, cancel) = Cancel::new();
     let stop_tx = Arc::new(stop_tx);
@@ -133,7 +181,7 @@ pub async fn run_batch(
     }
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel::<EpisodeEvent>();
     let fatal: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
-    let failed: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
+    let failed: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(early_failed));
     let cfg = Arc::new(cfg);
     let mut workers = Vec::new();
     for lane in cfg.lanes.clone() {
@@ -148,6 +196,12 @@ pub async fn run_batch(
                 ev_tx.clone(),
                 lane.clone(),
             );
+            let (busy, repaired, held, late_skips) = (
+                busy.clone(),
+                repaired.clone(),
+                held.clone(),
+                late_skips.clone(),
+            );
             workers.push(tokio::spawn(async move {
                 loop {
                     if cancel.is_cancelled() {
@@ -157,9 +211,47 @@ pub async fn run_batch(
                         break;
                     };
                     let dir = cfg.out.join(ep.id.to_string());
-                    let result = episode(&cfg, &lane, ep.clone(), dir, &cancel, &ev_tx).await;
+                    let lock = match EpisodeLock::claim(&dir, cfg.steal_locks) {
+                        Ok(Claim::Held(l)) => Arc::new(l),
+                        Ok(Claim::Busy(why)) => {
+                            if let Ok(mut b) = busy.lock() {
+                                b.push((ep.id, why));
+                            }
+                            continue;
+                        }
+                        Err(e) => {
+                            if let Ok(mut f) = failed.lock() {
+                                f.push((ep.id, e.to_string()));
+                            }
+                            continue;
+                        }
+                    };
+                    if let Ok(mut h) = held.lock() {
+                        h.push(lock.clone());
+                    }
+                    // Judged again under the lock: another process may have written it since.
+                    let verdict =
+                        resume::judge(&dir, &ep, &cfg.loop_opts, lane.policy.reports_tokens());
+                    if let resume::Verdict::Repair { why, from } = &verdict
+                        && let Ok(mut r) = repaired.lock()
+                    {
+                        r.push((ep.id, format!("{why}; run again from {from}")));
+                    }
+                    let result = match verdict {
+                        resume::Verdict::Finished => {
+                            late_skips.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            Ok(None)
+                        }
+                        _ => episode(&cfg, &lane, ep.clone(), dir, &cancel, &ev_tx)
+                            .await
+                            .map(Some),
+                    };
+                    if let Ok(mut h) = held.lock() {
+                        h.retain(|l| !Arc::ptr_eq(l, &lock));
+                    }
+                    drop(lock);
                     match result {
-                        Ok(s) if s.status == Status::Failed => {
+                        Ok(Some(s)) if s.status == Status::Failed => {
                             let reason = s.reason.clone().unwrap_or_default();
                             if s.fatal {
                                 if let Ok(mut f) = fatal.lock() {
@@ -193,6 +285,7 @@ pub async fn run_batch(
     for w in workers {
         let _ = w.await;
     }
+    heartbeat.abort();
     progress.finish();
     summary.totals = progress.totals.clone();
     summary.failed = std::mem::take(
@@ -201,6 +294,19 @@ pub async fn run_batch(
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
     );
     summary.failed.sort();
+    summary.skipped += late_skips.load(std::sync::atomic::Ordering::Relaxed);
+    summary.busy = std::mem::take(
+        &mut *busy
+            .lock()
+            .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
+    );
+    summary.busy.sort();
+    summary.repaired = std::mem::take(
+        &mut *repaired
+            .lock()
+            .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
+    );
+    summary.repaired.sort();
     summary.finished = summary.totals.episodes - summary.totals.errors;
     summary.fatal = fatal.lock().ok().and_then(|f| f.clone());
     summary.interrupted = cancel.is_cancelled();
@@ -216,7 +322,12 @@ async fn episode(
     cancel: &Cancel,
     ev: &mpsc::UnboundedSender<EpisodeEvent>,
 ) -> anyhow::Result<RunStatus> {
-    let have_stl = dir.join(crate::run::names::STL).is_file() && cfg.loop_opts.resume;
+    // The subtask list on disk is kept when resuming, if it reads.
+    let have_stl = cfg.loop_opts.resume
+        && matches!(
+            crate::run::dir::read_optional::<Vec<Subtask>>(&dir.join(crate::run::names::STL)),
+            Ok(Some(_))
+        );
     let stl = if have_stl {
         Vec::new()
     } else {

@@ -9,14 +9,15 @@ use anyhow::{Context, bail};
 
 use crate::agent::inputs::{DepthInputs, NoDepth};
 use crate::agent::policy::{Fixed, Random, Replay, Vlm};
-use crate::agent::prompt::{Representation, Templates};
+use crate::agent::prompt::{Representation, TemplateUse, Templates};
 use crate::agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
 use crate::agent::{Cancel, LoopOptions, Policy};
 use crate::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
 use crate::episode::{Dataset, Episode, EpisodeDir};
 use crate::eval::report::{Format, ReportContext, render};
 use crate::eval::{EvalOptions, evaluate_run};
-use crate::run::RunDir;
+use crate::run::manifest::{ModelRef, public_endpoint};
+use crate::run::{RunDir, RunManifest};
 
 /// Which method to run (the rows of the paper's table, plus offline baselines).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -79,6 +80,11 @@ Examples:
 
 The API key (hosted servers) is read from AGRIVLN_API_KEY or OPENAI_API_KEY and only ever sent
 in the Authorization header. Finished episodes are skipped; --resume continues partial ones.
+Whether an episode is finished is read from its files: one whose predict.json, log.json or
+token.json is missing, empty or out of step is run again from its last good step (--resume).
+RUN/run.json records the method, models, prompts and depth; a folder whose run.json differs
+is refused. Each running episode holds RUN/EPISODE/.agrivln.lock, so several processes (or
+--shard jobs on machines sharing RUN) can write one run folder without running an episode twice.
 Exit status: 0 when every episode ended, 1 when some failed, 130 after Ctrl-C.")]
 pub struct RunArgs {
     /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
@@ -144,9 +150,18 @@ pub struct RunArgs {
     /// Only episodes whose {place}_{id} matches (repeatable), e.g. 'farm_*'.
     #[arg(long = "episodes", value_name = "GLOB")]
     pub episodes: Vec<String>,
-    /// Continue partial episode folders from their last step.
+    /// Continue partial episode folders from their last step (the last step that
+    /// predict.json, log.json and token.json agree on).
     #[arg(long)]
     pub resume: bool,
+    /// Continue a run folder that holds episodes but no run.json (made by the reference
+    /// tools or an earlier agrivln): this run's settings are recorded as its run.json.
+    #[arg(long)]
+    pub adopt: bool,
+    /// Take over every episode lock, even one that looks alive (a job on another host
+    /// that died without removing its locks). Never while that job may still run.
+    #[arg(long)]
+    pub steal_locks: bool,
     /// End an episode once its A2A verdict is fixed (same SR/NE/ISR, fewer calls).
     #[arg(long)]
     pub early_exit: bool,
@@ -373,6 +388,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     for n in notes {
         eprintln!("{n}");
     }
+    out_outside_dataset(&a.out, &a.dataset)?;
     let globs = shard::globs(&a.episodes)?;
     let chosen = shard::select(&dataset.episodes, globs.as_ref(), a.shard);
     if chosen.is_empty() {
@@ -392,6 +408,12 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         episodes.push(ep);
     }
     let templates = Arc::new(Templates::load(a.prompts.as_deref())?);
+    let stl_by_llm = a.stl_from.is_none() && (a.llm.is_some() || method.representation().is_some());
+    let usage = TemplateUse {
+        steps: method.representation(),
+        stl: stl_by_llm,
+    };
+    templates.validate(usage)?;
     let key = Endpoint::key_from_env();
     let options = ChatOptions {
         temperature: a.temperature,
@@ -488,7 +510,11 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         (None, None, Some(_)) => StlSource::Llm(Arc::new(client(&a.vlm[0])?), templates.clone()),
         (None, None, None) => StlSource::Empty,
     };
+    let manifest = manifest(a, method, &templates, usage, depth_dir.as_deref())?;
     let cfg = BatchConfig {
+        manifest: Some(manifest),
+        adopt: a.adopt,
+        steal_locks: a.steal_locks,
         out: a.out.clone(),
         method: method.name().to_string(),
         loop_opts: LoopOptions {
@@ -505,6 +531,132 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         episodes,
         depth_dir,
     })
+}
+
+/// What run.json records for this run (src/run/manifest.rs).
+fn manifest(
+    a: &RunArgs,
+    method: Method,
+    templates: &Templates,
+    usage: TemplateUse,
+    depth_dir: Option<&std::path::Path>,
+) -> anyhow::Result<RunManifest> {
+    let model = |url: &str| -> anyhow::Result<ModelRef> {
+        let e = Endpoint::parse(url, a.api, None)?;
+        Ok(ModelRef {
+            api: match e.api {
+                Api::Ollama => "ollama",
+                Api::Openai => "openai",
+            }
+            .to_string(),
+            model: e.model,
+            endpoint: public_endpoint(&e.base),
+        })
+    };
+    let mut m = RunManifest::new(method.name());
+    let rep = method.representation();
+    m.representation = rep.map(|r| r.as_str().to_string());
+    if rep.is_some() {
+        m.models = a
+            .vlm
+            .iter()
+            .map(|u| model(u))
+            .collect::<anyhow::Result<_>>()?;
+        m.max_image_side = a.max_image_side;
+    }
+    if usage.stl {
+        m.llm = Some(model(a.llm.as_deref().unwrap_or(&a.vlm[0]))?);
+    }
+    if rep.is_some() || usage.stl {
+        m.temperature = Some(a.temperature);
+    }
+    m.stl_from = a.stl_from.as_ref().map(|p| p.display().to_string());
+    m.replay = a
+        .replay
+        .as_ref()
+        .filter(|_| method == Method::Replay)
+        .map(|p| p.display().to_string());
+    m.prompts = templates
+        .hashes(usage)
+        .into_iter()
+        .map(|(n, h)| (n.to_string(), h))
+        .collect();
+    if method.needs_depth() {
+        m.estimator = Some(a.estimator.clone().unwrap_or_else(|| "ground-truth".into()));
+        m.depth_source = a
+            .model
+            .as_ref()
+            .filter(|_| {
+                a.estimator
+                    .as_deref()
+                    .is_some_and(|e| !matches!(e, "ground-truth" | "cache"))
+            })
+            .map(|p| p.display().to_string())
+            .or_else(|| depth_dir.map(|d| d.display().to_string()));
+        m.matrix = Some(a.matrix.clone());
+    }
+    if method == Method::Random {
+        m.seed = Some(a.seed);
+    }
+    Ok(m)
+}
+
+/// Refuses an `--out` that is the dataset or inside it (the run would be read as
+/// episodes, and its files mixed with the data). Compared as canonical paths; the out
+/// folder may not exist yet, so its nearest existing ancestor is canonicalised and the
+/// rest appended.
+fn out_outside_dataset(out: &std::path::Path, dataset: &std::path::Path) -> anyhow::Result<()> {
+    use std::path::Component;
+    let Ok(data) = dataset.canonicalize() else {
+        return Ok(());
+    };
+    let abs = if out.is_absolute() {
+        out.to_path_buf()
+    } else {
+        std::env::current_dir()
+            .context("cannot read the current folder")?
+            .join(out)
+    };
+    let mut base = abs.as_path();
+    let mut rest = Vec::new();
+    let existing = loop {
+        if let Ok(c) = base.canonicalize() {
+            break c;
+        }
+        match (base.parent(), base.file_name()) {
+            (Some(p), Some(name)) => {
+                rest.push(Component::Normal(name));
+                base = p;
+            }
+            (Some(p), None) => {
+                rest.push(Component::ParentDir);
+                base = p;
+            }
+            _ => return Ok(()),
+        }
+    };
+    let mut full = existing;
+    for c in rest.into_iter().rev() {
+        match c {
+            Component::ParentDir => {
+                full.pop();
+            }
+            other => full.push(other),
+        }
+    }
+    if full.starts_with(&data) {
+        bail!(
+            "--out {} is inside the dataset {}{}: a run folder must lie outside it, e.g. --out runs/NAME next to the dataset",
+            out.display(),
+            dataset.display(),
+            if full == data {
+                " (it is the dataset itself)"
+            } else {
+                ""
+            }
+        );
+    }
+    Ok(())
 }
 
 fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Result<ExitCode> {
@@ -527,6 +679,12 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         run_batch(shared, cfg, cancel, None).await
     })?;
     rt.shutdown_timeout(Duration::from_secs(1));
+    for (_, why) in &summary.repaired {
+        eprintln!("note: {why}");
+    }
+    for (_, why) in &summary.busy {
+        eprintln!("note: {why}");
+    }
     for (id, why) in &summary.failed {
         eprintln!("error: {id}: {why}");
     }
@@ -535,10 +693,20 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
     }
     let t = &summary.totals;
     eprintln!(
-        "{} episode{} run, {} skipped (already finished), {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
+        "{} episode{} run{}, {} skipped (already finished){}, {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
         summary.finished,
         if summary.finished == 1 { "" } else { "s" },
+        if summary.repaired.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} from their last good step)", summary.repaired.len())
+        },
         summary.skipped,
+        if summary.busy.is_empty() {
+            String::new()
+        } else {
+            format!(", {} left to other processes", summary.busy.len())
+        },
         summary.failed.len(),
         t.steps,
         t.prompt_tokens,

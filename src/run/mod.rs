@@ -3,15 +3,20 @@
 
 pub mod dir;
 pub mod evaluate;
+pub mod lock;
 pub mod log;
+pub mod manifest;
 pub mod predict;
 pub(crate) mod record;
+pub mod resume;
 pub mod stl;
 pub mod token;
 
 pub use dir::{EpisodeRun, EvalRun, RunDir, names};
 pub use evaluate::{EvaluateFile, StopType};
+pub use lock::{Claim, EpisodeLock};
 pub use log::{LogEntry, StepState, SubtaskState};
+pub use manifest::RunManifest;
 pub use predict::{Prediction, PredictionCore};
 pub use stl::Subtask;
 pub use token::TokenEntry;

@@ -208,6 +208,10 @@ impl LiveRunner {
                     (Some(f), _) => format!("{name}: stopped: {f}"),
                     (None, Some((id, why))) => format!("{name}: {id} failed: {why}"),
                     _ if s.interrupted => format!("{name}: stopped; start again to continue"),
+                    // Another process holds the episode's lock (src/run/lock.rs).
+                    _ if s.finished == 0 && !s.busy.is_empty() => {
+                        format!("{name}: {}", s.busy[0].1)
+                    }
                     _ if s.finished == 0 && s.skipped > 0 => {
                         format!("{name}: already finished (remove its folder to run it again)")
                     }
