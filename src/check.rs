@@ -175,6 +175,18 @@ pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize)
         ));
     }
     let manifest = match crate::run::RunManifest::load(root) {
+        Ok(Some(m)) if m.format > crate::run::manifest::FORMAT => {
+            problems.push(Problem::warning(
+                &crate::run::RunManifest::path(root),
+                None,
+                format!(
+                    "format {} is newer than this agrivln knows ({}): checked as far as it can",
+                    m.format,
+                    crate::run::manifest::FORMAT
+                ),
+            ));
+            Some(m)
+        }
         Ok(m) => m,
         Err(e) => {
             problems.push(Problem::error(&e.path, None, e.what));

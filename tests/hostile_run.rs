@@ -605,3 +605,74 @@ fn a_run_folder_inside_the_dataset_is_refused() {
     ]));
     assert!(env.path("outside/garden_1/predict.json").is_file());
 }
+
+#[test]
+fn ctrl_c_removes_the_locks_and_a_killed_runs_lock_is_taken_over() {
+    for signal in ["-INT", "-KILL"] {
+        let env = Env::new();
+        let srv = Server::start();
+        srv.set_default(|r| {
+            let mut a = support::vlm_server::default_answer(r);
+            a.delay = Duration::from_millis(60);
+            a
+        });
+        let run = env.path("r");
+        let args = [
+            "--method",
+            "agrivln",
+            "--vlm",
+            &srv.ollama("m"),
+            "--out",
+            s(&run),
+            "--episodes",
+            "farm_2",
+        ];
+        let child = env
+            .cmd()
+            .arg("run")
+            .arg(env.ds())
+            .args(["--headless", "-q"])
+            .args(args)
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let lock = run.join("farm_2/.agrivln.lock");
+        let t = std::time::Instant::now();
+        while len_or_zero(&run.join("farm_2/predict.json")) < 3 {
+            assert!(t.elapsed() < Duration::from_secs(20), "no steps");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let held = json(&lock);
+        assert_eq!(held["pid"], child.id());
+        Command::new("kill")
+            .arg(signal)
+            .arg(child.id().to_string())
+            .status()
+            .unwrap();
+        let out = child.wait_with_output().unwrap();
+        if signal == "-INT" {
+            assert_eq!(out.status.code(), Some(130), "{}", err(&out));
+            assert!(!lock.exists(), "Ctrl-C releases the lock");
+        } else {
+            assert!(lock.exists(), "a killed run leaves its lock");
+        }
+        // Its pid is gone: the next run takes the lock over and finishes the episode.
+        let mut resume = args.to_vec();
+        resume.push("--resume");
+        let e = succeeded(&env.run(&resume));
+        assert!(!e.contains("being run by"), "{e}");
+        assert_eq!(
+            json(&run.join("farm_2/run_status.json"))["status"],
+            "finished"
+        );
+        assert!(!lock.exists());
+    }
+}
+
+fn len_or_zero(p: &Path) -> usize {
+    std::fs::read(p)
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|v| v.as_array().map(Vec::len))
+        .unwrap_or(0)
+}

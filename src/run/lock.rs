@@ -239,6 +239,21 @@ mod tests {
             EpisodeLock::claim(d.path(), true).unwrap(),
             Claim::Held(_)
         ));
+        // Without a heartbeat for longer than STALE_AFTER it is taken over anyway.
+        assert!(create(&d.path().join(LOCK_FILE), &other).unwrap());
+        fs::File::options()
+            .append(true)
+            .open(d.path().join(LOCK_FILE))
+            .unwrap()
+            .set_modified(SystemTime::now() - STALE_AFTER - Duration::from_secs(5))
+            .unwrap();
+        let Claim::Held(c) = EpisodeLock::claim(d.path(), false).unwrap() else {
+            panic!("an old lock of another host is not taken over")
+        };
+        // The holder's heartbeat keeps it fresh.
+        c.refresh();
+        assert!(!old(c.path()));
+        drop(c);
         let leftovers: Vec<_> = fs::read_dir(d.path()).unwrap().flatten().collect();
         assert!(leftovers.is_empty(), "{leftovers:?}");
     }

@@ -182,6 +182,14 @@ impl RunManifest {
     pub fn claim(&self, run_root: &Path, adopt: bool) -> anyhow::Result<()> {
         let path = Self::path(run_root);
         if let Some(on_disk) = Self::load(run_root)? {
+            if on_disk.format > FORMAT {
+                anyhow::bail!(
+                    "{}: format {} is newer than this agrivln reads ({FORMAT}); continue the run with the agrivln version {} that started it",
+                    path.display(),
+                    on_disk.format,
+                    on_disk.agrivln_version
+                );
+            }
             return on_disk.agrees(&path, self);
         }
         let mut mine = self.clone();
