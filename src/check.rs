@@ -210,6 +210,9 @@ pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize)
             }
             p.extend(check_run_episode(&dir));
             // Folders with run.json are agrivln's: one entry per step in every file.
+            if manifest.is_some() || dir.join(crate::agent::episode_loop::STATUS_FILE).exists() {
+                p.extend(check_one_method(&dir));
+            }
             if manifest.is_some() {
                 p.extend(check_steps(&dir));
             }
@@ -264,6 +267,39 @@ fn check_methods(
         }
     }
     problems
+}
+
+/// Model methods give every step a thought and the offline baselines none: a switch
+/// between the two inside one episode means two methods wrote it (an agrivln folder
+/// resumed with another --method before run.json existed).
+fn check_one_method(dir: &Path) -> Option<Problem> {
+    let predict_path = dir.join(names::PREDICT);
+    let preds = read_optional::<Vec<Prediction>>(&predict_path).ok()??;
+    let has_thought = |p: &Prediction| p.thought.as_deref().is_some_and(|t| !t.is_empty());
+    let made: Vec<(usize, bool)> = preds
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| !p.extra.contains_key("error"))
+        .map(|(i, p)| (i, has_thought(p)))
+        .collect();
+    // One lasting switch, not a reply here and there that came without its thought tag.
+    let switches: Vec<usize> = (1..made.len())
+        .filter(|&j| made[j - 1].1 != made[j].1)
+        .collect();
+    let [j] = switches[..] else { return None };
+    if j < 2 || made.len() - j < 2 {
+        return None;
+    }
+    let w = [made[j - 1], made[j]];
+    Some(Problem::warning(
+        &predict_path,
+        entry(w[1].0),
+        format!(
+            "entries before this one {} a thought and this one {}: the episode looks written by two methods; run it again into its own folder",
+            if w[0].1 { "carry" } else { "lack" },
+            if w[1].1 { "carries one" } else { "lacks one" }
+        ),
+    ))
 }
 
 /// agrivln's per-step layout: predictions at 0'0, 0'2, … without gaps, log.json one entry

@@ -180,6 +180,35 @@ fn a_short_log_makes_resume_go_on_from_the_last_good_step() {
 }
 
 #[test]
+fn an_early_exit_episode_stays_finished() {
+    let env = Env::new();
+    let run = env.path("r");
+    let args = [
+        "--method",
+        "fixed",
+        "--out",
+        s(&run),
+        "--episodes",
+        "farm_1",
+    ];
+    let mut early = args.to_vec();
+    early.push("--early-exit");
+    succeeded(&env.run(&early));
+    let st = json(&run.join("farm_1/run_status.json"));
+    assert_eq!(st["status"], "early_exit");
+    let before = std::fs::read(run.join("farm_1/predict.json")).unwrap();
+    let steps = len(&run.join("farm_1/predict.json"));
+    assert!(steps < st["steps_total"].as_u64().unwrap() as usize);
+    // Its files are short by design, not broken: skipped, with or without --early-exit.
+    let e = succeeded(&env.run(&args));
+    assert!(e.contains("1 skipped"), "{e}");
+    assert_eq!(
+        std::fs::read(run.join("farm_1/predict.json")).unwrap(),
+        before
+    );
+}
+
+#[test]
 fn an_unreadable_predict_json_is_named_and_redone() {
     let env = Env::new();
     let run = env.path("r");
@@ -397,6 +426,19 @@ fn check_run_reports_mixed_methods_and_broken_steps() {
         "{out}"
     );
     assert!(!out.contains("panicked"));
+    // An episode an earlier agrivln let two methods write: model steps, then fixed ones.
+    let p = run.join("farm_1/predict.json");
+    let mut preds = json(&p);
+    for e in preds.as_array_mut().unwrap().iter_mut().take(4) {
+        e["thought"] = "The path is clear.".into();
+    }
+    std::fs::write(&p, preds.to_string()).unwrap();
+    let o = check();
+    let out = String::from_utf8_lossy(&o.stdout).into_owned() + &err(&o);
+    assert!(
+        out.contains("farm_1/predict.json: entry 4") && out.contains("two methods"),
+        "{out}"
+    );
     // A run.json that is not JSON is named.
     std::fs::write(run.join("run.json"), "{").unwrap();
     let o = check();
