@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use super::id::{EpisodeId, Place};
 use super::info::Info;
 use super::label::Labels;
-use super::timekey::TimeKey;
+use super::timekey::{MAX_SECONDS, TimeKey};
 use crate::fsio::FileError;
 use crate::problem::Problem;
 
@@ -115,14 +115,22 @@ pub fn frame_path(dir: &Path, key: TimeKey) -> PathBuf {
 }
 
 /// Step keys for a label stop time, with the reference's loop condition
-/// `float(a) + float(b) / 10.0 < T_stop + (1 / FPS) * 2`.
+/// `float(a) + float(b) / 10.0 < T_stop + (1 / FPS) * 2`. Label validation refuses stop
+/// times past [`MAX_SECONDS`]; a later one is treated as that bound here all the same, so
+/// the list never grows past about 18 000 keys whoever the caller is.
 pub fn step_keys(stop_time: f64) -> Vec<TimeKey> {
-    let max = stop_time + STEPS_PAST_STOP_SECONDS;
+    // Not `f64::min`, which would turn a NaN stop into the bound.
+    let stop = if stop_time > MAX_SECONDS {
+        MAX_SECONDS
+    } else {
+        stop_time
+    };
+    let max = stop + STEPS_PAST_STOP_SECONDS;
     let mut keys = Vec::new();
-    let mut k = TimeKey::ZERO;
-    while k.seconds() < max {
-        keys.push(k);
-        k = k.next_step();
+    let mut k = Some(TimeKey::ZERO);
+    while let Some(key) = k.filter(|k| k.seconds() < max) {
+        keys.push(key);
+        k = key.checked_next_step();
     }
     keys
 }
@@ -138,5 +146,18 @@ mod tests {
         // A stop between grid points: 1.1 + 0.4 = 1.5 → 1'4 is the last.
         assert_eq!(step_keys(1.1).last().unwrap().to_string(), "1'4");
         assert_eq!(step_keys(0.0).len(), 2);
+    }
+
+    #[test]
+    fn steps_stop_at_the_bound_whatever_the_stop_time() {
+        // 0'0 … 3600'2: 3600.4 s of steps.
+        let n = (MAX_SECONDS / 0.2) as usize + 2;
+        for stop in [MAX_SECONDS, 1e9, 1e300, f64::INFINITY] {
+            let keys = step_keys(stop);
+            assert_eq!(keys.len(), n, "{stop}");
+            assert_eq!(keys.last().unwrap().to_string(), "3600'2");
+        }
+        assert!(step_keys(f64::NAN).is_empty());
+        assert!(step_keys(-5.0).is_empty());
     }
 }

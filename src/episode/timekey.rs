@@ -6,6 +6,11 @@ use std::str::FromStr;
 /// Seconds between two steps.
 pub const STEP_SECONDS: f64 = 0.2;
 
+/// The latest time, in seconds, a label may give (one hour). A2A episodes last well under a
+/// minute; the bound keeps a mistyped `1e9` from asking for a billion frames, steps and log
+/// entries. Label validation, the step list and the README's `check` section all use it.
+pub const MAX_SECONDS: f64 = 3600.0;
+
 /// A time key such as `12'4` (12.4 s), stored as whole tenths of a second.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct TimeKey {
@@ -21,11 +26,16 @@ impl TimeKey {
         TimeKey { tenths }
     }
 
-    /// The key of step `i` (steps are 0.2 s apart).
+    /// The key of step `i` (steps are 0.2 s apart), or `None` past the largest key.
+    pub fn checked_from_step(i: usize) -> Option<Self> {
+        let tenths = u32::try_from(i).ok()?.checked_mul(2)?;
+        Some(TimeKey { tenths })
+    }
+
+    /// The key of step `i` (steps are 0.2 s apart). Never wraps: past the largest key it
+    /// stays at the largest key. Step lists are bounded by [`MAX_SECONDS`], far below it.
     pub fn from_step(i: usize) -> Self {
-        TimeKey {
-            tenths: (i as u32) * 2,
-        }
+        Self::checked_from_step(i).unwrap_or(TimeKey { tenths: u32::MAX })
     }
 
     /// Whole tenths of a second.
@@ -54,11 +64,17 @@ impl TimeKey {
         self.secs_part() as f64 + self.tenths_part() as f64 / 10.0
     }
 
-    /// The key after this one on the step grid.
+    /// The key after this one on the step grid, or `None` past the largest key.
+    pub fn checked_next_step(self) -> Option<Self> {
+        Some(TimeKey {
+            tenths: self.tenths.checked_add(2)?,
+        })
+    }
+
+    /// The key after this one on the step grid. Never wraps: the largest key is followed by
+    /// itself (see [`TimeKey::from_step`]).
     pub fn next_step(self) -> Self {
-        TimeKey {
-            tenths: self.tenths + 2,
-        }
+        self.checked_next_step().unwrap_or(self)
     }
 
     /// The frame file name for this key, `frame_{a}'{b}.jpg`.
@@ -181,6 +197,33 @@ mod tests {
         assert_eq!(reference_seconds("1'2'3"), None);
         assert_eq!(reference_seconds("x'2"), None);
         assert_eq!(reference_seconds(" 3'4 "), Some(3.4));
+    }
+
+    #[test]
+    fn constructors_never_wrap() {
+        let last = TimeKey::from_tenths(u32::MAX);
+        assert_eq!(last.checked_next_step(), None);
+        assert_eq!(last.next_step(), last);
+        assert_eq!(
+            TimeKey::from_tenths(u32::MAX - 2).checked_next_step(),
+            Some(TimeKey::from_tenths(u32::MAX))
+        );
+        // 2^31 steps would be 2^32 tenths: one past u32, which used to wrap to 0'0.
+        assert_eq!(TimeKey::checked_from_step(1 << 31), None);
+        assert_eq!(TimeKey::from_step(1 << 31), TimeKey::from_tenths(u32::MAX));
+        assert_eq!(
+            TimeKey::checked_from_step((1 << 31) - 1),
+            Some(TimeKey::from_tenths(u32::MAX - 1))
+        );
+        assert_eq!(TimeKey::checked_from_step(usize::MAX), None);
+        // 4294967296 s, and 4294967296 tenths, are past u32: refused, not wrapped.
+        for s in ["4294967296'0", "429496729'6", "99999999999999999999'0"] {
+            assert!(s.parse::<TimeKey>().is_err(), "{s}");
+        }
+        assert_eq!(
+            "429496729'5".parse::<TimeKey>().unwrap(),
+            TimeKey::from_tenths(u32::MAX)
+        );
     }
 
     #[test]
