@@ -66,7 +66,13 @@ impl Info {
             }
         };
         let length = match raw.get("length") {
-            Some(Value::Number(n)) => n.as_f64(),
+            Some(Value::Number(n)) => {
+                let l = n.as_f64();
+                if let Some(what) = l.and_then(length_problem) {
+                    problems.push(Problem::error(path, None, what));
+                }
+                l
+            }
             Some(other) => {
                 problems.push(Problem::error(
                     path,
@@ -102,11 +108,16 @@ impl Info {
         )
     }
 
-    /// Reads `info.json`; an unreadable or malformed file is an error. Missing fields are not
+    /// Reads `info.json`; an unreadable or malformed file is an error, and so is a length no
+    /// path can have (it would become the navigation error). Missing fields are not
     /// (evaluation treats a missing length as unknown); `check` reports them.
     pub fn load(path: &Path) -> Result<(Info, Vec<Problem>), FileError> {
         let v: Value = fsio::read_json(path)?;
-        Ok(Info::from_value(path, v))
+        let (info, problems) = Info::from_value(path, v);
+        if let Some(what) = info.length.and_then(length_problem) {
+            return Err(FileError::new(path, what));
+        }
+        Ok((info, problems))
     }
 
     /// The length if it is known (> 0).
@@ -117,6 +128,32 @@ impl Info {
     /// `length` exactly as the file holds it (null when absent), for evaluate.json.
     pub fn length_value(&self) -> Value {
         self.raw.get("length").cloned().unwrap_or(Value::Null)
+    }
+}
+
+/// The longest path, in metres, `length` may give: twice what the reference's fallback speed
+/// (1.3 m/s) covers in the longest episode accepted (one hour, `MAX_SECONDS` in
+/// src/episode/timekey.rs). A2A paths are a few metres to a few dozen.
+pub const MAX_LENGTH_METRES: f64 = 10_000.0;
+
+/// What is wrong with a `length`, if anything: -1 or 0 (unknown, as the reference writes
+/// them) or a positive number of metres up to [`MAX_LENGTH_METRES`].
+fn length_problem(l: f64) -> Option<String> {
+    let shown = super::label::num(l);
+    if !l.is_finite() {
+        Some(format!(
+            "\"length\" is {shown}: expected the path length in metres (-1 when unknown)"
+        ))
+    } else if l < 0.0 && l != -1.0 {
+        Some(format!(
+            "\"length\" is {shown}: a path length cannot be negative; write -1 when it is unknown"
+        ))
+    } else if l > MAX_LENGTH_METRES {
+        Some(format!(
+            "\"length\" is {shown} m, over the {MAX_LENGTH_METRES} m agrivln accepts: give the path length in metres (-1 when unknown)"
+        ))
+    } else {
+        None
     }
 }
 
@@ -157,6 +194,30 @@ mod tests {
         assert!(p[1].what.contains("field `length`"));
         let (_, p) = Info::from_value(Path::new("i.json"), json!([1]));
         assert!(p[0].what.contains("found a list"));
+    }
+
+    #[test]
+    fn implausible_lengths_are_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        for (l, what) in [
+            (json!(1e300), "is 1e+300 m, over the 10000 m"),
+            (json!(10000.5), "over the 10000 m"),
+            (json!(-3.5), "cannot be negative"),
+            (json!(-0.5), "cannot be negative"),
+        ] {
+            let (_, p) = Info::from_value(Path::new("i"), json!({"instruction": "x", "length": l}));
+            assert_eq!(p.len(), 1, "{l}: {p:?}");
+            assert!(p[0].what.contains(what), "{l}: {}", p[0].what);
+            let path = dir.path().join("info.json");
+            std::fs::write(&path, json!({"instruction": "x", "length": l}).to_string()).unwrap();
+            let e = Info::load(&path).unwrap_err();
+            assert!(e.what.contains(what), "{}", e.what);
+        }
+        assert!(length_problem(f64::NAN).is_some());
+        assert!(length_problem(f64::INFINITY).is_some());
+        for ok in [-1.0, 0.0, 0.5, 7.8, MAX_LENGTH_METRES] {
+            assert_eq!(length_problem(ok), None, "{ok}");
+        }
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::action::Action;
+use super::timekey::MAX_SECONDS;
 use crate::fsio::{self, FileError};
 use crate::problem::{Problem, entry};
 
@@ -105,18 +106,9 @@ impl Labels {
                 continue;
             }
             let (start, end) = (r.time_range[0], r.time_range[1]);
-            if !(start.is_finite() && end.is_finite()) || start < 0.0 {
-                problems.push(Problem::error(
-                    path,
-                    entry(i),
-                    format!("time_range [{start}, {end}] must hold non-negative seconds"),
-                ));
-            } else if end < start {
-                problems.push(Problem::error(
-                    path,
-                    entry(i),
-                    format!("time_range [{start}, {end}] ends before it starts"),
-                ));
+            if let Some(what) = time_range_problem(start, end) {
+                problems.push(Problem::error(path, entry(i), what));
+                usable = false;
             }
             if let Some(action) = action {
                 segments.push(Segment { action, start, end });
@@ -132,13 +124,18 @@ impl Labels {
                 problems.push(Problem::error(
                     path,
                     entry(i),
-                    format!("gap before this segment: entry {} ends at {end} but this one starts at {next}", i - 1),
+                    format!(
+                        "gap before this segment: entry {} ends at {} but this one starts at {}",
+                        i - 1,
+                        num(end),
+                        num(next)
+                    ),
                 ));
             } else if end > next {
                 problems.push(Problem::error(
                     path,
                     entry(i),
-                    format!("overlaps the previous segment: entry {} ends at {end} but this one starts at {next}", i - 1),
+                    format!("overlaps the previous segment: entry {} ends at {} but this one starts at {}", i - 1, num(end), num(next)),
                 ));
             }
         }
@@ -150,9 +147,23 @@ impl Labels {
                 entry(0),
                 format!(
                     "the first segment starts at {} s, not 0: predictions before it are judged False",
-                    first.time_range[0]
+                    num(first.time_range[0])
                 ),
             ));
+        }
+        let last = raw.len() - 1;
+        if let Some(i) = raw.iter().position(|r| r.action == Action::Stop.as_str())
+            && i < last
+        {
+            problems.push(Problem::error(
+                path,
+                entry(i),
+                format!(
+                    "[STOP] is not the last segment ({} more follow): the label ends with its [STOP] segment; remove the segments after it or move the [STOP]",
+                    last - i
+                ),
+            ));
+            usable = false;
         }
         let labels = Labels { segments };
         if usable && labels.stop_time().is_none() {
@@ -184,6 +195,33 @@ impl Labels {
                 format!("{first} (run `agrivln check` for every problem)"),
             )
         })
+    }
+}
+
+/// What is wrong with a `[start, end]` pair, if anything: times are non-negative, finite,
+/// at most [`MAX_SECONDS`] and in order.
+fn time_range_problem(start: f64, end: f64) -> Option<String> {
+    let shown = format!("time_range [{}, {}]", num(start), num(end));
+    if !(start.is_finite() && end.is_finite()) || start < 0.0 || end < 0.0 {
+        Some(format!("{shown} must hold non-negative seconds"))
+    } else if start > MAX_SECONDS || end > MAX_SECONDS {
+        Some(format!(
+            "{shown} goes past {MAX_SECONDS} s (one hour), the longest episode agrivln accepts: give the times in seconds"
+        ))
+    } else if end < start {
+        Some(format!("{shown} ends before it starts"))
+    } else {
+        None
+    }
+}
+
+/// A number for a message: as written for everyday values, in scientific notation when huge
+/// (so `1e300` is not printed as 301 digits).
+pub(crate) fn num(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e15 {
+        x.to_string()
+    } else {
+        crate::pyfloat::repr(x)
     }
 }
 
@@ -248,6 +286,51 @@ mod tests {
         assert!(Labels::validate(Path::new("l"), &r).1.is_empty());
         let r = raw(&[("[FORWARD]", 0.0, 2.0006), ("[STOP]", 2.0, 3.0)]);
         assert_eq!(Labels::validate(Path::new("l"), &r).1.len(), 1);
+    }
+
+    #[test]
+    fn implausible_times_are_errors_and_make_the_labels_unusable() {
+        for (range, what) in [
+            ((0.0, 1e9), "goes past 3600 s"),
+            ((0.0, 3600.001), "goes past 3600 s"),
+            ((-1.0, 2.0), "non-negative"),
+            ((0.0, f64::INFINITY), "non-negative"),
+            ((0.0, f64::NAN), "non-negative"),
+            ((2.0, 1.0), "ends before it starts"),
+        ] {
+            let r = raw(&[
+                ("[FORWARD]", range.0, range.1),
+                ("[STOP]", range.1, range.1),
+            ]);
+            let (l, p) = Labels::validate(Path::new("l.json"), &r);
+            assert!(l.is_none(), "{range:?}");
+            assert!(
+                p.iter()
+                    .any(|p| p.entry.as_deref() == Some("entry 0") && p.what.contains(what)),
+                "{range:?}: {p:?}"
+            );
+        }
+        let r = raw(&[("[FORWARD]", 0.0, 3600.0), ("[STOP]", 3600.0, 3600.0)]);
+        let (l, p) = Labels::validate(Path::new("l.json"), &r);
+        assert!(p.is_empty(), "{p:?}");
+        assert_eq!(l.unwrap().stop_time(), Some(3600.0));
+    }
+
+    #[test]
+    fn a_stop_before_the_end_is_an_error() {
+        let r = raw(&[
+            ("[FORWARD]", 0.0, 2.0),
+            ("[STOP]", 2.0, 3.0),
+            ("[FORWARD]", 3.0, 4.0),
+        ]);
+        let (l, p) = Labels::validate(Path::new("l.json"), &r);
+        assert!(l.is_none());
+        assert_eq!(p.len(), 1, "{p:?}");
+        assert_eq!(p[0].entry.as_deref(), Some("entry 1"));
+        assert!(
+            p[0].what
+                .contains("[STOP] is not the last segment (1 more follow)")
+        );
     }
 
     #[test]
