@@ -1,6 +1,8 @@
 //! Step 2 of A2A.md §5: where did the robot stop, and why?
 
 use super::params::{Params, Protocol};
+use crate::episode::episode::STEPS_PAST_STOP_SECONDS;
+use crate::episode::timekey::MAX_SECONDS;
 use crate::pyfloat::round1;
 use crate::run::StopType;
 
@@ -74,11 +76,40 @@ fn deviates(steps: &[Step], t: f64, params: &Params) -> bool {
     n > 0 && (right as f64 / n as f64) < params.accuracy
 }
 
+/// The latest time any prediction holds, or `None` when none has a time.
+fn last_time(steps: &[Step]) -> Option<f64> {
+    steps
+        .iter()
+        .filter_map(|s| s.time)
+        .fold(None, |m, t| Some(m.map_or(t, |m: f64| m.max(t))))
+}
+
+/// Whether the scan can stop at grid time `t` and still give the verdict the full loop gives:
+/// once the window's start is past the last prediction neither a stop nor a deviation can be
+/// found at `t` or later (both need a prediction at or after the window's start, which only
+/// grows). Ending here keeps a wrong `T_stop` such as 1e9 s from costing billions of rounds
+/// whatever the caller validated; a grid that no longer advances (`round(t + interval, 1) ==
+/// t`) ends it too.
+/// The scan never looks past [`SCAN_END`] either: no episode that validation accepts lasts
+/// longer, and a prediction time such as `99999999999'0` must not cost 5·10^11 rounds.
+fn past_every_prediction(t: f64, last: Option<f64>, params: &Params) -> bool {
+    t > SCAN_END || last.is_none_or(|last| round1(f64::max(0.0, t - params.window)) > last)
+}
+
+/// The longest episode label validation accepts, plus the two steps a method runs past it.
+const SCAN_END: f64 = MAX_SECONDS + STEPS_PAST_STOP_SECONDS;
+
+fn next_grid_time(t: f64, params: &Params) -> Option<f64> {
+    let next = round1(t + params.interval);
+    (next > t).then_some(next)
+}
+
 /// The reference scan, float for float: `t = τ/2`, then `t = round(t + interval, 1)` while
 /// `t ≤ T_stop`.
 pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+    let last = last_time(steps);
     let mut t = params.window / 2.0;
-    while t <= t_stop {
+    while t <= t_stop && !past_every_prediction(t, last, params) {
         if stop_at(steps, t) {
             return Verdict {
                 kind: StopType::ValidStop,
@@ -91,7 +122,10 @@ pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
                 stop_t: round1(t - params.window * 0.5),
             };
         }
-        t = round1(t + params.interval);
+        match next_grid_time(t, params) {
+            Some(next) => t = next,
+            None => break,
+        }
     }
     Verdict {
         kind: StopType::NoStop,
@@ -104,13 +138,10 @@ pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
 /// `no_stop` settles at the last prediction at or before the label stop (0 when none), so
 /// the forward path still ahead of the robot becomes its NE.
 pub fn scan_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
-    let last = steps
-        .iter()
-        .filter_map(|s| s.time)
-        .fold(f64::NEG_INFINITY, f64::max);
-    let end = f64::max(t_stop, last);
+    let last = last_time(steps);
+    let end = f64::max(t_stop, last.unwrap_or(f64::NEG_INFINITY));
     let mut t = 0.0;
-    while t <= end {
+    while t <= end && !past_every_prediction(t, last, params) {
         if stop_at(steps, t) {
             return Verdict {
                 kind: StopType::ValidStop,
@@ -123,7 +154,10 @@ pub fn scan_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
                 stop_t: round1(t - params.window * 0.5),
             };
         }
-        t = round1(t + params.interval);
+        match next_grid_time(t, params) {
+            Some(next) => t = next,
+            None => break,
+        }
     }
     let reached = steps
         .iter()
@@ -266,6 +300,111 @@ mod tests {
         let f = vec![(true, true); 10];
         assert_eq!(scan_a2a(&steps(&f), 1.0, &P).kind, StopType::NoStop);
         assert_eq!(scan_strict(&steps(&f), 1.0, &P).stop_t, 0.0);
+    }
+
+    #[test]
+    fn a_huge_label_stop_ends_with_the_predictions() {
+        // Without the early end this is 5·10^9 rounds (minutes); with it, a few dozen.
+        let started = std::time::Instant::now();
+        let f = all_right(40);
+        for t_stop in [1e9, 1e300, f64::INFINITY] {
+            assert_eq!(
+                scan_a2a(&steps(&f), t_stop, &P),
+                Verdict {
+                    kind: StopType::NoStop,
+                    stop_t: t_stop
+                }
+            );
+            assert_eq!(
+                scan_strict(&steps(&f), t_stop, &P),
+                Verdict {
+                    kind: StopType::NoStop,
+                    stop_t: 7.8
+                }
+            );
+        }
+        // A stop far past any accepted episode is not looked for: the scan ends at the bound
+        // (and a grid that stops advancing, round(1e17 + 0.2, 1) == 1e17, would end it too).
+        for time in [1e9, 1e17, 1e300] {
+            let far = [Step {
+                time: Some(time),
+                stop: true,
+                right: true,
+            }];
+            assert_eq!(scan_strict(&far, 1e300, &P).kind, StopType::NoStop);
+            assert_eq!(scan_a2a(&far, 1e300, &P).kind, StopType::NoStop);
+        }
+        assert_eq!(next_grid_time(1e17, &P), None);
+        assert!(started.elapsed() < std::time::Duration::from_secs(5));
+    }
+
+    /// The scans as they were before the early end: the oracle.
+    fn full_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+        let mut t = params.window / 2.0;
+        while t <= t_stop {
+            if stop_at(steps, t) {
+                return Verdict {
+                    kind: StopType::ValidStop,
+                    stop_t: t,
+                };
+            }
+            if deviates(steps, t, params) {
+                return Verdict {
+                    kind: StopType::Deviation,
+                    stop_t: round1(t - params.window * 0.5),
+                };
+            }
+            t = round1(t + params.interval);
+        }
+        Verdict {
+            kind: StopType::NoStop,
+            stop_t: t_stop,
+        }
+    }
+
+    fn full_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+        let last = steps
+            .iter()
+            .filter_map(|s| s.time)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let end = f64::max(t_stop, last);
+        let mut t = 0.0;
+        while t <= end {
+            if stop_at(steps, t) {
+                return Verdict {
+                    kind: StopType::ValidStop,
+                    stop_t: t,
+                };
+            }
+            if t >= params.window / 2.0 && t <= t_stop && deviates(steps, t, params) {
+                return Verdict {
+                    kind: StopType::Deviation,
+                    stop_t: round1(t - params.window * 0.5),
+                };
+            }
+            t = round1(t + params.interval);
+        }
+        let reached = steps
+            .iter()
+            .filter_map(|s| s.time)
+            .filter(|&time| time <= t_stop)
+            .fold(0.0, f64::max);
+        Verdict {
+            kind: StopType::NoStop,
+            stop_t: reached,
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_early_end_gives_the_full_loops_verdicts(
+            flags in proptest::collection::vec((proptest::bool::weighted(0.05), proptest::bool::ANY), 0..80),
+            t_stop in 0.0f64..40.0,
+        ) {
+            let s = steps(&flags);
+            proptest::prop_assert_eq!(scan_a2a(&s, t_stop, &P), full_a2a(&s, t_stop, &P));
+            proptest::prop_assert_eq!(scan_strict(&s, t_stop, &P), full_strict(&s, t_stop, &P));
+        }
     }
 
     #[test]
