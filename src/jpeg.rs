@@ -1,8 +1,6 @@
 //! A cheap JPEG sanity check (markers and frame size) for validating thousands of frames
 //! without decoding them; a full decode is available on request.
 
-use std::path::Path;
-
 /// What a quick look at a JPEG file found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct JpegHeader {
@@ -58,15 +56,59 @@ fn ends_with_eoi(bytes: &[u8]) -> bool {
     tail.windows(2).any(|w| w == [0xFF, 0xD9])
 }
 
-/// Decodes the whole image to be sure it is readable.
-pub fn decode_check(path: &Path) -> Result<(u32, u32), String> {
-    let img = image::ImageReader::open(path)
-        .map_err(|e| e.to_string())?
-        .with_guessed_format()
-        .map_err(|e| e.to_string())?
+/// The largest side `decode_check` decodes: 8K, six times an A2A frame's width. Without it a
+/// header claiming 65535×65535 pixels would have the decoder allocate 12 GB.
+pub const MAX_DECODE_SIDE: usize = 8192;
+
+/// Decodes the whole image and makes sure every scanline is in the file. Decoders, strict
+/// ones included, read a scan that stops early as if zero bits followed, so a frame whose
+/// second half is missing decodes to a picture. Here the image is decoded twice: as it is,
+/// and with bytes of one bits (`FF 00`, the JPEG spelling of eight ones) put just before the
+/// end-of-image marker. A complete scan ends before them and both decodes agree; a short one
+/// runs into them, and a run of ones is no valid Huffman code, so the second decode fails or
+/// differs.
+pub fn decode_check(bytes: &[u8]) -> Result<(u32, u32), String> {
+    let (w, h, pixels) = strict_decode(bytes)?;
+    let end = bytes
+        .windows(2)
+        .rposition(|w| w == [0xFF, 0xD9])
+        .unwrap_or(bytes.len());
+    let mut padded = Vec::with_capacity(bytes.len() + ONES.len());
+    padded.extend_from_slice(&bytes[..end]);
+    padded.extend_from_slice(&ONES);
+    padded.extend_from_slice(&bytes[end..]);
+    match strict_decode(&padded) {
+        Ok((_, _, again)) if again == pixels => Ok((w, h)),
+        _ => Err("truncated JPEG (the image data stops before the last scanline)".into()),
+    }
+}
+
+/// 64 bytes of one bits, byte-stuffed.
+const ONES: [u8; 128] = {
+    let mut b = [0u8; 128];
+    let mut i = 0;
+    while i < 128 {
+        b[i] = 0xFF;
+        i += 2;
+    }
+    b
+};
+
+fn strict_decode(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), String> {
+    use zune_core::bytestream::ZCursor;
+    use zune_core::options::DecoderOptions;
+    let options = DecoderOptions::default()
+        .set_strict_mode(true)
+        .set_max_width(MAX_DECODE_SIDE)
+        .set_max_height(MAX_DECODE_SIDE);
+    let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
+    let pixels = decoder
         .decode()
         .map_err(|e| format!("cannot be decoded ({e})"))?;
-    Ok((img.width(), img.height()))
+    let (w, h) = decoder
+        .dimensions()
+        .ok_or_else(|| "cannot be decoded (no frame header)".to_string())?;
+    Ok((w as u32, h as u32, pixels))
 }
 
 #[cfg(test)]
@@ -74,7 +116,13 @@ mod tests {
     use super::*;
 
     fn tiny_jpeg(w: u32, h: u32) -> Vec<u8> {
-        let img = image::RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30]));
+        let img = image::RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb([
+                (x * 7 % 256) as u8,
+                (y * 3 % 256) as u8,
+                ((x ^ y) % 256) as u8,
+            ])
+        });
         let mut out = std::io::Cursor::new(Vec::new());
         image::DynamicImage::ImageRgb8(img)
             .write_to(&mut out, image::ImageFormat::Jpeg)
@@ -100,5 +148,49 @@ mod tests {
         assert!(probe(&b[..b.len() - 40]).unwrap_err().contains("truncated"));
         assert!(probe(b"hello world").unwrap_err().contains("not a JPEG"));
         assert!(probe(&[]).is_err());
+    }
+
+    #[test]
+    fn a_strict_decode_refuses_a_frame_cut_in_half() {
+        let b = tiny_jpeg(256, 256);
+        assert_eq!(decode_check(&b), Ok((256, 256)));
+        // The first half, closed with an end-of-image marker so the quick probe passes: a
+        // lenient decode paints the rest grey and succeeds.
+        let mut half = b[..b.len() / 2].to_vec();
+        half.extend_from_slice(&[0xFF, 0xD9]);
+        assert!(probe(&half).is_ok());
+        assert!(image::load_from_memory(&half).is_ok(), "lenient decode");
+        assert!(decode_check(&half).unwrap_err().contains("truncated"));
+        assert!(decode_check(&b[..b.len() / 2]).is_err());
+        // Cut just short of the end too, where only the last MCU row is missing.
+        let mut most = b[..b.len() - 40].to_vec();
+        most.extend_from_slice(&[0xFF, 0xD9]);
+        assert!(decode_check(&most).is_err());
+        // Padding after the end-of-image marker, as some encoders write, is fine.
+        let mut tail = b.clone();
+        tail.extend_from_slice(&[0; 7]);
+        assert_eq!(decode_check(&tail), Ok((256, 256)));
+    }
+
+    #[test]
+    fn complete_frames_of_any_size_and_content_pass() {
+        for (w, h) in [(1, 1), (8, 8), (17, 9), (64, 36), (1280, 720)] {
+            let plain = image::RgbImage::from_pixel(w, h, image::Rgb([10, 200, 30]));
+            let mut out = std::io::Cursor::new(Vec::new());
+            image::DynamicImage::ImageRgb8(plain)
+                .write_to(&mut out, image::ImageFormat::Jpeg)
+                .unwrap();
+            assert_eq!(decode_check(&out.into_inner()), Ok((w, h)), "{w}×{h} plain");
+            assert_eq!(decode_check(&tiny_jpeg(w, h)), Ok((w, h)), "{w}×{h}");
+        }
+    }
+
+    #[test]
+    fn a_strict_decode_refuses_giant_headers_before_allocating() {
+        let mut b = tiny_jpeg(64, 36);
+        // Rewrite the SOF0 size to 60000×60000.
+        let sof = b.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+        b[sof + 5..sof + 9].copy_from_slice(&[0xEA, 0x60, 0xEA, 0x60]);
+        assert!(decode_check(&b).is_err());
     }
 }
