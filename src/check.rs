@@ -10,7 +10,7 @@ use serde_json::Value;
 use crate::episode::episode::{frame_path, step_keys};
 use crate::episode::label::RawSegment;
 use crate::episode::{Dataset, EpisodeDir, Info, Labels, TimeKey};
-use crate::fsio::{self, FileError};
+use crate::fsio::{self, FileError, FileKind};
 use crate::problem::{Problem, Problems, entry};
 use crate::run::dir::read_optional;
 use crate::run::stl::step_number;
@@ -115,15 +115,21 @@ pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize
     };
     for key in keys {
         let path = frame_path(&e.dir, key);
-        match std::fs::read(&path) {
-            Ok(bytes) => {
+        // Only an absent frame is "missing": one that is there but cannot be read (a FIFO, a
+        // folder, a link to a device, no permission, over the size limit) says why.
+        match fsio::read_optional_bytes(&path, FileKind::Jpeg) {
+            Ok(Some(bytes)) => {
                 flush(&mut missing, &mut problems);
                 checked += 1;
                 if let Some(p) = check_frame(&path, &bytes, opts) {
                     problems.push(p);
                 }
             }
-            Err(_) => missing.push(key),
+            Ok(None) => missing.push(key),
+            Err(err) => {
+                flush(&mut missing, &mut problems);
+                problems.push(Problem::error(&err.path, None, err.what));
+            }
         }
     }
     flush(&mut missing, &mut problems);
@@ -142,7 +148,7 @@ fn check_frame(path: &Path, bytes: &[u8], opts: CheckOptions) -> Option<Problem>
         }
     };
     if opts.decode_frames
-        && let Err(what) = crate::jpeg::decode_check(path)
+        && let Err(what) = crate::jpeg::decode_check(bytes)
     {
         return Some(Problem::error(
             path,
