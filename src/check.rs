@@ -43,7 +43,7 @@ pub const FRAME_SIZE: (u32, u32) = (1280, 720);
 
 /// Checks the dataset at `root` and the given runs.
 pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckReport, FileError> {
-    let (dataset, found) = Dataset::discover(root)?;
+    let (dataset, found) = Dataset::survey(root)?;
     let mut report = CheckReport {
         episodes: dataset.episodes.len(),
         ..Default::default()
