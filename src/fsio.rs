@@ -124,7 +124,8 @@ pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> 
     ))
 }
 
-fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError> {
+/// Refuses a length over the limit for `kind`, naming the file, its size and the limit.
+pub fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError> {
     if len > kind.limit() {
         return Err(FileError::new(
             path,

@@ -6,7 +6,7 @@ use super::id::{EpisodeId, Place};
 use super::info::Info;
 use super::label::Labels;
 use super::timekey::{MAX_SECONDS, TimeKey};
-use crate::fsio::FileError;
+use crate::fsio::{self, FileError, FileKind};
 use crate::problem::Problem;
 
 /// Seconds of frames the reference runs past the label stop (two steps of redundancy).
@@ -59,6 +59,7 @@ impl Episode {
     pub fn load(id: EpisodeId, dir: &Path) -> Result<(Episode, Vec<Problem>), FileError> {
         let (info, problems) = Info::load(&dir.join("info.json"))?;
         let labels = Labels::load(&dir.join("label.json"))?;
+        check_frame_files(dir, &step_keys(labels.stop_time().unwrap_or(0.0)))?;
         Ok((
             Episode {
                 id,
@@ -109,6 +110,24 @@ impl Episode {
     }
 }
 
+/// Refuses, before any command starts on the episode, a frame that is there but is no plain
+/// file (a FIFO would block its reader for ever, a link to `/dev/zero` would fill memory) or
+/// is over the frame size limit. It only looks at the directory entries (`stat`), never
+/// opens a frame: absent frames are for `check` to list and for whoever reads them to report.
+pub fn check_frame_files(dir: &Path, keys: &[TimeKey]) -> Result<(), FileError> {
+    if !dir.join("frames").is_dir() {
+        return Ok(());
+    }
+    for &key in keys {
+        let path = frame_path(dir, key);
+        if let Ok(meta) = std::fs::metadata(&path) {
+            fsio::check_regular(&path, &meta)?;
+            fsio::check_size(&path, meta.len(), FileKind::Jpeg)?;
+        }
+    }
+    Ok(())
+}
+
 /// Path of the frame at `key` inside episode folder `dir`.
 pub fn frame_path(dir: &Path, key: TimeKey) -> PathBuf {
     dir.join("frames").join(key.frame_name())
@@ -146,6 +165,34 @@ mod tests {
         // A stop between grid points: 1.1 + 0.4 = 1.5 → 1'4 is the last.
         assert_eq!(step_keys(1.1).last().unwrap().to_string(), "1'4");
         assert_eq!(step_keys(0.0).len(), 2);
+    }
+
+    #[test]
+    fn loading_refuses_frames_that_are_no_plain_file() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("farm_1");
+        std::fs::create_dir_all(dir.join("frames")).unwrap();
+        std::fs::write(
+            dir.join("info.json"),
+            r#"{"instruction": "go", "length": 3}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("label.json"),
+            r#"[{"action": "[FORWARD]", "time_range": [0, 1]}, {"action": "[STOP]", "time_range": [1, 2]}]"#,
+        )
+        .unwrap();
+        let id = "farm_1".parse().unwrap();
+        // Absent frames are not this check's business.
+        assert!(Episode::load(id, &dir).is_ok());
+        std::os::unix::fs::symlink("/dev/zero", dir.join("frames/frame_0'4.jpg")).unwrap();
+        let e = Episode::load(id, &dir).unwrap_err();
+        assert!(e.path.ends_with("frames/frame_0'4.jpg"), "{e}");
+        assert!(e.what.contains("is a device, not a regular file"), "{e}");
+        std::fs::remove_file(dir.join("frames/frame_0'4.jpg")).unwrap();
+        std::fs::create_dir(dir.join("frames/frame_1'2.jpg")).unwrap();
+        let e = Episode::load(id, &dir).unwrap_err();
+        assert!(e.what.contains("is a folder"), "{e}");
     }
 
     #[test]
