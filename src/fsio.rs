@@ -455,6 +455,15 @@ mod tests {
     }
 
     #[test]
+    fn unreadable_is_worded_apart_from_missing() {
+        // Root reads past chmod 000, so the wording is checked on the error itself.
+        let denied = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        assert_eq!(io_what(&denied), "cannot be read: permission denied");
+        let absent = std::io::Error::from(std::io::ErrorKind::NotFound);
+        assert_eq!(io_what(&absent), "file not found");
+    }
+
+    #[test]
     fn knows_its_own_process_is_alive() {
         assert!(pid_alive(std::process::id()));
         assert!(!pid_alive(0));
