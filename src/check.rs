@@ -92,11 +92,12 @@ pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize
     };
     let frames_dir = e.dir.join("frames");
     if !frames_dir.is_dir() {
-        problems.push(Problem::error(
-            &frames_dir,
-            None,
-            "frames folder missing: expected frames/frame_{a}'{b}.jpg every 0.2 s",
-        ));
+        let what = if std::fs::symlink_metadata(&frames_dir).is_ok() {
+            "is not a folder: expected frames/frame_{a}'{b}.jpg every 0.2 s"
+        } else {
+            "frames folder missing: expected frames/frame_{a}'{b}.jpg every 0.2 s"
+        };
+        problems.push(Problem::error(&frames_dir, None, what));
         return (problems, 0);
     }
     let keys = step_keys(labels.stop_time().unwrap_or(0.0));

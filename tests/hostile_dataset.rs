@@ -253,6 +253,51 @@ fn a_fifo_info_or_label_file_is_refused_without_waiting() {
 }
 
 #[test]
+fn one_episode_with_fifos_for_both_files_is_still_an_episode() {
+    let d = tempfile::tempdir().unwrap();
+    let ep = episode(d.path(), "farm_1");
+    mkfifo(&ep.join("info.json"));
+    mkfifo(&ep.join("label.json"));
+    let r = agrivln(d.path(), &["check", s(&ep)]);
+    r.failed_cleanly();
+    for f in ["info.json", "label.json"] {
+        assert!(
+            r.stdout.contains(&format!(
+                "farm_1/{f}: is a FIFO (named pipe), not a regular file"
+            )),
+            "{}",
+            r.all()
+        );
+    }
+    let r = agrivln(
+        d.path(),
+        &["eval", "--dataset", s(&ep), "--run", s(d.path())],
+    );
+    r.failed_cleanly();
+    assert!(
+        r.stderr.contains("farm_1/info.json: is a FIFO"),
+        "{}",
+        r.all()
+    );
+}
+
+#[test]
+fn frames_that_is_a_file_is_not_called_missing() {
+    let d = tempfile::tempdir().unwrap();
+    let ep = episode(d.path(), "farm_1");
+    std::fs::remove_dir_all(ep.join("frames")).unwrap();
+    std::fs::write(ep.join("frames"), b"").unwrap();
+    let r = agrivln(d.path(), &["check", s(&ep)]);
+    r.failed_cleanly();
+    assert!(
+        r.stdout
+            .contains("farm_1/frames: is not a folder: expected frames/frame_"),
+        "{}",
+        r.all()
+    );
+}
+
+#[test]
 fn a_frame_linked_to_dev_zero_is_refused_without_reading_it() {
     let d = tempfile::tempdir().unwrap();
     let ds = d.path().join("ds");

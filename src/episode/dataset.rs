@@ -149,8 +149,12 @@ impl Dataset {
     }
 }
 
+/// A folder holding label.json or info.json, whatever they are: a FIFO or a folder in their
+/// place is reported by the reader, not taken as a sign of a dataset folder.
 fn is_episode_dir(p: &Path) -> bool {
-    p.join("label.json").is_file() || p.join("info.json").is_file()
+    ["label.json", "info.json"]
+        .iter()
+        .any(|f| fs::symlink_metadata(p.join(f)).is_ok())
 }
 
 /// The last component of a path as text, as the user named it: a link keeps its own name,
