@@ -8,7 +8,14 @@ use crate::problem::Severity;
 
 /// Arguments of `agrivln check`.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Exit status: 0 when no errors were found (warnings allowed), 1 otherwise.")]
+#[command(
+    after_help = "Bounds beyond the A2A format: label times from 0 to 3600 s (one hour), the [STOP] \
+segment last; info.json `length` -1 or 0 (unknown) or up to 10000 m. info.json, label.json and \
+frames must be regular files (JSON up to 256 MiB, frames up to 64 MiB); only an absent frame is \
+\"missing\".
+
+Exit status: 0 when no errors were found (warnings allowed), 1 otherwise."
+)]
 pub struct CheckArgs {
     /// The dataset: a folder of {place}_{id} episode folders, or one episode folder.
     pub dataset: PathBuf,
@@ -71,4 +78,27 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
 
 fn plural(n: usize) -> &'static str {
     if n == 1 { "" } else { "s" }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::info::MAX_LENGTH_METRES;
+    use crate::episode::timekey::MAX_SECONDS;
+    use crate::fsio::FileKind;
+
+    #[test]
+    fn the_help_gives_the_bounds_the_code_uses() {
+        let mut cmd = <CheckArgs as clap::Args>::augment_args(clap::Command::new("check"));
+        let help = cmd.render_long_help().to_string();
+        let help = help.split_whitespace().collect::<Vec<_>>().join(" ");
+        for bound in [
+            format!("0 to {MAX_SECONDS} s"),
+            format!("up to {MAX_LENGTH_METRES} m"),
+            format!("JSON up to {} MiB", FileKind::Json.limit() >> 20),
+            format!("frames up to {} MiB", FileKind::Jpeg.limit() >> 20),
+        ] {
+            assert!(help.contains(&bound), "{bound:?} not in\n{help}");
+        }
+    }
 }
