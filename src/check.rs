@@ -10,7 +10,7 @@ use serde_json::Value;
 use crate::episode::episode::{frame_path, step_keys};
 use crate::episode::label::RawSegment;
 use crate::episode::{Dataset, EpisodeDir, Info, Labels, TimeKey};
-use crate::fsio::{self, FileError};
+use crate::fsio::{self, FileError, FileKind};
 use crate::problem::{Problem, Problems, entry};
 use crate::run::dir::read_optional;
 use crate::run::stl::step_number;
@@ -43,7 +43,7 @@ pub const FRAME_SIZE: (u32, u32) = (1280, 720);
 
 /// Checks the dataset at `root` and the given runs.
 pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckReport, FileError> {
-    let (dataset, found) = Dataset::discover(root)?;
+    let (dataset, found) = Dataset::survey(root)?;
     let mut report = CheckReport {
         episodes: dataset.episodes.len(),
         ..Default::default()
@@ -92,11 +92,12 @@ pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize
     };
     let frames_dir = e.dir.join("frames");
     if !frames_dir.is_dir() {
-        problems.push(Problem::error(
-            &frames_dir,
-            None,
-            "frames folder missing: expected frames/frame_{a}'{b}.jpg every 0.2 s",
-        ));
+        let what = if std::fs::symlink_metadata(&frames_dir).is_ok() {
+            "is not a folder: expected frames/frame_{a}'{b}.jpg every 0.2 s"
+        } else {
+            "frames folder missing: expected frames/frame_{a}'{b}.jpg every 0.2 s"
+        };
+        problems.push(Problem::error(&frames_dir, None, what));
         return (problems, 0);
     }
     let keys = step_keys(labels.stop_time().unwrap_or(0.0));
@@ -115,15 +116,21 @@ pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize
     };
     for key in keys {
         let path = frame_path(&e.dir, key);
-        match std::fs::read(&path) {
-            Ok(bytes) => {
+        // Only an absent frame is "missing": one that is there but cannot be read (a FIFO, a
+        // folder, a link to a device, no permission, over the size limit) says why.
+        match fsio::read_optional_bytes(&path, FileKind::Jpeg) {
+            Ok(Some(bytes)) => {
                 flush(&mut missing, &mut problems);
                 checked += 1;
                 if let Some(p) = check_frame(&path, &bytes, opts) {
                     problems.push(p);
                 }
             }
-            Err(_) => missing.push(key),
+            Ok(None) => missing.push(key),
+            Err(err) => {
+                flush(&mut missing, &mut problems);
+                problems.push(Problem::error(&err.path, None, err.what));
+            }
         }
     }
     flush(&mut missing, &mut problems);
@@ -142,7 +149,7 @@ fn check_frame(path: &Path, bytes: &[u8], opts: CheckOptions) -> Option<Problem>
         }
     };
     if opts.decode_frames
-        && let Err(what) = crate::jpeg::decode_check(path)
+        && let Err(what) = crate::jpeg::decode_check(bytes)
     {
         return Some(Problem::error(
             path,

@@ -124,7 +124,8 @@ pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> 
     ))
 }
 
-fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError> {
+/// Refuses a length over the limit for `kind`, naming the file, its size and the limit.
+pub fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError> {
     if len > kind.limit() {
         return Err(FileError::new(
             path,
@@ -468,6 +469,15 @@ mod tests {
             read_optional_bytes(&dir.path().join("absent"), FileKind::Text).unwrap(),
             None
         );
+    }
+
+    #[test]
+    fn unreadable_is_worded_apart_from_missing() {
+        // Root reads past chmod 000, so the wording is checked on the error itself.
+        let denied = std::io::Error::from(std::io::ErrorKind::PermissionDenied);
+        assert_eq!(io_what(&denied), "cannot be read: permission denied");
+        let absent = std::io::Error::from(std::io::ErrorKind::NotFound);
+        assert_eq!(io_what(&absent), "file not found");
     }
 
     #[test]

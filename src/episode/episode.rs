@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use super::id::{EpisodeId, Place};
 use super::info::Info;
 use super::label::Labels;
-use super::timekey::TimeKey;
-use crate::fsio::FileError;
+use super::timekey::{MAX_SECONDS, TimeKey};
+use crate::fsio::{self, FileError, FileKind};
 use crate::problem::Problem;
 
 /// Seconds of frames the reference runs past the label stop (two steps of redundancy).
@@ -59,6 +59,7 @@ impl Episode {
     pub fn load(id: EpisodeId, dir: &Path) -> Result<(Episode, Vec<Problem>), FileError> {
         let (info, problems) = Info::load(&dir.join("info.json"))?;
         let labels = Labels::load(&dir.join("label.json"))?;
+        check_frame_files(dir, &step_keys(labels.stop_time().unwrap_or(0.0)))?;
         Ok((
             Episode {
                 id,
@@ -109,20 +110,46 @@ impl Episode {
     }
 }
 
+/// Refuses, before any command starts on the episode, a frame that is there but is no plain
+/// file (a FIFO would block its reader for ever, a link to `/dev/zero` would fill memory) or
+/// is over the frame size limit. It only looks at the directory entries (`stat`), never
+/// opens a frame: absent frames are for `check` to list and for whoever reads them to report.
+pub fn check_frame_files(dir: &Path, keys: &[TimeKey]) -> Result<(), FileError> {
+    if !dir.join("frames").is_dir() {
+        return Ok(());
+    }
+    for &key in keys {
+        let path = frame_path(dir, key);
+        if let Ok(meta) = std::fs::metadata(&path) {
+            fsio::check_regular(&path, &meta)?;
+            fsio::check_size(&path, meta.len(), FileKind::Jpeg)?;
+        }
+    }
+    Ok(())
+}
+
 /// Path of the frame at `key` inside episode folder `dir`.
 pub fn frame_path(dir: &Path, key: TimeKey) -> PathBuf {
     dir.join("frames").join(key.frame_name())
 }
 
 /// Step keys for a label stop time, with the reference's loop condition
-/// `float(a) + float(b) / 10.0 < T_stop + (1 / FPS) * 2`.
+/// `float(a) + float(b) / 10.0 < T_stop + (1 / FPS) * 2`. Label validation refuses stop
+/// times past [`MAX_SECONDS`]; a later one is treated as that bound here all the same, so
+/// the list never grows past about 18 000 keys whoever the caller is.
 pub fn step_keys(stop_time: f64) -> Vec<TimeKey> {
-    let max = stop_time + STEPS_PAST_STOP_SECONDS;
+    // Not `f64::min`, which would turn a NaN stop into the bound.
+    let stop = if stop_time > MAX_SECONDS {
+        MAX_SECONDS
+    } else {
+        stop_time
+    };
+    let max = stop + STEPS_PAST_STOP_SECONDS;
     let mut keys = Vec::new();
-    let mut k = TimeKey::ZERO;
-    while k.seconds() < max {
-        keys.push(k);
-        k = k.next_step();
+    let mut k = Some(TimeKey::ZERO);
+    while let Some(key) = k.filter(|k| k.seconds() < max) {
+        keys.push(key);
+        k = key.checked_next_step();
     }
     keys
 }
@@ -138,5 +165,46 @@ mod tests {
         // A stop between grid points: 1.1 + 0.4 = 1.5 → 1'4 is the last.
         assert_eq!(step_keys(1.1).last().unwrap().to_string(), "1'4");
         assert_eq!(step_keys(0.0).len(), 2);
+    }
+
+    #[test]
+    fn loading_refuses_frames_that_are_no_plain_file() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("farm_1");
+        std::fs::create_dir_all(dir.join("frames")).unwrap();
+        std::fs::write(
+            dir.join("info.json"),
+            r#"{"instruction": "go", "length": 3}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("label.json"),
+            r#"[{"action": "[FORWARD]", "time_range": [0, 1]}, {"action": "[STOP]", "time_range": [1, 2]}]"#,
+        )
+        .unwrap();
+        let id = "farm_1".parse().unwrap();
+        // Absent frames are not this check's business.
+        assert!(Episode::load(id, &dir).is_ok());
+        std::os::unix::fs::symlink("/dev/zero", dir.join("frames/frame_0'4.jpg")).unwrap();
+        let e = Episode::load(id, &dir).unwrap_err();
+        assert!(e.path.ends_with("frames/frame_0'4.jpg"), "{e}");
+        assert!(e.what.contains("is a device, not a regular file"), "{e}");
+        std::fs::remove_file(dir.join("frames/frame_0'4.jpg")).unwrap();
+        std::fs::create_dir(dir.join("frames/frame_1'2.jpg")).unwrap();
+        let e = Episode::load(id, &dir).unwrap_err();
+        assert!(e.what.contains("is a folder"), "{e}");
+    }
+
+    #[test]
+    fn steps_stop_at_the_bound_whatever_the_stop_time() {
+        // 0'0 … 3600'2: 3600.4 s of steps.
+        let n = (MAX_SECONDS / 0.2) as usize + 2;
+        for stop in [MAX_SECONDS, 1e9, 1e300, f64::INFINITY] {
+            let keys = step_keys(stop);
+            assert_eq!(keys.len(), n, "{stop}");
+            assert_eq!(keys.last().unwrap().to_string(), "3600'2");
+        }
+        assert!(step_keys(f64::NAN).is_empty());
+        assert!(step_keys(-5.0).is_empty());
     }
 }
