@@ -141,6 +141,37 @@ fn mkfifo(path: &Path) {
 
 /// `check`, `eval` and `run --method fixed --headless` on `ds`: each fails cleanly, and the
 /// line that says why names `file` and contains `what`.
+/// `check`, `eval` and `run` all succeed and each prints a warning line holding `says`.
+fn every_command_warns(home: &Path, ds: &Path, says: &str) {
+    let run = home.join("run-warn");
+    let empty_run = home.join("empty-run-warn");
+    std::fs::create_dir_all(&empty_run).unwrap();
+    let commands: [Vec<&str>; 3] = [
+        vec!["check", s(ds)],
+        vec!["eval", "--dataset", s(ds), "--run", s(&empty_run)],
+        vec![
+            "run",
+            s(ds),
+            "--method",
+            "fixed",
+            "--headless",
+            "--out",
+            s(&run),
+        ],
+    ];
+    for args in commands {
+        let r = agrivln(home, &args);
+        assert!(r.status.success(), "{args:?}: {}", r.all());
+        assert!(
+            r.all()
+                .lines()
+                .any(|l| l.starts_with("warning: ") && l.contains(says)),
+            "{args:?}: no warning with {says:?}:\n{}",
+            r.all()
+        );
+    }
+}
+
 fn every_command_refuses(home: &Path, ds: &Path, file: &str, what: &str) {
     let run = home.join("run-out");
     let empty_run = home.join("empty-run");
@@ -223,12 +254,12 @@ fn implausible_lengths_are_refused() {
         "farm_1/info.json",
         "\"length\" is 1e+300 m, over the 10000 m agrivln accepts",
     );
+    // The reference reads any length ≤ 0 as unknown: a warning, everywhere.
     write_info(&ep, json!({"instruction": "go", "length": -7}));
-    every_command_refuses(
+    every_command_warns(
         d.path(),
         &ds,
-        "farm_1/info.json",
-        "a path length cannot be negative; write -1 when it is unknown",
+        "farm_1/info.json: \"length\" is -7: a path length cannot be negative, so it is read as unknown",
     );
     // -1 is how the reference writes "unknown": fine.
     write_info(&ep, json!({"instruction": "go", "length": -1}));
@@ -341,7 +372,7 @@ fn an_unreadable_frame_is_not_called_missing() {
 }
 
 #[test]
-fn a_stop_that_is_not_the_last_segment_is_an_error() {
+fn a_stop_that_is_not_the_last_segment_is_a_warning_everywhere() {
     let d = tempfile::tempdir().unwrap();
     let ds = d.path().join("ds");
     let ep = episode(&ds, "farm_1");
@@ -353,11 +384,12 @@ fn a_stop_that_is_not_the_last_segment_is_an_error() {
             ["[FORWARD]", 1.5, 2]
         ]),
     );
-    every_command_refuses(
+    // The reference scores such labels (the stop is the first [STOP]'s start): every
+    // command goes on, and says so.
+    every_command_warns(
         d.path(),
         &ds,
         "farm_1/label.json: entry 1: [STOP] is not the last segment (1 more follow)",
-        "",
     );
 }
 

@@ -163,7 +163,15 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut bad = Vec::new();
     for r in dataset.load_all() {
         match r {
-            Ok((ep, _)) => episodes.push(ep),
+            Ok((ep, problems)) => {
+                // What the reference tolerates but is likely a mistake (a [STOP] before the
+                // last segment, a negative length) is scored as the reference scores it, and
+                // said.
+                for p in &problems {
+                    eprintln!("{p}");
+                }
+                episodes.push(ep)
+            }
             Err(e) => bad.push(e),
         }
     }

@@ -399,12 +399,15 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     }
     let mut episodes = Vec::with_capacity(chosen.len());
     for d in &chosen {
-        let (ep, _) = Episode::load(d.id, &d.dir).map_err(|e| {
+        let (ep, problems) = Episode::load(d.id, &d.dir).map_err(|e| {
             anyhow::anyhow!(
                 "{e}; `agrivln check {}` lists every problem",
                 a.dataset.display()
             )
         })?;
+        for p in &problems {
+            eprintln!("{p}");
+        }
         episodes.push(ep);
     }
     let templates = Arc::new(Templates::load(a.prompts.as_deref())?);

@@ -57,8 +57,9 @@ pub struct Episode {
 impl Episode {
     /// Loads info.json and label.json from `dir`, whose name gives the id.
     pub fn load(id: EpisodeId, dir: &Path) -> Result<(Episode, Vec<Problem>), FileError> {
-        let (info, problems) = Info::load(&dir.join("info.json"))?;
-        let labels = Labels::load(&dir.join("label.json"))?;
+        let (info, mut problems) = Info::load(&dir.join("info.json"))?;
+        let (labels, label_warnings) = Labels::load_with_warnings(&dir.join("label.json"))?;
+        problems.extend(label_warnings);
         check_frame_files(dir, &step_keys(labels.stop_time().unwrap_or(0.0)))?;
         Ok((
             Episode {

@@ -71,6 +71,9 @@ impl Info {
                 if let Some(what) = l.and_then(length_problem) {
                     problems.push(Problem::error(path, None, what));
                 }
+                if let Some(what) = l.and_then(length_warning) {
+                    problems.push(Problem::warning(path, None, what));
+                }
                 l
             }
             Some(other) => {
@@ -139,14 +142,12 @@ pub const MAX_LENGTH_METRES: f64 = 10_000.0;
 /// What is wrong with a `length`, if anything: -1 or 0 (unknown, as the reference writes
 /// them) or a positive number of metres up to [`MAX_LENGTH_METRES`].
 fn length_problem(l: f64) -> Option<String> {
+    // A negative length other than -1 is only a warning (`length_warning`): the reference
+    // reads any length ≤ 0 as unknown.
     let shown = super::label::num(l);
     if !l.is_finite() {
         Some(format!(
             "\"length\" is {shown}: expected the path length in metres (-1 when unknown)"
-        ))
-    } else if l < 0.0 && l != -1.0 {
-        Some(format!(
-            "\"length\" is {shown}: a path length cannot be negative; write -1 when it is unknown"
         ))
     } else if l > MAX_LENGTH_METRES {
         Some(format!(
@@ -155,6 +156,16 @@ fn length_problem(l: f64) -> Option<String> {
     } else {
         None
     }
+}
+
+/// A length the reference accepts but that is likely a mistake: negative, other than -1.
+fn length_warning(l: f64) -> Option<String> {
+    (l < 0.0 && l != -1.0).then(|| {
+        format!(
+            "\"length\" is {}: a path length cannot be negative, so it is read as unknown (as the reference does); write -1 when it is unknown",
+            super::label::num(l)
+        )
+    })
 }
 
 /// A word for the JSON type of a value, for error messages.
@@ -197,13 +208,22 @@ mod tests {
     }
 
     #[test]
+    fn negative_lengths_are_read_as_unknown_with_a_warning() {
+        for l in [-3.5, -0.5] {
+            let (i, p) = Info::from_value(Path::new("i"), json!({"instruction": "x", "length": l}));
+            assert_eq!(p.len(), 1, "{l}: {p:?}");
+            assert_eq!(p[0].severity, crate::problem::Severity::Warning);
+            assert!(p[0].what.contains("read as unknown"), "{}", p[0].what);
+            assert_eq!(i.known_length(), None);
+        }
+    }
+
+    #[test]
     fn implausible_lengths_are_errors() {
         let dir = tempfile::tempdir().unwrap();
         for (l, what) in [
             (json!(1e300), "is 1e+300 m, over the 10000 m"),
             (json!(10000.5), "over the 10000 m"),
-            (json!(-3.5), "cannot be negative"),
-            (json!(-0.5), "cannot be negative"),
         ] {
             let (_, p) = Info::from_value(Path::new("i"), json!({"instruction": "x", "length": l}));
             assert_eq!(p.len(), 1, "{l}: {p:?}");

@@ -155,15 +155,16 @@ impl Labels {
         if let Some(i) = raw.iter().position(|r| r.action == Action::Stop.as_str())
             && i < last
         {
-            problems.push(Problem::error(
+            // The reference scores such labels (its stop time is the first [STOP]'s
+            // start), so they stay usable and this is a warning, as for the reference.
+            problems.push(Problem::warning(
                 path,
                 entry(i),
                 format!(
-                    "[STOP] is not the last segment ({} more follow): the label ends with its [STOP] segment; remove the segments after it or move the [STOP]",
+                    "[STOP] is not the last segment ({} more follow): the label stop is the start of this first [STOP], as the reference reads it; remove the segments after it or move the [STOP] to the end",
                     last - i
                 ),
             ));
-            usable = false;
         }
         let labels = Labels { segments };
         if usable && labels.stop_time().is_none() {
@@ -179,9 +180,22 @@ impl Labels {
 
     /// Reads and checks `label.json`; an unusable file is an error naming its first problem.
     pub fn load(path: &Path) -> Result<Labels, FileError> {
+        Labels::load_with_warnings(path).map(|(l, _)| l)
+    }
+
+    /// [`Labels::load`], with the warnings of usable labels (what the reference tolerates
+    /// but is likely a mistake).
+    pub fn load_with_warnings(path: &Path) -> Result<(Labels, Vec<Problem>), FileError> {
         let raw: Vec<RawSegment> = fsio::read_json(path)?;
         let (labels, problems) = Labels::validate(path, &raw);
-        labels.ok_or_else(|| {
+        match labels {
+            Some(l) => Ok((l, problems)),
+            None => Err(Self::unusable(path, &problems)),
+        }
+    }
+
+    fn unusable(path: &Path, problems: &[Problem]) -> FileError {
+        {
             let first = problems
                 .iter()
                 .find(|p| p.severity == crate::problem::Severity::Error)
@@ -194,7 +208,7 @@ impl Labels {
                 path,
                 format!("{first} (run `agrivln check` for every problem)"),
             )
-        })
+        }
     }
 }
 
@@ -317,14 +331,15 @@ mod tests {
     }
 
     #[test]
-    fn a_stop_before_the_end_is_an_error() {
+    fn a_stop_before_the_end_is_a_warning_and_stops_the_label_as_the_reference_does() {
         let r = raw(&[
             ("[FORWARD]", 0.0, 2.0),
             ("[STOP]", 2.0, 3.0),
             ("[FORWARD]", 3.0, 4.0),
         ]);
         let (l, p) = Labels::validate(Path::new("l.json"), &r);
-        assert!(l.is_none());
+        assert_eq!(l.unwrap().stop_time(), Some(2.0));
+        assert_eq!(p[0].severity, crate::problem::Severity::Warning);
         assert_eq!(p.len(), 1, "{p:?}");
         assert_eq!(p[0].entry.as_deref(), Some("entry 1"));
         assert!(
