@@ -195,20 +195,18 @@ impl Labels {
     }
 
     fn unusable(path: &Path, problems: &[Problem]) -> FileError {
-        {
-            let first = problems
-                .iter()
-                .find(|p| p.severity == crate::problem::Severity::Error)
-                .map(|p| match &p.entry {
-                    Some(e) => format!("{e}: {}", p.what),
-                    None => p.what.clone(),
-                })
-                .unwrap_or_else(|| "unusable labels".into());
-            FileError::new(
-                path,
-                format!("{first} (run `agrivln check` for every problem)"),
-            )
-        }
+        let first = problems
+            .iter()
+            .find(|p| p.severity == crate::problem::Severity::Error)
+            .map(|p| match &p.entry {
+                Some(e) => format!("{e}: {}", p.what),
+                None => p.what.clone(),
+            })
+            .unwrap_or_else(|| "unusable labels".into());
+        FileError::new(
+            path,
+            format!("{first} (run `agrivln check` for every problem)"),
+        )
     }
 }
 
