@@ -130,6 +130,13 @@ pub fn write_depth_map(
     depth: &Array2<f32>,
     colormap: Colormap,
 ) -> Result<(), FileError> {
+    // A PNG cannot be 0 pixels wide; the npz reader already refuses such arrays.
+    if depth.is_empty() {
+        return Err(FileError::new(
+            path,
+            "not written: the depth array is empty (0 pixels)",
+        ));
+    }
     fsio::write_atomic(path, &encode_png(&render_depth_map(depth, colormap)))
 }
 

@@ -10,6 +10,7 @@ pub mod colormap;
 pub mod estimator;
 pub mod map;
 pub mod matrix;
+pub mod npy;
 pub mod npz;
 pub mod onnx;
 pub mod preprocess;
