@@ -5,11 +5,10 @@
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-use ndarray::Array2;
-
 use super::inputs::{DepthInputs, DepthUnits};
 use crate::depth::{
-    Colormap, DepthMatrix, FrameRef, Prepare, Prepared, Units, encode_png, render_depth_map,
+    Colormap, DepthFrame, DepthMatrix, FrameRef, MatrixError, Prepare, Prepared, Units, encode_png,
+    render_depth_map,
 };
 use crate::episode::{Episode, EpisodeId, TimeKey};
 
@@ -18,7 +17,7 @@ use crate::episode::{Episode, EpisodeId, TimeKey};
 const KEEP: usize = 16;
 
 /// Recently read frames by episode and time.
-type Recent = HashMap<(EpisodeId, TimeKey), Arc<Array2<f32>>>;
+type Recent = HashMap<(EpisodeId, TimeKey), Arc<DepthFrame>>;
 
 /// Depth inputs read through an estimator's thread-safe half.
 pub struct EstimatorInputs {
@@ -37,7 +36,7 @@ impl EstimatorInputs {
         }
     }
 
-    fn depth(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Arc<Array2<f32>>> {
+    fn depth(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Arc<DepthFrame>> {
         if let Some(d) = self
             .recent
             .lock()
@@ -52,7 +51,7 @@ impl EstimatorInputs {
             image: ep.frame_path(key),
         };
         let d = match self.prepare.prepare(&frame)? {
-            Prepared::Depth(d) => Arc::new(d.data),
+            Prepared::Depth(d) => Arc::new(d),
             Prepared::Tensor(_) => anyhow::bail!(
                 "this estimator needs a model run: estimate the depth first with `agrivln depth run DATASET --estimator NAME --model PATH --out DIR`, then pass --estimator cache --depth-dir DIR"
             ),
@@ -66,6 +65,14 @@ impl EstimatorInputs {
     }
 }
 
+/// The matrix of a frame, from its float64 values when the file held float64.
+fn sample(d: &DepthFrame, cols: usize, rows: usize) -> Result<DepthMatrix, MatrixError> {
+    match &d.float64 {
+        Some(exact) => DepthMatrix::sample(&**exact, cols, rows),
+        None => DepthMatrix::sample(&d.data, cols, rows),
+    }
+}
+
 impl DepthInputs for EstimatorInputs {
     fn matrix(
         &self,
@@ -74,7 +81,7 @@ impl DepthInputs for EstimatorInputs {
         cols: usize,
         rows: usize,
     ) -> anyhow::Result<Vec<Vec<f32>>> {
-        let m = DepthMatrix::sample(&*self.depth(ep, key)?, cols, rows)?;
+        let m = sample(&*self.depth(ep, key)?, cols, rows)?;
         Ok(m.values
             .iter()
             .map(|r| r.iter().map(|&v| v as f32).collect())
@@ -88,12 +95,12 @@ impl DepthInputs for EstimatorInputs {
         cols: usize,
         rows: usize,
     ) -> anyhow::Result<String> {
-        Ok(DepthMatrix::sample(&*self.depth(ep, key)?, cols, rows)?.to_prompt_text())
+        Ok(sample(&*self.depth(ep, key)?, cols, rows)?.to_prompt_text())
     }
 
     fn map_png(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Vec<u8>> {
         Ok(encode_png(&render_depth_map(
-            &*self.depth(ep, key)?,
+            &self.depth(ep, key)?.data,
             Colormap::TURBO_R,
         )))
     }

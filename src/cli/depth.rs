@@ -9,7 +9,7 @@ use clap::{Args, Subcommand};
 use crate::depth::cache::{DepthStore, NpzEstimator, ground_truth_source};
 use crate::depth::map::write_depth_map;
 use crate::depth::matrix::{DepthMatrix, MatrixSize};
-use crate::depth::npz::read_depth;
+use crate::depth::npz::{read_depth, read_depth_array};
 use crate::depth::onnx::{Backend, OnnxEstimator, OnnxOptions, Provider};
 use crate::depth::preset::{OutputKind, PRESET_NAMES, Preset};
 use crate::depth::run::{RunOptions, run_depth};
@@ -164,8 +164,9 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         DepthCommand::Matrix(a) => {
-            let d = read_depth(&a.input)?;
-            let m = DepthMatrix::sample_size(&d, a.size)
+            // In the stored type: float64 is rounded as float64, as the reference does.
+            let d = read_depth_array(&a.input)?;
+            let m = DepthMatrix::sample_array(&d, a.size)
                 .with_context(|| a.input.display().to_string())?;
             // `| head` closes stdout early: that is not an error worth a panic.
             use std::io::Write;
@@ -178,7 +179,8 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             }
             // The text has no unit; say on stderr when the folder's meta.json marks it relative.
             let root = a.input.parent().and_then(|p| p.parent());
-            if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta()) {
+            // Only a note: a broken meta.json is reported by the commands that rely on it.
+            if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta().ok().flatten()) {
                 eprintln!("note: {}", meta.units.describe());
             }
             Ok(ExitCode::SUCCESS)
@@ -376,7 +378,7 @@ fn score_cmd(a: ScoreArgs) -> anyhow::Result<ExitCode> {
             "pass --dataset DATASET (synthetic episodes carry exact depth) or --truth DIR with ground-truth depth ({{place}}_{{id}}/frame_{{a}}'{{b}}.npz in metres)"
         ),
     };
-    let units = match (est.meta().map(|m| m.units), a.units) {
+    let units = match (est.meta()?.map(|m| m.units), a.units) {
         (Some(u), _) | (None, Some(u)) => u,
         (None, None) => bail!(
             "{}: no meta.json says what units the estimates are in; pass --units metres or --units relative",
@@ -442,7 +444,7 @@ fn parse_output(s: &str) -> Result<OutputKind, String> {
     }
 }
 
-fn parse_units(s: &str) -> Result<Units, String> {
+pub(crate) fn parse_units(s: &str) -> Result<Units, String> {
     match s {
         "metres" | "meters" => Ok(Units::Metres),
         "relative" => Ok(Units::Relative),

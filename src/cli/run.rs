@@ -97,6 +97,10 @@ pub struct RunArgs {
     /// after the model in the agrivln cache, ~/.cache/agrivln or $AGRIVLN_CACHE).
     #[arg(long, value_name = "DIR")]
     pub depth_dir: Option<PathBuf>,
+    /// --estimator cache: what the npz values are, metres or relative, for a folder without a
+    /// meta.json (the reference layout has none); a meta.json that says otherwise wins.
+    #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
+    pub units: Option<crate::depth::Units>,
     /// The ONNX model for --estimator PRESET (see `agrivln depth run --help`).
     #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
@@ -205,6 +209,7 @@ fn depth_inputs(
     dataset: &std::path::Path,
     estimator: Option<&str>,
     depth_dir: Option<&std::path::Path>,
+    units: Option<crate::depth::Units>,
 ) -> anyhow::Result<Option<Arc<dyn DepthInputs>>> {
     use crate::agent::mde::EstimatorInputs;
     use crate::depth::{Estimator, NpzEstimator, SyntheticEstimator, Units, ground_truth_source};
@@ -232,7 +237,7 @@ fn depth_inputs(
             ))))
         }
         ("cache", Some(dir)) => {
-            let est = NpzEstimator::cache(dir, None, None)?;
+            let est = NpzEstimator::cache(dir, None, units)?;
             let units = est.info().units;
             Ok(Some(Arc::new(EstimatorInputs::new(est.preparer(), units))))
         }
@@ -343,10 +348,20 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         .estimator
         .as_deref()
         .filter(|e| !matches!(*e, "ground-truth" | "cache") && a.model.is_some());
+    if a.units.is_some() && a.estimator.as_deref() != Some("cache") {
+        bail!(
+            "--units labels an npz folder that has no meta.json: it goes with --estimator cache --depth-dir DIR (ground truth is metres; an ONNX preset knows its units)"
+        );
+    }
     let mut depth = match onnx {
         // Estimated once the episodes are chosen, below.
         Some(_) => None,
-        None => depth_inputs(&a.dataset, a.estimator.as_deref(), a.depth_dir.as_deref())?,
+        None => depth_inputs(
+            &a.dataset,
+            a.estimator.as_deref(),
+            a.depth_dir.as_deref(),
+            a.units,
+        )?,
     };
     let method = match a.method {
         Some(m) => m,
@@ -421,7 +436,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     let mut depth_dir = a.depth_dir.clone();
     if let Some(name) = onnx {
         let dir = estimate_ahead(a, name, &chosen)?;
-        depth = depth_inputs(&a.dataset, Some("cache"), Some(&dir))?;
+        depth = depth_inputs(&a.dataset, Some("cache"), Some(&dir), None)?;
         depth_dir = Some(dir);
     }
     let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));

@@ -2,8 +2,9 @@
 //! or the reference layout `DIR/{estimator}/output/{place}_{id}/frame_{a}'{b}.npz`, with maps
 //! beside them as `frame_{a}'{b}.png`, and the npz-backed estimators (`ground-truth`, `cache`).
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use anyhow::{anyhow, bail};
 use ndarray::Array2;
@@ -12,7 +13,7 @@ use super::estimator::{
     DEPTH_HEIGHT, DEPTH_WIDTH, DepthFrame, Estimator, EstimatorInfo, FrameRef, Prepare, Prepared,
     Units,
 };
-use super::npz;
+use super::npz::{self, DepthArray};
 use super::preprocess::resize_depth;
 use crate::episode::{EpisodeId, TimeKey};
 use crate::fsio::{self, FileError};
@@ -138,10 +139,23 @@ impl DepthStore {
         keys
     }
 
-    /// The folder's meta.json, when `depth run` wrote one.
-    pub fn meta(&self) -> Option<DepthMeta> {
+    /// The folder's meta.json (written by `depth run`, or by hand with at least `units`);
+    /// `None` when there is none. One that cannot be read is an error: silently ignoring it
+    /// would label the depth with whatever `--units` says.
+    pub fn meta(&self) -> Result<Option<DepthMeta>, FileError> {
         let p = self.root.join(META_FILE);
-        p.is_file().then(|| fsio::read_json(&p).ok()).flatten()
+        if fsio::read_optional_bytes(&p, fsio::FileKind::Json)?.is_none() {
+            return Ok(None);
+        }
+        fsio::read_json(&p).map(Some).map_err(|e| {
+            FileError::new(
+                e.path,
+                format!(
+                    "{}; a hand-written meta.json needs only {{\"units\": \"metres\"}} or {{\"units\": \"relative\"}}",
+                    e.what
+                ),
+            )
+        })
     }
 }
 
@@ -157,10 +171,12 @@ fn episode_dirs(dir: &Path) -> Vec<EpisodeId> {
     ids
 }
 
-/// `meta.json` of a depth folder: what produced it and how fast.
+/// `meta.json` of a depth folder: what produced it and how fast. Only `units` is required,
+/// so a reference cache can be labelled by hand.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DepthMeta {
-    /// `onnx`, `ground-truth` or `cache`.
+    /// `onnx`, `ground-truth` or `cache` (`unknown` when a hand-written file omits it).
+    #[serde(default = "unknown_estimator")]
     pub estimator: String,
     /// The model file.
     pub model: Option<PathBuf>,
@@ -174,16 +190,28 @@ pub struct DepthMeta {
     /// Network input `[height, width]`.
     pub input_size: Option<[usize; 2]>,
     /// Stored depth `[height, width]`.
+    #[serde(default = "frame_size")]
     pub output_size: [usize; 2],
     /// `metres` or `relative`.
     pub units: Units,
     /// Frames estimated by the last run (cached ones not counted).
+    #[serde(default)]
     pub frames_estimated: usize,
     /// Frames found already cached by the last run.
+    #[serde(default)]
     pub frames_cached: usize,
     /// Mean milliseconds per estimated frame (preparation — decoding, resizing or rendering
     /// — plus inference), last run; `null` if none.
+    #[serde(default)]
     pub mean_ms_per_frame: Option<f64>,
+}
+
+fn unknown_estimator() -> String {
+    "unknown".into()
+}
+
+fn frame_size() -> [usize; 2] {
+    [DEPTH_HEIGHT, DEPTH_WIDTH]
 }
 
 /// The estimator for `ground-truth` from a folder: exact depth in metres in the flat layout
@@ -205,7 +233,11 @@ impl NpzEstimator {
     pub fn new(kind: &str, store: DepthStore, units: Units) -> NpzEstimator {
         NpzEstimator {
             kind: kind.into(),
-            preparer: Arc::new(NpzPreparer { store, units }),
+            preparer: Arc::new(NpzPreparer {
+                store,
+                units,
+                warned: Mutex::new(HashSet::new()),
+            }),
         }
     }
 
@@ -216,7 +248,7 @@ impl NpzEstimator {
         units: Option<Units>,
     ) -> anyhow::Result<NpzEstimator> {
         let store = DepthStore::detect(dir, name)?;
-        let units = match (store.meta().map(|m| m.units), units) {
+        let units = match (store.meta()?.map(|m| m.units), units) {
             (Some(m), Some(u)) if m != u => bail!(
                 "{}: meta.json says the depth is {m}, not {u}; drop --units",
                 store.root.display()
@@ -224,8 +256,9 @@ impl NpzEstimator {
             (Some(m), _) => m,
             (None, Some(u)) => u,
             (None, None) => bail!(
-                "{}: no meta.json says what units this depth is in; pass --units metres or --units relative",
-                store.root.display()
+                "{}: no meta.json says what units this depth is in; pass --units metres or --units relative (or write {{\"units\": \"metres\"}} into {})",
+                store.root.display(),
+                store.root.join(META_FILE).display()
             ),
         };
         Ok(NpzEstimator::new("cache", store, units))
@@ -237,16 +270,127 @@ impl NpzEstimator {
     }
 }
 
+/// The smallest depth array the runner takes: the finest matrix (64×36) needs one pixel per
+/// cell. Smaller arrays would be blown up to 360×640, inventing depth no model measured.
+pub const MIN_PROMPT_SIZE: (usize, usize) = (36, 64);
+
+/// How far the height/width ratio may be from the frames' 9/16 (518×924 model outputs are
+/// 0.3 % off): the matrix and the map are laid over the frame.
+const ASPECT_TOLERANCE: f64 = 0.02;
+
+/// Refuses a depth array that cannot stand for a 640×360 frame in a prompt.
+pub fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<(), FileError> {
+    let (min_h, min_w) = MIN_PROMPT_SIZE;
+    let aspect = h as f64 / w as f64 / (DEPTH_HEIGHT as f64 / DEPTH_WIDTH as f64);
+    if h >= min_h && w >= min_w && (aspect - 1.0).abs() <= ASPECT_TOLERANCE {
+        return Ok(());
+    }
+    Err(FileError::new(
+        path,
+        format!(
+            "holds a {h}×{w} depth array; the runner needs H×W of at least {min_h}×{min_w} at the frames' 16:9 aspect ({DEPTH_HEIGHT}×{DEPTH_WIDTH}, as `agrivln depth run` writes): write this frame's depth at {DEPTH_HEIGHT}×{DEPTH_WIDTH}"
+        ),
+    ))
+}
+
+/// Counts of values a depth frame should not hold.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InvalidValues {
+    /// Below zero (only counted for metres: relative values may be shifted).
+    pub negative: usize,
+    /// ±inf.
+    pub infinite: usize,
+    /// NaN.
+    pub nan: usize,
+    /// The first one, `(row, column)`.
+    pub first: Option<(usize, usize)>,
+}
+
+impl InvalidValues {
+    /// Scans a frame.
+    pub fn scan(depth: &Array2<f32>, units: Units) -> InvalidValues {
+        let mut n = InvalidValues::default();
+        for ((y, x), &v) in depth.indexed_iter() {
+            let bad = if v.is_nan() {
+                n.nan += 1;
+                true
+            } else if v.is_infinite() {
+                n.infinite += 1;
+                true
+            } else if v < 0.0 && units == Units::Metres {
+                n.negative += 1;
+                true
+            } else {
+                false
+            };
+            if bad && n.first.is_none() {
+                n.first = Some((y, x));
+            }
+        }
+        n
+    }
+
+    /// `3 negative and 1 infinite values (first at row 0, column 2)`; `None` when clean.
+    pub fn describe(&self) -> Option<String> {
+        let (y, x) = self.first?;
+        let parts: Vec<String> = [
+            (self.negative, "negative"),
+            (self.infinite, "infinite"),
+            (self.nan, "NaN"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!("{n} {what}"))
+        .collect();
+        Some(format!(
+            "{} values (first at row {y}, column {x})",
+            parts.join(" and ")
+        ))
+    }
+}
+
 struct NpzPreparer {
     store: DepthStore,
     units: Units,
+    /// Episodes already warned about invalid values: one warning per episode is enough.
+    warned: Mutex<HashSet<EpisodeId>>,
+}
+
+impl NpzPreparer {
+    fn warn_invalid(&self, episode: EpisodeId, path: &Path, depth: &Array2<f32>) {
+        let Some(what) = InvalidValues::scan(depth, self.units).describe() else {
+            return;
+        };
+        if !self
+            .warned
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .insert(episode)
+        {
+            return;
+        }
+        eprintln!(
+            "warning: {}: {what} reach the prompt as they are (matrix as Python prints them, white or clipped in the map); check the estimator that wrote it (later frames of {episode} are not reported)",
+            path.display()
+        );
+    }
 }
 
 impl Prepare for NpzPreparer {
     fn prepare(&self, frame: &FrameRef) -> anyhow::Result<Prepared> {
-        let d = self.store.read(frame.episode, frame.key)?;
+        let path = self.store.npz_path(frame.episode, frame.key);
+        let d = npz::read_depth_array(&path)?;
+        check_prompt_shape(&path, d.dim())?;
+        let frame_size = d.dim() == (DEPTH_HEIGHT, DEPTH_WIDTH);
+        // float64 at the frame size goes on as stored, for the matrix.
+        let (data, float64) = match d {
+            DepthArray::F64(a) if frame_size => (a.mapv(|v| v as f32), Some(Arc::new(a))),
+            d => (d.into_f32(), None),
+        };
+        self.warn_invalid(frame.episode, &path, &data);
         Ok(Prepared::Depth(DepthFrame {
-            data: resize_depth(d.view(), DEPTH_HEIGHT, DEPTH_WIDTH),
+            data: resize_depth(data.view(), DEPTH_HEIGHT, DEPTH_WIDTH),
+            float64,
             units: self.units,
         }))
     }
@@ -314,6 +458,63 @@ mod tests {
             "{e}"
         );
         assert!(DepthStore::detect(dir.path(), Some("da_v2")).is_ok());
+    }
+
+    #[test]
+    fn float64_frames_keep_their_values_for_the_matrix() {
+        let dir = tempfile::tempdir().unwrap();
+        let id: EpisodeId = "farm_1".parse().unwrap();
+        let store = DepthStore::flat(dir.path());
+        let d = Array2::from_elem((360, 640), 0.125000001f64);
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut w = ndarray_npy::NpzWriter::new(&mut buf);
+        w.add_array("depth", &d).unwrap();
+        w.finish().unwrap();
+        let p = store.npz_path(id, TimeKey::ZERO);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(&p, buf.into_inner()).unwrap();
+        let est = NpzEstimator::new("cache", store, Units::Metres);
+        let frame = FrameRef {
+            episode: id,
+            key: TimeKey::ZERO,
+            image: PathBuf::new(),
+        };
+        let Prepared::Depth(f) = est.preparer().prepare(&frame).unwrap() else {
+            panic!("depth")
+        };
+        let exact = f.float64.expect("float64 kept");
+        // As float64 it rounds to 0.13; narrowed to float32 (0.125) it would give 0.12.
+        let m = crate::depth::DepthMatrix::sample(&*exact, 16, 9).unwrap();
+        assert_eq!(m.values[0][0], 0.13);
+        assert_eq!(f.data[[0, 0]], 0.125);
+    }
+
+    #[test]
+    fn prompt_shapes() {
+        let p = Path::new("f.npz");
+        for ok in [(360, 640), (36, 64), (720, 1280), (518, 924)] {
+            assert!(check_prompt_shape(p, ok).is_ok(), "{ok:?}");
+        }
+        for bad in [(9, 16), (1, 1), (360, 100), (640, 360), (35, 64)] {
+            let e = check_prompt_shape(p, bad).unwrap_err().to_string();
+            assert!(e.contains(&format!("{}×{}", bad.0, bad.1)), "{e}");
+        }
+    }
+
+    #[test]
+    fn hand_written_meta_needs_only_units() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = DepthStore::flat(dir.path());
+        assert_eq!(store.meta().unwrap(), None);
+        std::fs::write(dir.path().join(META_FILE), r#"{"units": "meters"}"#).unwrap();
+        let m = store.meta().unwrap().unwrap();
+        assert_eq!((m.units, m.output_size), (Units::Metres, [360, 640]));
+        std::fs::write(dir.path().join(META_FILE), "{}").unwrap();
+        let e = store.meta().unwrap_err().to_string();
+        assert!(
+            e.contains("meta.json") && e.contains("\"units\": \"metres\""),
+            "{e}"
+        );
     }
 
     #[test]

@@ -17,6 +17,7 @@ pub const DEPTH_WIDTH: usize = 640;
 #[serde(rename_all = "lowercase")]
 pub enum Units {
     /// Metric depth in metres (metric models, ground truth).
+    #[serde(alias = "meters")]
     Metres,
     /// Relative values without a unit (relative models; never to be shown as metres).
     Relative,
@@ -59,6 +60,9 @@ impl fmt::Display for Units {
 pub struct DepthFrame {
     /// Depth values, row-major, `data[[y, x]]`.
     pub data: Array2<f32>,
+    /// The same values as a float64 file stored them (caches read unresized): the depth
+    /// matrix rounds these, as the reference rounds the float64 value itself.
+    pub float64: Option<std::sync::Arc<Array2<f64>>>,
     /// Metres or relative.
     pub units: Units,
 }

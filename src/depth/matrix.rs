@@ -10,6 +10,7 @@ use std::str::FromStr;
 
 use ndarray::Array2;
 
+use super::npy::DepthArray;
 use crate::pyfloat;
 
 /// A matrix size `COLSxROWS`, e.g. `16x9`.
@@ -58,7 +59,9 @@ impl FromStr for MatrixSize {
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum MatrixError {
     /// More columns than pixels.
-    #[error("cannot sample {cols} columns from a depth only {width} pixels wide")]
+    #[error(
+        "cannot sample {cols} columns from a depth array only {width} pixels wide: use depth of 360×640 (or a smaller matrix size)"
+    )]
     TooManyColumns {
         /// Requested columns.
         cols: usize,
@@ -106,9 +109,10 @@ pub fn sample_positions(width: usize, cols: usize, len: usize) -> Vec<usize> {
 
 impl DepthMatrix {
     /// Samples `depth` (H×W) on the reference's grid for `cols` columns and checks that the
-    /// grid is `cols × rows`.
-    pub fn sample(
-        depth: &Array2<f32>,
+    /// grid is `cols × rows`. Each value is widened to float64 and rounded there, as the
+    /// reference's `round(float(v), 2)`: float64 depth keeps its own precision.
+    pub fn sample<T: Copy + Into<f64>>(
+        depth: &Array2<T>,
         cols: usize,
         rows: usize,
     ) -> Result<DepthMatrix, MatrixError> {
@@ -133,7 +137,7 @@ impl DepthMatrix {
             .iter()
             .map(|&y| {
                 xs.iter()
-                    .map(|&x| pyfloat::round(f64::from(depth[[y, x]]), 2))
+                    .map(|&x| pyfloat::round(depth[[y, x]].into(), 2))
                     .collect()
             })
             .collect();
@@ -141,8 +145,19 @@ impl DepthMatrix {
     }
 
     /// Samples at a [`MatrixSize`].
-    pub fn sample_size(depth: &Array2<f32>, size: MatrixSize) -> Result<DepthMatrix, MatrixError> {
+    pub fn sample_size<T: Copy + Into<f64>>(
+        depth: &Array2<T>,
+        size: MatrixSize,
+    ) -> Result<DepthMatrix, MatrixError> {
         DepthMatrix::sample(depth, size.cols, size.rows)
+    }
+
+    /// Samples an array read from a file in its stored type.
+    pub fn sample_array(depth: &DepthArray, size: MatrixSize) -> Result<DepthMatrix, MatrixError> {
+        match depth {
+            DepthArray::F32(a) => DepthMatrix::sample_size(a, size),
+            DepthArray::F64(a) => DepthMatrix::sample_size(a, size),
+        }
     }
 
     /// Number of columns.
@@ -225,6 +240,19 @@ mod tests {
         assert_eq!(m.values[0][0], 2.67);
         assert_eq!(m.values[0][1], 0.12);
         assert!(m.to_prompt_text().starts_with("[\n  [2.67, 0.12, 0.12,"));
+    }
+
+    #[test]
+    fn float64_is_rounded_as_stored() {
+        // 0.125000001 rounds up to 0.13 as a float64; as float32 it is 0.125, which rounds
+        // half to even to 0.12. 2.675 as a float64 is below the half: 2.67 (Python agrees).
+        let d = Array2::from_shape_fn((9, 16), |(_, x)| if x == 0 { 0.125000001 } else { 2.675 });
+        let m =
+            DepthMatrix::sample_array(&DepthArray::F64(d.clone()), MatrixSize::DEFAULT).unwrap();
+        assert_eq!((m.values[0][0], m.values[0][1]), (0.13, 2.67));
+        let narrowed = DepthArray::F64(d).into_f32();
+        let m = DepthMatrix::sample_size(&narrowed, MatrixSize::DEFAULT).unwrap();
+        assert_eq!(m.values[0][0], 0.12);
     }
 
     #[test]

@@ -177,7 +177,7 @@ pub fn run_depth(
 
 /// A folder holds one estimator's depth: resuming with another would mix them.
 fn check_same_estimator(store: &DepthStore, info: &EstimatorInfo) -> anyhow::Result<()> {
-    let Some(old) = store.meta() else {
+    let Some(old) = store.meta()? else {
         return Ok(());
     };
     let same = old.estimator == info.kind

@@ -55,6 +55,7 @@ impl Prepare for SyntheticTruth {
     fn prepare(&self, frame: &FrameRef) -> anyhow::Result<Prepared> {
         Ok(Prepared::Depth(DepthFrame {
             data: self.depth(&episode_dir(frame), frame.key)?,
+            float64: None,
             units: Units::Metres,
         }))
     }

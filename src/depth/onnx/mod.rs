@@ -348,6 +348,7 @@ impl Estimator for OnnxEstimator {
                 let raw = self.run_raw(&t)?;
                 Ok(DepthFrame {
                     data: resize_depth(raw.view(), DEPTH_HEIGHT, DEPTH_WIDTH),
+                    float64: None,
                     units,
                 })
             }
