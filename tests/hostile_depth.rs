@@ -223,6 +223,38 @@ fn a_header_that_lies_about_its_shape_is_refused_by_every_reader() {
     );
 }
 
+/// A deflated member whose header and zip sizes agree on 10000×10000 float32 (400 MB)
+/// while its data inflates to 1 KB: both numbers are patched into the archive.
+fn lying_sizes() -> Vec<u8> {
+    let claimed = npy("<f4", false, "(10000, 10000)", &[7u8; 1024]);
+    let mut z = npz(&[("depth.npy", claimed.clone())], true);
+    let header = claimed.len() as u32 - 1024;
+    let size = (header + 400_000_000).to_le_bytes();
+    let at = |z: &[u8], sig: &[u8]| z.windows(4).position(|w| w == sig).unwrap();
+    let local = at(&z, b"PK\x03\x04") + 22;
+    z[local..local + 4].copy_from_slice(&size);
+    let central = at(&z, b"PK\x01\x02") + 24;
+    z[central..central + 4].copy_from_slice(&size);
+    z
+}
+
+#[test]
+fn sizes_that_lie_together_with_the_header_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let f = root.join("sizes.npz");
+    write(&f, &lying_sizes());
+    let o = agrivln(root, args!["depth", "matrix", f]);
+    assert_one_sentence(
+        &o,
+        &f,
+        &[
+            "entry depth.npy holds 1024 bytes of array data",
+            "promise 400000000",
+        ],
+    );
+}
+
 #[test]
 fn an_empty_array_is_refused_by_every_reader() {
     let dir = tempfile::tempdir().unwrap();

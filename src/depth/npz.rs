@@ -70,11 +70,11 @@ pub fn decode_depth(bytes: &[u8]) -> Result<DepthArray, String> {
     let data_len = size.saturating_sub(offset as u64);
     let (height, width, float) =
         npy::check(&header, data_len, fsio::FileKind::Npz.limit()).map_err(&in_entry)?;
-    // `size` is checked against the header, not against the bytes: a deflated entry can
-    // claim far more than it inflates to, so memory grows with what actually arrives
-    // (deflate inflates at most ~1032:1).
+    // `size` is checked against the header, not against the bytes: both can lie together
+    // about a deflated entry, so memory is reserved only up to the bytes the file really
+    // has and grows with what actually inflates.
     let mut data = head.split_off(offset.min(head.len()));
-    data.reserve(data_len.min(packed.saturating_mul(1032)) as usize);
+    data.reserve(data_len.min(packed).min(bytes.len() as u64) as usize);
     let rest = (data_len + 1).saturating_sub(data.len() as u64);
     read_some(&mut entry, &mut data, rest).map_err(&in_entry)?;
     if data.len() as u64 != data_len {
