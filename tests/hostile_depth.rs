@@ -149,12 +149,13 @@ fn run_fixture(root: &Path) -> (PathBuf, PathBuf, Vec<TimeKey>) {
 }
 
 fn run_cache(root: &Path, ds: &Path, depth: &Path, extra: &[&str]) -> Output {
-    let out = root.join(format!("run-{}", extra.join("-").replace(['/', ' '], "_")));
+    let out = root.join(format!(
+        "run-{}",
+        extra.join("-").replace(['/', ' ', ':', '.'], "_")
+    ));
     let mut a: Vec<&std::ffi::OsStr> = args![
         "run",
         ds,
-        "--method",
-        "depth-rule",
         "--estimator",
         "cache",
         "--depth-dir",
@@ -164,6 +165,9 @@ fn run_cache(root: &Path, ds: &Path, depth: &Path, extra: &[&str]) -> Output {
         out
     ]
     .to_vec();
+    if !extra.contains(&"--method") {
+        a.extend(args!["--method", "depth-rule"]);
+    }
     a.extend(extra.iter().map(std::ffi::OsStr::new));
     agrivln(root, &a)
 }
@@ -505,4 +509,80 @@ fn the_viewer_shows_a_bad_depth_file_in_its_panel() {
     h.keys("l");
     let s = h.screen();
     assert!(!s.contains("100000×100000"), "{s}");
+}
+
+#[test]
+fn a_float64_cache_reaches_the_prompt_rounded_as_float64() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let (ds, depth, keys) = run_fixture(root);
+    // 0.125000001 rounds to 0.13 as a float64; narrowed to float32 (0.125) it would be 0.12.
+    let d = Array2::from_elem((360, 640), 0.125000001f64);
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut w = ndarray_npy::NpzWriter::new(&mut buf);
+    w.add_array("depth", &d).unwrap();
+    w.finish().unwrap();
+    let bytes = buf.into_inner();
+    for k in &keys {
+        write(
+            &depth.join(format!("depth_pro/output/farm_1/frame_{k}.npz")),
+            &bytes,
+        );
+    }
+    let srv = support::vlm_server::Server::start();
+    let o = run_cache(
+        root,
+        &ds,
+        &depth,
+        &[
+            "--units",
+            "metres",
+            "--method",
+            "mde-matrix",
+            "--vlm",
+            &srv.ollama("qwen"),
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let prompts: Vec<String> = srv
+        .requests
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|r| r.text())
+        .filter(|t| !t.contains("<instruction>"))
+        .collect();
+    assert!(!prompts.is_empty());
+    for p in &prompts {
+        assert!(p.contains("[0.13, 0.13, 0.13,"), "{p}");
+        assert!(!p.contains("0.12"), "{p}");
+    }
+}
+
+#[test]
+fn the_viewer_shows_float64_depth_rounded_as_float64() {
+    let dir = tempfile::tempdir().unwrap();
+    tui_support::write_fixture(dir.path());
+    let d = Array2::from_elem((360, 640), 0.125000001f64);
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut w = ndarray_npy::NpzWriter::new(&mut buf);
+    w.add_array("depth", &d).unwrap();
+    w.finish().unwrap();
+    write(
+        &dir.path().join("depth/farm_1/frame_0'0.npz"),
+        &buf.into_inner(),
+    );
+    let mut h = tui_support::Harness::new(
+        &tui_support::args(
+            &dir.path().join("dataset"),
+            &[],
+            Some(&dir.path().join("depth")),
+        ),
+        220,
+        60,
+    );
+    h.key(KeyCode::Enter);
+    let s = h.screen();
+    // All 16×9 cells of the matrix panel (the colour bar's range is float32: 0.12).
+    assert_eq!(s.matches("0.13").count(), 16 * 9, "{s}");
 }

@@ -395,19 +395,33 @@ fn load_depth(
     cols: usize,
     rows: usize,
 ) -> Result<Decoded, String> {
+    let mut float64 = None;
     let d = match depth {
-        DepthRef::Npz(path) => crate::depth::npz::read_depth(path).map_err(|e| {
-            if !path.exists() {
-                format!("no depth for this step: {}", short_path(path))
-            } else {
-                format!("{}: {}", short_path(path), e.what)
+        DepthRef::Npz(path) => match crate::depth::npz::read_depth_array(path) {
+            Ok(crate::depth::npz::DepthArray::F64(a)) => {
+                let narrowed = a.mapv(|v| v as f32);
+                float64 = Some(a);
+                narrowed
             }
-        })?,
+            Ok(a) => a.into_f32(),
+            Err(_) if !path.exists() => {
+                return Err(format!("no depth for this step: {}", short_path(path)));
+            }
+            Err(e) => return Err(format!("{}: {}", short_path(path), e.what)),
+        },
         DepthRef::Synthetic { dir, key } => truth
             .depth(dir, *key)
             .map_err(|e| format!("no ground-truth depth: {e}"))?,
     };
-    let (matrix, points) = depth_adapter::sample_matrix(&d, cols, rows);
+    let (mut matrix, points) = depth_adapter::sample_matrix(&d, cols, rows);
+    // float64 depth: the values the model is shown are rounded from the float64 itself.
+    if let Some(m) = float64.and_then(|a| crate::depth::DepthMatrix::sample(&a, cols, rows).ok()) {
+        matrix = m
+            .values
+            .iter()
+            .map(|r| r.iter().map(|&v| v as f32).collect())
+            .collect();
+    }
     let (map, lo, hi) = depth_adapter::colorize(&d);
     let (h, w) = d.dim();
     Ok(Decoded::Depth(
