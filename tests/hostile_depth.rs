@@ -586,3 +586,30 @@ fn the_viewer_shows_float64_depth_rounded_as_float64() {
     // All 16×9 cells of the matrix panel (the colour bar's range is float32: 0.12).
     assert_eq!(s.matches("0.13").count(), 16 * 9, "{s}");
 }
+
+#[test]
+fn depth_matrix_refuses_shapes_its_grid_cannot_sample_and_render_takes_any() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    let one = root.join("one.npz");
+    write(&one, &depth_npz("<f4", false, "(1, 1)", &le32(&[2.0])));
+    assert_one_sentence(
+        &agrivln(root, args!["depth", "matrix", one]),
+        &one,
+        &["cannot sample 16 columns", "only 1 pixels wide"],
+    );
+    let small = root.join("small.npz");
+    write(
+        &small,
+        &depth_npz("<f4", false, "(9, 16)", &le32(&[2.0; 144])),
+    );
+    assert_one_sentence(
+        &agrivln(root, args!["depth", "matrix", small, "--size", "32x18"]),
+        &small,
+        &["cannot sample 32 columns"],
+    );
+    let png = root.join("one.png");
+    let o = agrivln(root, args!["depth", "render", one, png]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(image::open(&png).unwrap().width(), 1);
+}
