@@ -339,9 +339,11 @@ impl Vlm {
         let system = self
             .templates
             .system(self.representation, self.size.0, self.size.1, units);
-        let user = self
-            .templates
-            .user(&states.merged(stl), prepared.matrix_text.as_deref());
+        let user = self.templates.user_for(
+            self.representation,
+            &states.merged(stl),
+            prepared.matrix_text.as_deref(),
+        );
         vec![
             Message {
                 role: Role::System,

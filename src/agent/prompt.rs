@@ -138,15 +138,58 @@ struct File {
     source: Option<PathBuf>,
 }
 
+/// A literal template (src/agent/prompt_literal.rs), sent as written: `system_{rep}.txt` or
+/// `system_{rep}_{cols}x{rows}.txt` replaces the whole system prompt, `user_{rep}.txt` the
+/// user prompt (only `{subtask_list}` and `{matrix}` filled in). `agrivln prompts import`
+/// writes them from the reference's own functions; none is built in.
+#[derive(Debug, Clone)]
+struct Literal {
+    name: String,
+    text: String,
+    source: PathBuf,
+}
+
 /// A loaded set of templates.
 #[derive(Debug, Clone)]
 pub struct Templates {
     files: Vec<File>,
+    literal: Vec<Literal>,
+}
+
+/// What a literal template's file name says it is for, or why it is not one.
+fn literal_kind(name: &str) -> Option<Result<(), String>> {
+    let stem = name.strip_suffix(".txt")?;
+    let (kind, rest) = if let Some(r) = stem.strip_prefix("system_") {
+        ("system", r)
+    } else if let Some(r) = stem.strip_prefix("user_") {
+        ("user", r)
+    } else {
+        return None;
+    };
+    let (rep, size) = match rest.split_once('_') {
+        Some((rep, size)) => (rep, Some(size)),
+        None => (rest, None),
+    };
+    let rep_ok = ["none", "matrix", "map", "hybrid"].contains(&rep);
+    let size_ok = size.is_none_or(|s| {
+        kind == "system"
+            && s.split_once('x').is_some_and(|(c, r)| {
+                c.parse::<u32>().is_ok_and(|c| c > 0) && r.parse::<u32>().is_ok_and(|r| r > 0)
+            })
+    });
+    Some(if rep_ok && size_ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{name} is not a template agrivln reads: literal templates are system_{{none|matrix|map|hybrid}}.txt, system_{{representation}}_{{cols}}x{{rows}}.txt and user_{{representation}}.txt"
+        ))
+    })
 }
 
 impl Default for Templates {
     fn default() -> Self {
         Templates {
+            literal: Vec::new(),
             files: DEFAULTS
                 .iter()
                 .map(|(n, t)| File {
@@ -198,17 +241,55 @@ impl Templates {
                 DEFAULTS.iter().map(|d| d.0).collect::<Vec<_>>().join(", ")
             );
         }
+        let read = |p: &Path| -> anyhow::Result<Option<String>> {
+            match crate::fsio::read_optional_bytes(p, crate::fsio::FileKind::Text)? {
+                Some(bytes) => String::from_utf8(bytes).map(Some).map_err(|_| {
+                    anyhow::anyhow!("{}: prompt template is not UTF-8 text", p.display())
+                }),
+                None => Ok(None),
+            }
+        };
         for f in &mut t.files {
             let p = dir.join(f.name);
-            if let Some(bytes) = crate::fsio::read_optional_bytes(&p, crate::fsio::FileKind::Text)?
-            {
-                f.text = String::from_utf8(bytes).map_err(|_| {
-                    anyhow::anyhow!("{}: prompt template is not UTF-8 text", p.display())
-                })?;
+            if let Some(text) = read(&p)? {
+                f.text = text;
                 f.source = Some(p);
             }
         }
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .map_err(|e| anyhow::anyhow!("{}: cannot list the prompt folder ({e})", dir.display()))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        for name in names {
+            match literal_kind(&name) {
+                None => {}
+                Some(Err(why)) => anyhow::bail!("{}: {why}", dir.join(&name).display()),
+                Some(Ok(())) => {
+                    let source = dir.join(&name);
+                    if let Some(text) = read(&source)? {
+                        t.literal.push(Literal { name, text, source });
+                    }
+                }
+            }
+        }
         Ok(t)
+    }
+
+    fn literal(&self, name: &str) -> Option<&Literal> {
+        self.literal.iter().find(|l| l.name == name)
+    }
+
+    /// The literal system prompt for this representation and size, if the folder has one
+    /// (the size's own file first).
+    fn literal_system(&self, rep: Representation, cols: usize, rows: usize) -> Option<&Literal> {
+        self.literal(&format!("system_{}_{cols}x{rows}.txt", rep.as_str()))
+            .or_else(|| self.literal(&format!("system_{}.txt", rep.as_str())))
+    }
+
+    fn literal_user(&self, rep: Representation) -> Option<&Literal> {
+        self.literal(&format!("user_{}.txt", rep.as_str()))
     }
 
     /// Refuses a template set the run cannot use: an unknown placeholder in any file, or a
@@ -229,6 +310,38 @@ impl Templates {
                     self.origin(f),
                     f.name,
                     list_or_none(allowed)
+                );
+            }
+        }
+        for l in self.literal.iter().filter(|l| l.name.starts_with("user_")) {
+            let rep_matrix = l.name == "user_matrix.txt" || l.name == "user_hybrid.txt";
+            let allowed: &[&str] = if rep_matrix {
+                &["subtask_list", "matrix"]
+            } else {
+                &["subtask_list"]
+            };
+            let found = placeholders(&l.text);
+            if let Some(bad) = found.iter().find(|p| !allowed.contains(p)) {
+                anyhow::bail!(
+                    "{}: unknown placeholder {{{bad}}}; {} may hold {}",
+                    l.source.display(),
+                    l.name,
+                    list_or_none(allowed)
+                );
+            }
+            if let Some(missing) = allowed.iter().find(|p| !found.contains(p)) {
+                anyhow::bail!(
+                    "{}: lacks the placeholder {{{missing}}}, which this method needs (without it {}); add it, or remove the file",
+                    l.source.display(),
+                    why_needed(missing)
+                );
+            }
+        }
+        for l in &self.literal {
+            if l.text.trim().is_empty() {
+                anyhow::bail!(
+                    "{}: prompt template is empty; write the prompt, or remove the file",
+                    l.source.display()
                 );
             }
         }
@@ -273,6 +386,20 @@ impl Templates {
         out
     }
 
+    /// The literal templates of the folder with a hash of each (recorded in run.json beside
+    /// [`Templates::hashes`]).
+    pub fn literal_hashes(&self) -> Vec<(String, String)> {
+        self.literal
+            .iter()
+            .map(|l| {
+                (
+                    l.name.clone(),
+                    crate::run::manifest::text_hash(l.text.as_bytes()),
+                )
+            })
+            .collect()
+    }
+
     fn get(&self, name: &str) -> &str {
         self.files
             .iter()
@@ -288,6 +415,9 @@ impl Templates {
         rows: usize,
         units: DepthUnits,
     ) -> String {
+        if let Some(l) = self.literal_system(rep, cols, rows) {
+            return l.text.clone();
+        }
         let units = match units {
             DepthUnits::Metres => "values in metres",
             DepthUnits::Relative => {
@@ -319,11 +449,25 @@ impl Templates {
         )
     }
 
+    /// The user prompt of a step of `rep`: the folder's literal `user_{rep}.txt` when it
+    /// has one, else [`Templates::user`].
+    pub fn user_for(
+        &self,
+        rep: Representation,
+        merged_list: &[Value],
+        matrix: Option<&str>,
+    ) -> String {
+        match self.literal_user(rep) {
+            Some(l) => super::prompt_literal::user(&l.text, merged_list, matrix),
+            None => self.user(merged_list, matrix),
+        }
+    }
+
     /// The subtask-list prompts `(system, user)` for an instruction.
     pub fn stl(&self, instruction: &str) -> (String, String) {
         (
             self.get("stl_system.txt").to_string(),
-            fill(self.get("stl_user.txt"), &[("instruction", instruction)]),
+            super::prompt_literal::fill(self.get("stl_user.txt"), &[("instruction", instruction)]),
         )
     }
 }

@@ -598,6 +598,7 @@ fn manifest(
         .hashes(usage)
         .into_iter()
         .map(|(n, h)| (n.to_string(), h))
+        .chain(templates.literal_hashes())
         .collect();
     if method.needs_depth() {
         m.estimator = Some(a.estimator.clone().unwrap_or_else(|| "ground-truth".into()));
