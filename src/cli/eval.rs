@@ -255,10 +255,21 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         u.show_intervals = a.ci.0.is_some();
         u
     });
+    let manifests = a
+        .runs
+        .iter()
+        .map(|root| {
+            crate::run::RunManifest::load(root).unwrap_or_else(|e| {
+                eprintln!("warning: {e}; the table says nothing of what made this run");
+                None
+            })
+        })
+        .collect();
     let ctx = ReportContext {
         dataset: dataset_root.display().to_string(),
         protocol: a.protocol,
         uncertainty,
+        manifests,
     };
     print!("{}", render(a.format, &evaluations, &ctx));
     if failed {

@@ -758,6 +758,7 @@ fn print_table(a: &RunArgs, episodes: &[Episode]) {
         dataset: a.dataset.display().to_string(),
         protocol: Default::default(),
         uncertainty: None,
+        manifests: Vec::new(),
     };
     print!("{}", render(Format::Table, &[ev], &ctx));
 }

@@ -106,6 +106,71 @@ impl RunManifest {
         }
     }
 
+    /// One line saying what made the run, for the head of a results table: method and
+    /// representation, models, prompts (with a fingerprint of their texts, so two runs'
+    /// prompts can be told apart), depth, sampling.
+    pub fn describe(&self) -> String {
+        let mut parts = vec![match &self.representation {
+            Some(r) => format!("{} ({r})", self.method),
+            None => self.method.clone(),
+        }];
+        let names = |ms: &[ModelRef]| {
+            let mut seen: Vec<String> = Vec::new();
+            for m in ms {
+                let s = format!("{} {}", m.api, m.model);
+                if !seen.contains(&s) {
+                    seen.push(s);
+                }
+            }
+            seen.join(", ")
+        };
+        if !self.models.is_empty() {
+            parts.push(format!("VLM {}", names(&self.models)));
+        }
+        if let Some(l) = &self.llm {
+            parts.push(format!("LLM {}", names(std::slice::from_ref(l))));
+        }
+        if let Some(s) = &self.stl_from {
+            parts.push(format!("subtask lists from {s}"));
+        }
+        if let Some(r) = &self.replay {
+            parts.push(format!("replaying {r}"));
+        }
+        if !self.prompts.is_empty() {
+            let all: String = self
+                .prompts
+                .iter()
+                .map(|(n, h)| format!("{n}={h};"))
+                .collect();
+            let fp = text_hash(all.as_bytes());
+            let short = fp.rsplit(':').next().unwrap_or(&fp);
+            parts.push(format!(
+                "prompts {} ({} files)",
+                &short[..short.len().min(8)],
+                self.prompts.len()
+            ));
+        }
+        match (&self.estimator, &self.depth_source) {
+            (Some(e), Some(d)) => parts.push(format!("depth {e} from {d}")),
+            (Some(e), None) => parts.push(format!("depth {e}")),
+            _ => {}
+        }
+        if let Some(m) = &self.matrix {
+            parts.push(format!("matrix {m}"));
+        }
+        if let Some(t) = self.temperature {
+            parts.push(format!("temperature {t}"));
+        }
+        if let Some(s) = self.seed {
+            parts.push(format!("seed {s}"));
+        }
+        parts.push(format!(
+            "agrivln {}, started {}",
+            self.agrivln_version, self.started
+        ));
+        parts.join(" · ")
+    }
+
     /// The path of run.json in `run_root`.
     pub fn path(run_root: &Path) -> PathBuf {
         run_root.join(MANIFEST)

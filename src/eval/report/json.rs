@@ -76,6 +76,7 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                     "all": r.splits.all,
                     "scenes": scenes,
                 },
+                "manifest": ctx.manifests.get(ri).cloned().flatten(),
                 "intervals": intervals,
                 "comparison": comparison,
                 "missing_episodes": r.missing.iter().map(ToString::to_string).collect::<Vec<_>>(),

@@ -10,6 +10,7 @@ use super::aggregate::Aggregate;
 use super::params::Protocol;
 use super::run::RunEvaluation;
 use super::uncertainty::{Split, Uncertainty};
+use crate::run::RunManifest;
 
 /// Output format of `agrivln eval`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -36,6 +37,26 @@ pub struct ReportContext {
     pub protocol: Protocol,
     /// Intervals and comparisons with a baseline, when asked for.
     pub uncertainty: Option<Uncertainty>,
+    /// Per run (same order), what made it: its run.json, `None` for folders without one
+    /// (the reference tools write none). Empty: not shown.
+    pub manifests: Vec<Option<RunManifest>>,
+}
+
+/// "name: what made it" per run, for the head of the tables; empty when nothing is known.
+pub(crate) fn provenance(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> {
+    if ctx.manifests.is_empty() {
+        return Vec::new();
+    }
+    runs.iter()
+        .zip(&ctx.manifests)
+        .map(|(r, m)| match m {
+            Some(m) => format!("{}: {}", r.name, m.describe()),
+            None => format!(
+                "{}: no run.json (the reference tools and older agrivln builds write none): method and prompts unknown",
+                r.name
+            ),
+        })
+        .collect()
 }
 
 /// Renders the evaluations in `format`.

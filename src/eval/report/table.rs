@@ -316,7 +316,15 @@ fn footer(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
 /// run's numbers and, with a baseline, the paired comparisons.
 pub fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     let n = names(runs);
-    let mut out = text_grid("Run", &n, &comparison_groups(runs, ctx));
+    let mut out = String::new();
+    for line in super::provenance(runs, ctx) {
+        out.push_str(&line);
+        out.push('\n');
+    }
+    if !ctx.manifests.is_empty() {
+        out.push('\n');
+    }
+    out.push_str(&text_grid("Run", &n, &comparison_groups(runs, ctx)));
     out.push('\n');
     out.push_str(&text_grid("By scene", &n, &scene_groups(runs, ctx)));
     out.push('\n');
@@ -333,7 +341,14 @@ pub fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
 /// The same tables in Markdown.
 pub fn render_markdown(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     let n = names(runs);
-    let mut out = markdown_grid("Run", &n, &comparison_groups(runs, ctx));
+    let mut out = String::new();
+    for line in super::provenance(runs, ctx) {
+        out.push_str(&format!("- {}\n", line.replace('|', "\\|")));
+    }
+    if !ctx.manifests.is_empty() {
+        out.push('\n');
+    }
+    out.push_str(&markdown_grid("Run", &n, &comparison_groups(runs, ctx)));
     out.push('\n');
     out.push_str(&markdown_grid("Run", &n, &scene_groups(runs, ctx)));
     out.push('\n');
