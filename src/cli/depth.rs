@@ -62,8 +62,8 @@ pub struct RunArgs {
     /// Loading fails if one is unavailable; there is no silent fall-back to the CPU.
     #[arg(long = "ep", value_name = "PROVIDER")]
     pub providers: Vec<Provider>,
-    /// Intra-op threads for ONNX Runtime.
-    #[arg(long)]
+    /// Intra-op threads for ONNX Runtime (1 to 1024).
+    #[arg(long, value_name = "N", value_parser = crate::cli::numbers::threads)]
     pub threads: Option<usize>,
     /// custom: read the preset from a TOML file (fields of a preset; see README).
     #[arg(long, value_name = "FILE")]
@@ -71,14 +71,15 @@ pub struct RunArgs {
     /// custom: the input name (default: the model's only input).
     #[arg(long)]
     pub input_name: Option<String>,
-    /// custom: network input size HxW used when the model's dims are dynamic.
+    /// custom: network input size HxW used when the model's dims are dynamic (each side 1
+    /// to 8192).
     #[arg(long, value_name = "HxW", value_parser = parse_hw)]
     pub input_size: Option<(usize, usize)>,
     /// custom: per-channel mean R,G,B (after scaling to [0, 1]).
     #[arg(long, value_parser = parse_triple)]
     pub mean: Option<[f32; 3]>,
-    /// custom: per-channel std R,G,B.
-    #[arg(long, value_parser = parse_triple)]
+    /// custom: per-channel std R,G,B (each greater than 0).
+    #[arg(long, value_parser = parse_std)]
     pub std: Option<[f32; 3]>,
     /// custom: what the output holds: relative, metres or inverse-depth-focal.
     #[arg(long, value_parser = parse_output)]
@@ -143,8 +144,8 @@ pub struct ScoreArgs {
     /// Alignment: auto (none for metres, disparity for relative), none, depth or disparity.
     #[arg(long, default_value = "auto")]
     pub align: String,
-    /// Truth at or above this many metres is sky and ignored.
-    #[arg(long, default_value_t = 80.0)]
+    /// Truth at or above this many metres is sky and ignored (greater than 0, at most 100000).
+    #[arg(long, default_value_t = 80.0, value_name = "M", value_parser = crate::cli::numbers::max_depth)]
     pub max_depth: f32,
     /// Units of the estimates when the folder has no meta.json.
     #[arg(long, value_parser = parse_units)]
@@ -412,23 +413,39 @@ fn score_cmd(a: ScoreArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn parse_hw(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("{s:?} is not a size: expected HxW such as 518x924");
+    // The network input is allocated from these numbers: 8192 a side is far above every
+    // depth model and still a bounded tensor.
+    let bad = || format!("{s:?} is not a size: expected HxW such as 518x924, each side 1 to 8192");
     let (h, w) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (h, w) = (h.parse().map_err(|_| bad())?, w.parse().map_err(|_| bad())?);
-    if h == 0 || w == 0 {
+    let (h, w): (usize, usize) = (h.parse().map_err(|_| bad())?, w.parse().map_err(|_| bad())?);
+    if !(1..=8192).contains(&h) || !(1..=8192).contains(&w) {
         return Err(bad());
     }
     Ok((h, w))
 }
 
 fn parse_triple(s: &str) -> Result<[f32; 3], String> {
+    let bad = || format!("{s:?}: expected three finite numbers R,G,B such as 0.485,0.456,0.406");
     let v: Vec<f32> = s
         .split(',')
         .map(|p| p.trim().parse::<f32>())
         .collect::<Result<_, _>>()
-        .map_err(|_| format!("{s:?}: expected three numbers R,G,B such as 0.485,0.456,0.406"))?;
-    v.try_into()
-        .map_err(|_| format!("{s:?}: expected three numbers R,G,B such as 0.485,0.456,0.406"))
+        .map_err(|_| bad())?;
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(bad());
+    }
+    v.try_into().map_err(|_| bad())
+}
+
+/// `--std` divides every pixel: zero or a negative spread is refused.
+fn parse_std(s: &str) -> Result<[f32; 3], String> {
+    let v = parse_triple(s)?;
+    if v.iter().any(|x| *x <= 0.0) {
+        return Err(format!(
+            "{s:?}: expected three numbers greater than 0 such as 0.229,0.224,0.225"
+        ));
+    }
+    Ok(v)
 }
 
 fn parse_output(s: &str) -> Result<OutputKind, String> {

@@ -4,6 +4,7 @@ pub mod annotate;
 mod check;
 pub mod depth;
 mod eval;
+pub mod numbers;
 pub mod run;
 mod synth;
 pub mod view;

@@ -13,6 +13,7 @@ use crate::agent::prompt::{Representation, Templates};
 use crate::agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
 use crate::agent::{Cancel, LoopOptions, Policy};
 use crate::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
+use crate::cli::numbers;
 use crate::episode::{Dataset, Episode, EpisodeDir};
 use crate::eval::report::{Format, ReportContext, render};
 use crate::eval::{EvalOptions, evaluate_run};
@@ -135,8 +136,8 @@ pub struct RunArgs {
     /// The run whose predictions --method replay repeats.
     #[arg(long, value_name = "RUN")]
     pub replay: Option<PathBuf>,
-    /// Episodes in flight per endpoint.
-    #[arg(long, default_value_t = 1, value_name = "N")]
+    /// Episodes in flight per endpoint (1 to 256).
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = numbers::concurrency)]
     pub concurrency: usize,
     /// Run only part K of N of the dataset (K from 1), e.g. 2/4.
     #[arg(long, value_name = "K/N")]
@@ -159,29 +160,31 @@ pub struct RunArgs {
     /// Depth matrix size.
     #[arg(long, default_value = "16x9", value_parser = ["16x9", "32x18", "64x36"])]
     pub matrix: String,
-    /// Shrink frames so their longer side is at most N pixels before sending.
-    #[arg(long, value_name = "N")]
+    /// Shrink frames so their longer side is at most N pixels before sending (32 to 16384).
+    #[arg(long, value_name = "N", value_parser = numbers::image_side)]
     pub max_image_side: Option<u32>,
-    /// Sampling temperature.
-    #[arg(long, default_value_t = 1e-4)]
+    /// Sampling temperature (0 to 2).
+    #[arg(long, default_value_t = 1e-4, value_name = "T", value_parser = numbers::temperature)]
     pub temperature: f64,
-    /// Ollama context length (options.num_ctx).
-    #[arg(long, value_name = "TOKENS")]
+    /// Ollama context length (options.num_ctx), 1 to 16777216.
+    #[arg(long, value_name = "TOKENS", value_parser = numbers::context_tokens)]
     pub num_ctx: Option<u32>,
     /// Ollama keep_alive, e.g. 30m.
     #[arg(long, value_name = "DURATION")]
     pub keep_alive: Option<String>,
-    /// Seconds to connect.
-    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    /// Seconds to connect (greater than 0, at most 604800); also bounds the check of each
+    /// endpoint before the first episode.
+    #[arg(long, default_value_t = 10.0, value_name = "S", value_parser = numbers::seconds)]
     pub timeout_connect: f64,
-    /// Seconds to the first byte of a reply.
-    #[arg(long, default_value_t = 300.0, value_name = "S")]
+    /// Seconds to the first byte of a reply (greater than 0, at most 604800).
+    #[arg(long, default_value_t = 300.0, value_name = "S", value_parser = numbers::seconds)]
     pub timeout_first_token: f64,
-    /// Seconds for a whole reply, retries included.
-    #[arg(long, default_value_t = 900.0, value_name = "S")]
+    /// Seconds for a whole reply, retries and their waits included (greater than 0, at most
+    /// 604800).
+    #[arg(long, default_value_t = 900.0, value_name = "S", value_parser = numbers::seconds)]
     pub timeout_reply: f64,
-    /// Retries on connect errors, 429 and 5xx (before the first byte only).
-    #[arg(long, default_value_t = 4, value_name = "N")]
+    /// Retries on connect errors, 429 and 5xx (before the first byte only), 0 to 100.
+    #[arg(long, default_value_t = 4, value_name = "N", value_parser = numbers::retries)]
     pub retries: u32,
     /// No progress output.
     #[arg(long, short)]

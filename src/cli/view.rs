@@ -96,7 +96,7 @@ pub struct ViewArgs {
     /// How the terminal UI looks and reacts.
     #[command(flatten)]
     pub display: DisplayArgs,
-    /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36).
+    /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36; at most 640x360).
     #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = parse_matrix)]
     pub matrix: (usize, usize),
     /// Open this episode instead of the browser.
@@ -115,13 +115,18 @@ impl Default for ViewArgs {
 }
 
 fn parse_matrix(s: &str) -> Result<(usize, usize), String> {
-    let bad = || format!("{s:?} is not a matrix shape: expected COLSxROWS like 16x9");
+    // A2A depth is 640×360: no more samples than pixels across or down.
+    let bad = || {
+        format!(
+            "{s:?} is not a matrix shape: expected COLSxROWS like 16x9, columns 1 to 640 and rows 1 to 360"
+        )
+    };
     let (c, r) = s.split_once(['x', '×']).ok_or_else(bad)?;
-    let (c, r) = (
+    let (c, r): (usize, usize) = (
         c.trim().parse().map_err(|_| bad())?,
         r.trim().parse().map_err(|_| bad())?,
     );
-    if c == 0 || r == 0 {
+    if !(1..=640).contains(&c) || !(1..=360).contains(&r) {
         return Err(bad());
     }
     Ok((c, r))
