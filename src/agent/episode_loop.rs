@@ -441,7 +441,7 @@ pub async fn run_episode(
             if job.policy.calls_model() {
                 status.calls += 1;
             }
-            let mut step_retries = 0;
+            let step_retries;
             let (pred, failed) = match decided {
                 Ok(d) => {
                     step_retries = d.retries;
@@ -458,6 +458,11 @@ pub async fn run_episode(
                 }
                 Err(e) => {
                     status.fatal = is_fatal(&e);
+                    // A step that failed after retrying re-sent requests all the same.
+                    step_retries = e
+                        .downcast_ref::<super::vlm::ChatError>()
+                        .map_or(0, super::vlm::ChatError::retries);
+                    status.retries += step_retries as u64;
                     let reason = format!("{e:#}");
                     let mut p = Prediction::new(key, None);
                     p.extra.insert("error".into(), Value::from(reason.as_str()));

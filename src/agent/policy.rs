@@ -101,6 +101,10 @@ pub trait Policy: Send + Sync {
     }
     /// Decides the step.
     fn decide<'a>(&'a self, cx: StepContext<'a>) -> BoxFuture<'a, anyhow::Result<Decision>>;
+    /// The model server the steps call, if any (checked once before the first episode).
+    fn client(&self) -> Option<&ChatClient> {
+        None
+    }
 }
 
 /// Always `[FORWARD]` (the paper's Fixed baseline).
@@ -367,6 +371,9 @@ impl Policy for Vlm {
     }
     fn calls_model(&self) -> bool {
         true
+    }
+    fn client(&self) -> Option<&ChatClient> {
+        Some(&self.client)
     }
     fn prepare(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<Prepared> {
         let frame = frame_jpeg(&ep.frame_path(key), self.max_image_side)?;

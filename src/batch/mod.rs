@@ -1,6 +1,7 @@
 //! Many episodes at once: a pool of endpoints with N episodes in flight on each, steps of
 //! one episode in order, finished episodes skipped, Ctrl-C honoured between writes.
 
+mod probe;
 pub mod progress;
 pub mod shard;
 
@@ -97,6 +98,21 @@ pub struct BatchSummary {
     pub elapsed: Duration,
 }
 
+impl BatchSummary {
+    /// The failures grouped by reason, most frequent first: `(episodes, reason)`.
+    pub fn failure_causes(&self) -> Vec<(usize, &str)> {
+        let mut causes: Vec<(usize, &str)> = Vec::new();
+        for (_, why) in &self.failed {
+            match causes.iter_mut().find(|(_, w)| *w == why.as_str()) {
+                Some(c) => c.0 += 1,
+                None => causes.push((1, why)),
+            }
+        }
+        causes.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(b.1)));
+        causes
+    }
+}
+
 /// Runs the episodes; `events` (the viewer) gets every loop event too.
 pub async fn run_batch(
     episodes: Vec<Arc<Episode>>,
@@ -121,6 +137,14 @@ pub async fn run_batch(
         }
     }
     let to_run = todo.len();
+    if to_run > 0
+        && let Err(e) = probe::endpoints(&cfg).await
+    {
+        // Nothing ran: the unknown model or the rejected key would fail every episode.
+        summary.fatal = Some(format!("{e:#}"));
+        summary.elapsed = started.elapsed();
+        return Ok(summary);
+    }
     let queue = Arc::new(Mutex::new(todo));
     let (stop_tx, cancel) = Cancel::new();
     let stop_tx = Arc::new(stop_tx);

@@ -559,7 +559,26 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         return Ok(ExitCode::from(130));
     }
     if !a.quiet {
-        print_table(a, &episodes);
+        // A failed episode stopped because of its server, not its navigation: scoring its
+        // partial predictions would count the failure as a deviation.
+        let scored: Vec<Episode> = episodes
+            .iter()
+            .filter(|e| !summary.failed.iter().any(|(id, _)| *id == e.id))
+            .cloned()
+            .collect();
+        print_table(a, &scored);
+    }
+    if !summary.failed.is_empty() {
+        let n = summary.failed.len();
+        eprintln!(
+            "{n} episode{} failed and {} left out of the table (run again with --resume to finish {}):",
+            if n == 1 { "" } else { "s" },
+            if n == 1 { "is" } else { "are" },
+            if n == 1 { "it" } else { "them" },
+        );
+        for (count, why) in summary.failure_causes() {
+            eprintln!("  {count} × {why}");
+        }
     }
     Ok(if summary.failed.is_empty() {
         ExitCode::SUCCESS

@@ -33,6 +33,27 @@ pub enum Fault {
     GarbageLine,
     /// Leave out token usage.
     MissingUsage,
+    /// This status with this body (a 401 echoing the key, a LiteLLM-style 400).
+    Status(u16, String),
+    /// This error message halfway through the reply (in the protocol's error object).
+    MidStreamMessage(String),
+    /// HTTP 500 whose body is this many bytes (sent 1 MiB at a time).
+    HugeErrorBody(usize),
+    /// HTTP 200 and then 1 MiB chunks without a newline, up to 256 MiB.
+    NoNewline,
+    /// A valid token line every interval, never ending (up to 10 minutes).
+    Trickle(Duration),
+}
+
+/// What the check before the first episode gets (`POST /api/show`, `GET /v1/models`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Probe {
+    /// These models are served; an empty list serves any (and `/v1/models` lists nothing).
+    Serve(Vec<String>),
+    /// This status with this body on both paths.
+    Status(u16, String),
+    /// `/v1/models` answers 404, as proxies that do not list models do.
+    NotListed,
 }
 
 /// One scripted answer.
@@ -106,8 +127,14 @@ pub struct Server {
     pub requests: Arc<Mutex<Vec<Request>>>,
     /// Keep requests in `requests` (benchmarks turn it off to measure the runner alone).
     pub record: Arc<std::sync::atomic::AtomicBool>,
-    /// Requests served.
+    /// Chat requests served.
     pub served: Arc<std::sync::atomic::AtomicUsize>,
+    /// What model checks get.
+    pub probe: Arc<Mutex<Probe>>,
+    /// Model checks, in arrival order (not in `requests` nor `served`).
+    pub probes: Arc<Mutex<Vec<Request>>>,
+    /// Bytes of huge bodies the client took (what the kernel accepted, buffers included).
+    pub huge_sent: Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl Server {
@@ -123,6 +150,9 @@ impl Server {
             requests: Arc::default(),
             record: Arc::new(std::sync::atomic::AtomicBool::new(true)),
             served: Arc::default(),
+            probe: Arc::new(Mutex::new(Probe::Serve(Vec::new()))),
+            probes: Arc::default(),
+            huge_sent: Arc::default(),
         };
         let s = server.clone();
         std::thread::spawn(move || {
@@ -170,7 +200,17 @@ impl Server {
         format!("openai://{}/v1/{model}", self.addr)
     }
 
-    /// Requests received so far.
+    /// Sets what model checks get.
+    pub fn set_probe(&self, p: Probe) {
+        *self.probe.lock().unwrap() = p;
+    }
+
+    /// Model checks received so far.
+    pub fn probe_count(&self) -> usize {
+        self.probes.lock().unwrap().len()
+    }
+
+    /// Chat requests received so far.
     pub fn count(&self) -> usize {
         self.served.load(std::sync::atomic::Ordering::Relaxed)
     }
@@ -187,6 +227,12 @@ impl Server {
             else {
                 return Ok(());
             };
+            if req.path == "/api/show" || req.path.ends_with("/models") {
+                self.probes.lock().unwrap().push(req.clone());
+                let p = self.probe.lock().unwrap().clone();
+                answer_probe(&mut sock, &req, &p).await?;
+                continue;
+            }
             self.served
                 .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if self.record.load(std::sync::atomic::Ordering::Relaxed) {
@@ -200,7 +246,7 @@ impl Server {
                     f(&req)
                 }
             };
-            if !respond(&mut sock, &req, &answer).await? {
+            if !respond(&mut sock, &req, &answer, &self.huge_sent).await? {
                 return Ok(());
             }
         }
@@ -275,6 +321,51 @@ async fn read_request(
     }))
 }
 
+async fn answer_probe(sock: &mut TcpStream, req: &Request, p: &Probe) -> std::io::Result<bool> {
+    let status = |code: u16| match code {
+        400 => "400 Bad Request",
+        401 => "401 Unauthorized",
+        403 => "403 Forbidden",
+        404 => "404 Not Found",
+        500 => "500 Internal Server Error",
+        _ => "418 I'm a teapot",
+    };
+    match p {
+        Probe::Status(code, body) => plain(sock, status(*code), "", body).await,
+        Probe::NotListed if req.path.ends_with("/models") => {
+            plain(sock, "404 Not Found", "", r#"{"detail":"Not Found"}"#).await
+        }
+        Probe::Serve(models) if req.path.ends_with("/models") => {
+            let data: Vec<Value> = models
+                .iter()
+                .map(|m| json!({"id": m, "object": "model"}))
+                .collect();
+            plain(
+                sock,
+                "200 OK",
+                "",
+                &json!({"object": "list", "data": data}).to_string(),
+            )
+            .await
+        }
+        Probe::Serve(models) => {
+            let model = req.body["model"].as_str().unwrap_or("");
+            if models.is_empty() || models.iter().any(|m| m == model) {
+                plain(sock, "200 OK", "", r#"{"modelfile":"","details":{}}"#).await
+            } else {
+                plain(
+                    sock,
+                    "404 Not Found",
+                    "",
+                    &json!({"error": format!("model '{model}' not found")}).to_string(),
+                )
+                .await
+            }
+        }
+        Probe::NotListed => plain(sock, "200 OK", "", r#"{"modelfile":"","details":{}}"#).await,
+    }
+}
+
 async fn plain(
     sock: &mut TcpStream,
     status: &str,
@@ -296,7 +387,12 @@ async fn chunk(sock: &mut TcpStream, data: &str) -> std::io::Result<()> {
 }
 
 /// Writes the answer; returns whether the connection stays usable.
-async fn respond(sock: &mut TcpStream, req: &Request, a: &Answer) -> std::io::Result<bool> {
+async fn respond(
+    sock: &mut TcpStream,
+    req: &Request,
+    a: &Answer,
+    huge_sent: &std::sync::atomic::AtomicUsize,
+) -> std::io::Result<bool> {
     tokio::time::sleep(a.delay).await;
     match &a.fault {
         Fault::Status500 => {
@@ -328,6 +424,32 @@ async fn respond(sock: &mut TcpStream, req: &Request, a: &Answer) -> std::io::Re
             )
             .await;
         }
+        Fault::Status(code, body) => {
+            let line = match code {
+                400 => "400 Bad Request",
+                401 => "401 Unauthorized",
+                403 => "403 Forbidden",
+                404 => "404 Not Found",
+                _ => "500 Internal Server Error",
+            };
+            return plain(sock, line, "", body).await;
+        }
+        Fault::HugeErrorBody(n) => {
+            sock.write_all(
+                format!("HTTP/1.1 500 Internal Server Error\r\nContent-Type: text/plain\r\nContent-Length: {n}\r\n\r\n")
+                    .as_bytes(),
+            )
+            .await?;
+            let mb = vec![b'x'; 1 << 20];
+            let mut left = *n;
+            while left > 0 {
+                let k = left.min(mb.len());
+                sock.write_all(&mb[..k]).await?;
+                huge_sent.fetch_add(k, std::sync::atomic::Ordering::Relaxed);
+                left -= k;
+            }
+            return Ok(true);
+        }
         Fault::SlowFirstByte(d) => tokio::time::sleep(*d).await,
         _ => {}
     }
@@ -342,6 +464,32 @@ async fn respond(sock: &mut TcpStream, req: &Request, a: &Answer) -> std::io::Re
             .as_bytes(),
     )
     .await?;
+    if a.fault == Fault::NoNewline {
+        let mb = "x".repeat(1 << 20);
+        for _ in 0..256 {
+            chunk(sock, &mb).await?;
+        }
+        return Ok(false);
+    }
+    if let Fault::Trickle(every) = a.fault {
+        let started = std::time::Instant::now();
+        while started.elapsed() < Duration::from_secs(600) {
+            let line = if openai {
+                format!(
+                    "data: {}\n\n",
+                    json!({"choices": [{"index": 0, "delta": {"content": "."}, "finish_reason": null}]})
+                )
+            } else {
+                format!(
+                    "{}\n",
+                    json!({"message": {"role": "assistant", "content": "."}, "done": false})
+                )
+            };
+            chunk(sock, &line).await?;
+            tokio::time::sleep(every).await;
+        }
+        return Ok(false);
+    }
     let pieces: Vec<String> = a
         .reply
         .chars()
@@ -352,8 +500,18 @@ async fn respond(sock: &mut TcpStream, req: &Request, a: &Answer) -> std::io::Re
     let half = pieces.len() / 2;
     for (i, p) in pieces.iter().enumerate() {
         if i == half {
-            match a.fault {
+            match &a.fault {
                 Fault::Cut => return Ok(false), // dropped socket: no terminating chunk
+                Fault::MidStreamMessage(m) => {
+                    let line = if openai {
+                        format!("data: {}\n\n", json!({"error": {"message": m}}))
+                    } else {
+                        format!("{}\n", json!({"error": m}))
+                    };
+                    chunk(sock, &line).await?;
+                    chunk(sock, "").await?;
+                    return Ok(true);
+                }
                 Fault::MidStreamError => {
                     let line = if openai {
                         "data: {\"error\":{\"message\":\"model runner crashed\"}}\n\n".to_string()

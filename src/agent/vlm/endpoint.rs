@@ -47,8 +47,10 @@ const FORMS: &str = "use ollama://HOST:PORT/MODEL, openai://HOST:PORT/v1/MODEL, 
 impl Endpoint {
     /// Parses an address; `api` is required for `http(s)://` addresses.
     pub fn parse(url: &str, api: Option<Api>, key: Option<String>) -> anyhow::Result<Endpoint> {
+        // The address is quoted back in every message, so a password in it must not be.
+        let shown = super::redact::userinfo_free(url).unwrap_or_else(|| url.to_string());
         let bad = |why: &str| {
-            anyhow::anyhow!("--vlm/--llm {url:?} is not a model address ({why}); {FORMS}")
+            anyhow::anyhow!("--vlm/--llm {shown:?} is not a model address ({why}); {FORMS}")
         };
         let (scheme, rest) = url.split_once("://").ok_or_else(|| bad("no scheme"))?;
         let (api, http) = match (scheme, api) {
@@ -63,6 +65,11 @@ impl Endpoint {
             _ => return Err(bad("unknown scheme")),
         };
         let (host, path) = rest.split_once('/').unwrap_or((rest, ""));
+        if host.contains('@') {
+            return Err(bad(
+                "credentials in the address are not used: put the key in AGRIVLN_API_KEY (or OPENAI_API_KEY) and drop the user:password@ part",
+            ));
+        }
         if host.is_empty() || host.contains(['@', ' ', '?', '#']) {
             return Err(bad("missing or odd host"));
         }
@@ -168,12 +175,15 @@ mod tests {
             "ollama://h:1/",
             "openai://h:1/m",
             "https://h/v1/m",
+            "openai://bob:hunter2@h:1/v1/m",
         ] {
             let e = Endpoint::parse(u, None, None).unwrap_err().to_string();
+            let shown = super::super::redact::userinfo_free(u).unwrap_or_else(|| u.to_string());
             assert!(
-                e.contains(u) && e.contains("ollama://HOST:PORT/MODEL"),
+                e.contains(&shown) && e.contains("ollama://HOST:PORT/MODEL"),
                 "{e}"
             );
+            assert!(!e.contains("hunter2"), "{e}");
         }
     }
 }

@@ -4,6 +4,8 @@
 pub mod endpoint;
 pub mod ollama;
 pub mod openai;
+pub mod probe;
+pub mod redact;
 pub mod retry;
 pub mod stream;
 
@@ -17,7 +19,12 @@ pub use endpoint::{Api, Endpoint};
 pub use retry::RetryPolicy;
 pub use stream::{Token, TokenSink};
 
-use stream::{Lines, WireParser};
+use redact::Redactor;
+use stream::{Emit, Lines, WireParser};
+
+/// The most of an error reply's body that is read: 64 KiB (a proxy's HTML page or a
+/// stack trace fits; a 200 MB body is cut off there and the connection dropped).
+pub const MAX_ERROR_BODY: usize = 64 << 10;
 
 /// Who speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -129,7 +136,8 @@ pub enum Fault {
     Garbage(String),
 }
 
-/// Why a call failed: one sentence naming the URL (never the key) and what to do.
+/// Why a call failed: one sentence naming the URL (never the key) and what to do. Every
+/// text in it that came from the server has been through [`Redactor::clean`].
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ChatError {
     /// No connection after every retry.
@@ -156,6 +164,27 @@ pub enum ChatError {
         /// The server's message.
         message: String,
     },
+    /// The wait before the next try (the server's `Retry-After`, or the backoff) would end
+    /// after `--timeout-reply`: the step fails at once instead of sleeping into a timeout.
+    #[error(
+        "{url} answered HTTP {status} ({message}) and {wait_from} {wait:.1} s, past the {secs} s --timeout-reply, so the step failed at once after {tries} tries; raise --timeout-reply or lower the server's load"
+    )]
+    WaitPastDeadline {
+        /// The chat URL.
+        url: String,
+        /// The last status.
+        status: u16,
+        /// The server's message.
+        message: String,
+        /// `asked (Retry-After) for a wait of` or `the next retry would wait`.
+        wait_from: &'static str,
+        /// The wait.
+        wait: f64,
+        /// The limit.
+        secs: f64,
+        /// Tries made.
+        tries: u32,
+    },
     /// A non-retryable HTTP error, e.g. 404 for an unknown model.
     #[error("{url} refused the request with HTTP {status}: {message}{hint}")]
     Refused {
@@ -167,6 +196,20 @@ pub enum ChatError {
         message: String,
         /// What to do.
         hint: &'static str,
+        /// Requests re-sent before the refusal.
+        retries: u32,
+    },
+    /// The server's model list does not hold the model (found before the first episode).
+    #[error(
+        "{url} does not serve the model {model:?} (it lists {listed}); check the model name at the end of the --vlm/--llm address"
+    )]
+    UnknownModel {
+        /// The model-list URL.
+        url: String,
+        /// The model asked for.
+        model: String,
+        /// The first names the server lists.
+        listed: String,
     },
     /// A time limit passed.
     #[error(
@@ -181,6 +224,8 @@ pub enum ChatError {
         secs: f64,
         /// The flag that sets it.
         flag: &'static str,
+        /// Requests re-sent before the limit passed.
+        retries: u32,
     },
     /// The reply broke off; not retried so a generation never runs twice unseen.
     #[error("the reply from {url} broke off: {reason} (the step was not retried)")]
@@ -189,6 +234,8 @@ pub enum ChatError {
         url: String,
         /// What happened.
         reason: String,
+        /// Requests re-sent before this reply began.
+        retries: u32,
     },
 }
 
@@ -197,10 +244,60 @@ impl ChatError {
     /// unknown model, a bad key), so a batch should stop instead of failing each episode.
     pub fn is_fatal(&self) -> bool {
         match self {
-            ChatError::Unreachable { .. } => true,
+            ChatError::Unreachable { .. } | ChatError::UnknownModel { .. } => true,
             ChatError::Refused { status, .. } => matches!(status, 401 | 403 | 404),
             _ => false,
         }
+    }
+
+    /// Requests re-sent before the call failed (the batch summary counts them).
+    pub fn retries(&self) -> u32 {
+        match self {
+            ChatError::Unreachable { tries, .. }
+            | ChatError::Overloaded { tries, .. }
+            | ChatError::WaitPastDeadline { tries, .. } => tries.saturating_sub(1),
+            ChatError::Refused { retries, .. }
+            | ChatError::Timeout { retries, .. }
+            | ChatError::Stream { retries, .. } => *retries,
+            ChatError::UnknownModel { .. } => 0,
+        }
+    }
+
+    /// Sets the retry count of the variants that do not count tries themselves.
+    fn with_retries(mut self, n: u32) -> ChatError {
+        if let ChatError::Refused { retries, .. }
+        | ChatError::Timeout { retries, .. }
+        | ChatError::Stream { retries, .. } = &mut self
+        {
+            *retries = n;
+        }
+        self
+    }
+
+    /// The same error with the endpoint's secrets taken out of every text.
+    fn redacted(mut self, r: &Redactor) -> ChatError {
+        match &mut self {
+            ChatError::Unreachable { url, last, .. } => {
+                r.clean_in_place(url);
+                r.clean_in_place(last);
+            }
+            ChatError::Overloaded { url, message, .. }
+            | ChatError::WaitPastDeadline { url, message, .. }
+            | ChatError::Refused { url, message, .. } => {
+                r.clean_in_place(url);
+                r.clean_in_place(message);
+            }
+            ChatError::UnknownModel { url, listed, .. } => {
+                r.clean_in_place(url);
+                r.clean_in_place(listed);
+            }
+            ChatError::Timeout { url, .. } => r.clean_in_place(url),
+            ChatError::Stream { url, reason, .. } => {
+                r.clean_in_place(url);
+                r.clean_in_place(reason);
+            }
+        }
+        self
     }
 }
 
@@ -216,6 +313,7 @@ pub struct ChatClient {
     /// Retry rules.
     pub retry: RetryPolicy,
     http: reqwest::Client,
+    redactor: Redactor,
 }
 
 impl ChatClient {
@@ -233,6 +331,7 @@ impl ChatClient {
             .build()
             .map_err(|e| anyhow::anyhow!("cannot set up the HTTP client ({e})"))?;
         Ok(ChatClient {
+            redactor: Redactor::new(endpoint.key.as_deref()),
             endpoint,
             options,
             timeouts,
@@ -241,20 +340,43 @@ impl ChatClient {
         })
     }
 
-    /// Sends one chat and streams the reply, handing tokens to `sink` as they arrive.
+    /// Server text with this endpoint's secrets taken out: every string that came from the
+    /// server passes through here before the program keeps it.
+    pub fn server_text(&self, s: &str) -> String {
+        self.redactor.clean(s).into_owned()
+    }
+
+    /// Sends one chat and streams the reply, handing tokens to `sink` as they arrive. The
+    /// whole exchange (tries, waits between them, the stream) ends by `--timeout-reply`.
     pub async fn chat(
+        &self,
+        messages: &[Message],
+        sink: Option<&TokenSink>,
+    ) -> Result<ChatReply, ChatError> {
+        match self.exchange(messages, sink).await {
+            Ok(mut reply) => {
+                // Line by line the stream was already clean; a key cut across two tokens
+                // is whole again here.
+                self.redactor.clean_in_place(&mut reply.content);
+                self.redactor.clean_in_place(&mut reply.reasoning);
+                Ok(reply)
+            }
+            Err(e) => Err(e.redacted(&self.redactor)),
+        }
+    }
+
+    async fn exchange(
         &self,
         messages: &[Message],
         sink: Option<&TokenSink>,
     ) -> Result<ChatReply, ChatError> {
         let e = &self.endpoint;
         let url = e.chat_url();
-        let body = match e.api {
+        // Serialised once: retries re-send the same bytes.
+        let bytes = match e.api {
             Api::Ollama => ollama::body(&e.model, messages, &self.options),
             Api::Openai => openai::body(&e.model, messages, &self.options),
         };
-        // Serialised once: retries re-send the same bytes.
-        let bytes = body;
         let deadline = tokio::time::Instant::now() + self.timeouts.reply;
         let mut retries = 0u32;
         loop {
@@ -270,12 +392,16 @@ impl ChatClient {
             let first =
                 tokio::time::Instant::from_std(started + self.timeouts.first_token).min(deadline);
             let resp = match timeout_at(first, req.send()).await {
-                Err(_) => return Err(self.timeout(first == deadline)),
+                Err(_) => return Err(self.timeout(first == deadline, retries)),
                 Ok(Err(err)) => {
-                    let last = describe(&err);
-                    if retries < self.retry.max_retries && (err.is_connect() || err.is_request()) {
+                    let last = self.server_text(&describe(&err));
+                    let wait = self.retry.delay(retries + 1, None);
+                    if retries < self.retry.max_retries
+                        && (err.is_connect() || err.is_request())
+                        && tokio::time::Instant::now() + wait < deadline
+                    {
                         retries += 1;
-                        tokio::time::sleep(self.retry.delay(retries, None)).await;
+                        tokio::time::sleep(wait).await;
                         continue;
                     }
                     return Err(ChatError::Unreachable {
@@ -293,12 +419,26 @@ impl ChatClient {
                         .get(reqwest::header::RETRY_AFTER)
                         .and_then(|v| v.to_str().ok()),
                 );
-                let message = timeout_at(deadline, error_body(resp))
-                    .await
-                    .unwrap_or_else(|_| "(no body in time)".into());
+                let message = self.error_body(resp, deadline).await;
                 if retries < self.retry.max_retries {
+                    let wait = self.retry.delay(retries + 1, after);
+                    if tokio::time::Instant::now() + wait >= deadline {
+                        return Err(ChatError::WaitPastDeadline {
+                            url,
+                            status: status.as_u16(),
+                            message,
+                            wait_from: if after.is_some() {
+                                "asked (Retry-After) for a wait of"
+                            } else {
+                                "the next retry would wait"
+                            },
+                            wait: wait.as_secs_f64(),
+                            secs: self.timeouts.reply.as_secs_f64(),
+                            tries: retries + 1,
+                        });
+                    }
                     retries += 1;
-                    tokio::time::sleep(self.retry.delay(retries, after)).await;
+                    tokio::time::sleep(wait).await;
                     continue;
                 }
                 return Err(ChatError::Overloaded {
@@ -309,20 +449,7 @@ impl ChatClient {
                 });
             }
             if !status.is_success() {
-                let message = timeout_at(deadline, error_body(resp))
-                    .await
-                    .unwrap_or_else(|_| "(no body in time)".into());
-                let hint = match status.as_u16() {
-                    404 => "; check the model name (ollama list / GET /v1/models) and the address",
-                    401 | 403 => "; set AGRIVLN_API_KEY (or OPENAI_API_KEY) to a valid key",
-                    _ => "",
-                };
-                return Err(ChatError::Refused {
-                    url,
-                    status: status.as_u16(),
-                    message,
-                    hint,
-                });
+                return Err(self.refused(status.as_u16(), resp, deadline, retries).await);
             }
             let mut parser: Box<dyn WireParser> = match e.api {
                 Api::Ollama => Box::new(ollama::Parser::default()),
@@ -330,9 +457,34 @@ impl ChatClient {
             };
             let mut reply = self
                 .read_stream(resp, parser.as_mut(), first, deadline, sink)
-                .await?;
+                .await
+                .map_err(|e| e.with_retries(retries))?;
             reply.retries = retries;
             return Ok(reply);
+        }
+    }
+
+    /// A non-retryable status as an error, with the server's message and what to do.
+    async fn refused(
+        &self,
+        status: u16,
+        resp: reqwest::Response,
+        deadline: tokio::time::Instant,
+        retries: u32,
+    ) -> ChatError {
+        let url = resp.url().to_string();
+        let message = self.error_body(resp, deadline).await;
+        let hint = match status {
+            404 => "; check the model name (ollama list / GET /v1/models) and the address",
+            401 | 403 => "; set AGRIVLN_API_KEY (or OPENAI_API_KEY) to a valid key",
+            _ => "",
+        };
+        ChatError::Refused {
+            url: self.server_text(&url),
+            status,
+            message,
+            hint,
+            retries,
         }
     }
 
@@ -354,6 +506,11 @@ impl ChatClient {
                     format!("the server sent something that is not the protocol: {l:?}")
                 }
             },
+            retries: 0,
+        };
+        let emit = Emit {
+            sink,
+            redactor: &self.redactor,
         };
         let mut body = resp.bytes_stream();
         let mut lines = Lines::default();
@@ -361,19 +518,25 @@ impl ChatClient {
         loop {
             let limit = if got_bytes { deadline } else { first };
             let chunk = match timeout_at(limit, body.next()).await {
-                Err(_) => return Err(self.timeout(got_bytes || limit == deadline)),
+                Err(_) => return Err(self.timeout(got_bytes || limit == deadline, 0)),
                 Ok(None) => break,
                 Ok(Some(Err(err))) => {
                     return Err(fault(Fault::Cut(format!(
                         "the connection broke mid-reply ({})",
-                        describe(&err)
+                        self.server_text(&describe(&err))
                     ))));
                 }
                 Ok(Some(Ok(c))) => c,
             };
             got_bytes |= !chunk.is_empty();
-            for line in lines.push(&chunk) {
-                if parser.line(&line, sink).map_err(fault)? {
+            let got = lines
+                .push(&chunk)
+                .map_err(|o| fault(Fault::Cut(o.describe())))?;
+            for line in got {
+                if parser
+                    .line(&self.server_text(&line), &emit)
+                    .map_err(fault)?
+                {
                     // Read the end of the body (the closing chunk) so the connection goes
                     // back to the pool instead of being closed; a server that keeps the
                     // stream open after its end marker only costs this short wait.
@@ -382,9 +545,16 @@ impl ChatClient {
                     return Ok(parser.reply());
                 }
             }
+            // A server may stream faster than it is read: the limit holds between chunks
+            // too, not only while waiting for one.
+            if tokio::time::Instant::now() >= deadline {
+                return Err(self.timeout(true, 0));
+            }
         }
         if let Some(line) = lines.rest()
-            && parser.line(&line, sink).map_err(fault)?
+            && parser
+                .line(&self.server_text(&line), &emit)
+                .map_err(fault)?
         {
             return Ok(parser.reply());
         }
@@ -392,7 +562,7 @@ impl ChatClient {
         Ok(parser.reply())
     }
 
-    fn timeout(&self, whole: bool) -> ChatError {
+    fn timeout(&self, whole: bool, retries: u32) -> ChatError {
         let (what, secs, flag) = if whole {
             ("complete reply", self.timeouts.reply, "reply")
         } else {
@@ -403,6 +573,34 @@ impl ChatClient {
             what,
             secs: secs.as_secs_f64(),
             flag,
+            retries,
+        }
+    }
+
+    /// The error message in a failed reply's body: `{"error": "…"}`, `{"error": {"message":
+    /// …}}`, `{"detail": …}`, else the text itself, clipped. At most [`MAX_ERROR_BODY`]
+    /// bytes are read, and none after the deadline.
+    async fn error_body(&self, resp: reqwest::Response, deadline: tokio::time::Instant) -> String {
+        let Ok(buf) = timeout_at(deadline, read_capped(resp, MAX_ERROR_BODY)).await else {
+            return "(no body in time)".into();
+        };
+        // Cleaned before it is cut, so that no part of a secret survives the cut.
+        let text = self.server_text(&String::from_utf8_lossy(&buf));
+        let msg = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| {
+                v.get("error")
+                    .or_else(|| v.get("detail"))
+                    .map(ollama::error_text)
+            });
+        let m = match msg {
+            Some(m) => ollama::clip_to(m.trim(), 400),
+            None => ollama::clip(text.trim()),
+        };
+        if m.is_empty() {
+            "(empty body)".into()
+        } else {
+            m
         }
     }
 }
@@ -431,21 +629,16 @@ fn describe(e: &reqwest::Error) -> String {
     }
 }
 
-/// The error message in a failed reply's body: `{"error": "…"}`, `{"error": {"message": …}}`,
-/// `{"detail": …}`, else the text itself (clipped).
-async fn error_body(resp: reqwest::Response) -> String {
-    let text = resp.text().await.unwrap_or_default();
-    let msg = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .and_then(|v| {
-            v.get("error")
-                .or_else(|| v.get("detail"))
-                .map(ollama::error_text)
-        });
-    let m = msg.unwrap_or_else(|| ollama::clip(text.trim()));
-    if m.is_empty() {
-        "(empty body)".into()
-    } else {
-        m
+/// At most `cap` bytes of a body; the rest is never read (the connection is dropped).
+async fn read_capped(resp: reqwest::Response, cap: usize) -> Vec<u8> {
+    let mut body = resp.bytes_stream();
+    let mut buf = Vec::new();
+    while let Some(Ok(c)) = body.next().await {
+        let room = cap - buf.len();
+        buf.extend_from_slice(&c[..c.len().min(room)]);
+        if buf.len() >= cap {
+            break;
+        }
     }
+    buf
 }

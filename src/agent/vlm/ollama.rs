@@ -4,7 +4,7 @@
 use serde::Serialize;
 use serde_json::{Value, json};
 
-use super::stream::{Token, TokenSink, WireParser};
+use super::stream::{Emit, WireParser};
 use super::{ChatOptions, ChatReply, Fault, Message};
 
 /// Image bytes written as base64 straight into the JSON text (no intermediate string: a
@@ -72,7 +72,7 @@ pub struct Parser {
 }
 
 impl WireParser for Parser {
-    fn line(&mut self, line: &str, sink: Option<&TokenSink>) -> Result<bool, Fault> {
+    fn line(&mut self, line: &str, emit: &Emit<'_>) -> Result<bool, Fault> {
         let line = line.trim();
         if line.is_empty() {
             return Ok(false);
@@ -84,15 +84,11 @@ impl WireParser for Parser {
         let msg = &v["message"];
         if let Some(t) = msg["thinking"].as_str().filter(|t| !t.is_empty()) {
             self.reply.reasoning.push_str(t);
-            if let Some(s) = sink {
-                let _ = s.send(Token::Reasoning(t.to_string()));
-            }
+            emit.reasoning(t);
         }
         if let Some(t) = msg["content"].as_str().filter(|t| !t.is_empty()) {
             self.reply.content.push_str(t);
-            if let Some(s) = sink {
-                let _ = s.send(Token::Content(t.to_string()));
-            }
+            emit.content(t);
         }
         if v["done"].as_bool() == Some(true) {
             self.reply.prompt_tokens = v["prompt_eval_count"].as_u64();
@@ -132,7 +128,12 @@ pub fn error_text(e: &Value) -> String {
 
 /// The first 120 characters of a line, for error messages.
 pub fn clip(s: &str) -> String {
-    let mut c: String = s.chars().take(120).collect();
+    clip_to(s, 120)
+}
+
+/// The first `n` characters of a text, with `…` when there was more.
+pub fn clip_to(s: &str, n: usize) -> String {
+    let mut c: String = s.chars().take(n).collect();
     if c.len() < s.len() {
         c.push('…');
     }

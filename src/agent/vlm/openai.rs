@@ -8,7 +8,7 @@ use serde::Serialize;
 use serde_json::{Value, json};
 
 use super::ollama::{clip, error_text};
-use super::stream::{Token, TokenSink, WireParser};
+use super::stream::{Emit, WireParser};
 use super::{ChatOptions, ChatReply, Fault, Message};
 
 /// `data:MIME;base64,…` written straight into the JSON text.
@@ -114,7 +114,7 @@ pub struct Parser {
 }
 
 impl WireParser for Parser {
-    fn line(&mut self, line: &str, sink: Option<&TokenSink>) -> Result<bool, Fault> {
+    fn line(&mut self, line: &str, emit: &Emit<'_>) -> Result<bool, Fault> {
         // Comments (`:`), `event:`/`id:` fields and blank separators carry nothing we need.
         let Some(data) = line.strip_prefix("data:") else {
             return Ok(false);
@@ -142,16 +142,12 @@ impl WireParser for Parser {
             for key in ["reasoning_content", "reasoning"] {
                 if let Some(t) = d[key].as_str().filter(|t| !t.is_empty()) {
                     self.reply.reasoning.push_str(t);
-                    if let Some(s) = sink {
-                        let _ = s.send(Token::Reasoning(t.to_string()));
-                    }
+                    emit.reasoning(t);
                 }
             }
             if let Some(t) = d["content"].as_str().filter(|t| !t.is_empty()) {
                 self.reply.content.push_str(t);
-                if let Some(s) = sink {
-                    let _ = s.send(Token::Content(t.to_string()));
-                }
+                emit.content(t);
             }
             if !c["finish_reason"].is_null() {
                 self.finished = true;
