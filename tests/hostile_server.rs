@@ -476,6 +476,12 @@ fn a_refusing_endpoint_stops_the_batch_before_the_first_episode() {
             0,
         ),
         (
+            Probe::Status(400, litellm_key.clone()),
+            None,
+            "no episode was started: check the model name and the key",
+            0,
+        ),
+        (
             Probe::Serve(vec!["gpt-4o".into(), "qwen".into()]),
             None,
             "does not serve the model \"m\" (it lists \"gpt-4o\", \"qwen\")",

@@ -94,7 +94,9 @@ impl RunStatus {
             steps_total,
             calls: 0,
             calls_saved: 0,
-            retries: 0,
+            retries: e
+                .downcast_ref::<super::vlm::ChatError>()
+                .map_or(0, |c| c.retries() as u64),
             reason: Some(format!("{e:#}")),
             fatal: is_fatal(e),
         }

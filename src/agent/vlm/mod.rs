@@ -449,7 +449,9 @@ impl ChatClient {
                 });
             }
             if !status.is_success() {
-                return Err(self.refused(status.as_u16(), resp, deadline, retries).await);
+                return Err(self
+                    .refused(status.as_u16(), resp, deadline, retries, false)
+                    .await);
             }
             let mut parser: Box<dyn WireParser> = match e.api {
                 Api::Ollama => Box::new(ollama::Parser::default()),
@@ -464,19 +466,25 @@ impl ChatClient {
         }
     }
 
-    /// A non-retryable status as an error, with the server's message and what to do.
+    /// A non-retryable status as an error, with the server's message and what to do
+    /// (`probing`: the check before the first episode).
     async fn refused(
         &self,
         status: u16,
         resp: reqwest::Response,
         deadline: tokio::time::Instant,
         retries: u32,
+        probing: bool,
     ) -> ChatError {
         let url = resp.url().to_string();
         let message = self.error_body(resp, deadline).await;
-        let hint = match status {
-            404 => "; check the model name (ollama list / GET /v1/models) and the address",
-            401 | 403 => "; set AGRIVLN_API_KEY (or OPENAI_API_KEY) to a valid key",
+        let hint = match (status, probing) {
+            (404, _) => "; check the model name (ollama list / GET /v1/models) and the address",
+            (401 | 403, _) => "; set AGRIVLN_API_KEY (or OPENAI_API_KEY) to a valid key",
+            // Some proxies (LiteLLM) answer an unknown model and a bad key with 400.
+            (400, true) => {
+                "; no episode was started: check the model name and the key (AGRIVLN_API_KEY or OPENAI_API_KEY)"
+            }
             _ => "",
         };
         ChatError::Refused {

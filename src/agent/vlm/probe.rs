@@ -80,7 +80,7 @@ impl ChatClient {
             (200..=299, Api::Ollama) => Ok(()),
             (200..=299, Api::Openai) => self.check_listed(&url, resp, deadline).await,
             (404 | 405 | 501, Api::Openai) => self.one_token().await,
-            (400 | 401 | 403 | 404, _) => Err(self.refused(status, resp, deadline, 0).await),
+            (400 | 401 | 403 | 404, _) => Err(self.refused(status, resp, deadline, 0, true).await),
             _ => Ok(()),
         }
     }
