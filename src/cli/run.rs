@@ -559,14 +559,7 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         return Ok(ExitCode::from(130));
     }
     if !a.quiet {
-        // A failed episode stopped because of its server, not its navigation: scoring its
-        // partial predictions would count the failure as a deviation.
-        let scored: Vec<Episode> = episodes
-            .iter()
-            .filter(|e| !summary.failed.iter().any(|(id, _)| *id == e.id))
-            .cloned()
-            .collect();
-        print_table(a, &scored);
+        print_table(a, &episodes);
     }
     if !summary.failed.is_empty() {
         let n = summary.failed.len();
@@ -587,13 +580,29 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
     })
 }
 
-fn print_table(a: &RunArgs, episodes: &[Episode]) {
-    let ev = evaluate_run(episodes, &RunDir::new(&a.out), &EvalOptions::default());
+/// The eval table of the episodes that did not fail: a failed episode stopped because of
+/// its server, not its navigation, and scoring its partial predictions would count the
+/// failure as a deviation.
+/// Returns how many were left out.
+fn print_table(a: &RunArgs, episodes: &[Episode]) -> usize {
+    let run = RunDir::new(&a.out);
+    let scored: Vec<Episode> = episodes
+        .iter()
+        .filter(|e| {
+            !crate::agent::RunStatus::load(&run.episode_dir(e.id))
+                .ok()
+                .flatten()
+                .is_some_and(|s| s.status == crate::agent::Status::Failed)
+        })
+        .cloned()
+        .collect();
+    let ev = evaluate_run(&scored, &run, &EvalOptions::default());
     let ctx = ReportContext {
         dataset: a.dataset.display().to_string(),
         protocol: Default::default(),
     };
     print!("{}", render(Format::Table, &[ev], &ctx));
+    episodes.len() - scored.len()
 }
 
 /// Without `--headless`: the run in the viewer. One episode opens at once and is followed
@@ -638,7 +647,13 @@ fn live(
         },
     )?;
     if !a.quiet {
-        print_table(a, &episodes);
+        let failed = print_table(a, &episodes);
+        if failed > 0 {
+            eprintln!(
+                "{failed} failed episode{} left out of the table (their run_status.json says why; --resume finishes them)",
+                if failed == 1 { " is" } else { "s are" }
+            );
+        }
     }
     Ok(code)
 }
