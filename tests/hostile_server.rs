@@ -626,3 +626,35 @@ fn failed_steps_count_their_retries_and_failed_episodes_are_not_scored() {
         r.stdout
     );
 }
+
+#[tokio::test]
+async fn a_key_cut_across_streamed_tokens_never_reaches_the_viewer() {
+    for openai in [false, true] {
+        let srv = Server::start();
+        // The server streams 16 characters a piece: the key arrives cut in two or three.
+        let reply = FORWARD.replace("The path ahead is clear.", &format!("x{KEY}y {KEY}"));
+        srv.script([Answer::ok(&reply)]);
+        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+        let r = client(&srv, openai, Duration::from_secs(10), 0)
+            .chat(&ask(), Some(&tx))
+            .await
+            .unwrap();
+        drop(tx);
+        let mut streamed = String::new();
+        while let Some(t) = rx.recv().await {
+            let agrivln::agent::vlm::Token::Content(t) = t else {
+                continue;
+            };
+            assert!(
+                !t.contains("sk-live-0123"),
+                "a piece holds part of the key: {t:?}"
+            );
+            streamed.push_str(&t);
+        }
+        let want = FORWARD.replace("The path ahead is clear.", "x<redacted>y <redacted>");
+        assert_eq!(
+            (streamed.as_str(), r.content.as_str()),
+            (want.as_str(), want.as_str())
+        );
+    }
+}

@@ -516,10 +516,7 @@ impl ChatClient {
             },
             retries: 0,
         };
-        let emit = Emit {
-            sink,
-            redactor: &self.redactor,
-        };
+        let emit = Emit::new(sink, &self.redactor);
         let mut body = resp.bytes_stream();
         let mut lines = Lines::default();
         let mut got_bytes = false;
@@ -550,6 +547,7 @@ impl ChatClient {
                     // stream open after its end marker only costs this short wait.
                     let drain = async { while let Some(Ok(_)) = body.next().await {} };
                     let _ = tokio::time::timeout(Duration::from_millis(50), drain).await;
+                    emit.finish();
                     return Ok(parser.reply());
                 }
             }
@@ -564,9 +562,11 @@ impl ChatClient {
                 .line(&self.server_text(&line), &emit)
                 .map_err(fault)?
         {
+            emit.finish();
             return Ok(parser.reply());
         }
         parser.end().map_err(fault)?;
+        emit.finish();
         Ok(parser.reply())
     }
 

@@ -55,6 +55,43 @@ impl Redactor {
     }
 }
 
+/// Redaction of text that arrives in pieces (streamed tokens): a key cut across two pieces
+/// is held back until it is whole (and then replaced) or turns out not to be the key, so
+/// no piece handed on ever holds part of it.
+#[derive(Debug, Default)]
+pub struct Pieces {
+    pending: String,
+}
+
+impl Pieces {
+    /// Takes a piece; returns the text that can be handed on now.
+    pub fn push(&mut self, r: &Redactor, piece: &str) -> String {
+        self.pending.push_str(piece);
+        let Some(key) = &r.key else {
+            return std::mem::take(&mut self.pending);
+        };
+        if self.pending.contains(key.as_str()) {
+            self.pending = self.pending.replace(key.as_str(), REDACTED);
+        }
+        // Keep the longest end of the text that could still grow into the key.
+        let keep = (1..key.len().min(self.pending.len() + 1))
+            .rev()
+            .find(|&n| {
+                self.pending.is_char_boundary(self.pending.len() - n)
+                    && key.starts_with(&self.pending[self.pending.len() - n..])
+            })
+            .unwrap_or(0);
+        let rest = self.pending.split_off(self.pending.len() - keep);
+        let out = std::mem::replace(&mut self.pending, rest);
+        r.clean(&out).into_owned()
+    }
+
+    /// The text held back, when the stream ends.
+    pub fn finish(&mut self, r: &Redactor) -> String {
+        r.clean(&std::mem::take(&mut self.pending)).into_owned()
+    }
+}
+
 /// `scheme://user:pass@host` → `scheme://<redacted>@host` for every URL in `s`; `None` when
 /// there is none. The userinfo is what lies between `://` and the first `@` before the
 /// next `/`, whitespace or quote.
@@ -103,5 +140,21 @@ mod tests {
         assert!(matches!(r.clean("nothing here"), Cow::Borrowed(_)));
         assert_eq!(Redactor::new(Some("  ")).clean("a  b"), "a  b");
         assert_eq!(Redactor::new(None).clean("sk-abc123"), "sk-abc123");
+    }
+
+    #[test]
+    fn a_key_cut_across_pieces_is_held_back_and_replaced() {
+        let r = Redactor::new(Some("sk-abc123"));
+        let mut p = Pieces::default();
+        let mut out = String::new();
+        for piece in ["token: s", "k-ab", "c1", "23 and sk-", "x done s"] {
+            let o = p.push(&r, piece);
+            assert!(!o.contains("sk-a") && !o.ends_with("sk-"), "{o:?}");
+            out.push_str(&o);
+        }
+        out.push_str(&p.finish(&r));
+        assert_eq!(out, "token: <redacted> and sk-x done s");
+        let mut p = Pieces::default();
+        assert_eq!(p.push(&Redactor::new(None), "sk-ab"), "sk-ab");
     }
 }

@@ -1,7 +1,11 @@
 //! Streaming plumbing: the token channel the viewer reads while a reply is written, and the
 //! line splitter both wire formats (NDJSON, SSE) are read through.
 
+use std::cell::RefCell;
+
 use tokio::sync::mpsc;
+
+use super::redact::{Pieces, Redactor};
 
 /// A piece of a reply as it streams in.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -97,25 +101,53 @@ impl Lines {
 }
 
 /// Where a parser hands the pieces of a reply: to the viewer's channel, with the
-/// endpoint's secrets taken out first (see `redact.rs`).
+/// endpoint's secrets taken out first, also when a key is cut across pieces (see
+/// `redact.rs`).
 pub struct Emit<'a> {
-    /// The viewer's channel, if any.
-    pub sink: Option<&'a TokenSink>,
-    /// The endpoint's secrets.
-    pub redactor: &'a super::redact::Redactor,
+    sink: Option<&'a TokenSink>,
+    redactor: &'a Redactor,
+    content: RefCell<Pieces>,
+    reasoning: RefCell<Pieces>,
 }
 
-impl Emit<'_> {
+impl<'a> Emit<'a> {
+    /// Pieces for `sink`, cleaned by `redactor`.
+    pub fn new(sink: Option<&'a TokenSink>, redactor: &'a Redactor) -> Self {
+        Emit {
+            sink,
+            redactor,
+            content: RefCell::default(),
+            reasoning: RefCell::default(),
+        }
+    }
     /// A piece of reply text.
     pub fn content(&self, t: &str) {
-        if let Some(s) = self.sink {
-            let _ = s.send(Token::Content(self.redactor.clean(t).into_owned()));
-        }
+        self.send(&self.content, t, Token::Content);
     }
     /// A piece of reasoning.
     pub fn reasoning(&self, t: &str) {
+        self.send(&self.reasoning, t, Token::Reasoning);
+    }
+    /// Hands on what was held back (the reply is complete).
+    pub fn finish(&self) {
         if let Some(s) = self.sink {
-            let _ = s.send(Token::Reasoning(self.redactor.clean(t).into_owned()));
+            for (p, make) in [
+                (&self.reasoning, Token::Reasoning as fn(String) -> Token),
+                (&self.content, Token::Content),
+            ] {
+                let rest = p.borrow_mut().finish(self.redactor);
+                if !rest.is_empty() {
+                    let _ = s.send(make(rest));
+                }
+            }
+        }
+    }
+    fn send(&self, pieces: &RefCell<Pieces>, t: &str, make: fn(String) -> Token) {
+        if let Some(s) = self.sink {
+            let out = pieces.borrow_mut().push(self.redactor, t);
+            if !out.is_empty() {
+                let _ = s.send(make(out));
+            }
         }
     }
 }
