@@ -36,7 +36,11 @@ impl ChatClient {
         let (url, req) = match e.api {
             Api::Ollama => {
                 let url = format!("{}/api/show", e.base);
-                let req = self.http.post(&url).json(&json!({"model": e.model}));
+                // `name` for Ollama releases from before `model` replaced it.
+                let req = self
+                    .http
+                    .post(&url)
+                    .json(&json!({"model": e.model, "name": e.model}));
                 (url, req)
             }
             Api::Openai => {
