@@ -658,3 +658,49 @@ async fn a_key_cut_across_streamed_tokens_never_reaches_the_viewer() {
         );
     }
 }
+
+#[test]
+fn ctrl_c_during_the_check_of_a_silent_server_stops_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let srv = Server::start();
+    srv.set_probe(Probe::Hang);
+    let out = d.path().join("r");
+    let url = srv.ollama("m");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .args(run_args(&ds, &out, &url, &[]))
+        .env_remove("AGRIVLN_API_KEY")
+        .env_remove("OPENAI_API_KEY")
+        .env("AGRIVLN_CACHE", d.path().join("cache"))
+        .env("HOME", d.path())
+        .env("XDG_CONFIG_HOME", d.path().join("config"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = Instant::now();
+    while srv.probe_count() == 0 && t.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(srv.probe_count(), 1, "the check was sent");
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let t = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(8),
+            "still checking after Ctrl-C"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(status.code(), Some(130));
+    assert_eq!(srv.count(), 0);
+    assert!(!out.join("farm_1").exists());
+}

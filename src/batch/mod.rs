@@ -137,13 +137,26 @@ pub async fn run_batch(
         }
     }
     let to_run = todo.len();
-    if to_run > 0
-        && let Err(e) = probe::endpoints(&cfg).await
-    {
-        // Nothing ran: the unknown model or the rejected key would fail every episode.
-        summary.fatal = Some(format!("{e:#}"));
-        summary.elapsed = started.elapsed();
-        return Ok(summary);
+    if to_run > 0 {
+        let checked = tokio::select! {
+            r = probe::endpoints(&cfg) => r.map(|()| true),
+            _ = user_cancel.cancelled() => Ok(false),
+        };
+        match checked {
+            Ok(true) => {}
+            // Ctrl-C during the check: nothing was written.
+            Ok(false) => {
+                summary.interrupted = true;
+                summary.elapsed = started.elapsed();
+                return Ok(summary);
+            }
+            // Nothing ran: the unknown model or the rejected key would fail every episode.
+            Err(e) => {
+                summary.fatal = Some(format!("{e:#}"));
+                summary.elapsed = started.elapsed();
+                return Ok(summary);
+            }
+        }
     }
     let queue = Arc::new(Mutex::new(todo));
     let (stop_tx, cancel) = Cancel::new();

@@ -54,6 +54,8 @@ pub enum Probe {
     Status(u16, String),
     /// `/v1/models` answers 404, as proxies that do not list models do.
     NotListed,
+    /// No answer for ten minutes.
+    Hang,
 }
 
 /// One scripted answer.
@@ -331,6 +333,10 @@ async fn answer_probe(sock: &mut TcpStream, req: &Request, p: &Probe) -> std::io
         _ => "418 I'm a teapot",
     };
     match p {
+        Probe::Hang => {
+            tokio::time::sleep(Duration::from_secs(600)).await;
+            Ok(false)
+        }
         Probe::Status(code, body) => plain(sock, status(*code), "", body).await,
         Probe::NotListed if req.path.ends_with("/models") => {
             plain(sock, "404 Not Found", "", r#"{"detail":"Not Found"}"#).await
