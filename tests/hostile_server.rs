@@ -704,3 +704,33 @@ fn ctrl_c_during_the_check_of_a_silent_server_stops_at_once() {
     assert_eq!(srv.count(), 0);
     assert!(!out.join("farm_1").exists());
 }
+
+#[test]
+fn a_subtask_list_that_failed_after_retrying_counts_its_retries() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let srv = Server::start();
+    srv.script([
+        Answer::fault(Fault::Status500),
+        Answer::fault(Fault::Status500),
+        Answer::fault(Fault::Cut),
+    ]);
+    let out = d.path().join("r");
+    let url = srv.openai("m");
+    let r = agrivln(
+        d.path(),
+        &run_args(&ds, &out, &url, &["--episodes", "farm_1"]),
+        &[],
+    );
+    assert_refused(&r, "subtask list");
+    assert!(
+        r.stderr.contains("0 steps, tokens 0/0, 2 retries in "),
+        "{}",
+        r.stderr
+    );
+    let status: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("farm_1/run_status.json")).unwrap())
+            .unwrap();
+    assert_eq!(status["retries"], 2);
+}

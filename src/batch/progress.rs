@@ -93,6 +93,11 @@ impl Progress {
                 self.totals.calls_saved += status.calls_saved as u64;
                 if status.status == Status::Failed {
                     self.totals.errors += 1;
+                    // Failed before its first step (no subtask list): no StepDone carried
+                    // the retries of that request.
+                    if status.calls == 0 {
+                        self.totals.retries += status.retries;
+                    }
                 }
                 let what = match status.status {
                     Status::Failed => format!(
