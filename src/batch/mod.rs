@@ -5,6 +5,7 @@
 //! (src/run/manifest.rs); each episode is locked while it runs (src/run/lock.rs), and
 //! whether it is finished is decided from its files (src/batch/resume.rs).
 
+mod probe;
 pub mod progress;
 pub mod resume;
 pub mod shard;
@@ -113,6 +114,21 @@ pub struct BatchSummary {
     pub elapsed: Duration,
 }
 
+impl BatchSummary {
+    /// The failures grouped by reason, most frequent first: `(episodes, reason)`.
+    pub fn failure_causes(&self) -> Vec<(usize, &str)> {
+        let mut causes: Vec<(usize, &str)> = Vec::new();
+        for (_, why) in &self.failed {
+            match causes.iter_mut().find(|(_, w)| *w == why.as_str()) {
+                Some(c) => c.0 += 1,
+                None => causes.push((1, why)),
+            }
+        }
+        causes.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(b.1)));
+        causes
+    }
+}
+
 /// Runs the episodes; `events` (the viewer) gets every loop event too.
 pub async fn run_batch(
     episodes: Vec<Arc<Episode>>,
@@ -125,9 +141,6 @@ pub async fn run_batch(
     std::fs::create_dir_all(&cfg.out).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the run folder ({e})", cfg.out.display())
     })?;
-    if let Some(m) = &cfg.manifest {
-        m.claim(&cfg.out, cfg.adopt)?;
-    }
     let mut summary = BatchSummary {
         selected: episodes.len(),
         ..Default::default()
@@ -150,6 +163,32 @@ pub async fn run_batch(
         }
     }
     let to_run = todo.len();
+    if to_run > 0 {
+        let checked = tokio::select! {
+            r = probe::endpoints(&cfg) => r.map(|()| true),
+            _ = user_cancel.cancelled() => Ok(false),
+        };
+        match checked {
+            Ok(true) => {}
+            // Ctrl-C during the check: nothing was written.
+            Ok(false) => {
+                summary.interrupted = true;
+                summary.elapsed = started.elapsed();
+                return Ok(summary);
+            }
+            // Nothing ran: the unknown model or the rejected key would fail every episode.
+            Err(e) => {
+                summary.fatal = Some(format!("{e:#}"));
+                summary.elapsed = started.elapsed();
+                return Ok(summary);
+            }
+        }
+    }
+    // After the endpoint check: a command refused for a mistyped model must not leave a
+    // run.json behind that the corrected command would then disagree with.
+    if let Some(m) = &cfg.manifest {
+        m.claim(&cfg.out, cfg.adopt)?;
+    }
     let busy: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
     let repaired: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
     let held: Arc<Mutex<Vec<Arc<EpisodeLock>>>> = Arc::new(Mutex::new(Vec::new()));
