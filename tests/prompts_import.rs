@@ -175,6 +175,9 @@ fn imported_prompts_are_sent_byte_for_byte() {
         format!("<instruction> {instruction} </instruction>")
     );
     assert!(content(stl, 0).starts_with("\n   Fixture subtask-list prompt"));
+    // As the reference: no sampling options for the subtask-list LLM (the server's own);
+    // the paper's 1e-4 for the VLM.
+    assert!(stl.body.get("options").is_none(), "{}", stl.body);
 
     // Every step: the system prompt is the fixture's for a 16×9 matrix, and the user prompt
     // is what the fixture's get_user_prompt builds from the same list and matrix.
@@ -185,6 +188,7 @@ fn imported_prompts_are_sent_byte_for_byte() {
         .collect();
     assert!(steps.len() >= 15, "{} steps", steps.len());
     for r in &steps {
+        assert_eq!(r.body["options"]["temperature"], 1e-4);
         assert_eq!(content(r, 0), system);
         let user = content(r, 1);
         let args = json!({"list": between(&user, "subtask_list"), "matrix": between(&user, "depth_matrix")});
@@ -298,4 +302,46 @@ fn a_folder_that_is_not_a_checkout_or_lacks_the_functions_is_one_sentence() {
         "{}",
         text(&o.stderr)
     );
+}
+
+#[test]
+fn llm_temperature_is_sent_only_when_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("ds");
+    support::dataset::tiny(&ds);
+    let server = Server::start();
+    for (extra, want) in [(None, None), (Some("0.5"), Some(0.5))] {
+        let out = dir
+            .path()
+            .join(format!("run-{}", extra.unwrap_or("default")));
+        let mut args = vec![
+            "run".to_string(),
+            ds.display().to_string(),
+            "--method".into(),
+            "fixed".into(),
+            "--episodes".into(),
+            "farm_1".into(),
+            "--llm".into(),
+            server.openai("llm"),
+            "--headless".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        if let Some(t) = extra {
+            args.extend(["--llm-temperature".into(), t.into()]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = agrivln(dir.path(), &args);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let body = server.requests.lock().unwrap().last().unwrap().body.clone();
+        assert!(text(body.to_string().as_bytes()).contains("<instruction>"));
+        assert_eq!(
+            body.get("temperature").and_then(Value::as_f64),
+            want,
+            "{body}"
+        );
+        let manifest: Value =
+            serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap();
+        assert_eq!(manifest["llm_temperature"].as_f64(), want);
+    }
 }

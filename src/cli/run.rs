@@ -185,6 +185,10 @@ pub struct RunArgs {
     /// Sampling temperature (0 to 2).
     #[arg(long, default_value_t = 1e-4, value_name = "T", value_parser = numbers::temperature)]
     pub temperature: f64,
+    /// Sampling temperature of the subtask-list LLM (0 to 2). Without it the LLM request
+    /// carries no sampling options and the server uses its own, as the reference does.
+    #[arg(long, value_name = "T", value_parser = numbers::temperature)]
+    pub llm_temperature: Option<f64>,
     /// Ollama context length (options.num_ctx), 1 to 16777216.
     #[arg(long, value_name = "TOKENS", value_parser = numbers::context_tokens)]
     pub num_ctx: Option<u32>,
@@ -437,7 +441,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     templates.validate(usage)?;
     let key = Endpoint::key_from_env();
     let options = ChatOptions {
-        temperature: a.temperature,
+        temperature: Some(a.temperature),
         num_ctx: a.num_ctx,
         keep_alive: a.keep_alive.clone(),
         max_tokens: None,
@@ -468,12 +472,22 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         depth_dir = Some(dir);
     }
     let depth: Arc<dyn DepthInputs> = depth.unwrap_or_else(|| Arc::new(NoDepth));
-    let client = |url: &str| -> anyhow::Result<ChatClient> {
+    let client_with = |url: &str, options: ChatOptions| -> anyhow::Result<ChatClient> {
         ChatClient::new(
             Endpoint::parse(url, a.api, key.clone())?,
-            options.clone(),
+            options,
             timeouts,
             retry,
+        )
+    };
+    let client = |url: &str| client_with(url, options.clone());
+    let llm_client = |url: &str| {
+        client_with(
+            url,
+            ChatOptions {
+                temperature: a.llm_temperature,
+                ..options.clone()
+            },
         )
     };
     let lanes: Vec<Lane> = match method.representation() {
@@ -527,8 +541,10 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
         (None, None, None) if method == Method::Replay => {
             StlSource::From(a.replay.clone().unwrap_or_default())
         }
-        (None, Some(u), _) => StlSource::Llm(Arc::new(client(u)?), templates.clone()),
-        (None, None, Some(_)) => StlSource::Llm(Arc::new(client(&a.vlm[0])?), templates.clone()),
+        (None, Some(u), _) => StlSource::Llm(Arc::new(llm_client(u)?), templates.clone()),
+        (None, None, Some(_)) => {
+            StlSource::Llm(Arc::new(llm_client(&a.vlm[0])?), templates.clone())
+        }
         (None, None, None) => StlSource::Empty,
     };
     let manifest = manifest(a, method, &templates, usage, depth_dir.as_deref())?;
@@ -585,11 +601,17 @@ fn manifest(
             .collect::<anyhow::Result<_>>()?;
         m.max_image_side = a.max_image_side;
     }
-    if usage.stl {
-        m.llm = Some(model(a.llm.as_deref().unwrap_or(&a.vlm[0]))?);
+    // The LLM is --llm, else the first --vlm (a method with steps has one).
+    if let Some(url) = a.llm.as_deref().or(a.vlm.first().map(String::as_str))
+        && usage.stl
+    {
+        m.llm = Some(model(url)?);
     }
-    if rep.is_some() || usage.stl {
+    if rep.is_some() {
         m.temperature = Some(a.temperature);
+    }
+    if usage.stl {
+        m.llm_temperature = a.llm_temperature;
     }
     m.stl_from = a.stl_from.as_ref().map(|p| p.display().to_string());
     m.replay = a

@@ -67,6 +67,9 @@ pub struct RunManifest {
     /// Sampling temperature (model methods).
     #[serde(default)]
     pub temperature: Option<f64>,
+    /// Sampling temperature of the subtask-list LLM; `null`: the server's own sampling.
+    #[serde(default)]
+    pub llm_temperature: Option<f64>,
     /// `--seed` (random).
     #[serde(default)]
     pub seed: Option<u64>,
@@ -98,6 +101,7 @@ impl RunManifest {
             depth_source: None,
             matrix: None,
             temperature: None,
+            llm_temperature: None,
             seed: None,
             max_image_side: None,
             agrivln_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -160,6 +164,9 @@ impl RunManifest {
         }
         if let Some(t) = self.temperature {
             parts.push(format!("temperature {t}"));
+        }
+        if let Some(t) = self.llm_temperature {
+            parts.push(format!("LLM temperature {t}"));
         }
         if let Some(s) = self.seed {
             parts.push(format!("seed {s}"));
@@ -230,6 +237,11 @@ impl RunManifest {
             "temperature",
             show(&self.temperature),
             show(&other.temperature),
+        );
+        cmp(
+            "llm_temperature",
+            show(&self.llm_temperature),
+            show(&other.llm_temperature),
         );
         cmp("seed", show(&self.seed), show(&other.seed));
         cmp(

@@ -68,8 +68,10 @@ pub struct Message {
 /// Sampling and server options.
 #[derive(Debug, Clone)]
 pub struct ChatOptions {
-    /// Sampling temperature (the paper: effectively greedy, 1e-4).
-    pub temperature: f64,
+    /// Sampling temperature (the paper: effectively greedy, 1e-4, for the VLM); `None`
+    /// sends none, so the server samples as it is set up to (the reference sends no options
+    /// to the subtask-list LLM).
+    pub temperature: Option<f64>,
     /// Ollama context length (`options.num_ctx`).
     pub num_ctx: Option<u32>,
     /// Ollama `keep_alive`, e.g. `30m`.
@@ -81,7 +83,7 @@ pub struct ChatOptions {
 impl Default for ChatOptions {
     fn default() -> Self {
         ChatOptions {
-            temperature: 1e-4,
+            temperature: Some(1e-4),
             num_ctx: None,
             keep_alive: None,
             max_tokens: None,

@@ -2,7 +2,7 @@
 //! the final `done` line (absent when the prompt was cached).
 
 use serde::Serialize;
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use super::stream::{Emit, WireParser};
 use super::{ChatOptions, ChatReply, Fault, Message};
@@ -33,6 +33,7 @@ struct Body<'a> {
     model: &'a str,
     messages: Vec<Msg<'a>>,
     stream: bool,
+    #[serde(skip_serializing_if = "Value::is_null")]
     options: Value,
     #[serde(skip_serializing_if = "Option::is_none")]
     keep_alive: Option<&'a str>,
@@ -40,13 +41,23 @@ struct Body<'a> {
 
 /// The request body as JSON bytes.
 pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Vec<u8> {
-    let mut options = json!({"temperature": o.temperature});
+    let mut options = serde_json::Map::new();
+    if let Some(t) = o.temperature {
+        options.insert("temperature".into(), t.into());
+    }
     if let Some(n) = o.num_ctx {
-        options["num_ctx"] = n.into();
+        options.insert("num_ctx".into(), n.into());
     }
     if let Some(n) = o.max_tokens {
-        options["num_predict"] = n.into();
+        options.insert("num_predict".into(), n.into());
     }
+    // No options at all when none is set: the server's own sampling, as the reference asks
+    // for its subtask lists.
+    let options = if options.is_empty() {
+        Value::Null
+    } else {
+        Value::Object(options)
+    };
     let b = Body {
         model,
         messages: messages

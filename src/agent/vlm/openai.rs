@@ -87,8 +87,10 @@ pub fn body(model: &str, messages: &[Message], o: &ChatOptions) -> Vec<u8> {
         "model": model,
         "stream": true,
         "stream_options": {"include_usage": true},
-        "temperature": o.temperature,
     });
+    if let Some(t) = o.temperature {
+        rest["temperature"] = t.into();
+    }
     if let Some(n) = o.max_tokens {
         rest["max_tokens"] = n.into();
     }
