@@ -11,6 +11,7 @@ pub mod episode;
 pub mod eval;
 pub mod fsio;
 pub mod jpeg;
+pub mod notice;
 pub mod numeric;
 pub mod problem;
 pub mod pyfloat;

@@ -228,14 +228,21 @@ fn table_looks_like_the_paper() {
     ]);
     assert!(out.status.success());
     let text = stdout(&out);
-    let lines: Vec<&str> = text.lines().collect();
+    // What made the run comes first: this one, from the reference tools, has no run.json.
+    assert!(
+        text.starts_with(
+            "demo-run: no run.json (the reference tools and older agrivln builds write none)"
+        ),
+        "{text}"
+    );
+    let lines: Vec<&str> = text.lines().skip(2).collect();
     assert!(
         lines[0].contains("Low complexity (3)")
             && lines[0].contains("High complexity (2)")
             && lines[0].contains("All (5)")
     );
     assert!(lines[1].starts_with("Run") && lines[1].matches("TU_p").count() == 3);
-    let row = lines.iter().find(|l| l.starts_with("demo-run")).unwrap();
+    let row = lines.iter().find(|l| l.starts_with("demo-run ")).unwrap();
     let cells: Vec<&str> = row.split_whitespace().filter(|c| *c != "│").collect();
     assert_eq!(
         cells,

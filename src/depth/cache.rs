@@ -369,10 +369,10 @@ impl NpzPreparer {
         {
             return;
         }
-        eprintln!(
+        crate::notice::warn(format!(
             "warning: {}: {what} reach the prompt as they are (matrix as Python prints them, white or clipped in the map); check the estimator that wrote it (later frames of {episode} are not reported)",
             path.display()
-        );
+        ));
     }
 }
 

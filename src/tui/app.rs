@@ -886,6 +886,7 @@ impl App {
 
     fn live(&mut self, l: LiveEvent) {
         match l {
+            LiveEvent::Notice { message } => self.status = Some(message),
             LiveEvent::StepStarted { run, episode, key } => {
                 if self.screen == Screen::Episode && self.episode().map(|e| e.id) == Some(episode) {
                     if !self.view.steps.contains(&key) {

@@ -30,6 +30,11 @@ pub enum AppEvent {
 /// streams and appends the prediction when the step is done.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LiveEvent {
+    /// A warning from the run (shown in the status line rather than over the screen).
+    Notice {
+        /// The sentence.
+        message: String,
+    },
     /// The runner started the step at `key` of `episode` in run `run`.
     StepStarted {
         /// The run's folder name.

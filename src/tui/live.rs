@@ -73,6 +73,8 @@ pub struct LiveRunner {
     started: HashSet<EpisodeId>,
     /// A stop was asked for and the run has not ended yet.
     stopping: bool,
+    /// Warnings of the run go to the status line while the viewer owns the screen.
+    _notices: crate::notice::Capture,
     /// Episodes to start once the stopping run ends (R pressed right after x).
     queued: Option<Vec<Arc<Episode>>>,
 }
@@ -115,7 +117,14 @@ impl LiveRunner {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| "live".into());
+        let notices = {
+            let events = events.clone();
+            crate::notice::capture(move |message| {
+                let _ = events.send(AppEvent::Live(LiveEvent::Notice { message }));
+            })
+        };
         Ok(LiveRunner {
+            _notices: notices,
             rt,
             cfg,
             name,
