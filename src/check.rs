@@ -58,6 +58,11 @@ pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckRep
         report.problems.extend(p);
         report.frames += frames;
     }
+    report.problems.extend(leftovers(&dataset.root));
+    for e in &dataset.episodes {
+        report.problems.extend(leftovers(&e.dir));
+        report.problems.extend(leftovers(&e.dir.join("frames")));
+    }
     for run in runs {
         let (p, n) = check_run(&dataset, run)?;
         report.problems.extend(p);
@@ -190,11 +195,28 @@ pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize)
                 ));
             }
             p.extend(check_run_episode(&dir));
+            p.extend(leftovers(&dir));
             p
         })
         .collect();
+    problems.extend(leftovers(root));
     problems.extend(per.into_iter().flatten());
     Ok((problems, ids.len()))
+}
+
+/// A warning for the temporary files dead agrivln processes left in `dir`, if any.
+fn leftovers(dir: &Path) -> Option<Problem> {
+    let found = fsio::stale_temps(dir);
+    (!found.is_empty()).then(|| {
+        Problem::warning(
+            dir,
+            None,
+            format!(
+                "{} left by interrupted agrivln processes (.*.tmp-agrivln): the next agrivln command that writes here removes them, or delete them",
+                found.describe()
+            ),
+        )
+    })
 }
 
 fn load<T: serde::de::DeserializeOwned>(path: &Path, problems: &mut Vec<Problem>) -> Option<T> {

@@ -286,64 +286,92 @@ impl Drop for Staged {
     }
 }
 
-/// Commits every staged file, several at a time, and returns the failures.
+/// A group of staged files that must land in order (an episode's judges, then its
+/// verdict): when one cannot be committed, the ones after it are dropped, so a later file
+/// never appears without the earlier ones. Two renames cannot be atomic together; this
+/// order is what makes the pair safe to re-check.
+#[derive(Debug, Default)]
+pub struct StagedGroup(pub Vec<Staged>);
+
+/// A group that did not land whole.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroupFailure {
+    /// Why the first file that failed did not land.
+    pub error: FileError,
+    /// The files of the group renamed into place before it.
+    pub committed: Vec<PathBuf>,
+    /// The files after it, dropped (their destinations are as they were).
+    pub dropped: Vec<PathBuf>,
+}
+
+impl StagedGroup {
+    fn commit(self) -> Result<(), GroupFailure> {
+        let mut committed = Vec::new();
+        let mut rest = self.0.into_iter();
+        while let Some(s) = rest.next() {
+            let path = s.path.clone();
+            if let Err(error) = s.commit() {
+                // Dropping the rest removes their temporary files.
+                let dropped = rest.map(|s| s.path.clone()).collect();
+                return Err(GroupFailure {
+                    error,
+                    committed,
+                    dropped,
+                });
+            }
+            committed.push(path);
+        }
+        Ok(())
+    }
+}
+
+/// Commits every group, several at a time, and returns the groups that did not land whole.
 ///
 /// More threads than cores: replacing an existing file makes ext4 start writing the new
 /// one out (`auto_da_alloc`), and much of that is spent waiting for the disk queue and the
-/// journal rather than computing, so eight renames in flight finish sooner than two.
-pub fn commit_all(staged: Vec<Staged>) -> Vec<FileError> {
+/// journal rather than computing, so eight renames in flight finish sooner than two. A
+/// group is one folder and is committed by one thread, so renames in flight are in
+/// different folders: a rename holds its folder's lock while ext4 writes the new file out,
+/// and a second rename in that folder would only wait for it.
+pub fn commit_groups(groups: Vec<StagedGroup>) -> Vec<GroupFailure> {
     const IN_FLIGHT: usize = 8;
-    let threads = staged.len().min(IN_FLIGHT);
+    let mut groups: Vec<StagedGroup> = groups.into_iter().filter(|g| !g.0.is_empty()).collect();
+    let threads = groups.len().min(IN_FLIGHT);
     if threads <= 1 {
-        return staged
+        return groups
             .into_iter()
-            .filter_map(|w| w.commit().err())
+            .filter_map(|g| g.commit().err())
             .collect();
     }
-    // Same-named files together, so renames in flight are in different folders: a rename
-    // holds its folder's lock while ext4 writes the new file out, and a second rename in
-    // that folder would only wait for it.
-    let mut staged = staged;
-    staged.sort_by(|a, b| a.path.file_name().cmp(&b.path.file_name()));
-    let queue = std::sync::Mutex::new(staged);
+    groups.reverse();
+    let queue = std::sync::Mutex::new(groups);
     std::thread::scope(|s| {
         let workers: Vec<_> = (0..threads)
             .map(|_| {
                 s.spawn(|| {
-                    let mut errors = Vec::new();
+                    let mut failures = Vec::new();
                     loop {
                         let next = queue.lock().unwrap_or_else(|e| e.into_inner()).pop();
-                        let Some(w) = next else { break errors };
-                        errors.extend(w.commit().err());
+                        let Some(g) = next else { break failures };
+                        failures.extend(g.commit().err());
                     }
                 })
             })
             .collect();
-        let mut errors: Vec<FileError> = workers
+        let mut failures: Vec<GroupFailure> = workers
             .into_iter()
             .flat_map(|w| w.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
             .collect();
         // Reported in path order whichever thread met them.
-        errors.sort_by(|a, b| a.path.cmp(&b.path));
-        errors
+        failures.sort_by(|a, b| a.error.path.cmp(&b.error.path));
+        failures
     })
 }
 
 /// Writes `bytes` to a temporary file beside `path` (creating the folder); see [`Staged`].
 pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(
-        ".{name}.{}.{}.tmp-agrivln",
-        std::process::id(),
-        unique_suffix()
-    ));
+    let tmp = temp_name(path);
+    let dir = tmp.parent().map(Path::to_path_buf).unwrap_or_default();
     // The folder usually exists: create it only when the file cannot be (one system call
     // per file saved, thousands in an evaluation).
     let created = match fs::File::create(&tmp) {
@@ -380,6 +408,188 @@ pub fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, Fil
         return Ok(None);
     }
     stage(path, bytes).map(Some)
+}
+
+/// How every temporary name agrivln writes ends (see [`temp_name`]).
+pub const TEMP_SUFFIX: &str = ".tmp-agrivln";
+
+/// A temporary name beside `path`: `.{name}.{pid}.{n}.tmp-agrivln`. The process id lets a
+/// later command tell a dead writer's leftover from a file still being written.
+pub fn temp_name(path: &Path) -> PathBuf {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    dir.join(format!(
+        ".{name}.{}.{}{TEMP_SUFFIX}",
+        std::process::id(),
+        unique_suffix()
+    ))
+}
+
+/// The process that wrote the temporary file or folder named `file_name`, or `None` when
+/// the name is not one of ours.
+pub fn temp_owner(file_name: &str) -> Option<u32> {
+    let stem = file_name.strip_prefix('.')?.strip_suffix(TEMP_SUFFIX)?;
+    let mut parts = stem.rsplitn(3, '.');
+    let n = parts.next()?;
+    let pid = parts.next()?;
+    let name = parts.next()?;
+    if name.is_empty() || n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Temporary files (or folders) left in one folder by agrivln processes that no longer
+/// run: a SIGKILL or a power cut between writing and renaming leaves them behind.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Leftovers {
+    /// Each leftover with its size in bytes (a folder: the files in it).
+    pub items: Vec<(PathBuf, u64)>,
+}
+
+impl Leftovers {
+    /// Bytes they hold.
+    pub fn bytes(&self) -> u64 {
+        self.items.iter().map(|(_, b)| b).sum()
+    }
+
+    /// True when there are none.
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
+    }
+
+    /// Adds another folder's findings.
+    pub fn extend(&mut self, other: Leftovers) {
+        self.items.extend(other.items);
+    }
+
+    /// "3 temporary files (1.2 MiB)", for messages.
+    pub fn describe(&self) -> String {
+        let n = self.items.len();
+        format!(
+            "{n} temporary file{} ({})",
+            if n == 1 { "" } else { "s" },
+            human_bytes(self.bytes())
+        )
+    }
+}
+
+/// Sizes for people: `512 B`, `3.4 KiB`, `16.5 MiB`, `6.1 GiB`.
+pub fn human_bytes(b: u64) -> String {
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if b < 1024 {
+        return format!("{b} B");
+    }
+    let mut v = b as f64 / 1024.0;
+    let mut unit = 0;
+    while v >= 1024.0 && unit + 1 < UNITS.len() {
+        v /= 1024.0;
+        unit += 1;
+    }
+    format!("{v:.1} {}", UNITS[unit])
+}
+
+/// The leftovers of dead writers directly inside `dir` (not below it). A missing or
+/// unreadable folder has none. Files of running processes, this one included, are not
+/// leftovers: they are still being written.
+pub fn stale_temps(dir: &Path) -> Leftovers {
+    let mut found = Leftovers::default();
+    let Ok(entries) = fs::read_dir(dir) else {
+        return found;
+    };
+    for ent in entries.flatten() {
+        let name = ent.file_name();
+        let Some(pid) = name.to_str().and_then(temp_owner) else {
+            continue;
+        };
+        if pid == std::process::id() || pid_alive(pid) {
+            continue;
+        }
+        let path = ent.path();
+        let size = match ent.file_type() {
+            Ok(t) if t.is_dir() => tree_size(&path),
+            _ => ent.metadata().map(|m| m.len()).unwrap_or(0),
+        };
+        found.items.push((path, size));
+    }
+    found.items.sort();
+    found
+}
+
+/// Removes the leftovers of dead writers directly inside `dir` and returns what went.
+/// Commands call it on each folder they write into; a leftover that cannot be removed
+/// (another process removed it first, no permission) is skipped.
+pub fn sweep_stale_temps(dir: &Path) -> Leftovers {
+    let mut found = stale_temps(dir);
+    found.items.retain(|(path, _)| {
+        let removed = match fs::symlink_metadata(path) {
+            Ok(m) if m.is_dir() => fs::remove_dir_all(path),
+            Ok(_) => fs::remove_file(path),
+            Err(e) => Err(e),
+        };
+        removed.is_ok()
+    });
+    found
+}
+
+/// [`sweep_stale_temps`] on `root` and each folder directly inside it (a run folder and
+/// its episode folders, a dataset and its episodes).
+pub fn sweep_stale_temps_below(root: &Path) -> Leftovers {
+    let mut found = sweep_stale_temps(root);
+    if let Ok(entries) = fs::read_dir(root) {
+        for ent in entries.flatten() {
+            if ent.file_type().is_ok_and(|t| t.is_dir()) {
+                found.extend(sweep_stale_temps(&ent.path()));
+            }
+        }
+    }
+    found
+}
+
+/// Puts the folder `tmp` (filled under a [`temp_name`]) in place of `dir`: a reader or a
+/// crash sees the old folder or the new one, never a half-written one. An old `dir` is
+/// first moved aside under a temporary name and removed afterwards (a kill in between
+/// leaves it as a leftover that [`sweep_stale_temps`] removes).
+pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), FileError> {
+    let old = match fs::symlink_metadata(dir) {
+        Ok(_) => {
+            let aside = temp_name(dir);
+            fs::rename(dir, &aside)
+                .map_err(|e| FileError::new(dir, format!("cannot be replaced ({e})")))?;
+            Some(aside)
+        }
+        Err(_) => None,
+    };
+    fs::rename(tmp, dir).map_err(|e| FileError::new(dir, format!("cannot be written ({e})")))?;
+    if let Some(old) = old {
+        let _ = fs::remove_dir_all(&old).or_else(|_| fs::remove_file(&old));
+    }
+    Ok(())
+}
+
+/// Bytes in the regular files below `dir` (links are not followed).
+pub fn tree_size(dir: &Path) -> u64 {
+    let mut total = 0;
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = fs::read_dir(&d) else {
+            continue;
+        };
+        for ent in entries.flatten() {
+            match ent.file_type() {
+                Ok(t) if t.is_dir() => stack.push(ent.path()),
+                Ok(t) if t.is_file() => total += ent.metadata().map(|m| m.len()).unwrap_or(0),
+                _ => {}
+            }
+        }
+    }
+    total
 }
 
 fn unique_suffix() -> u64 {
@@ -496,6 +706,93 @@ mod tests {
         assert!(stage_if_changed(&p, b"new").unwrap().is_none());
         assert!(stage_if_changed(&p, b"other").unwrap().is_some());
         assert_eq!(files(d.path()), vec!["a.json"]);
+    }
+
+    #[test]
+    fn temporary_names_carry_their_writer() {
+        let t = temp_name(Path::new("run/farm_1/predict.json"));
+        let name = t.file_name().unwrap().to_str().unwrap();
+        assert_eq!(temp_owner(name), Some(std::process::id()));
+        assert_eq!(t.parent(), Some(Path::new("run/farm_1")));
+        assert_eq!(temp_owner(".frame_0'2.jpg.77.3.tmp-agrivln"), Some(77));
+        for other in [
+            "predict.json",
+            ".predict.json.tmp-agrivln",
+            "..77.3.tmp-agrivln",
+            ".a.x.3.tmp-agrivln",
+            ".a.77.3.tmp-other",
+        ] {
+            assert_eq!(temp_owner(other), None, "{other}");
+        }
+    }
+
+    #[test]
+    fn sweeping_removes_only_dead_writers_leftovers() {
+        let d = tempfile::tempdir().unwrap();
+        let dead = d.path().join(".predict.json.4194305.0.tmp-agrivln");
+        fs::write(&dead, b"12345").unwrap();
+        let dead_dir = d.path().join(".farm_1.4194305.1.tmp-agrivln");
+        fs::create_dir_all(dead_dir.join("frames")).unwrap();
+        fs::write(dead_dir.join("frames/a.jpg"), b"123").unwrap();
+        let mine = stage(&d.path().join("log.json"), b"x").unwrap();
+        fs::write(d.path().join("keep.json"), b"x").unwrap();
+        let found = stale_temps(d.path());
+        assert_eq!(found.items.len(), 2);
+        assert_eq!(found.bytes(), 8);
+        assert_eq!(found.describe(), "2 temporary files (8 B)");
+        let swept = sweep_stale_temps(d.path());
+        assert_eq!(swept, found);
+        assert!(!dead.exists() && !dead_dir.exists());
+        assert!(d.path().join("keep.json").exists());
+        mine.commit().unwrap();
+        assert_eq!(fs::read(d.path().join("log.json")).unwrap(), b"x");
+        assert!(sweep_stale_temps(&d.path().join("absent")).is_empty());
+        assert_eq!(human_bytes(16_500_000), "15.7 MiB");
+    }
+
+    #[test]
+    fn a_group_stops_at_its_first_failure() {
+        let d = tempfile::tempdir().unwrap();
+        let a = d.path().join("e/predict.json");
+        let b = d.path().join("e/evaluate.json");
+        write_atomic(&a, b"old").unwrap();
+        let stamp = file_stamp(&a).unwrap();
+        let first = stage(&a, b"new").unwrap().if_unchanged_since(stamp);
+        let second = stage(&b, b"verdict").unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(10));
+        fs::write(&a, b"changed meanwhile").unwrap();
+        let failures = commit_groups(vec![StagedGroup(vec![first, second])]);
+        assert_eq!(failures.len(), 1);
+        assert_eq!(failures[0].error.path, a);
+        assert!(failures[0].committed.is_empty());
+        assert_eq!(failures[0].dropped, vec![b.clone()]);
+        assert!(!b.exists(), "the later file is dropped");
+        let groups = (0..20)
+            .map(|i| {
+                let p = d.path().join(format!("g{i}/x.json"));
+                StagedGroup(vec![stage(&p, b"1").unwrap(), stage(&p, b"2").unwrap()])
+            })
+            .collect();
+        assert!(commit_groups(groups).is_empty());
+        assert_eq!(
+            fs::read(d.path().join("g7/x.json")).unwrap(),
+            b"2",
+            "in order"
+        );
+        assert!(stale_temps(&d.path().join("e")).is_empty());
+    }
+
+    #[test]
+    fn a_folder_is_replaced_whole() {
+        let d = tempfile::tempdir().unwrap();
+        let dir = d.path().join("farm_1");
+        write_atomic(&dir.join("old.json"), b"1").unwrap();
+        let tmp = temp_name(&dir);
+        write_atomic(&tmp.join("new.json"), b"2").unwrap();
+        replace_dir(&tmp, &dir).unwrap();
+        assert!(dir.join("new.json").exists() && !dir.join("old.json").exists());
+        let names: Vec<_> = fs::read_dir(d.path()).unwrap().flatten().collect();
+        assert_eq!(names.len(), 1);
     }
 
     #[derive(Debug, serde::Deserialize)]

@@ -21,9 +21,16 @@ Protocols:
           stop adds the FORWARD steps taken after it to NE, and no_stop is scored with the
           forward path still ahead of the robot as NE (never a success).
 
-Dataset episodes without a folder in a run count as failures and are named on stderr.
+Dataset episodes without a folder in a run count as failures and are named on stderr, and so
+are episode folders without predictions (predict.json missing or `[]`). A dataset passed as
+--run is refused.
 
-With --write-evaluate every file is staged under a temporary name and renamed into place at the end; Ctrl-C before then leaves the run exactly as it was. Exit status: 0, 1 when a file could not be read or written, 130 after Ctrl-C.")]
+With --write-evaluate every file is staged under a temporary name and renamed into place at the
+end; Ctrl-C before then leaves the run exactly as it was. Per episode, predict.json's judges
+land before evaluate.json, and neither when either cannot be written (a full disk): an error
+names what of each episode was written, and evaluating again finishes it. Temporary files left
+in the run by a killed agrivln are removed. Exit status: 0, 1 when a file could not be read or
+written, 130 after Ctrl-C.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -132,6 +139,12 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut failed = false;
     for root in &a.runs {
         let run = RunDir::open(root)?;
+        if let Some(why) = crate::eval::run::dataset_passed_as_run(&run, &dataset_root) {
+            bail!(
+                "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
+                root.display()
+            );
+        }
         let ev = evaluate_run(&episodes, &run, &opts);
         if ev.interrupted {
             eprintln!(
@@ -165,9 +178,54 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
                 list(&ev.unknown)
             );
         }
+        if !ev.no_predictions.is_empty() {
+            eprintln!(
+                "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
+                root.display(),
+                ev.no_predictions.len(),
+                if ev.no_predictions.len() == 1 {
+                    " holds"
+                } else {
+                    "s hold"
+                },
+                list(&ev.no_predictions)
+            );
+        }
+        if !ev.swept.is_empty() {
+            eprintln!(
+                "{}: removed {} left by interrupted agrivln processes",
+                root.display(),
+                ev.swept.describe()
+            );
+        }
         for e in &ev.errors {
             eprintln!("error: {e}");
+        }
+        let unread = ev.errors.len() - ev.write_failures;
+        if unread > 0 {
             failed = true;
+            eprintln!(
+                "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
+                root.display(),
+                if unread == 1 { "" } else { "s" },
+                if unread == 1 { "its" } else { "their" },
+                if unread == 1 { " was" } else { "s were" },
+            );
+        }
+        if ev.write_failures > 0 {
+            failed = true;
+            let folders = ev.scores.len() - ev.missing.len() - unread;
+            eprintln!(
+                "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
+                root.display(),
+                folders - ev.write_failures,
+                ev.write_failures,
+                if ev.write_failures == 1 {
+                    "was"
+                } else {
+                    "were"
+                },
+            );
         }
         evaluations.push(ev);
     }
@@ -177,9 +235,6 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     };
     print!("{}", render(a.format, &evaluations, &ctx));
     if failed {
-        eprintln!(
-            "error: some run files could not be read or written (listed above); their episodes were scored as failures"
-        );
         return Ok(ExitCode::from(1));
     }
     if a.write_evaluate {

@@ -323,6 +323,15 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         episodes,
         depth_dir,
     } = plan(&a)?;
+    // Temporary files a killed run left in the folder this one resumes (README: temporary files).
+    let swept = crate::fsio::sweep_stale_temps_below(&a.out);
+    if !swept.is_empty() && !a.quiet {
+        eprintln!(
+            "{}: removed {} left by interrupted agrivln processes",
+            a.out.display(),
+            swept.describe()
+        );
+    }
     if !a.headless {
         use std::io::IsTerminal;
         if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {

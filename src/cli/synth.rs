@@ -9,6 +9,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::episode::{EpisodeId, Place};
+use crate::fsio;
 use crate::synth::writer::{DEFAULT_JPEG_QUALITY, WriteOptions, write_depth_folder, write_episode};
 use crate::synth::{SynthEpisode, SynthSpec};
 
@@ -87,15 +88,31 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         ..WriteOptions::default()
     };
     let tick = || bar.inc(1);
+    // What a killed synth left: half-written episode folders under temporary names.
+    for root in std::iter::once(&a.out).chain(&a.depth) {
+        let swept = fsio::sweep_stale_temps(root);
+        if !swept.is_empty() {
+            eprintln!(
+                "{}: removed {} left by interrupted agrivln processes",
+                root.display(),
+                swept.describe()
+            );
+        }
+    }
     for (id, ep) in &jobs {
         bar.set_message(id.to_string());
+        // Each episode is written under a temporary name and renamed into place whole, so
+        // a killed synth never leaves a half-written episode (and replaces no stale frames
+        // of an older, longer one).
         let dir = a.out.join(id.to_string());
-        replace_folder(&dir)?;
-        let frames = write_episode(&dir, ep, &opts, &tick)?;
+        let tmp = fsio::temp_name(&dir);
+        let frames = write_episode(&tmp, ep, &opts, &tick).inspect_err(|_| remove(&tmp))?;
+        fsio::replace_dir(&tmp, &dir)?;
         if let Some(depth_root) = &a.depth {
             let ddir = depth_root.join(id.to_string());
-            replace_folder(&ddir)?;
-            write_depth_folder(&ddir, ep, &tick)?;
+            let tmp = fsio::temp_name(&ddir);
+            write_depth_folder(&tmp, ep, &tick).inspect_err(|_| remove(&tmp))?;
+            fsio::replace_dir(&tmp, &ddir)?;
         }
         if !tty {
             eprintln!(
@@ -142,12 +159,8 @@ fn ensure_writable(dir: &Path, force: bool) -> anyhow::Result<()> {
     }
 }
 
-/// Removes an episode folder we are about to regenerate, so no stale frames of an older,
-/// longer episode survive next to the new ones.
-fn replace_folder(dir: &Path) -> anyhow::Result<()> {
-    if dir.is_dir() {
-        std::fs::remove_dir_all(dir)
-            .with_context(|| format!("{} could not be replaced", dir.display()))?;
-    }
-    Ok(())
+/// Removes a half-written temporary folder after a failure (best effort: the error that
+/// caused it is what gets reported).
+fn remove(tmp: &Path) {
+    let _ = std::fs::remove_dir_all(tmp);
 }

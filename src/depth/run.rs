@@ -77,6 +77,15 @@ pub fn run_depth(
     opts: &RunOptions,
 ) -> anyhow::Result<RunSummary> {
     let store = DepthStore::flat(&opts.out);
+    // Temporary files a killed run left where this one writes (README: temporary files).
+    let swept = fsio::sweep_stale_temps_below(&opts.out);
+    if !swept.is_empty() && opts.progress {
+        eprintln!(
+            "{}: removed {} left by interrupted agrivln processes",
+            opts.out.display(),
+            swept.describe()
+        );
+    }
     let info = estimator.info();
     check_same_estimator(&store, &info)?;
     let frames = list_frames(dataset)?;

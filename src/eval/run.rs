@@ -12,7 +12,7 @@ use super::episode::{EpisodeScore, evaluate_file, score_episode};
 use super::judge::judge_str;
 use super::params::{Params, Protocol};
 use crate::episode::{Episode, EpisodeId};
-use crate::fsio::{self, FileError, Staged};
+use crate::fsio::{self, FileError};
 use crate::problem::Problem;
 use crate::run::{EvalRun, RunDir, dir as rundir};
 
@@ -40,9 +40,17 @@ pub struct RunEvaluation {
     pub missing: Vec<EpisodeId>,
     /// Run folders for episodes the dataset lacks (not scored).
     pub unknown: Vec<EpisodeId>,
-    /// Files that could not be read or written; their episodes are scored as if the run had
-    /// no predictions for them.
+    /// Episodes whose folder holds no predictions (predict.json missing or empty): scored
+    /// as runs that never stop.
+    pub no_predictions: Vec<EpisodeId>,
+    /// Files that could not be read (their episodes are scored as if the run had no
+    /// predictions for them) or written (each says what of its episode was written).
     pub errors: Vec<FileError>,
+    /// How many episodes' files could not all be written (each has its error in `errors`).
+    pub write_failures: usize,
+    /// Temporary files of dead agrivln processes removed from the run (with
+    /// `write_evaluate` only).
+    pub swept: fsio::Leftovers,
     /// Skipped folders and similar notes.
     pub warnings: Vec<Problem>,
     /// Aggregates.
@@ -68,20 +76,46 @@ pub fn interrupted() -> bool {
     INTERRUPTED.load(Ordering::SeqCst)
 }
 
+/// What evaluating one episode gave.
+struct EpisodeOutcome {
+    score: EpisodeScore,
+    errors: Vec<FileError>,
+    /// Its judges and verdict, to be committed together.
+    writes: fsio::StagedGroup,
+    /// The folder exists but holds no predictions (predict.json missing or `[]`).
+    no_predictions: bool,
+    /// Temporary files of dead processes removed from its folder.
+    swept: fsio::Leftovers,
+    /// Its files could not be staged, so none was written.
+    unwritten: bool,
+}
+
 /// Evaluates `run` over `episodes`.
 pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> RunEvaluation {
     let (run_ids, warnings) = run.episodes();
-    let results: Vec<(EpisodeScore, Vec<FileError>, Vec<Staged>)> = episodes
+    let mut swept = if opts.write_evaluate {
+        fsio::sweep_stale_temps(&run.root)
+    } else {
+        fsio::Leftovers::default()
+    };
+    let results: Vec<EpisodeOutcome> = episodes
         .par_iter()
         .map(|ep| evaluate_one(ep, run, &run_ids, opts))
         .collect();
     let mut scores = Vec::with_capacity(results.len());
     let mut errors = Vec::new();
-    let mut staged = Vec::new();
-    for (s, e, w) in results {
-        scores.push(s);
-        errors.extend(e);
-        staged.extend(w);
+    let mut groups = Vec::new();
+    let mut no_predictions = Vec::new();
+    let mut write_failures = 0;
+    for r in results {
+        write_failures += r.unwritten as usize;
+        if r.no_predictions {
+            no_predictions.push(r.score.id);
+        }
+        scores.push(r.score);
+        errors.extend(r.errors);
+        groups.push(r.writes);
+        swept.extend(r.swept);
     }
     // Every file was written under a temporary name first; now they replace the old ones
     // (see `fsio::Staged` for why in two phases).
@@ -90,9 +124,12 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
     let stopped = interrupted();
     if stopped {
         // Dropping them removes the temporary files.
-        drop(staged);
+        drop(groups);
     } else {
-        errors.extend(fsio::commit_all(staged));
+        for f in fsio::commit_groups(groups) {
+            write_failures += 1;
+            errors.push(describe_failure(f));
+        }
     }
     let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
     let unknown = run_ids
@@ -107,11 +144,70 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
         scores,
         missing,
         unknown,
+        no_predictions,
         errors,
+        write_failures,
         warnings,
         splits,
         interrupted: stopped,
+        swept,
     }
+}
+
+/// One sentence for an episode whose files did not all land, saying what did.
+fn describe_failure(f: fsio::GroupFailure) -> FileError {
+    let name = |p: &PathBuf| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let mut what = f.error.what;
+    if !f.committed.is_empty() {
+        let done: Vec<String> = f.committed.iter().map(name).collect();
+        what.push_str(&format!(
+            "; {} was written, so evaluate again to finish this episode",
+            done.join(" and ")
+        ));
+    } else if !f.dropped.is_empty() {
+        let left: Vec<String> = f.dropped.iter().map(name).collect();
+        what.push_str(&format!(
+            "; {} was not written either, so this episode is as it was",
+            left.join(" and ")
+        ));
+    }
+    FileError::new(f.error.path, what)
+}
+
+/// Whether `run` is a dataset rather than a run folder: the same folder as the dataset,
+/// or episode folders with info.json or label.json and no run file in any of them.
+pub fn dataset_passed_as_run(run: &RunDir, dataset_root: &std::path::Path) -> Option<String> {
+    use crate::run::names;
+    let same = match (run.root.canonicalize(), dataset_root.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Some("is the dataset itself".into());
+    }
+    let (ids, _) = run.episodes();
+    let run_files = [
+        names::PREDICT,
+        names::STL,
+        names::LOG,
+        names::TOKEN,
+        names::EVALUATE,
+    ];
+    let mut dataset_files = false;
+    for id in ids {
+        let dir = run.episode_dir(id);
+        if run_files.iter().any(|f| dir.join(f).exists()) {
+            return None;
+        }
+        dataset_files |= dir.join("label.json").exists() || dir.join("info.json").exists();
+    }
+    dataset_files.then(|| {
+        "holds episodes (info.json, label.json) and no run file (predict.json, STL.json, log.json, token.json, evaluate.json), so it is a dataset".into()
+    })
 }
 
 fn evaluate_one(
@@ -119,16 +215,29 @@ fn evaluate_one(
     run: &RunDir,
     run_ids: &[EpisodeId],
     opts: &EvalOptions,
-) -> (EpisodeScore, Vec<FileError>, Vec<Staged>) {
+) -> EpisodeOutcome {
+    let outcome = |score, errors| EpisodeOutcome {
+        score,
+        errors,
+        writes: fsio::StagedGroup::default(),
+        no_predictions: false,
+        swept: fsio::Leftovers::default(),
+        unwritten: false,
+    };
     // No folder (or interrupted: nothing will be written or shown, so skip the work).
     if interrupted() || run_ids.binary_search(&ep.id).is_err() {
-        return (
+        return outcome(
             score_episode(ep, None, &opts.params, opts.protocol),
-            Vec::new(),
             Vec::new(),
         );
     }
     let dir = run.episode_dir(ep.id);
+    // A folder we write into is cleared of what killed writers left there.
+    let swept = if opts.write_evaluate {
+        fsio::sweep_stale_temps(&dir)
+    } else {
+        fsio::Leftovers::default()
+    };
     // With --write-evaluate predict.json is parsed once, into raw entries the judges are
     // written back into and the cores scored here.
     let predict = dir.join(crate::run::names::PREDICT);
@@ -157,18 +266,23 @@ fn evaluate_one(
         Err(e) => {
             let mut s = score_episode(ep, Some(&EvalRun::default()), &opts.params, opts.protocol);
             s.missing = false;
-            return (s, vec![e], Vec::new());
+            return EpisodeOutcome {
+                swept,
+                ..outcome(s, vec![e])
+            };
         }
     };
     let score = score_episode(ep, Some(&loaded), &opts.params, opts.protocol);
-    let mut errors = Vec::new();
-    let mut staged = Vec::new();
+    let mut out = EpisodeOutcome {
+        no_predictions: loaded.predictions.is_empty(),
+        swept,
+        ..outcome(score, Vec::new())
+    };
     if opts.write_evaluate && !interrupted() {
-        let file = evaluate_file(&score, &run.name, ep, opts.protocol);
-        match rundir::stage_evaluate(&dir, &file) {
-            Ok(w) => staged.extend(w),
-            Err(e) => errors.push(e),
-        }
+        let score = &out.score;
+        // The judges first, then the verdict: committed in that order, evaluate.json is
+        // never newer than the judges it was computed from. If either cannot be staged,
+        // neither is written.
         // Rewrite predict.json only when a judge changes: a second evaluation leaves the
         // file (and its modification time) alone. Every other field is copied from the
         // text read above, byte for byte.
@@ -177,25 +291,55 @@ fn evaluate_one(
             .iter()
             .zip(&score.judges)
             .any(|(p, &ok)| p.judge.as_ref().and_then(Value::as_str) != Some(judge_str(ok)));
-        if stale {
-            let judged = match (&entries, &text) {
+        let judged = if stale {
+            let staged = match (&entries, &text) {
                 (Some(entries), Some(text)) => {
-                    let bytes = rundir::render_judges(entries, &judges(&score), text.len());
+                    let bytes = rundir::render_judges(entries, &judges(score), text.len());
                     fsio::stage(&predict, &bytes)
                 }
-                (None, Some(text)) => rundir::stage_judges_from(&predict, text, &judges(&score)),
-                (_, None) => rundir::stage_judges(&dir, &judges(&score)),
+                (None, Some(text)) => rundir::stage_judges_from(&predict, text, &judges(score)),
+                (_, None) => rundir::stage_judges(&dir, &judges(score)),
             };
-            match judged {
-                Ok(w) => staged.push(match stamp {
+            staged.map(|w| {
+                Some(match stamp {
                     Some(st) => w.if_unchanged_since(st),
                     None => w,
-                }),
-                Err(e) => errors.push(e),
+                })
+            })
+        } else {
+            Ok(None)
+        };
+        let judged = match judged {
+            Ok(w) => w,
+            Err(mut e) => {
+                e.what.push_str(&format!(
+                    "; {} was not written either, so this episode is as it was",
+                    crate::run::names::EVALUATE
+                ));
+                out.errors.push(e);
+                out.unwritten = true;
+                return out;
+            }
+        };
+        let file = evaluate_file(score, &run.name, ep, opts.protocol);
+        match rundir::stage_evaluate(&dir, &file) {
+            Ok(verdict) => {
+                out.writes = fsio::StagedGroup(judged.into_iter().chain(verdict).collect())
+            }
+            Err(mut e) => {
+                if judged.is_some() {
+                    e.what.push_str(&format!(
+                        "; the judges in {} were not written either, so this episode is as it was",
+                        crate::run::names::PREDICT
+                    ));
+                }
+                // Dropping `judged` removes its temporary file.
+                out.errors.push(e);
+                out.unwritten = true;
             }
         }
     }
-    (score, errors, staged)
+    out
 }
 
 fn judges(score: &EpisodeScore) -> Vec<&'static str> {
