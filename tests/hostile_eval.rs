@@ -423,3 +423,111 @@ fn a_killed_synth_leaves_no_half_written_episode() {
     let o = agrivln_in(home.path(), &["check", s(&out_dir), "--quiet"], &[]);
     assert!(o.status.success(), "{}", out(&o));
 }
+
+#[test]
+fn a_bad_cache_budget_is_one_sentence() {
+    let home = tempfile::tempdir().unwrap();
+    for bad in ["4X", "-1G", "lots"] {
+        let o = agrivln_in(
+            home.path(),
+            &["cache", "info"],
+            &[("AGRIVLN_CACHE_MAX", bad)],
+        );
+        assert_refused(&o, "AGRIVLN_CACHE_MAX");
+        assert!(err(&o).contains("like 4G, 500M"), "{}", err(&o));
+        assert_eq!(err(&o).lines().count(), 1, "{}", err(&o));
+    }
+    let o = agrivln_in(home.path(), &["cache", "info", "--cache-max", "5Q"], &[]);
+    assert_refused(&o, "--help");
+    assert!(err(&o).contains("is not a size"), "{}", err(&o));
+}
+
+/// Total bytes of the regular files below `dir`.
+fn bytes_below(dir: &Path) -> u64 {
+    files(dir).iter().map(|(_, b)| b.len() as u64).sum()
+}
+
+#[test]
+fn the_ground_truth_cache_keeps_to_its_budget() {
+    let home = tempfile::tempdir().unwrap();
+    let data = home.path().join("data");
+    let o = agrivln_in(
+        home.path(),
+        &[
+            "synth",
+            "--out",
+            s(&data),
+            "--scenes",
+            "garden",
+            "--quality",
+            "30",
+        ],
+        &[],
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let cache = home.path().join("cache");
+    // ONNX estimates made ahead are expensive: never evicted, kept by `clear`.
+    let estimate = cache.join("depth/depth-pro-x/garden_1/frame_0'0.npz");
+    std::fs::create_dir_all(estimate.parent().unwrap()).unwrap();
+    std::fs::write(&estimate, vec![0u8; 3 << 20]).unwrap();
+    let gt_out = home.path().join("gt");
+    let o = agrivln_in(
+        home.path(),
+        &[
+            "depth",
+            "run",
+            s(&data),
+            "--estimator",
+            "ground-truth",
+            "--out",
+            s(&gt_out),
+        ],
+        &[("AGRIVLN_CACHE_MAX", "2M")],
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let frames = std::fs::read_dir(data.join("garden_1/frames"))
+        .unwrap()
+        .count();
+    let written = std::fs::read_dir(gt_out.join("garden_1"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "npz")
+        })
+        .count();
+    assert_eq!(written, frames, "every frame's depth is handed on");
+    let held = bytes_below(&cache.join("ground-truth"));
+    assert!(
+        held > 0 && held <= 2 << 20,
+        "{held} bytes over the 2 MiB budget"
+    );
+    assert!(estimate.exists(), "estimates are not evicted");
+    let o = agrivln_in(
+        home.path(),
+        &["cache", "info"],
+        &[("AGRIVLN_CACHE_MAX", "2M")],
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let info = out(&o);
+    assert!(info.contains(s(&cache)), "{info}");
+    assert!(
+        info.contains("of 2.0 MiB budget (AGRIVLN_CACHE_MAX)"),
+        "{info}"
+    );
+    assert!(info.contains("depth-pro-x: 3.0 MiB in 1 file"), "{info}");
+    assert!(info.contains("never evicted"), "{info}");
+    // Trimming further, then clearing: ground truth goes, the estimates stay.
+    let o = agrivln_in(home.path(), &["cache", "trim", "--max", "1M"], &[]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(bytes_below(&cache.join("ground-truth")) <= 1 << 20);
+    let o = agrivln_in(home.path(), &["cache", "clear"], &[]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(out(&o).contains("pass --all"), "{}", out(&o));
+    assert!(!cache.join("ground-truth").exists() && estimate.exists());
+    let o = agrivln_in(home.path(), &["cache", "clear", "--all"], &[]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 0);
+}

@@ -1,6 +1,7 @@
 //! The command line: clap definitions and dispatch.
 
 pub mod annotate;
+mod cache;
 mod check;
 pub mod depth;
 mod eval;
@@ -19,6 +20,9 @@ pub struct Cli {
     /// What to do (default: `view ./episodes`).
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Size budget of the ground-truth depth cache, like 4G or 500M (default: $AGRIVLN_CACHE_MAX, else 4G).
+    #[arg(long, global = true, value_name = "SIZE", value_parser = crate::synth::cache_budget::parse_size)]
+    pub cache_max: Option<u64>,
 }
 
 /// Subcommands.
@@ -42,11 +46,23 @@ pub enum Command {
     /// Annotate episodes by hand for the human baseline: one action per frame, saved at
     /// once as a run folder, resumable.
     Annotate(annotate::AnnotateArgs),
+    /// The agrivln cache (ground-truth depth, ONNX estimates): `info`, `clear`, `trim`.
+    Cache(cache::CacheArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // Checked before any work, so a bad value is one sentence at once, not a surprise later.
+    match cli.cache_max {
+        Some(b) => crate::synth::cache_budget::set_budget(b),
+        None => {
+            if let Err(e) = crate::synth::cache_budget::budget() {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    }
     let result = match cli.command {
         Some(Command::Check(a)) => check::run(a),
         Some(Command::Eval(a)) => eval::run(a),
@@ -55,6 +71,7 @@ pub fn main() -> ExitCode {
         Some(Command::Depth(a)) => depth::run(a),
         Some(Command::Run(a)) => run::run(*a),
         Some(Command::Annotate(a)) => annotate::run(a),
+        Some(Command::Cache(a)) => cache::run(a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {

@@ -4,12 +4,14 @@
 //!
 //! Cache root: `$AGRIVLN_CACHE`, else `$XDG_CACHE_HOME/agrivln`, else `~/.cache/agrivln`.
 //! Layout: `{root}/ground-truth/{scene}-{complexity}-s{seed}-v{version}/{place}_{id}/frame_{a}'{b}.npz`
-//! (the reference depth-cache layout below the recipe's folder).
+//! (the reference depth-cache layout below the recipe's folder). The folder has a size
+//! budget, least recently used files going first (see `cache_budget`).
 
 use std::path::{Path, PathBuf};
 
 use ndarray::Array2;
 
+use super::cache_budget;
 use super::spec::{SynthEpisode, SynthSpec};
 use super::writer::depth_path;
 use crate::depth::npz::{read_depth, write_depth};
@@ -56,6 +58,9 @@ pub fn read_spec(episode_dir: &Path) -> Result<SynthSpec, FileError> {
 pub struct GroundTruth {
     episode: SynthEpisode,
     cache_dir: PathBuf,
+    /// The budgeted folder (`{root}/ground-truth`) and its budget in bytes.
+    budgeted: PathBuf,
+    budget: u64,
 }
 
 impl GroundTruth {
@@ -74,13 +79,24 @@ impl GroundTruth {
             .map_err(|e: String| FileError::new(episode_dir, e))?;
         let episode = SynthEpisode::generate(spec)
             .map_err(|e| FileError::new(episode_dir.join("info.json"), e))?;
+        let budgeted = root.join(ESTIMATOR);
+        let cache_dir = budgeted.join(spec.cache_key()).join(id.to_string());
+        // What a killed render left in the folder this one writes into.
+        crate::fsio::sweep_stale_temps(&cache_dir);
         Ok(GroundTruth {
-            cache_dir: root
-                .join(ESTIMATOR)
-                .join(spec.cache_key())
-                .join(id.to_string()),
+            cache_dir,
+            budgeted,
+            // A bad AGRIVLN_CACHE_MAX is refused when the command starts; here, where
+            // the library is used alone, it falls back to the default.
+            budget: cache_budget::budget().unwrap_or(cache_budget::DEFAULT_BUDGET),
             episode,
         })
+    }
+
+    /// Caps the cache at `bytes` instead of the process's budget.
+    pub fn with_budget(mut self, bytes: u64) -> Self {
+        self.budget = bytes;
+        self
     }
 
     /// The folder holding this episode's cached depth files.
@@ -96,11 +112,15 @@ impl GroundTruth {
             && let Ok(d) = read_depth(&path)
             && d.dim() == super::spec::DEPTH_SHAPE
         {
+            cache_budget::touch(&path);
             return Ok(d);
         }
-        // Missing or unreadable (e.g. a partial copy): render again and replace it.
+        // Missing (never rendered, or evicted, even between the check and the read) or
+        // unreadable (e.g. a partial copy): render again and replace it.
         let d = self.episode.depth(key);
         write_depth(&path, &d)?;
+        let size = std::fs::metadata(&path).map_or(0, |m| m.len());
+        cache_budget::after_write(&self.budgeted, size, self.budget);
         Ok(d)
     }
 

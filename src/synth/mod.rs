@@ -14,6 +14,7 @@
 //! `"synth"`): the same seed gives the same bytes on any machine and thread count.
 
 pub mod bvh;
+pub mod cache_budget;
 pub mod camera;
 pub mod geometry;
 pub mod ground_truth;
