@@ -58,7 +58,10 @@ pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckRep
         report.problems.extend(p);
         report.frames += frames;
     }
-    report.problems.extend(leftovers(&dataset.root));
+    // A single episode folder is its own dataset root: report it once.
+    if dataset.episodes.iter().all(|e| e.dir != dataset.root) {
+        report.problems.extend(leftovers(&dataset.root));
+    }
     for e in &dataset.episodes {
         report.problems.extend(leftovers(&e.dir));
         report.problems.extend(leftovers(&e.dir.join("frames")));

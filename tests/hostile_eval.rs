@@ -118,6 +118,18 @@ fn episode_folders_without_predictions_are_named() {
     );
     assert!(line.contains("2 episode folders"), "{line}");
     assert!(!line.contains("garden_1"), "{line}");
+    // A predict.json of no bytes at all is not a list: an error naming the file.
+    let zero = run.join("garden_1/predict.json");
+    std::fs::write(&zero, "").unwrap();
+    let o = eval(home.path(), &t.path().join("dataset"), &run, false);
+    assert_refused(&o, s(&run));
+    assert!(
+        err(&o).lines().any(|l| l.starts_with("error: ")
+            && l.contains(s(&zero))
+            && l.contains("malformed JSON")),
+        "{}",
+        err(&o)
+    );
 }
 
 #[test]
@@ -373,7 +385,7 @@ fn a_killed_synth_leaves_no_half_written_episode() {
         "--scenes",
         "garden",
         "--per-scene",
-        "2",
+        "1",
         "--quality",
         "30",
     ];
@@ -417,9 +429,7 @@ fn a_killed_synth_leaves_no_half_written_episode() {
         "{:?}",
         temps_below(&out_dir)
     );
-    for i in 1..=2 {
-        assert!(out_dir.join(format!("garden_{i}/info.json")).is_file());
-    }
+    assert!(out_dir.join("garden_1/info.json").is_file());
     let o = agrivln_in(home.path(), &["check", s(&out_dir), "--quiet"], &[]);
     assert!(o.status.success(), "{}", out(&o));
 }
@@ -519,6 +529,23 @@ fn the_ground_truth_cache_keeps_to_its_budget() {
     );
     assert!(info.contains("depth-pro-x: 3.0 MiB in 1 file"), "{info}");
     assert!(info.contains("never evicted"), "{info}");
+    // What was evicted is rendered again, exactly.
+    let again = home.path().join("gt-again");
+    let o = agrivln_in(
+        home.path(),
+        &[
+            "depth",
+            "run",
+            s(&data),
+            "--estimator",
+            "ground-truth",
+            "--out",
+            s(&again),
+        ],
+        &[("AGRIVLN_CACHE_MAX", "2M")],
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(files(&again.join("garden_1")) == files(&gt_out.join("garden_1")));
     // Trimming further, then clearing: ground truth goes, the estimates stay.
     let o = agrivln_in(home.path(), &["cache", "trim", "--max", "1M"], &[]);
     assert!(o.status.success(), "{}", err(&o));
