@@ -165,7 +165,7 @@ fn describe_failure(f: fsio::GroupFailure) -> FileError {
     if !f.committed.is_empty() {
         let done: Vec<String> = f.committed.iter().map(name).collect();
         what.push_str(&format!(
-            "; {} was written, so evaluate again to finish this episode",
+            "; only {} was written: evaluate again to finish this episode",
             done.join(" and ")
         ));
     } else if !f.dropped.is_empty() {
