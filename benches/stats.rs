@@ -56,8 +56,11 @@ fn run(r: u64) -> RunEvaluation {
         splits: Splits::of(&scores),
         scores,
         missing: Vec::new(),
+        no_predictions: Vec::new(),
         unknown: Vec::new(),
         errors: Vec::new(),
+        write_failures: 0,
+        swept: Default::default(),
         warnings: Vec::new(),
         interrupted: false,
     }
