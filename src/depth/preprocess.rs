@@ -22,8 +22,9 @@ pub struct InputSpec {
 
 /// Decodes a JPEG (or any format `image` reads) as RGB.
 pub fn load_rgb(path: &Path) -> anyhow::Result<RgbImage> {
-    let img = image::ImageReader::open(path)
-        .with_context(|| format!("{}: cannot open the frame", path.display()))?
+    // Through fsio: a frame that is a FIFO or a link to a device is refused, not read.
+    let bytes = crate::fsio::read_bytes(path, crate::fsio::FileKind::Jpeg)?;
+    let img = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .with_context(|| format!("{}: cannot read the frame", path.display()))?
         .decode()
@@ -89,6 +90,15 @@ pub fn resize_depth(src: ArrayView2<f32>, height: usize, width: usize) -> Array2
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_frame_linked_to_a_device_is_refused_without_reading_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let link = dir.path().join("frame_0'0.jpg");
+        std::os::unix::fs::symlink("/dev/zero", &link).unwrap();
+        let e = load_rgb(&link).unwrap_err().to_string();
+        assert!(e.contains("frame_0'0.jpg") && e.contains("a device"), "{e}");
+    }
 
     #[test]
     fn normalises_per_channel() {
