@@ -3,6 +3,7 @@
 //! `tools/test` (the project's test command) arranges; otherwise each test prints a note
 //! on stderr, uncaptured, and passes.
 
+mod common;
 mod depth_support;
 
 use std::process::Command;
@@ -70,7 +71,7 @@ fn onnxruntime_matches_the_formula_and_tract() {
     let mut outs = Vec::new();
     for backend in ["tract", "onnxruntime"] {
         let out = tmp.path().join(backend);
-        let st = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        let st = common::isolate(&mut Command::new(env!("CARGO_BIN_EXE_agrivln")))
             .args([
                 "depth",
                 "run",

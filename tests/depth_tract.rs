@@ -1,6 +1,7 @@
 //! The ONNX path through tract (built in, runs everywhere): the tiny model on a two-episode
 //! dataset, resume, meta.json, maps; and the command line's errors for bad models.
 
+mod common;
 mod depth_support;
 
 use std::process::Command;
@@ -118,7 +119,7 @@ fn models_with_external_weights_load_after_the_shape_rewrite() {
 }
 
 fn agrivln(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+    let out = common::isolate(&mut Command::new(env!("CARGO_BIN_EXE_agrivln")))
         .args(args)
         .output()
         .unwrap();

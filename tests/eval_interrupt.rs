@@ -26,7 +26,7 @@ fn ctrl_c_leaves_the_run_as_it_was() {
         let work = tempfile::tempdir().unwrap();
         let run = work.path().join("scale-run");
         copy_dir(&pristine, &run);
-        let child = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        let child = common::isolate(&mut Command::new(env!("CARGO_BIN_EXE_agrivln")))
             .args(["eval", "--write-evaluate", "--dataset"])
             .arg(tree.path().join("dataset"))
             .arg("--run")

@@ -1,6 +1,7 @@
 //! `agrivln run` end to end: offline baselines, a VLM run against the test server (both
 //! protocols), resume after a failure and after a kill, Ctrl-C, secrets, bad input.
 
+mod common;
 mod support;
 
 use std::path::Path;
@@ -11,6 +12,7 @@ use support::vlm_server::{Answer, FORWARD, Fault, Server};
 
 fn agrivln(args: &[&str], envs: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
+    common::isolate(&mut c);
     c.args(args)
         .env_remove("AGRIVLN_API_KEY")
         .env_remove("OPENAI_API_KEY");

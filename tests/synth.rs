@@ -158,7 +158,7 @@ fn ground_truth_is_rendered_once_then_read_from_the_cache() {
 fn the_command_refuses_bad_input_in_one_sentence() {
     let bin = env!("CARGO_BIN_EXE_agrivln");
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(bin)
+    let out = common::isolate(&mut Command::new(bin))
         .args(["synth", "--out"])
         .arg(dir.path().join("x"))
         .args(["--scenes", "farm,barn"])
@@ -173,7 +173,7 @@ fn the_command_refuses_bad_input_in_one_sentence() {
         "{err}"
     );
     std::fs::write(dir.path().join("keep.txt"), b"mine").unwrap();
-    let out = Command::new(bin)
+    let out = common::isolate(&mut Command::new(bin))
         .args(["synth", "--out"])
         .arg(dir.path())
         .output()
@@ -193,7 +193,7 @@ fn ground_truth_estimator_and_score_need_no_depth_folder() {
     let cache = dir.path().join("cache");
     let out = dir.path().join("gt");
     let bin = env!("CARGO_BIN_EXE_agrivln");
-    let run = Command::new(bin)
+    let run = common::isolate(&mut Command::new(bin))
         .env("AGRIVLN_CACHE", &cache)
         .args(["depth", "run"])
         .arg(&data)
@@ -210,10 +210,13 @@ fn ground_truth_estimator_and_score_need_no_depth_folder() {
     let ep = ds.load_all().remove(0).unwrap().0;
     let keys = ep.step_keys();
     let first = read_depth(&out.join("garden_1").join(format!("frame_{}.npz", keys[0]))).unwrap();
-    let truth = GroundTruth::open(&ep.dir).unwrap().depth(keys[0]).unwrap();
+    let truth = GroundTruth::open_with_cache(&ep.dir, &cache)
+        .unwrap()
+        .depth(keys[0])
+        .unwrap();
     assert_eq!(first, truth, "the estimator hands on the exact depth");
     // Scoring the ground truth against the dataset's own exact depth: no error at all.
-    let score = Command::new(bin)
+    let score = common::isolate(&mut Command::new(bin))
         .env("AGRIVLN_CACHE", &cache)
         .args(["depth", "score"])
         .arg(&out)

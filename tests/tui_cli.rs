@@ -17,10 +17,12 @@ fn a_missing_dataset_is_one_sentence() {
 #[test]
 fn plain_agrivln_views_episodes_in_the_current_folder() {
     let dir = tempfile::tempdir().unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_agrivln"))
-        .current_dir(dir.path())
-        .output()
-        .unwrap();
+    let o = common::isolate(&mut std::process::Command::new(env!(
+        "CARGO_BIN_EXE_agrivln"
+    )))
+    .current_dir(dir.path())
+    .output()
+    .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(e.contains("episodes") && e.contains("not found"), "{e}");

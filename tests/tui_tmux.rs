@@ -1,6 +1,7 @@
 //! Smoke test in a real terminal: starts `agrivln view` in a detached tmux session, sends
 //! keys, reads the pane. Skipped (passes with a note) when tmux is not installed.
 
+mod common;
 mod tui_support;
 
 use std::process::Command;
@@ -23,7 +24,8 @@ fn view_runs_in_tmux() {
     let bin = env!("CARGO_BIN_EXE_agrivln");
     let session = format!("agrivln-test-{}", std::process::id());
     let cmd = format!(
-        "'{bin}' view '{}' --run '{}' --depth '{}' --protocol halfblocks; echo EXITED-$?; sleep 30",
+        "{} '{bin}' view '{}' --run '{}' --depth '{}' --protocol halfblocks; echo EXITED-$?; sleep 30",
+        common::isolated_env_prefix(),
         dir.path().join("dataset").display(),
         dir.path().join("runs/good-run").display(),
         dir.path().join("depth").display(),
@@ -73,6 +75,13 @@ fn view_runs_in_tmux() {
     let pane = wait("next frame");
     assert!(pane.contains("keys ·"), "help: {pane}");
     t(&["send-keys", "-t", &session, "Escape"]);
+    // An Escape followed at once by q reads as Alt-q: let the overlay close first.
+    let start = Instant::now();
+    while t(&["capture-pane", "-p", "-t", &session]).contains("next frame")
+        && start.elapsed() < Duration::from_secs(20)
+    {
+        sleep(Duration::from_millis(50));
+    }
     t(&["send-keys", "-t", &session, "q"]);
     let pane = wait("EXITED-");
     assert!(pane.contains("EXITED-0"), "quits cleanly: {pane}");

@@ -30,9 +30,34 @@ pub fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
+/// A home of the test binary's own: no test reads the developer's key map or theme
+/// (`~/.config/agrivln`) or writes into their cache (`~/.cache/agrivln`).
+pub fn sandbox() -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR")).join("sandbox-home")
+}
+
+/// Points HOME, the XDG folders and AGRIVLN_CACHE into [`sandbox`] (a test that wants its
+/// own cache sets AGRIVLN_CACHE after this).
+pub fn isolate(c: &mut Command) -> &mut Command {
+    let home = sandbox();
+    c.env("HOME", &home)
+        .env("XDG_CONFIG_HOME", home.join(".config"))
+        .env("XDG_CACHE_HOME", home.join(".cache"))
+        .env("AGRIVLN_CACHE", home.join(".cache/agrivln"))
+}
+
+/// The same as `env` assignments for a shell command line (tmux sessions).
+pub fn isolated_env_prefix() -> String {
+    let home = sandbox();
+    format!(
+        "env HOME='{0}' XDG_CONFIG_HOME='{0}/.config' XDG_CACHE_HOME='{0}/.cache' AGRIVLN_CACHE='{0}/.cache/agrivln'",
+        home.display()
+    )
+}
+
 /// Runs the binary.
 pub fn agrivln(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_agrivln"))
+    isolate(&mut Command::new(env!("CARGO_BIN_EXE_agrivln")))
         .args(args)
         .output()
         .expect("run agrivln")
