@@ -50,6 +50,20 @@ pub fn sign_flip_p(
     if resamples == 0 {
         return 1.0;
     }
+    // Σ sᵢdᵢ = total − 2·Σ_{flipped} dᵢ. The sums over every subset of each block of 8
+    // differences are tabulated once, so a sign pattern costs one lookup per 8 episodes
+    // (a random byte picks the subset) instead of 8 multiply-adds.
+    let blocks = d.len().div_ceil(8);
+    let mut table = vec![0.0f64; blocks * 256];
+    for (b, block) in d.chunks(8).enumerate() {
+        let t = &mut table[b * 256..(b + 1) * 256];
+        for mask in 1..256usize {
+            let low = mask.trailing_zeros() as usize;
+            // Bits past the end of a short last block stand for nothing: adding 0 keeps
+            // every real subset equally likely.
+            t[mask] = t[mask & (mask - 1)] + block.get(low).copied().unwrap_or(0.0);
+        }
+    }
     let chunk_seed = Rng::new(seed, stream ^ 0x5167_4e5f_6c69_7066).next_u64();
     let hits: usize = (0..resamples.div_ceil(CHUNK))
         .into_par_iter()
@@ -58,13 +72,13 @@ pub fn sign_flip_p(
             let mut rng = Rng::new(chunk_seed, c as u64);
             let mut hits = 0;
             for _ in 0..count {
-                // Σ sᵢdᵢ = total − 2·Σ_{flipped} dᵢ, 64 signs per random word.
                 let mut flipped = 0.0;
-                for block in d.chunks(64) {
-                    let bits = rng.next_u64();
-                    for (i, x) in block.iter().enumerate() {
-                        flipped += x * ((bits >> i) & 1) as f64;
+                let mut word = 0u64;
+                for (b, t) in table.chunks_exact(256).enumerate() {
+                    if b % 8 == 0 {
+                        word = rng.next_u64();
                     }
+                    flipped += t[(word >> (8 * (b % 8))) as usize & 0xff];
                 }
                 hits += extreme(total - 2.0 * flipped) as usize;
             }
@@ -110,6 +124,44 @@ mod tests {
         assert!(p_noise > 0.05, "{p_noise}");
         assert!(p_shift < 0.001 && p_shift > 0.0, "{p_shift}");
         assert_eq!(p_shift, sign_flip_p(&shifted, &all(n), 4000, 1, 0));
+    }
+
+    /// The direct form: every sign drawn bit by bit, in the same order as the tables use.
+    fn oracle(d: &[f64], resamples: usize, seed: u64, stream: u64) -> f64 {
+        let total: f64 = d.iter().sum();
+        let scale: f64 = d.iter().map(|x| x.abs()).sum();
+        let threshold = total.abs() - 1e-9 * scale;
+        let chunk_seed = Rng::new(seed, stream ^ 0x5167_4e5f_6c69_7066).next_u64();
+        let mut hits = 0;
+        for c in 0..resamples.div_ceil(CHUNK) {
+            let mut rng = Rng::new(chunk_seed, c as u64);
+            for _ in 0..CHUNK.min(resamples - c * CHUNK) {
+                let mut flipped = 0.0;
+                for block in d.chunks(64) {
+                    let bits = rng.next_u64();
+                    for (i, x) in block.iter().enumerate() {
+                        flipped += x * ((bits >> i) & 1) as f64;
+                    }
+                }
+                hits += ((total - 2.0 * flipped).abs() >= threshold) as usize;
+            }
+        }
+        (1.0 + hits as f64) / (1.0 + resamples as f64)
+    }
+
+    #[test]
+    fn tabulated_subsets_give_the_direct_p_value() {
+        for n in [13usize, 64, 101, 300] {
+            let mut rng = Rng::new(n as u64, 1);
+            let d: Vec<f64> = (0..n)
+                .map(|_| rng.below(400) as f64 / 100.0 - 1.5)
+                .collect();
+            assert_eq!(
+                sign_flip_p(&d, &all(n), 3000, 7, 2),
+                oracle(&d, 3000, 7, 2),
+                "n = {n}"
+            );
+        }
     }
 
     #[test]
