@@ -101,6 +101,34 @@ pub fn read_optional_bytes(path: &Path, kind: FileKind) -> Result<Option<Vec<u8>
     }
 }
 
+/// A destination is replaced by renaming a new file over it: only a regular file (or
+/// nothing) may be there. A FIFO or a device would be replaced by a plain file, and a link
+/// would be replaced itself rather than the file it points to.
+fn check_replaceable(path: &Path) -> Result<(), FileError> {
+    use std::os::unix::fs::FileTypeExt;
+    let Ok(meta) = fs::symlink_metadata(path) else {
+        return Ok(());
+    };
+    let t = meta.file_type();
+    let what = if t.is_file() {
+        return Ok(());
+    } else if t.is_symlink() {
+        "a symbolic link (replacing it would replace the link, not the file it points to)"
+    } else if t.is_dir() {
+        "a folder"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() || t.is_block_device() {
+        "a device"
+    } else {
+        "not a plain file"
+    };
+    Err(FileError::new(
+        path,
+        format!("is {what}; agrivln writes only regular files: give another output path"),
+    ))
+}
+
 /// Refuses anything but a regular file (after following links), saying what it is.
 pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> {
     use std::os::unix::fs::FileTypeExt;
@@ -388,6 +416,7 @@ pub fn commit_groups(groups: Vec<StagedGroup>) -> Vec<GroupFailure> {
 
 /// Writes `bytes` to a temporary file beside `path` (creating the folder); see [`Staged`].
 pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
+    check_replaceable(path)?;
     let tmp = temp_name(path);
     let dir = tmp.parent().map(Path::to_path_buf).unwrap_or_default();
     // The folder usually exists: create it only when the file cannot be (one system call
@@ -644,6 +673,7 @@ pub fn to_json_bytes<T: Serialize + ?Sized>(value: &T, indent: usize) -> Vec<u8>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::os::unix::fs::FileTypeExt;
 
     #[test]
     fn refuses_what_is_not_a_regular_file_without_blocking() {
@@ -688,6 +718,32 @@ mod tests {
         assert_eq!(io_what(&denied), "cannot be read: permission denied");
         let absent = std::io::Error::from(std::io::ErrorKind::NotFound);
         assert_eq!(io_what(&absent), "file not found");
+    }
+
+    #[test]
+    fn never_replaces_what_is_not_a_regular_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("out.png");
+        if std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .is_ok_and(|s| s.success())
+        {
+            let e = write_atomic(&fifo, b"png").unwrap_err();
+            assert!(e.what.contains("a FIFO"), "{e}");
+            assert!(fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+        }
+        let target = dir.path().join("target.png");
+        fs::write(&target, b"old").unwrap();
+        let link = dir.path().join("link.png");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        let e = write_atomic(&link, b"new").unwrap_err();
+        assert!(e.what.contains("symbolic link"), "{e}");
+        assert_eq!(fs::read(&target).unwrap(), b"old");
+        let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err();
+        assert!(e.what.contains("a device"), "{e}");
+        write_atomic(&target, b"new").unwrap();
+        assert_eq!(fs::read(&target).unwrap(), b"new");
     }
 
     #[test]

@@ -13,7 +13,7 @@ pub fn warn(message: String) {
     let sink = SINK.lock().unwrap_or_else(|p| p.into_inner());
     match sink.as_ref() {
         Some(f) => f(message),
-        None => eprintln!("{message}"),
+        None => crate::say!("{message}"),
     }
 }
 

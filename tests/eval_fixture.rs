@@ -268,8 +268,8 @@ fn table_looks_like_the_paper() {
         .collect();
     assert_eq!(
         row,
-        ["demo-run", "1", "1", "3", "1", "1", "(1", "step)"],
-        "stop, deviation, no_stop, missing, failed steps"
+        ["demo-run", "1", "1", "2", "1", "1", "(1", "step)"],
+        "stop, deviation, no_stop, missing, failed steps (disjoint: missing only as missing)"
     );
     assert!(
         !text.contains("percentile-bootstrap"),
@@ -282,6 +282,10 @@ fn other_formats() {
     let root = fixture();
     let ds = root.join("dataset");
     let run = root.join("runs/demo-run");
+    // A second run with the same files under another name.
+    let copy = tempfile::tempdir().unwrap();
+    let twin = copy.path().join("demo-twin");
+    copy_dir(&run, &twin);
     let fmt = |f: &str| {
         let o = agrivln(&[
             "eval",
@@ -290,7 +294,7 @@ fn other_formats() {
             "-r",
             run.to_str().unwrap(),
             "-r",
-            run.to_str().unwrap(),
+            twin.to_str().unwrap(),
             "--format",
             f,
             "--ci",

@@ -263,3 +263,43 @@ fn ci_none_prints_the_bare_table_and_bad_values_are_refused() {
         assert!(!e.contains("panicked"), "{e}");
     }
 }
+
+#[test]
+fn one_folder_twice_is_refused_and_two_of_one_name_are_told_apart() {
+    let (dir, fixed, random) = runs();
+    let f = fixed.to_str().unwrap();
+    let o = eval(dir.path(), &["--run", f, "--run", f]);
+    assert!(!o.status.success());
+    assert!(
+        text(&o.stderr).contains("is given twice"),
+        "{}",
+        text(&o.stderr)
+    );
+    // Another folder also called "fixed".
+    let other = dir.path().join("other/fixed");
+    std::fs::create_dir_all(other.parent().unwrap()).unwrap();
+    std::fs::rename(&random, &other).unwrap();
+    let o = eval(
+        dir.path(),
+        &[
+            "--run",
+            f,
+            "--run",
+            other.to_str().unwrap(),
+            "--baseline",
+            f,
+            "--format",
+            "csv",
+        ],
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let csv = text(&o.stdout);
+    let row = csv
+        .lines()
+        .find(|l| l.starts_with(&format!("{},all,", other.display())))
+        .unwrap_or_else(|| panic!("{csv}"));
+    assert!(
+        row.contains(&format!(",{f},")),
+        "the baseline is named by its path: {row}"
+    );
+}

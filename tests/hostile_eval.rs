@@ -554,7 +554,38 @@ fn the_ground_truth_cache_keeps_to_its_budget() {
     assert!(o.status.success(), "{}", err(&o));
     assert!(out(&o).contains("pass --all"), "{}", out(&o));
     assert!(!cache.join("ground-truth").exists() && estimate.exists());
+    // A file agrivln did not write, inside the cache, is left and named.
+    std::fs::create_dir_all(cache.join("depth")).unwrap();
+    std::fs::write(cache.join("depth/notes.txt"), b"mine").unwrap();
     let o = agrivln_in(home.path(), &["cache", "clear", "--all"], &[]);
     assert!(o.status.success(), "{}", err(&o));
-    assert_eq!(std::fs::read_dir(&cache).unwrap().count(), 0);
+    assert!(
+        out(&o).contains("left 1 file that agrivln did not write"),
+        "{}",
+        out(&o)
+    );
+    assert_eq!(
+        std::fs::read(cache.join("depth/notes.txt")).unwrap(),
+        b"mine"
+    );
+    assert!(!estimate.exists());
+}
+
+#[test]
+fn clearing_a_cache_pointed_at_another_folder_removes_nothing_of_it() {
+    let home = tempfile::tempdir().unwrap();
+    let data = home.path().join("dataset");
+    support::dataset::tiny(&data);
+    std::fs::write(data.join("keep.txt"), b"mine").unwrap();
+    let before = common::files(&data);
+    let o = agrivln_in(
+        home.path(),
+        &["cache", "clear", "--all"],
+        &[("AGRIVLN_CACHE", data.to_str().unwrap())],
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(
+        common::files(&data) == before,
+        "clear removed files of a dataset"
+    );
 }

@@ -718,3 +718,70 @@ fn len_or_zero(p: &Path) -> usize {
         .and_then(|v| v.as_array().map(Vec::len))
         .unwrap_or(0)
 }
+
+#[test]
+fn a_closed_stderr_or_stdout_does_not_cut_a_run_short() {
+    let env = Env::new();
+    let out = env.path("run-piped");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .args([
+            "run",
+            env.ds().to_str().unwrap(),
+            "--method",
+            "fixed",
+            "--headless",
+            "--out",
+        ])
+        .arg(&out)
+        .env("AGRIVLN_CACHE", env.path("cache"))
+        .env("HOME", env.dir.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away at once, as `| head -1` does after its line.
+    drop(child.stdout.take());
+    drop(child.stderr.take());
+    let status = child.wait().unwrap();
+    assert!(status.success(), "{status:?}");
+    for e in ["farm_1", "farm_2", "garden_1"] {
+        let p = std::fs::read(out.join(e).join("predict.json")).unwrap();
+        assert!(p.len() > 2, "{e} was not run");
+    }
+}
+
+#[test]
+fn an_episode_refused_for_missing_files_is_left_out_of_the_end_table() {
+    let env = Env::new();
+    let out = env.path("run-table");
+    let run = |extra: &[&str]| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
+        c.args([
+            "run",
+            env.ds().to_str().unwrap(),
+            "--method",
+            "fixed",
+            "--headless",
+            "--out",
+        ])
+        .arg(&out)
+        .args(extra)
+        .env("AGRIVLN_CACHE", env.path("cache"))
+        .env("HOME", env.dir.path());
+        c.output().unwrap()
+    };
+    assert!(run(&[]).status.success());
+    std::fs::remove_file(out.join("farm_1/predict.json")).unwrap();
+    let o = run(&[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("1 episode failed and is left out of the table"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("All (2)") && !stdout.contains("All (3)"),
+        "{stdout}"
+    );
+}

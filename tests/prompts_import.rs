@@ -345,3 +345,97 @@ fn llm_temperature_is_sent_only_when_given() {
         assert_eq!(manifest["llm_temperature"].as_f64(), want);
     }
 }
+
+#[test]
+fn an_import_that_cannot_write_one_template_writes_none() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    // A folder where one template should go: that file cannot be written.
+    std::fs::create_dir_all(out.join("stl_user.txt")).unwrap();
+    let o = agrivln(
+        dir.path(),
+        &[
+            "prompts",
+            "import",
+            fixture().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+        ],
+    );
+    let e = text(&o.stderr);
+    assert!(
+        !o.status.success() && e.contains("stl_user.txt") && e.contains("nothing was written"),
+        "{e}"
+    );
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        ["stl_user.txt"],
+        "only the folder that was there is left"
+    );
+}
+
+/// A copy of the fixture checkout with `edit` applied to one of its files.
+fn variant(dir: &Path, name: &str, file: &str, edit: impl Fn(String) -> String) -> PathBuf {
+    let root = dir.join(name);
+    let pkg = root.join("mde_agrivln");
+    std::fs::create_dir_all(&pkg).unwrap();
+    for f in ["__init__.py", "decide.py", "STL.py", "read_depth.py"] {
+        let text = std::fs::read_to_string(fixture().join("mde_agrivln").join(f)).unwrap();
+        let text = if f == file { edit(text) } else { text };
+        std::fs::write(pkg.join(f), text).unwrap();
+    }
+    root
+}
+
+#[test]
+fn a_checkout_that_misbehaves_is_named_in_one_sentence() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let import = |root: &Path| {
+        agrivln(
+            dir.path(),
+            &[
+                "prompts",
+                "import",
+                root.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--force",
+            ],
+        )
+    };
+    let nonstr = variant(dir.path(), "nonstr", "decide.py", |t| {
+        t.replace("   return user_prompt", "   return 42")
+    });
+    let e = text(&import(&nonstr).stderr);
+    assert!(
+        e.contains("get_user_prompt returned int for matrix, not a string"),
+        "{e}"
+    );
+    let exits = variant(dir.path(), "exits", "__init__.py", |_| {
+        "raise SystemExit(0)\n".into()
+    });
+    let e = text(&import(&exits).stderr);
+    assert!(e.contains("the code exited (SystemExit 0)"), "{e}");
+    // Megabytes of chatter on stderr and some on stdout must neither block nor break it.
+    let loud = variant(dir.path(), "loud", "STL.py", |t| {
+        t.replace(
+            "def STL(my_model, exp, place, id):\n",
+            "def STL(my_model, exp, place, id):\n   import sys\n   sys.stderr.write('y' * 20000000)\n   print('chatty')\n",
+        )
+    });
+    let o = import(&loud);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().count() == 10);
+}

@@ -118,7 +118,7 @@ impl Progress {
                             b.println(format!("{id}: {what}"));
                         }
                     }
-                    None if !quiet => eprintln!(
+                    None if !quiet => crate::say!(
                         "[{}/{}] {id}: {what} · {}",
                         self.totals.episodes,
                         self.total,

@@ -167,51 +167,72 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Files agrivln writes into its cache folders: depth arrays, maps, meta.json and
+/// temporary files. `clear` removes only these, so a cache root pointed at the wrong folder
+/// (a dataset, a home) loses nothing else.
+fn is_cache_file(name: &str) -> bool {
+    name.ends_with(".npz")
+        || name.ends_with(".png")
+        || name == "meta.json"
+        || name.ends_with(".tmp-agrivln")
+}
+
+/// Removes the cache files below `dir` (links are not followed) and then the folders left
+/// empty; returns bytes and files removed and how many other files were left.
+fn remove_cache_files(dir: &Path) -> anyhow::Result<(u64, usize, usize)> {
+    let mut out = (0u64, 0usize, 0usize);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(out);
+    };
+    for ent in entries.flatten() {
+        let p = ent.path();
+        let Ok(t) = ent.file_type() else { continue };
+        if t.is_dir() {
+            let (b, n, f) = remove_cache_files(&p)?;
+            out = (out.0 + b, out.1 + n, out.2 + f);
+            // Only succeeds when nothing is left in it.
+            let _ = std::fs::remove_dir(&p);
+        } else if is_cache_file(&ent.file_name().to_string_lossy()) {
+            let len = ent.metadata().map_or(0, |m| m.len());
+            std::fs::remove_file(&p)
+                .map_err(|e| anyhow::anyhow!("{}: cannot be removed ({e})", p.display()))?;
+            out = (out.0 + len, out.1 + 1, out.2);
+        } else {
+            out.2 += 1;
+        }
+    }
+    Ok(out)
+}
+
 fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
     if !root.is_dir() {
         println!("{}: the cache is empty", root.display());
         return Ok(ExitCode::SUCCESS);
     }
-    let remove = |dir: &Path| -> anyhow::Result<(u64, usize)> {
-        let held = cache_budget::usage(dir);
-        match std::fs::remove_dir_all(dir) {
-            Ok(()) => Ok(held),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok((0, 0)),
-            Err(e) => bail!("{}: cannot be removed ({e})", dir.display()),
-        }
-    };
+    let mut dirs = vec![root.join(GROUND_TRUTH_DIR)];
     if all {
-        let mut freed = (0, 0);
-        for ent in std::fs::read_dir(root)?.flatten() {
-            let p = ent.path();
-            let (b, n) = if ent.file_type().is_ok_and(|t| t.is_dir()) {
-                remove(&p)?
-            } else {
-                let b = ent.metadata().map_or(0, |m| m.len());
-                std::fs::remove_file(&p)
-                    .map_err(|e| anyhow::anyhow!("{}: cannot be removed ({e})", p.display()))?;
-                (b, 1)
-            };
-            freed = (freed.0 + b, freed.1 + n);
-        }
-        println!(
-            "removed {} in {} file{} from {}",
-            human_bytes(freed.0),
-            freed.1,
-            plural(freed.1),
-            root.display()
-        );
-        return Ok(ExitCode::SUCCESS);
+        dirs.push(root.join(ESTIMATES_DIR));
+    }
+    let mut freed = (0u64, 0usize, 0usize);
+    for d in &dirs {
+        let (b, n, f) = remove_cache_files(d)?;
+        let _ = std::fs::remove_dir(d);
+        freed = (freed.0 + b, freed.1 + n, freed.2 + f);
     }
     let left = leftovers_below(root);
     for (p, _) in &left.items {
         let _ = std::fs::remove_dir_all(p).or_else(|_| std::fs::remove_file(p));
     }
-    let (b, n) = remove(&root.join(GROUND_TRUTH_DIR))?;
     println!(
-        "removed {} of ground-truth depth ({n} file{}) from {}{}",
-        human_bytes(b),
-        plural(n),
+        "removed {} in {} file{} of {} from {}{}",
+        human_bytes(freed.0),
+        freed.1,
+        plural(freed.1),
+        if all {
+            "ground-truth depth and ONNX estimates"
+        } else {
+            "ground-truth depth"
+        },
         root.display(),
         if left.is_empty() {
             String::new()
@@ -219,13 +240,22 @@ fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
             format!(" and {} of interrupted processes", left.describe())
         }
     );
-    let (kept, _) = cache_budget::usage(&root.join(ESTIMATES_DIR));
-    if kept > 0 {
+    if freed.2 > 0 {
         println!(
-            "kept {} of ONNX estimates in {} (expensive to recompute): pass --all to remove them too",
-            human_bytes(kept),
-            root.join(ESTIMATES_DIR).display()
+            "left {} file{} that agrivln did not write (only .npz, .png and meta.json files are removed)",
+            freed.2,
+            plural(freed.2)
         );
+    }
+    if !all {
+        let (kept, _) = cache_budget::usage(&root.join(ESTIMATES_DIR));
+        if kept > 0 {
+            println!(
+                "kept {} of ONNX estimates in {} (expensive to recompute): pass --all to remove them too",
+                human_bytes(kept),
+                root.join(ESTIMATES_DIR).display()
+            );
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -194,6 +194,18 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             dataset_root.display()
         );
     }
+    // The same folder twice would be scored and compared with itself as if it were two runs.
+    let canon = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    for (i, r) in a.runs.iter().enumerate() {
+        if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
+            bail!(
+                "--run {} is given twice (as {} and {}): pass each run once",
+                r.display(),
+                a.runs[j].display(),
+                r.display()
+            );
+        }
+    }
     let baseline = match &a.baseline {
         Some(b) => Some(baseline_index(b, &a.runs)?),
         None => None,
@@ -302,6 +314,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         evaluations.push(ev);
+    }
+    // Two folders of one name (runs/fixed, other/fixed) are told apart by their paths.
+    let names: Vec<String> = evaluations.iter().map(|e| e.name.clone()).collect();
+    for (e, root) in evaluations.iter_mut().zip(&a.runs) {
+        if names.iter().filter(|n| **n == e.name).count() > 1 {
+            e.name = root.display().to_string();
+        }
     }
     let uncertainty = (a.ci.0.is_some() || baseline.is_some()).then(|| {
         let opts = UncertaintyOptions {

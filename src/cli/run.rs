@@ -318,7 +318,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
         episodes: chosen.to_vec(),
     };
     if !a.quiet {
-        eprintln!("estimating depth ahead with {name} into {}", dir.display());
+        crate::say!("estimating depth ahead with {name} into {}", dir.display());
     }
     crate::depth::run::run_depth(
         &subset,
@@ -353,7 +353,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     // Temporary files a killed run left in the folder this one resumes (README: temporary files).
     let swept = crate::fsio::sweep_stale_temps_below(&a.out);
     if !swept.is_empty() && !a.quiet {
-        eprintln!(
+        crate::say!(
             "{}: removed {} left by interrupted agrivln processes",
             a.out.display(),
             swept.describe()
@@ -365,7 +365,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             return live(&a, cfg, episodes, depth_dir);
         }
         if !a.quiet {
-            eprintln!("note: not a terminal, so running headless (--headless says so)");
+            crate::say!("note: not a terminal, so running headless (--headless says so)");
         }
     }
     headless(&a, cfg, episodes)
@@ -417,7 +417,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     };
     let (dataset, notes) = Dataset::discover(&a.dataset)?;
     for n in notes {
-        eprintln!("{n}");
+        crate::say!("{n}");
     }
     out_outside_dataset(&a.out, &a.dataset)?;
     let globs = shard::globs(&a.episodes)?;
@@ -437,7 +437,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
             )
         })?;
         for p in &problems {
-            eprintln!("{p}");
+            crate::say!("{p}");
         }
         episodes.push(ep);
     }
@@ -722,7 +722,7 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         let (tx, cancel) = Cancel::new();
         tokio::spawn(async move {
             if tokio::signal::ctrl_c().await.is_ok() {
-                eprintln!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
+                crate::say!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
                 let _ = tx.send(true);
                 if tokio::signal::ctrl_c().await.is_ok() {
                     std::process::exit(130);
@@ -733,19 +733,19 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
     })?;
     rt.shutdown_timeout(Duration::from_secs(1));
     for (_, why) in &summary.repaired {
-        eprintln!("note: {why}");
+        crate::say!("note: {why}");
     }
     for (_, why) in &summary.busy {
-        eprintln!("note: {why}");
+        crate::say!("note: {why}");
     }
     for (id, why) in &summary.failed {
-        eprintln!("error: {id}: {why}");
+        crate::say!("error: {id}: {why}");
     }
     if let Some(f) = &summary.fatal {
         bail!("stopped: {f}");
     }
     let t = &summary.totals;
-    eprintln!(
+    crate::say!(
         "{} episode{} run{}, {} skipped (already finished){}, {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
         summary.finished,
         if summary.finished == 1 { "" } else { "s" },
@@ -773,22 +773,23 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         summary.elapsed.as_secs_f64()
     );
     if summary.interrupted {
-        eprintln!("interrupted: run again with --resume to continue");
+        crate::say!("interrupted: run again with --resume to continue");
         return Ok(ExitCode::from(130));
     }
     if !a.quiet {
-        print_table(a, &episodes);
+        let failed: Vec<_> = summary.failed.iter().map(|(id, _)| *id).collect();
+        print_table(a, &episodes, &failed);
     }
     if !summary.failed.is_empty() {
         let n = summary.failed.len();
-        eprintln!(
+        crate::say!(
             "{n} episode{} failed and {} left out of the table (run again with --resume to finish {}):",
             if n == 1 { "" } else { "s" },
             if n == 1 { "is" } else { "are" },
             if n == 1 { "it" } else { "them" },
         );
         for (count, why) in summary.failure_causes() {
-            eprintln!("  {count} × {why}");
+            crate::say!("  {count} × {why}");
         }
     }
     Ok(if summary.failed.is_empty() {
@@ -802,15 +803,18 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
 /// its server, not its navigation, and scoring its partial predictions would count the
 /// failure as a deviation.
 /// Returns how many were left out.
-fn print_table(a: &RunArgs, episodes: &[Episode]) -> usize {
+fn print_table(a: &RunArgs, episodes: &[Episode], failed: &[crate::episode::EpisodeId]) -> usize {
     let run = RunDir::new(&a.out);
+    // Failed in this batch (including those refused before running, such as a finished
+    // episode whose files are gone) or marked failed on disk by an earlier one.
     let scored: Vec<Episode> = episodes
         .iter()
         .filter(|e| {
-            !crate::agent::RunStatus::load(&run.episode_dir(e.id))
-                .ok()
-                .flatten()
-                .is_some_and(|s| s.status == crate::agent::Status::Failed)
+            !failed.contains(&e.id)
+                && !crate::agent::RunStatus::load(&run.episode_dir(e.id))
+                    .ok()
+                    .flatten()
+                    .is_some_and(|s| s.status == crate::agent::Status::Failed)
         })
         .cloned()
         .collect();
@@ -821,7 +825,7 @@ fn print_table(a: &RunArgs, episodes: &[Episode]) -> usize {
         uncertainty: None,
         manifests: Vec::new(),
     };
-    print!("{}", render(Format::Table, &[ev], &ctx));
+    crate::out!("{}", render(Format::Table, &[ev], &ctx));
     episodes.len() - scored.len()
 }
 
@@ -867,9 +871,9 @@ fn live(
         },
     )?;
     if !a.quiet {
-        let failed = print_table(a, &episodes);
+        let failed = print_table(a, &episodes, &[]);
         if failed > 0 {
-            eprintln!(
+            crate::say!(
                 "{failed} failed episode{} left out of the table (their run_status.json says why; --resume finishes them)",
                 if failed == 1 { " is" } else { "s are" }
             );

@@ -80,7 +80,7 @@ pub fn run_depth(
     // Temporary files a killed run left where this one writes (README: temporary files).
     let swept = fsio::sweep_stale_temps_below(&opts.out);
     if !swept.is_empty() && opts.progress {
-        eprintln!(
+        crate::say!(
             "{}: removed {} left by interrupted agrivln processes",
             opts.out.display(),
             swept.describe()
@@ -225,7 +225,7 @@ impl Progress {
     fn new(total: usize, cached: usize, enabled: bool) -> Progress {
         let tty = std::io::stderr().is_terminal();
         if enabled {
-            eprintln!("depth: {total} frames to estimate, {cached} already cached");
+            crate::say!("depth: {total} frames to estimate, {cached} already cached");
         }
         let bar = (enabled && tty && total > 0).then(|| {
             let b = ProgressBar::new(total as u64);
@@ -253,7 +253,7 @@ impl Progress {
         } else if self.plain {
             let every = (self.total / 20).max(1);
             if done % every == 0 || done == self.total {
-                eprintln!(
+                crate::say!(
                     "depth: {done}/{} frames, {:.1} frames/s",
                     self.total,
                     self.rate(done)
@@ -267,7 +267,7 @@ impl Progress {
             b.finish_and_clear();
         }
         if self.bar.is_some() || self.plain {
-            eprintln!(
+            crate::say!(
                 "depth: {done} frames estimated at {:.1} frames/s",
                 self.rate(done)
             );

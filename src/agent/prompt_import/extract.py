@@ -79,16 +79,29 @@ def load(name):
     raise ImportError("too many missing modules")
 
 
+def emit(obj):
+    # The real stdout: the checkout's own printing is sent to stderr meanwhile.
+    sys.__stdout__.write(json.dumps(obj, ensure_ascii=False) + "\n")
+    sys.__stdout__.flush()
+
+
 def fail(msg):
-    print(json.dumps({"error": msg}))
-    sys.exit(0)
+    emit({"error": msg})
+    # At once, past any handler of the checkout's (or ours) that would catch SystemExit.
+    os._exit(0)
+
+
+def why(e):
+    if isinstance(e, SystemExit):
+        return "the code exited (SystemExit %s)" % (e.code,)
+    return "%s: %s" % (type(e).__name__, e)
 
 
 try:
     decide = load("mde_agrivln.decide")
     stl = load("mde_agrivln.STL")
-except Exception as e:  # noqa: BLE001 - any failure is reported in one sentence
-    fail("cannot import mde_agrivln.decide and mde_agrivln.STL: %s: %s" % (type(e).__name__, e))
+except BaseException as e:  # noqa: BLE001 - any failure is reported in one sentence
+    fail("cannot import mde_agrivln.decide and mde_agrivln.STL: %s" % why(e))
 
 for mod, fn in [(decide, "get_system_prompt"), (decide, "get_user_prompt"), (stl, "STL")]:
     if not callable(getattr(mod, fn, None)):
@@ -105,8 +118,14 @@ try:
         example = None if rep == "map" else EXAMPLE_MATRIX
         out["user"][rep] = decide.get_user_prompt(LIST, matrix, rep)
         out["user_example"][rep] = decide.get_user_prompt(EXAMPLE_LIST, example, rep)
-except Exception as e:  # noqa: BLE001
-    fail("building the decision prompts failed: %s: %s" % (type(e).__name__, e))
+except BaseException as e:  # noqa: BLE001
+    fail("building the decision prompts failed: %s" % why(e))
+
+for group, fn in [("system", "get_system_prompt"), ("user", "get_user_prompt"),
+                  ("user_example", "get_user_prompt")]:
+    for key, value in out[group].items():
+        if not isinstance(value, str):
+            fail("%s returned %s for %s, not a string" % (fn, type(value).__name__, key))
 
 
 def subtask_list_request(instruction):
@@ -131,10 +150,12 @@ try:
     with contextlib.redirect_stdout(sys.stderr):
         marked = subtask_list_request(INSTRUCTION)
         example = subtask_list_request(EXAMPLE_INSTRUCTION)
-except SystemExit:
-    raise
-except Exception as e:  # noqa: BLE001
-    fail("building the subtask-list prompt failed: %s: %s" % (type(e).__name__, e))
+except BaseException as e:  # noqa: BLE001
+    fail("building the subtask-list prompt failed: %s" % why(e))
+for call in (marked, example):
+    for m in call["messages"] or []:
+        if not isinstance(m, dict) or not isinstance(m.get("content"), str):
+            fail("STL() sent a message whose content is not a string")
 
 out["stl"] = {
     "messages": marked["messages"],
@@ -144,4 +165,4 @@ out["stl"] = {
 }
 out["example_list"] = EXAMPLE_LIST
 out["example_matrix"] = EXAMPLE_MATRIX
-print(json.dumps(out, ensure_ascii=False))
+emit(out)

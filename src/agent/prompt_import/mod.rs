@@ -118,18 +118,30 @@ fn run_script(python: &Path, parent: &Path) -> anyhow::Result<Extracted> {
             ),
             _ => anyhow!("cannot start {}: {e}", python.display()),
         })?;
-    let mut stdout = child.stdout.take().expect("piped");
-    let mut stderr = child.stderr.take().expect("piped");
-    let reader = std::thread::spawn(move || {
-        let mut out = Vec::new();
-        let _ = (&mut stdout).take(OUTPUT_LIMIT).read_to_end(&mut out);
-        out
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut out = Vec::new();
-        let _ = (&mut stderr).take(OUTPUT_LIMIT).read_to_end(&mut out);
-        out
-    });
+    let mut stdout = child.stdout.take();
+    let mut stderr = child.stderr.take();
+    // Both streams are read to their end (a child whose pipe is left full would block, or
+    // die of a broken pipe), keeping at most OUTPUT_LIMIT of each.
+    let drain = |mut r: Box<dyn Read + Send>| {
+        std::thread::spawn(move || {
+            let mut kept = Vec::new();
+            let mut overflow = false;
+            let mut buf = [0u8; 64 * 1024];
+            while let Ok(n) = r.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                if kept.len() as u64 + n as u64 <= OUTPUT_LIMIT {
+                    kept.extend_from_slice(&buf[..n]);
+                } else {
+                    overflow = true;
+                }
+            }
+            (kept, overflow)
+        })
+    };
+    let reader = drain(Box::new(stdout.take().expect("piped")));
+    let err_reader = drain(Box::new(stderr.take().expect("piped")));
     let start = Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait()? {
@@ -146,8 +158,15 @@ fn run_script(python: &Path, parent: &Path) -> anyhow::Result<Extracted> {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    let out = reader.join().unwrap_or_default();
-    let err = err_reader.join().unwrap_or_default();
+    let (out, out_overflow) = reader.join().unwrap_or_default();
+    let (err, _) = err_reader.join().unwrap_or_default();
+    if out_overflow {
+        bail!(
+            "{}: the checkout's code printed more than {} MiB on standard output while its prompts were read; remove the printing",
+            parent.display(),
+            OUTPUT_LIMIT >> 20
+        );
+    }
     if !status.success() {
         let tail: String = String::from_utf8_lossy(&err)
             .lines()
@@ -288,8 +307,22 @@ pub fn write(imported: &Imported, out: &Path, force: bool) -> anyhow::Result<()>
             );
         }
     }
+    // All or nothing: a half-written set would make a later run mix the reference's prompts
+    // with built-in ones (a missing template falls back to its built-in text).
+    let mut staged = Vec::with_capacity(imported.files.len());
     for (name, text) in &imported.files {
-        crate::fsio::write_atomic(&out.join(name), text.as_bytes())?;
+        match crate::fsio::stage(&out.join(name), text.as_bytes()) {
+            Ok(s) => staged.push(s),
+            Err(e) => bail!("{e}; nothing was written to {}", out.display()),
+        }
+    }
+    for (i, s) in staged.into_iter().enumerate() {
+        s.commit().map_err(|e| {
+            anyhow!(
+                "{e}; {i} of {} templates were written before it: import again",
+                imported.files.len()
+            )
+        })?;
     }
     Ok(())
 }
