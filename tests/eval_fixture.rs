@@ -340,6 +340,10 @@ baseline,paired,dSR,dSR_lo,dSR_hi,p_SR,dNE,dNE_lo,dNE_hi,p_NE,dISR,dISR_lo,dISR_
         "{latex}"
     );
     assert!(!latex.contains("\\textbf"), "tied runs are not set in bold");
+    assert!(
+        latex.contains("demo-run: stops 1, deviations 1, no-stops 2, missing 1, failed steps 1 (in 1 episodes)."),
+        "{latex}"
+    );
     let md = fmt("markdown");
     assert!(md.contains("| Run | Low complexity (3) SR |"), "{md}");
     let json: Value = serde_json::from_str(&fmt("json")).unwrap();

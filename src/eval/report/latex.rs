@@ -117,7 +117,28 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
         out.push_str(" \\\\\n");
     }
     out.push_str("\\bottomrule\n\\end{tabular}\n");
-    let notes = notes(runs, ctx);
+    let mut notes = notes(runs, ctx);
+    // What each row's numbers are made of, as the text tables' outcomes table says it.
+    for r in runs {
+        if let Some(a) = r.splits.all.as_ref() {
+            let present = |k: crate::run::StopType| {
+                r.scores
+                    .iter()
+                    .filter(|s| !s.missing && s.kind == k)
+                    .count()
+            };
+            notes.push(format!(
+                "{}: stops {}, deviations {}, no-stops {}, missing {}, failed steps {} (in {} episodes).",
+                r.name,
+                present(crate::run::StopType::ValidStop),
+                present(crate::run::StopType::Deviation),
+                present(crate::run::StopType::NoStop),
+                a.missing,
+                a.failed_steps,
+                a.failed_episodes
+            ));
+        }
+    }
     if !notes.is_empty() {
         // Below the tabular, so booktabs' rules stay as they are.
         out.push_str("\\par\\smallskip\n{\\footnotesize\n");
