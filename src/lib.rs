@@ -12,6 +12,15 @@ macro_rules! say {
     }};
 }
 
+/// `println!` that never panics (see [`say!`]): `agrivln check … | head` ends quietly.
+#[macro_export]
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 /// `print!` that never panics (see [`say!`]).
 #[macro_export]
 macro_rules! out {

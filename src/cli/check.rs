@@ -42,7 +42,7 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     )?;
     for p in &report.problems.items {
         if !(a.quiet && p.severity == Severity::Warning) {
-            println!("{p}");
+            crate::outln!("{p}");
         }
     }
     let errors = report.problems.errors();
@@ -68,7 +68,7 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
         plural(errors),
         plural(warnings)
     ));
-    println!("{summary}");
+    crate::outln!("{summary}");
     Ok(if errors > 0 {
         ExitCode::from(1)
     } else {

@@ -182,7 +182,7 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             let root = a.input.parent().and_then(|p| p.parent());
             // Only a note: a broken meta.json is reported by the commands that rely on it.
             if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta().ok().flatten()) {
-                eprintln!("note: {}", meta.units.describe());
+                crate::say!("note: {}", meta.units.describe());
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -207,7 +207,7 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<ExitCode> {
     let ms = m
         .mean_ms_per_frame
         .map_or_else(|| "-".into(), |v| format!("{v:.1}"));
-    println!(
+    crate::outln!(
         "{}: {} frames estimated, {} cached; {}; mean {ms} ms/frame",
         a.out.display(),
         m.frames_estimated,
@@ -404,12 +404,12 @@ fn score_cmd(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     };
     let report = score(&est, truth.as_ref(), only.as_deref(), opts)?;
     if a.json {
-        println!(
+        crate::outln!(
             "{}",
             String::from_utf8_lossy(&crate::fsio::to_json_bytes(&report, 2)).trim_end()
         );
     } else {
-        print!("{report}");
+        crate::out!("{report}");
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -164,7 +164,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let dataset_root = a.dataset.clone().unwrap_or_default();
     let (dataset, notes) = Dataset::discover(&dataset_root)?;
     for n in notes {
-        eprintln!("{n}");
+        crate::say!("{n}");
     }
     let mut episodes: Vec<Episode> = Vec::with_capacity(dataset.episodes.len());
     let mut bad = Vec::new();
@@ -175,7 +175,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
                 // last segment, a negative length) is scored as the reference scores it, and
                 // said.
                 for p in &problems {
-                    eprintln!("{p}");
+                    crate::say!("{p}");
                 }
                 episodes.push(ep)
             }
@@ -184,7 +184,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     if !bad.is_empty() {
         for e in &bad {
-            eprintln!("error: {e}");
+            crate::say!("error: {e}");
         }
         bail!(
             "{} episode{} of {} cannot be evaluated; fix the files above (`agrivln check {}` lists every problem)",
@@ -233,17 +233,17 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         }
         let ev = evaluate_run(&episodes, &run, &opts);
         if ev.interrupted {
-            eprintln!(
+            crate::say!(
                 "interrupted: {} was left as it was (no evaluate.json or judge written)",
                 root.display()
             );
             return Ok(ExitCode::from(130));
         }
         for w in &ev.warnings {
-            eprintln!("{w}");
+            crate::say!("{w}");
         }
         if !ev.missing.is_empty() {
-            eprintln!(
+            crate::say!(
                 "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
                 root.display(),
                 ev.missing.len(),
@@ -252,7 +252,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.unknown.is_empty() {
-            eprintln!(
+            crate::say!(
                 "warning: {}: {} episode folder{} not in the dataset, not scored: {}",
                 root.display(),
                 ev.unknown.len(),
@@ -265,7 +265,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.no_predictions.is_empty() {
-            eprintln!(
+            crate::say!(
                 "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
                 root.display(),
                 ev.no_predictions.len(),
@@ -278,19 +278,19 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.swept.is_empty() {
-            eprintln!(
+            crate::say!(
                 "{}: removed {} left by interrupted agrivln processes",
                 root.display(),
                 ev.swept.describe()
             );
         }
         for e in &ev.errors {
-            eprintln!("error: {e}");
+            crate::say!("error: {e}");
         }
         let unread = ev.errors.len() - ev.write_failures;
         if unread > 0 {
             failed = true;
-            eprintln!(
+            crate::say!(
                 "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
                 root.display(),
                 if unread == 1 { "" } else { "s" },
@@ -301,7 +301,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         if ev.write_failures > 0 {
             failed = true;
             let folders = ev.scores.len() - ev.missing.len() - unread;
-            eprintln!(
+            crate::say!(
                 "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
                 root.display(),
                 folders - ev.write_failures,
@@ -337,7 +337,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         .iter()
         .map(|root| {
             crate::run::RunManifest::load(root).unwrap_or_else(|e| {
-                eprintln!("warning: {e}; the table says nothing of what made this run");
+                crate::say!("warning: {e}; the table says nothing of what made this run");
                 None
             })
         })
@@ -348,7 +348,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         uncertainty,
         manifests,
     };
-    print!("{}", render(a.format, &evaluations, &ctx));
+    crate::out!("{}", render(a.format, &evaluations, &ctx));
     if failed {
         return Ok(ExitCode::from(1));
     }
@@ -357,7 +357,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|e| e.scores.len() - e.missing.len())
             .sum();
-        eprintln!(
+        crate::say!(
             "wrote evaluate.json and judges for {n} episode folder{}",
             if n == 1 { "" } else { "s" }
         );
@@ -405,12 +405,12 @@ fn agreement(a: &std::path::Path, b: &std::path::Path, format: Format) -> anyhow
     let result = agreement(&pairs);
     if format == Format::Json {
         let doc = serde_json::json!({"run_a": ra.name, "run_b": rb.name, "agreement": result});
-        print!(
+        crate::out!(
             "{}",
             String::from_utf8_lossy(&crate::fsio::to_json_bytes(&doc, 2))
         );
     } else {
-        print!("{}", render(&result, &ra.name, &rb.name));
+        crate::out!("{}", render(&result, &ra.name, &rb.name));
     }
     Ok(ExitCode::SUCCESS)
 }

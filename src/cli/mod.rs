@@ -63,7 +63,7 @@ pub fn main() -> ExitCode {
         Some(b) => crate::synth::cache_budget::set_budget(b),
         None => {
             if let Err(e) = crate::synth::cache_budget::budget() {
-                eprintln!("error: {e}");
+                crate::say!("error: {e}");
                 return ExitCode::from(2);
             }
         }
@@ -83,7 +83,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            crate::say!("error: {e:#}");
             ExitCode::from(1)
         }
     }

@@ -57,7 +57,7 @@ pub fn run(a: PromptsArgs) -> anyhow::Result<ExitCode> {
         } => {
             let imported = crate::agent::prompt_import::import(&reference, &python)?;
             crate::agent::prompt_import::write(&imported, &out, force)?;
-            eprintln!(
+            crate::say!(
                 "wrote {} templates from {} to {}{}",
                 imported.files.len(),
                 reference.display(),

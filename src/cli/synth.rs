@@ -92,7 +92,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     for root in std::iter::once(&a.out).chain(&a.depth) {
         let swept = fsio::sweep_stale_temps(root);
         if !swept.is_empty() {
-            eprintln!(
+            crate::say!(
                 "{}: removed {} left by interrupted agrivln processes",
                 root.display(),
                 swept.describe()
@@ -115,7 +115,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
             fsio::replace_dir(&tmp, &ddir)?;
         }
         if !tty {
-            eprintln!(
+            crate::say!(
                 "synth: {id}: {frames} frames, {} complexity, {:.3} m ({:.1} s elapsed)",
                 ep.spec.complexity.as_str(),
                 ep.trajectory.length(),
@@ -124,7 +124,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         }
     }
     bar.finish_and_clear();
-    println!(
+    crate::outln!(
         "wrote {} episode{} ({} frames) to {}{}",
         jobs.len(),
         if jobs.len() == 1 { "" } else { "s" },

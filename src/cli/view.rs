@@ -265,7 +265,7 @@ pub fn interactive(
     drop(guard);
     if let Some(runner) = app.runner.take() {
         if runner.state() != crate::tui::live::LiveState::Idle {
-            eprintln!("stopping the live run: letting the writes in flight finish");
+            crate::say!("stopping the live run: letting the writes in flight finish");
         }
         runner.shutdown();
     }
