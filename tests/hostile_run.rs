@@ -785,3 +785,28 @@ fn an_episode_refused_for_missing_files_is_left_out_of_the_end_table() {
         "{stdout}"
     );
 }
+
+#[test]
+fn an_out_that_is_a_file_is_named_as_one() {
+    let env = Env::new();
+    let file = env.path("notes.txt");
+    std::fs::write(&file, b"mine").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .args([
+            "run",
+            env.ds().to_str().unwrap(),
+            "--method",
+            "fixed",
+            "--headless",
+            "--out",
+        ])
+        .arg(&file)
+        .env("AGRIVLN_CACHE", env.path("cache"))
+        .env("HOME", env.dir.path())
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("notes.txt: is a file, not a folder"), "{e}");
+    assert_eq!(std::fs::read(&file).unwrap(), b"mine");
+}

@@ -138,6 +138,12 @@ pub async fn run_batch(
 ) -> anyhow::Result<BatchSummary> {
     let started = Instant::now();
     let run = RunDir::new(&cfg.out);
+    if cfg.out.exists() && !cfg.out.is_dir() {
+        anyhow::bail!(
+            "{}: is a file, not a folder: --out names the run folder (one {{place}}_{{id}} folder per episode)",
+            cfg.out.display()
+        );
+    }
     std::fs::create_dir_all(&cfg.out).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the run folder ({e})", cfg.out.display())
     })?;
