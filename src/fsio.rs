@@ -200,6 +200,11 @@ pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, F
     if let Ok(v) = serde_json::from_slice(bytes) {
         return Ok(v);
     }
+    // Broken JSON is reported as such, before any complaint about its shape (a cut-off
+    // `[` would otherwise read as "invalid type").
+    if let Err(e) = serde_json::from_slice::<serde::de::IgnoredAny>(bytes) {
+        return Err(FileError::new(path, describe_json_error(".", &e)));
+    }
     let mut de = serde_json::Deserializer::from_slice(bytes);
     let result: Result<T, _> = serde_path_to_error::deserialize(&mut de);
     let value = result.map_err(|e| {
@@ -718,6 +723,14 @@ mod tests {
         assert_eq!(io_what(&denied), "cannot be read: permission denied");
         let absent = std::io::Error::from(std::io::ErrorKind::NotFound);
         assert_eq!(io_what(&absent), "file not found");
+    }
+
+    #[test]
+    fn broken_json_is_a_syntax_error_whatever_type_was_expected() {
+        let e = parse_json::<Vec<u32>>(Path::new("label.json"), b"{").unwrap_err();
+        assert!(e.what.starts_with("malformed JSON at line 1"), "{e}");
+        let e = parse_json::<Vec<u32>>(Path::new("label.json"), b"{}").unwrap_err();
+        assert!(!e.what.contains("malformed"), "{e}");
     }
 
     #[test]
