@@ -11,6 +11,9 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 
 use super::inputs::DepthUnits;
+// One pass over the template: a value that spells a placeholder (a subtask that mentions
+// `{depth_matrix}`) is never filled again.
+use super::prompt_literal::fill;
 
 /// How depth reaches the model (the paper's four rows).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -220,14 +223,6 @@ pub fn placeholders(text: &str) -> Vec<&str> {
     out
 }
 
-/// Replaces `{name}` by its value for each pair; other braces (JSON examples) stay.
-fn fill(template: &str, vars: &[(&str, &str)]) -> String {
-    let mut out = template.to_string();
-    for (k, v) in vars {
-        out = out.replace(&format!("{{{k}}}"), v);
-    }
-    out
-}
 
 impl Templates {
     /// The embedded defaults, with any file of the same name in `dir` taking their place.
@@ -467,7 +462,7 @@ impl Templates {
     pub fn stl(&self, instruction: &str) -> (String, String) {
         (
             self.get("stl_system.txt").to_string(),
-            super::prompt_literal::fill(self.get("stl_user.txt"), &[("instruction", instruction)]),
+            fill(self.get("stl_user.txt"), &[("instruction", instruction)]),
         )
     }
 }
@@ -518,6 +513,17 @@ mod tests {
         );
         // The JSON example keeps its braces.
         assert!(n.contains("{\"step\": number"));
+    }
+
+    #[test]
+    fn text_that_spells_a_placeholder_is_never_filled_again() {
+        let t = Templates::default();
+        let u = t.user(
+            &[json!({"step": 1, "subtask": "read {depth_matrix} aloud"})],
+            Some("[\n  [1.0],\n]"),
+        );
+        assert!(u.contains("read {depth_matrix} aloud"), "{u}");
+        assert_eq!(u.matches("[1.0]").count(), 1, "{u}");
     }
 
     #[test]
