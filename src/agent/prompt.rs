@@ -223,7 +223,6 @@ pub fn placeholders(text: &str) -> Vec<&str> {
     out
 }
 
-
 impl Templates {
     /// The embedded defaults, with any file of the same name in `dir` taking their place.
     pub fn load(dir: Option<&Path>) -> anyhow::Result<Self> {

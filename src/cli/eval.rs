@@ -91,9 +91,13 @@ fn parse_ci(s: &str) -> Result<CiLevel, String> {
     }
 }
 
+/// A path as the file system resolves it (as given when it cannot be resolved).
+fn canon(p: &std::path::Path) -> PathBuf {
+    std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
 /// The index of `--baseline` among the runs: the same path, or a run folder of that name.
 fn baseline_index(baseline: &std::path::Path, runs: &[PathBuf]) -> anyhow::Result<usize> {
-    let canon = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     let want = canon(baseline);
     if let Some(i) = runs.iter().position(|r| canon(r) == want) {
         return Ok(i);
@@ -195,7 +199,6 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         );
     }
     // The same folder twice would be scored and compared with itself as if it were two runs.
-    let canon = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
     for (i, r) in a.runs.iter().enumerate() {
         if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
             bail!(

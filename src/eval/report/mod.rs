@@ -42,6 +42,33 @@ pub struct ReportContext {
     pub manifests: Vec<Option<RunManifest>>,
 }
 
+/// A run's verdicts over all its episodes, disjoint: a missing episode (scored as a run
+/// with no predictions) counts only as missing, not also under its verdict.
+pub(crate) struct Outcomes {
+    pub stops: usize,
+    pub deviations: usize,
+    pub no_stops: usize,
+    pub missing: usize,
+}
+
+impl Outcomes {
+    pub fn of(r: &RunEvaluation) -> Outcomes {
+        use crate::run::StopType;
+        let present = |k: StopType| {
+            r.scores
+                .iter()
+                .filter(|s| !s.missing && s.kind == k)
+                .count()
+        };
+        Outcomes {
+            stops: present(StopType::ValidStop),
+            deviations: present(StopType::Deviation),
+            no_stops: present(StopType::NoStop),
+            missing: r.scores.iter().filter(|s| s.missing).count(),
+        }
+    }
+}
+
 /// "name: what made it" per run, for the head of the tables; empty when nothing is known.
 pub(crate) fn provenance(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> {
     if ctx.manifests.is_empty() {

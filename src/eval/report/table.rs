@@ -83,23 +83,16 @@ fn scene_groups(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<Group> {
 /// What each run's numbers are made of: verdicts, missing episodes and failed steps, so a
 /// reader sees when a mean rests on no-stop zeros or on model errors.
 fn outcome_groups(runs: &[RunEvaluation]) -> Vec<Group> {
-    // Disjoint columns: a missing episode (scored as a run with no predictions) counts
-    // only as missing, not also under its verdict.
     let row = |r: &RunEvaluation| -> Vec<String> {
         let Some(a) = r.splits.all.as_ref() else {
             return vec!["–".into(); 6];
         };
-        let present = |k: crate::run::StopType| {
-            r.scores
-                .iter()
-                .filter(|s| !s.missing && s.kind == k)
-                .count()
-        };
+        let o = super::Outcomes::of(r);
         vec![
-            present(crate::run::StopType::ValidStop).to_string(),
-            present(crate::run::StopType::Deviation).to_string(),
-            present(crate::run::StopType::NoStop).to_string(),
-            a.missing.to_string(),
+            o.stops.to_string(),
+            o.deviations.to_string(),
+            o.no_stops.to_string(),
+            o.missing.to_string(),
             if a.failed_steps == 0 {
                 "0".to_string()
             } else {
