@@ -1,4 +1,5 @@
-//! `agrivln check`: validates a dataset (A2A.md §1) and optionally run folders (§2),
+//! `agrivln check`: validates a dataset (docs/a2a-format.md, "Episode folders") and
+//! optionally run folders ("Run folders"),
 //! collecting every problem with its file and entry.
 
 use std::collections::HashSet;

@@ -1,8 +1,8 @@
-//! The decision loop of one episode (A2A.md §3): steps 0'0, 0'2, … while `t < T_stop + 0.4`,
-//! stopping after the third `[STOP]` (or, with early exit, as soon as the A2A verdict is
-//! fixed). After every step token.json, log.json and then predict.json are replaced
-//! atomically, so a crash loses at most the step in flight and `--resume` continues from the
-//! last prediction on disk.
+//! The decision loop of one episode (docs/a2a-format.md, "Run folders"): steps 0'0, 0'2, …
+//! while `t < T_stop + 0.4`, stopping after the third `[STOP]` (or, with early exit, as soon as
+//! the A2A verdict is fixed). After every step token.json, log.json and then predict.json are
+//! replaced atomically, so a crash loses at most the step in flight and `--resume` continues
+//! from the last prediction on disk.
 //!
 //! Each episode folder also gets `run_status.json` (`running`, `finished`, `early_exit` or
 //! `failed` with its reason). The evaluator does not read it; a failed step is recorded in

@@ -20,7 +20,8 @@ pub enum DepthUnits {
 /// Depth for one frame, as the prompts need it. The MDE module implements this; the runner
 /// only asks for it.
 pub trait DepthInputs: Send + Sync {
-    /// The sampled depth matrix (`rows` rows of `cols` values, A2A.md §4).
+    /// The sampled depth matrix (`rows` rows of `cols` values; docs/a2a-format.md, "Depth
+    /// folders").
     fn matrix(
         &self,
         ep: &Episode,

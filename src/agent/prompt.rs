@@ -1,5 +1,6 @@
-//! Prompt templates (A2A.md §3.1–3.2): text files with `{name}` placeholders, embedded from
-//! `prompts/` at build time; `--prompts DIR` replaces any of them by a file of the same name.
+//! Prompt templates (docs/a2a-format.md, "Run folders"): text files with `{name}` placeholders,
+//! embedded from `prompts/` at build time; `--prompts DIR` replaces any of them by a file of
+//! the same name.
 //!
 //! Each file has a fixed set of placeholders it may hold, and each method needs some of them
 //! (a matrix method whose user.txt lacks `{depth_matrix}` would run without depth): a set

@@ -1,4 +1,5 @@
-//! Reading a model's reply (A2A.md §3.3): the `<thought>`, `<action>` and `<state>` tags.
+//! Reading a model's reply (docs/a2a-format.md, "Run folders"): the `<thought>`, `<action>`
+//! and `<state>` tags.
 //!
 //! Same rules as the reference `extract`: first match of each tag, `.` matches newlines,
 //! surrounding whitespace trimmed, a missing tag is `None`. The action is kept exactly as

@@ -1,5 +1,6 @@
-//! Subtask lists (A2A.md §3.1): an LLM splits the instruction into ordered subtasks; the
-//! reply's `<subtask_list>[…]</subtask_list>` is parsed, with up to three tries.
+//! Subtask lists (docs/a2a-format.md, "Run folders"): an LLM splits the instruction into
+//! ordered subtasks; the reply's `<subtask_list>[…]</subtask_list>` is parsed, with up to three
+//! tries.
 
 use std::sync::LazyLock;
 

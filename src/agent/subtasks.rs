@@ -1,4 +1,5 @@
-//! The subtask state machine (A2A.md §3.3), as the reference `decide.py` applies it.
+//! The subtask state machine (docs/a2a-format.md, "Run folders"), as the reference
+//! `decide.py` applies it.
 //!
 //! A state sentence containing `change` is searched for `NO.k changes from X to Y`; subtask
 //! `k` (the first whose `step` equals `k` as a number, as Python's `==` compares an int with

@@ -7,7 +7,8 @@ use ndarray::{Array2, Array4};
 
 use crate::episode::{EpisodeId, TimeKey};
 
-/// Height of every depth frame handed on (A2A §4: frames are used at 640×360).
+/// Height of every depth frame handed on: the frame at 640×360 (docs/a2a-format.md,
+/// "Depth folders").
 pub const DEPTH_HEIGHT: usize = 360;
 /// Width of every depth frame handed on.
 pub const DEPTH_WIDTH: usize = 640;

@@ -1,5 +1,6 @@
-//! The depth map (A2A §4): clip to numpy's 1st–99th percentiles, min–max normalise, colour
-//! with a 256-entry table (matplotlib's `turbo_r` by default), 640×360 PNG.
+//! The depth map (docs/a2a-format.md, "Depth folders"): clip to numpy's 1st–99th percentiles,
+//! min–max normalise, colour with a 256-entry table (matplotlib's `turbo_r` by default),
+//! 640×360 PNG.
 //!
 //! Arithmetic follows the reference bit for bit on finite float32 data: numpy percentiles
 //! of float32 (float32 lerp), `np.clip`, `(v - min) / (max - min)` in float32, then

@@ -1,5 +1,5 @@
-//! The depth matrix (A2A §4): the depth sampled on a coarse grid, rounded to 2 decimals, and
-//! its prompt text.
+//! The depth matrix (docs/a2a-format.md, "Depth folders"): the depth sampled on a coarse grid,
+//! rounded to 2 decimals, and its prompt text.
 //!
 //! The reference derives one pixel step from the width, `s = W / columns`, and uses it in
 //! both directions: x and y run from `int(s/2)` in steps of `int(s)` while `< W` (`< H`).

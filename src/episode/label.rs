@@ -69,9 +69,9 @@ impl Labels {
             .count()
     }
 
-    /// Checks raw segments against A2A.md §1 and returns the labels when they are usable for
-    /// evaluation (every action known, every range two numbers, a `[STOP]` present), together
-    /// with every problem found.
+    /// Checks raw segments against docs/a2a-format.md, "Episode folders", and returns the
+    /// labels when they are usable for evaluation (every action known, every range two numbers,
+    /// a `[STOP]` present), together with every problem found.
     pub fn validate(path: &Path, raw: &[RawSegment]) -> (Option<Labels>, Vec<Problem>) {
         let mut problems = Vec::new();
         let mut segments = Vec::with_capacity(raw.len());

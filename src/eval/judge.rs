@@ -1,4 +1,5 @@
-//! Step 1 of A2A.md §5: is a predicted action right at its time?
+//! Step 1 of docs/a2a-format.md, "Evaluation protocol": is a predicted action right at its
+//! time?
 
 use crate::episode::{Action, Labels};
 use crate::run::PredictionCore;

@@ -1,4 +1,5 @@
-//! Steps 3 and 4 of A2A.md §5: navigation error, success and the independent success rate.
+//! Steps 3 and 4 of docs/a2a-format.md, "Evaluation protocol": navigation error, success and
+//! the independent success rate.
 
 use super::params::Params;
 use crate::episode::{Action, Labels};

@@ -1,5 +1,5 @@
-//! The A2A evaluation protocol (A2A.md §5): judge, stop scan, NE/SR, ISR, token usage,
-//! aggregates and reports.
+//! The A2A evaluation protocol (docs/a2a-format.md, "Evaluation protocol"): judge, stop scan,
+//! NE/SR, ISR, token usage, aggregates and reports.
 
 pub mod aggregate;
 pub mod agreement;

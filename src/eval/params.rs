@@ -13,7 +13,7 @@ pub enum Protocol {
     Strict,
 }
 
-/// A2A.md §5 constants.
+/// The constants of docs/a2a-format.md, "Evaluation protocol".
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Params {
     /// Seconds between steps.

@@ -1,4 +1,4 @@
-//! Step 2 of A2A.md §5: where did the robot stop, and why?
+//! Step 2 of docs/a2a-format.md, "Evaluation protocol": where did the robot stop, and why?
 
 use super::params::{Params, Protocol};
 use crate::episode::episode::STEPS_PAST_STOP_SECONDS;

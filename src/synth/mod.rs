@@ -7,8 +7,8 @@
 //!
 //! **Depth** is metric depth along the camera's optical axis (z-depth, what depth models
 //! output), not the distance along each ray; it is rendered directly at 360×640 (the frame
-//! resized as A2A.md §4 does) and capped at [`SKY_DEPTH`] m for the sky and anything
-//! farther, so it is never inf or NaN.
+//! resized as docs/a2a-format.md, "Depth folders", says) and capped at [`SKY_DEPTH`] m for the
+//! sky and anything farther, so it is never inf or NaN.
 //!
 //! Everything is a pure function of an episode's [`SynthSpec`] (stored in info.json under
 //! `"synth"`): the same seed gives the same bytes on any machine and thread count.

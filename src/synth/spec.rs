@@ -27,7 +27,8 @@ pub const VERSION: u32 = 3;
 /// Colour frame size (A2A).
 pub const FRAME_SIZE: (usize, usize) = (1280, 720);
 
-/// Depth map size, rows × columns (A2A.md §4: the frame resized to 640×360).
+/// Depth map size, rows × columns: the frame resized to 640×360 (docs/a2a-format.md,
+/// "Depth folders").
 pub const DEPTH_SHAPE: (usize, usize) = (360, 640);
 
 /// Seeds stay below 2⁵³ so the JSON number survives readers that parse it as a double.
