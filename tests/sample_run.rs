@@ -87,6 +87,19 @@ fn shipped_sample_run_is_what_the_code_makes() {
     }
     // Six episodes, four files each, and the manifest.
     assert_eq!(compared, 6 * 4 + 1);
+    // Nothing of the machine that made it: no absolute path of the checkout or of the
+    // output folder (given here as an absolute path), in the shipped files or in what the
+    // run just wrote. (Host names and pids are only in episode locks, which a finished run
+    // removes; the file list above would show one.)
+    for (name, bytes) in kept.iter().chain(&fresh) {
+        let text = String::from_utf8_lossy(bytes);
+        for machine in [env!("CARGO_MANIFEST_DIR"), s(d.path())] {
+            assert!(
+                !text.contains(machine),
+                "sample-runs/depth-rule/{name} holds the path {machine}"
+            );
+        }
+    }
     assert!(kept.iter().any(|(n, _)| n.ends_with("predict.json")));
     assert!(kept.iter().any(|(n, _)| n.ends_with("log.json")));
 }
