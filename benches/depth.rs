@@ -1,5 +1,10 @@
-//! Depth post-processing at 360×640: map render (percentiles + normalise + colormap + PNG),
-//! matrix sampling, npz write + read (compressed, as the reference caches; and plain).
+//! Depth post-processing at 360×640: the depth map from an npz file against the reference's
+//! matplotlib render of the same files in the same run (`tools/bench_matplotlib.py`, in its
+//! own process), then the parts: map render, matrix sampling, npz write + read (compressed, as
+//! the reference caches; and plain).
+
+#[path = "support/matplotlib_side.rs"]
+mod matplotlib_side;
 
 use std::hint::black_box;
 use std::io::Cursor;
@@ -30,6 +35,7 @@ fn scene() -> Array2<f32> {
 }
 
 fn benches(c: &mut Criterion) {
+    matplotlib_side::side_by_side(c);
     let d = scene();
     c.bench_function("depth_map_render_png_360x640", |b| {
         b.iter(|| encode_png(&render_depth_map(black_box(&d), Colormap::TURBO_R)))

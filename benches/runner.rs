@@ -1,8 +1,19 @@
-//! Runner benchmarks: per-step overhead without the model (prompt build, base64 of a
-//! 1280×720 JPEG and a PNG map, reply parsing, atomic writes), and batch throughput against
-//! the test server answering after 200 ms with 8 episodes in flight on one endpoint
-//! (ideal: 40 steps/s). Also prints resident memory over a 500-episode batch.
+//! Runner benchmarks, all through the code `agrivln run` uses, against the scripted chat
+//! server of the tests (real HTTP on 127.0.0.1, TCP_NODELAY as Ollama and vLLM set it):
+//!
+//! - the step, per method (mde-hybrid, mde-matrix, agrivln's frame-only), over the shipped
+//!   episodes with a warm ground-truth depth cache: frame read, npz read, matrix sampling,
+//!   percentiles, turbo_r colouring and PNG encode of the map, prompt, base64 JSON body, the
+//!   streamed reply, its parsing and the three atomic writes; one episode at a time, the
+//!   server answering at once, so batch time ÷ steps is what the runner adds to the model;
+//! - batch throughput with 8 episodes in flight against a server answering after 200 ms
+//!   (ideal: 40 steps/s);
+//! - memory at the benchmark's scale: `agrivln run --method mde-hybrid` (the binary) over
+//!   1,560 episodes of 1280×720 frames and 360×640 depth, its resident memory sampled while
+//!   it runs and its peak compared with a run over a tenth of them.
 
+#[path = "support/runner_data.rs"]
+mod runner_data;
 #[path = "../tests/support/vlm_server.rs"]
 mod vlm_server;
 
@@ -10,87 +21,16 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use agrivln::agent::inputs::{DepthInputs, DepthUnits};
+use agrivln::agent::inputs::DepthInputs;
+use agrivln::agent::mde::EstimatorInputs;
 use agrivln::agent::policy::{Policy, Vlm};
 use agrivln::agent::prompt::{Representation, Templates};
-use agrivln::agent::subtasks::SubtaskStates;
-use agrivln::agent::vlm::{ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts, ollama};
+use agrivln::agent::vlm::{ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
 use agrivln::agent::{Cancel, LoopOptions};
 use agrivln::batch::{BatchConfig, Lane, StlSource, run_batch};
-use agrivln::episode::{Episode, EpisodeId, TimeKey};
-use agrivln::run::dir::{write_log, write_predictions, write_tokens};
-use agrivln::run::{Prediction, Subtask, TokenEntry};
+use agrivln::depth::{Estimator, SyntheticEstimator, Units};
+use agrivln::episode::Episode;
 use criterion::{Criterion, criterion_group, criterion_main};
-use serde_json::json;
-
-/// Depth from memory: a fixed 9×16 matrix and a fixed PNG.
-struct MemDepth {
-    png: Vec<u8>,
-}
-
-impl DepthInputs for MemDepth {
-    fn matrix(
-        &self,
-        _: &Episode,
-        _: TimeKey,
-        cols: usize,
-        rows: usize,
-    ) -> anyhow::Result<Vec<Vec<f32>>> {
-        Ok((0..rows)
-            .map(|r| (0..cols).map(|c| (r * cols + c) as f32 * 0.37).collect())
-            .collect())
-    }
-    fn map_png(&self, _: &Episode, _: TimeKey) -> anyhow::Result<Vec<u8>> {
-        Ok(self.png.clone())
-    }
-    fn units(&self) -> DepthUnits {
-        DepthUnits::Metres
-    }
-}
-
-fn write_episode(root: &Path, name: &str, stop: f64, w: u32, h: u32) -> Episode {
-    let dir = root.join(name);
-    std::fs::create_dir_all(dir.join("frames")).unwrap();
-    std::fs::write(
-        dir.join("info.json"),
-        json!({"instruction": "Walk to the gate and stop.", "length": 8.0}).to_string(),
-    )
-    .unwrap();
-    std::fs::write(dir.join("label.json"), json!([{"action": "[FORWARD]", "time_range": [0.0, stop]}, {"action": "[STOP]", "time_range": [stop, stop + 1.0]}]).to_string()).unwrap();
-    // Gradients with light noise: about the size of a real 1280×720 field frame.
-    let mut seed = 7u32;
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        seed = seed.wrapping_mul(1_103_515_245).wrapping_add(12_345);
-        let n = (seed >> 28) as u8;
-        image::Rgb([
-            ((x / 5) as u8).wrapping_add(n),
-            ((y / 3) as u8).wrapping_add(n),
-            ((x + y) / 8) as u8,
-        ])
-    });
-    let mut jpeg = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut jpeg, image::ImageFormat::Jpeg).unwrap();
-    for k in agrivln::episode::episode::step_keys(stop) {
-        std::fs::write(dir.join("frames").join(k.frame_name()), jpeg.get_ref()).unwrap();
-    }
-    let id: EpisodeId = name.parse().unwrap();
-    Episode::load(id, &dir).unwrap().0
-}
-
-fn map_png() -> Vec<u8> {
-    let img = image::RgbImage::from_fn(640, 360, |x, y| {
-        image::Rgb([(x % 256) as u8, (y % 256) as u8, ((x + y) % 256) as u8])
-    });
-    let mut png = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut png, image::ImageFormat::Png).unwrap();
-    png.into_inner()
-}
-
-fn stl() -> Vec<Subtask> {
-    (1..=3)
-        .map(|i| serde_json::from_value(json!({"step": i, "subtask": "Walk along the row of vines", "start_condition": "always", "end_condition": "the shed is reached"})).unwrap())
-        .collect()
-}
 
 fn client(url: &str) -> ChatClient {
     ChatClient::new(
@@ -102,140 +42,42 @@ fn client(url: &str) -> ChatClient {
     .unwrap()
 }
 
-fn per_step(c: &mut Criterion) {
-    let d = tempfile::tempdir().unwrap();
-    let ep = write_episode(d.path(), "farm_1", 6.0, 1280, 720);
-    let vlm = Vlm {
-        client: client("ollama://127.0.0.1:9/m"),
-        templates: Arc::new(Templates::default()),
-        representation: Representation::Hybrid,
-        depth: Arc::new(MemDepth { png: map_png() }),
-        size: (16, 9),
-        max_image_side: None,
-    };
-    let stl = stl();
-    let out = d.path().join("run/farm_1");
-    std::fs::create_dir_all(&out).unwrap();
-    let reply = "<thought> The row of vines continues straight ahead; the shed is still far. </thought>\n<action> [FORWARD] </action>\n<state> Subtask NO.1 changes from pending to doing. </state>";
-    // Thirty steps of history, as in the middle of an episode.
-    let mut preds: Vec<Prediction> = Vec::new();
-    let mut log = Vec::new();
-    let mut tokens = Vec::new();
-    let mut states = SubtaskStates::initial(&stl);
-    for i in 0..30 {
-        let k = TimeKey::from_step(i);
-        let mut p = Prediction::new(k, Some("[FORWARD]"));
-        p.thought =
-            Some("The row of vines continues straight ahead; the shed is still far.".into());
-        p.extra.insert("raw_reply".into(), reply.into());
-        preds.push(p);
-        log.push(states.log_entry(k));
-        tokens.push(TokenEntry {
-            place: "farm".into(),
-            time: k.to_string(),
-            token_prompt: Some(2200),
-            token_completion: Some(190),
-            extra: Default::default(),
-        });
-    }
-    let key = TimeKey::from_step(30);
-    println!(
-        "frame: {} bytes of JPEG (1280×720); map: {} bytes of PNG (640×360)",
-        std::fs::metadata(ep.frame_path(key)).unwrap().len(),
-        map_png().len()
-    );
-    c.bench_function(
-        "step overhead (hybrid: JPEG 1280x720 + PNG map, prompt, base64, parse, 3 atomic writes)",
-        |b| {
-            b.iter(|| {
-                let prepared = vlm.prepare(&ep, key).unwrap();
-                let messages = vlm.messages(&stl, &states, &prepared);
-                let body = serde_json::to_vec(&ollama::body(
-                    "qwen2.5vl:32b",
-                    &messages,
-                    &ChatOptions::default(),
-                ))
-                .unwrap();
-                std::hint::black_box(body.len());
-                let r = agrivln::agent::reply::parse(reply);
-                let mut s = states.clone();
-                s.apply(r.state.as_deref());
-                let mut p = preds.clone();
-                let mut pred = Prediction::new(key, r.action.as_deref());
-                pred.thought = r.thought;
-                pred.extra.insert("raw_reply".into(), reply.into());
-                p.push(pred);
-                let mut l = log.clone();
-                l.push(s.log_entry(key.next_step()));
-                let mut t = tokens.clone();
-                t.push(TokenEntry {
-                    place: "farm".into(),
-                    time: key.to_string(),
-                    token_prompt: Some(2200),
-                    token_completion: Some(190),
-                    extra: Default::default(),
-                });
-                write_tokens(&out, &t).unwrap();
-                write_log(&out, &l).unwrap();
-                write_predictions(&out, &p).unwrap();
-            })
-        },
-    );
-    // The same work split in two, to see where the time goes.
-    c.bench_function("step part: prepare + prompt + base64 JSON body", |b| {
-        b.iter(|| {
-            let prepared = vlm.prepare(&ep, key).unwrap();
-            let messages = vlm.messages(&stl, &states, &prepared);
-            std::hint::black_box(
-                ollama::body("qwen2.5vl:32b", &messages, &ChatOptions::default()).len(),
-            );
-        })
-    });
-    c.bench_function(
-        "step part: parse + 3 atomic writes (31-step history)",
-        |b| {
-            b.iter(|| {
-                let r = agrivln::agent::reply::parse(reply);
-                let mut p = preds.clone();
-                p.push(Prediction::new(key, r.action.as_deref()));
-                write_tokens(&out, &tokens).unwrap();
-                write_log(&out, &log).unwrap();
-                write_predictions(&out, &p).unwrap();
-            })
-        },
-    );
-    states.apply(Some("x"));
-}
-
-/// Runs a batch of `n` episodes (`stop` s each) against `srv` and returns steps and time.
+/// One batch as `agrivln run` builds it (src/cli/run.rs): one lane, depth from `depth`, the
+/// subtask lists asked of the same server (`stl` None) or taken from an earlier run (as
+/// `--stl-from`). Returns steps and wall time.
 fn batch(
     srv: &vlm_server::Server,
-    root: &Path,
+    out: &Path,
     episodes: &[Arc<Episode>],
-    concurrency: usize,
-    out: &str,
+    representation: Representation,
+    depth: Arc<dyn DepthInputs>,
+    stl: Option<&Path>,
 ) -> (u64, Duration) {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .unwrap();
+    let templates = Arc::new(Templates::default());
     let policy: Arc<dyn Policy> = Arc::new(Vlm {
         client: client(&srv.ollama("m")),
-        templates: Arc::new(Templates::default()),
-        representation: Representation::None,
-        depth: Arc::new(agrivln::agent::NoDepth),
+        templates: templates.clone(),
+        representation,
+        depth,
         size: (16, 9),
         max_image_side: None,
     });
     let cfg = BatchConfig {
-        out: root.join(out),
-        method: "agrivln".into(),
+        out: out.to_path_buf(),
+        method: "bench".into(),
         loop_opts: LoopOptions::default(),
-        stl: StlSource::Empty,
+        stl: match stl {
+            Some(run) => StlSource::From(run.to_path_buf()),
+            None => StlSource::Llm(Arc::new(client(&srv.ollama("m"))), templates),
+        },
         lanes: vec![Lane {
             policy,
-            concurrency,
+            concurrency: 1,
         }],
         quiet: true,
         manifest: None,
@@ -247,44 +89,99 @@ fn batch(
         .block_on(run_batch(episodes.to_vec(), cfg, Cancel::never(), None))
         .unwrap();
     assert!(s.failed.is_empty(), "{:?}", s.failed);
+    assert_eq!(s.finished, episodes.len());
     (s.totals.steps, t.elapsed())
 }
 
-fn rss_kb() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
-        })
-        .unwrap_or(0)
+/// Ground truth of the shipped (synthetic) episodes, read from the cache once rendered.
+fn ground_truth() -> Arc<dyn DepthInputs> {
+    Arc::new(EstimatorInputs::new(
+        SyntheticEstimator::new().preparer(),
+        Units::Metres,
+    ))
+}
+
+fn per_step(c: &mut Criterion) {
+    let tmp = runner_data::bench_dir();
+    // A cache of the bench's own, warmed below: what a second run of the same episodes sees.
+    // Set before any thread starts.
+    unsafe { std::env::set_var("AGRIVLN_CACHE", tmp.path().join("cache")) };
+    let episodes = runner_data::shipped_episodes();
+    // The warm-up run asks the server for the subtask lists (it must read the requests to
+    // tell those apart); the timed runs take them from it, as `--stl-from` does, and the
+    // server no longer parses what it is sent.
+    let srv = vlm_server::Server::start();
+    let warm = tmp.path().join("warm");
+    let (steps, t) = batch(
+        &srv,
+        &warm,
+        &episodes,
+        Representation::Hybrid,
+        ground_truth(),
+        None,
+    );
+    srv.record
+        .store(false, std::sync::atomic::Ordering::Relaxed);
+    srv.requests.lock().unwrap().clear();
+    println!(
+        "runner step: {} shipped episodes, {steps} steps of 1280×720 frames; depth cache warmed in {:.1} s",
+        episodes.len(),
+        t.as_secs_f64()
+    );
+    let methods = [
+        ("mde-hybrid", Representation::Hybrid),
+        ("mde-matrix", Representation::Matrix),
+        ("agrivln (frame only)", Representation::None),
+    ];
+    let mut g = c.benchmark_group("runner step");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(100))
+        .measurement_time(Duration::from_secs(8));
+    let mut report = Vec::new();
+    for (name, rep) in methods {
+        let mut per_step_ms = Vec::new();
+        let mut round = 0;
+        g.bench_function(
+            format!("{name}: shipped episodes, warm depth cache, concurrency 1 (one batch)"),
+            |b| {
+                b.iter_custom(|iters| {
+                    let mut total = Duration::ZERO;
+                    for _ in 0..iters {
+                        round += 1;
+                        let out = tmp.path().join(format!("{name}-{round}"));
+                        let (steps, t) =
+                            batch(&srv, &out, &episodes, rep, ground_truth(), Some(&warm));
+                        per_step_ms.push(t.as_secs_f64() * 1000.0 / steps as f64);
+                        total += t;
+                        let _ = std::fs::remove_dir_all(&out);
+                    }
+                    total
+                })
+            },
+        );
+        per_step_ms.sort_by(f64::total_cmp);
+        report.push((name, per_step_ms));
+    }
+    g.finish();
+    for (name, ms) in report {
+        println!(
+            "runner step, {name}: {:.2} ms per step best, {:.2} ms median over {} batches (batch time ÷ steps)",
+            ms[0],
+            ms[ms.len() / 2],
+            ms.len()
+        );
+    }
 }
 
 fn throughput(c: &mut Criterion) {
-    // AGRIVLN_BENCH_DIR puts the dataset and runs elsewhere (e.g. /dev/shm, to take disk
-    // contention out of the number).
-    let d = match std::env::var_os("AGRIVLN_BENCH_DIR") {
-        Some(p) => tempfile::tempdir_in(p).unwrap(),
-        None => tempfile::tempdir().unwrap(),
-    };
+    let tmp = runner_data::bench_dir();
     // 16 episodes × 11 steps (T_stop 1.8 s), 1280×720 frames.
-    let eps: Vec<Arc<Episode>> = (1..=16)
-        .map(|i| {
-            Arc::new(write_episode(
-                &d.path().join("ds"),
-                &format!("farm_{i}"),
-                1.8,
-                1280,
-                720,
-            ))
-        })
-        .collect();
+    let eps = runner_data::synthetic_frames(&tmp.path().join("ds"), 16, 1.8);
     let srv = vlm_server::Server::start();
     srv.record
         .store(false, std::sync::atomic::Ordering::Relaxed);
-    srv.set_default(|_| {
-        let mut a = vlm_server::Answer::ok(vlm_server::FORWARD);
+    srv.set_default(|r| {
+        let mut a = vlm_server::default_answer(r);
         a.delay = Duration::from_millis(200);
         a
     });
@@ -299,7 +196,7 @@ fn throughput(c: &mut Criterion) {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 round += 1;
-                let (steps, t) = batch(&srv, d.path(), &eps, 8, &format!("run{round}"));
+                let (steps, t) = batch_frames(&srv, &tmp.path().join(format!("run{round}")), &eps);
                 rates.push(steps as f64 / t.as_secs_f64());
                 total += t;
             }
@@ -330,31 +227,87 @@ fn throughput(c: &mut Criterion) {
         real * 1000.0,
         mean / ideal * 100.0
     );
+}
 
-    // Memory over 500 episodes: the model answers at once; RSS after 100 and after 500.
-    let fast = vlm_server::Server::start();
-    fast.record
-        .store(false, std::sync::atomic::Ordering::Relaxed);
-    let small: Vec<Arc<Episode>> = (1..=500)
-        .map(|i| {
-            Arc::new(write_episode(
-                &d.path().join("ds500"),
-                &format!("garden_{i}"),
-                0.6,
-                64,
-                36,
-            ))
-        })
-        .collect();
-    let (_, _) = batch(&fast, d.path(), &small[..100], 8, "mem100");
-    let after100 = rss_kb();
-    let (steps, t) = batch(&fast, d.path(), &small, 8, "mem500");
-    let after500 = rss_kb();
+/// The throughput batch: frame-only, subtask lists from the (slow) server too, so only
+/// the steps are counted against the ideal.
+fn batch_frames(srv: &vlm_server::Server, out: &Path, eps: &[Arc<Episode>]) -> (u64, Duration) {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    let policy: Arc<dyn Policy> = Arc::new(Vlm {
+        client: client(&srv.ollama("m")),
+        templates: Arc::new(Templates::default()),
+        representation: Representation::None,
+        depth: Arc::new(agrivln::agent::NoDepth),
+        size: (16, 9),
+        max_image_side: None,
+    });
+    let cfg = BatchConfig {
+        out: out.to_path_buf(),
+        method: "agrivln".into(),
+        loop_opts: LoopOptions::default(),
+        stl: StlSource::Empty,
+        lanes: vec![Lane {
+            policy,
+            concurrency: 8,
+        }],
+        quiet: true,
+        manifest: None,
+        adopt: false,
+        steal_locks: false,
+    };
+    let t = Instant::now();
+    let s = rt
+        .block_on(run_batch(eps.to_vec(), cfg, Cancel::never(), None))
+        .unwrap();
+    assert!(s.failed.is_empty(), "{:?}", s.failed);
+    (s.totals.steps, t.elapsed())
+}
+
+/// Memory at the benchmark's size, through the binary (not a criterion timing: one run of
+/// each size, the numbers printed).
+fn memory(_: &mut Criterion) {
+    if std::env::var_os("AGRIVLN_BENCH_SKIP_MEMORY").is_some() {
+        println!("memory: skipped (AGRIVLN_BENCH_SKIP_MEMORY)");
+        return;
+    }
+    let tmp = runner_data::bench_dir();
+    let t = Instant::now();
+    let (full, tenth) = runner_data::benchmark_scale(tmp.path(), 1560);
     println!(
-        "memory: RSS {after100} kB after a 100-episode batch, {after500} kB after a 500-episode batch ({steps} steps in {:.1} s)",
-        t.as_secs_f64()
+        "memory: wrote {} + {} episodes × {} steps (1280×720 frames and 360×640 npz, hard links of one of each) in {:.1} s",
+        full.episodes,
+        tenth.episodes,
+        full.steps_per_episode,
+        t.elapsed().as_secs_f64()
+    );
+    let srv = vlm_server::Server::start();
+    srv.record
+        .store(false, std::sync::atomic::Ordering::Relaxed);
+    let url = srv.ollama("m");
+    let small = runner_data::run_binary(&url, &tenth, tmp.path(), "tenth");
+    let big = runner_data::run_binary(&url, &full, tmp.path(), "full");
+    println!(
+        "memory, agrivln run --method mde-hybrid --concurrency 8, {} episodes: peak RSS {} kB ({} steps in {:.1} s)",
+        tenth.episodes,
+        small.peak_kb,
+        small.steps,
+        small.wall.as_secs_f64()
+    );
+    println!(
+        "memory, the same, {} episodes: peak RSS {} kB ({} steps in {:.1} s); RSS at 10% / 50% / 90% of the run: {} / {} / {} kB",
+        full.episodes,
+        big.peak_kb,
+        big.steps,
+        big.wall.as_secs_f64(),
+        big.rss_at(0.1),
+        big.rss_at(0.5),
+        big.rss_at(0.9)
     );
 }
 
-criterion_group!(benches, per_step, throughput);
+criterion_group!(benches, per_step, throughput, memory);
 criterion_main!(benches);

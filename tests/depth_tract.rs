@@ -59,9 +59,20 @@ fn depth_run_with_tract_resumes_and_writes_meta_and_maps() {
             "frame {i}: {} vs {want}",
             d[[0, 0]]
         );
-        // A flat frame gives constant depth: the reference's white map.
+        // A flat frame gives constant depth: the reference's white map (0/0 normalised is
+        // NaN, which matplotlib leaves transparent over the white figure).
+        let first = d[[0, 0]];
+        let (lo, hi) = d
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        assert!(
+            d.iter().all(|&v| v == first),
+            "frame {i}: depth not constant: {lo} to {hi}"
+        );
         let png = image::open(store.png_path(farm, key)).unwrap().to_rgb8();
         assert_eq!(png.dimensions(), (640, 360));
+        let off_white = png.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert_eq!(off_white, 0, "frame {i}: {off_white} pixels are not white");
     }
 
     // meta.json says what made the depth.
@@ -235,12 +246,24 @@ fn depth_run_cli_with_ground_truth_and_cache_then_render_matrix_score() {
         stdout.contains("alignment: none") && stdout.contains("garden"),
         "{stdout}"
     );
-    assert!(
-        stdout
-            .lines()
-            .any(|l| l.starts_with("overall") && l.contains("0.0000")),
-        "{stdout}"
-    );
+    // The cache holds the same depth as the truth: every frame scores perfectly, in the
+    // columns the header names.
+    let lines: Vec<Vec<&str>> = stdout
+        .lines()
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    let header = lines
+        .iter()
+        .find(|l| l.first() == Some(&"scene"))
+        .unwrap_or_else(|| panic!("no header: {stdout}"));
+    assert_eq!(header, &["scene", "frames", "AbsRel", "RMSE", "δ<1.25"]);
+    for scene in ["garden", "overall"] {
+        let row = lines
+            .iter()
+            .find(|l| l.first() == Some(&scene))
+            .unwrap_or_else(|| panic!("no {scene} row: {stdout}"));
+        assert_eq!(row, &[scene, "2", "0.0000", "0.000", "1.0000"], "{stdout}");
+    }
 }
 
 #[test]

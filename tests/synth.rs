@@ -134,6 +134,29 @@ fn ground_truth_is_rendered_once_then_read_from_the_cache() {
     assert!(file.ends_with(format!("forest_1/frame_{key}.npz")));
     assert_eq!(read_depth(&file).unwrap(), d);
     assert_eq!(gt.depth(key).unwrap(), ep.depth(key));
+    // The next reader takes the cached file as it is: plant other values in it and a fresh
+    // ground truth (no scene built, nothing in memory) returns them, from the same file.
+    let planted = ndarray::Array2::from_elem((360, 640), 7.25f32);
+    agrivln::depth::npz::write_depth(&file, &planted).unwrap();
+    let inode = std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(&file).unwrap());
+    let fresh = GroundTruth::open_with_cache(&data.path().join("forest_1"), cache.path()).unwrap();
+    assert_eq!(
+        fresh.depth(key).unwrap(),
+        planted,
+        "rendered again instead of read"
+    );
+    assert_eq!(
+        std::os::unix::fs::MetadataExt::ino(&std::fs::metadata(&file).unwrap()),
+        inode,
+        "the cached file was replaced"
+    );
+    assert_eq!(read_depth(&file).unwrap(), planted);
+    std::fs::remove_file(&file).unwrap();
+    assert_eq!(
+        fresh.depth(key).unwrap(),
+        d,
+        "a removed file is rendered again"
+    );
     // `synth --depth` writes the same layout: DIR/{episode}/frame_{a}'{b}.npz.
     let out = tempfile::tempdir().unwrap();
     let n = write_depth_folder(&out.path().join("forest_1"), &ep, &|| {}).unwrap();

@@ -1,13 +1,20 @@
 #!/usr/bin/env python3
-"""Times the reference depth-map render (npz load, numpy percentiles, matplotlib imshow with
-turbo_r, savefig PNG) at 360×640, for comparison with `cargo bench --bench depth`.
+"""Times the reference depth-map render on given npz files: per frame np.load of the npz,
+numpy percentiles and min-max normalise, matplotlib imshow with turbo_r, savefig of the PNG
+to a file. `cargo bench --bench depth` runs it on the same frames it times agrivln on, in the
+same run (this script is the matplotlib side, in its own process); it can also be run alone:
 
-    pip install numpy matplotlib
-    python3 tools/bench_matplotlib.py
+    python3 -m venv target/mpl-venv && target/mpl-venv/bin/pip install numpy matplotlib
+    target/mpl-venv/bin/python3 tools/bench_matplotlib.py --frames DIR --out DIR [--rounds 10]
+
+DIR holds `*.npz` files with a 2-D array under `depth` (what `agrivln depth run` and the
+reference's cache hold). Prints one JSON object: per-frame times (median and minimum over all
+rounds and frames, milliseconds), the PNG sizes, and the versions used.
 """
+import argparse
+import json
 import pathlib
 import statistics
-import tempfile
 import time
 
 import matplotlib
@@ -18,10 +25,8 @@ import numpy as np  # noqa: E402
 
 
 def render(npz, png):
-    render_array(np.load(npz)["depth"], png)
-
-
-def render_array(depth, png):
+    """The reference's depth-map drawing (MDE-AgriVLN's visualisation), from file to file."""
+    depth = np.load(npz)["depth"]
     vis = np.clip(depth, np.percentile(depth, 1), np.percentile(depth, 99))
     vis = (vis - vis.min()) / (vis.max() - vis.min())
     h, w = vis.shape
@@ -33,23 +38,37 @@ def render_array(depth, png):
     plt.close()
 
 
-with tempfile.TemporaryDirectory() as tmp:
-    tmp = pathlib.Path(tmp)
-    rng = np.random.default_rng(0)
-    np.savez_compressed(tmp / "d.npz", depth=rng.lognormal(1.5, 0.8, (360, 640)).astype(np.float32))
-    render(tmp / "d.npz", tmp / "d.png")  # warm-up (font cache, imports)
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", required=True, help="folder of *.npz depth frames")
+    ap.add_argument("--out", required=True, help="folder the PNG maps are written to")
+    ap.add_argument("--rounds", type=int, default=10)
+    a = ap.parse_args()
+    frames = sorted(pathlib.Path(a.frames).glob("*.npz"))
+    if not frames:
+        raise SystemExit(f"{a.frames}: no .npz files here")
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    pngs = [out / (f.stem + ".png") for f in frames]
+    for f, p in zip(frames, pngs):  # warm-up: imports, font cache, first figure
+        render(f, p)
     times = []
-    for _ in range(20):
-        t0 = time.perf_counter()
-        render(tmp / "d.npz", tmp / "d.png")
-        times.append((time.perf_counter() - t0) * 1000)
-    depth = np.load(tmp / "d.npz")["depth"]
-    only = []
-    for _ in range(20):
-        t0 = time.perf_counter()
-        render_array(depth, tmp / "d.png")
-        only.append((time.perf_counter() - t0) * 1000)
-    print(f"matplotlib render from an array (percentiles, normalise, imshow, savefig PNG): "
-          f"median {statistics.median(only):.1f} ms, min {min(only):.1f} ms")
-    print(f"matplotlib render incl. np.load of the npz: median {statistics.median(times):.1f} ms, "
-          f"min {min(times):.1f} ms over {len(times)} runs")
+    for _ in range(a.rounds):
+        for f, p in zip(frames, pngs):
+            t0 = time.perf_counter()
+            render(f, p)
+            times.append((time.perf_counter() - t0) * 1000)
+    sizes = [p.stat().st_size for p in pngs]
+    print(json.dumps({
+        "frames": len(frames),
+        "rounds": a.rounds,
+        "median_ms": statistics.median(times),
+        "min_ms": min(times),
+        "png_bytes": sizes,
+        "numpy": np.__version__,
+        "matplotlib": matplotlib.__version__,
+    }))
+
+
+if __name__ == "__main__":
+    main()

@@ -81,9 +81,13 @@ pub fn resize_depth(src: ArrayView2<f32>, height: usize, width: usize) -> Array2
     Array2::from_shape_fn((height, width), |(y, x)| {
         let (y0, y1, fy) = ys[y];
         let (x0, x1, fx) = xs[x];
-        let top = src[[y0, x0]] * (1.0 - fx) + src[[y0, x1]] * fx;
-        let bottom = src[[y1, x0]] * (1.0 - fx) + src[[y1, x1]] * fx;
-        top * (1.0 - fy) + bottom * fy
+        // `a + (b - a)·t` rather than `a·(1 - t) + b·t`: equal neighbours give exactly
+        // their value, so a flat output stays flat (the map of constant depth is white, not
+        // one-ulp noise stretched over the whole colormap by the percentile normalisation).
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        let top = lerp(src[[y0, x0]], src[[y0, x1]], fx);
+        let bottom = lerp(src[[y1, x0]], src[[y1, x1]], fx);
+        lerp(top, bottom, fy)
     })
 }
 

@@ -156,14 +156,22 @@ mod tests {
         let e = Endpoint::parse(
             "https://api.example.com/openai/v1/gpt-4o",
             Some(Api::Openai),
-            Some("k".into()),
+            Some("sk-test-7f3a9c".into()),
         )
         .unwrap();
         assert_eq!(
             e.chat_url(),
             "https://api.example.com/openai/v1/chat/completions"
         );
-        assert!(!format!("{e:?} {e}").contains('k') || !format!("{e:?}").contains("\"k\""));
+        // Both forms reach messages and logs: neither may carry the key.
+        let (debug, display) = (format!("{e:?}"), format!("{e}"));
+        assert!(!debug.contains("sk-test-7f3a9c"), "{debug}");
+        assert!(debug.contains("key: Some(\"<set>\")"), "{debug}");
+        assert!(!display.contains("sk-test-7f3a9c"), "{display}");
+        assert_eq!(
+            display,
+            "https://api.example.com/openai/v1/chat/completions (model gpt-4o)"
+        );
     }
 
     #[test]
