@@ -198,7 +198,7 @@ fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
     sleep(Duration::from_millis(600));
     assert_eq!(srv.count(), calls, "no model call after the stop");
     assert_eq!(consistent(&farm), at_stop);
-    assert!(at_stop >= 3 && at_stop < 17, "{at_stop} of 17 steps");
+    assert!((3..17).contains(&at_stop), "{at_stop} of 17 steps");
 
     // R continues from the last saved step and finishes the episode.
     t.keys(&session, "R");
@@ -222,7 +222,7 @@ fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
         .filter(|r| !r.text().contains("<instruction>"))
         .count();
     assert!(
-        steps >= 17 && steps <= 18,
+        (17..=18).contains(&steps),
         "{steps} step requests for 17 steps"
     );
 }
