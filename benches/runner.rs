@@ -163,7 +163,9 @@ fn per_step(c: &mut Criterion) {
         report.push((name, per_step_ms));
     }
     g.finish();
-    for (name, ms) in report {
+    // A filter on the command line (`cargo bench --bench runner -- memory`) leaves some
+    // groups without samples.
+    for (name, ms) in report.into_iter().filter(|(_, ms)| !ms.is_empty()) {
         println!(
             "runner step, {name}: {:.2} ms per step best, {:.2} ms median over {} batches (batch time ÷ steps)",
             ms[0],
@@ -204,6 +206,9 @@ fn throughput(c: &mut Criterion) {
         })
     });
     g.finish();
+    if rates.is_empty() {
+        return;
+    }
     let mean = rates.iter().sum::<f64>() / rates.len() as f64;
     println!(
         "throughput: {mean:.1} steps/s over {} batches = {:.0}% of the ideal 40 steps/s",
@@ -306,6 +311,12 @@ fn memory(_: &mut Criterion) {
         big.rss_at(0.1),
         big.rss_at(0.5),
         big.rss_at(0.9)
+    );
+    let fifth = full.episodes / 5;
+    println!(
+        "memory run pace: {:.1} episodes/s over its first fifth, {:.1} over its last (the machine's other load moves both)",
+        big.rate_between(0, fifth),
+        big.rate_between(full.episodes - fifth, full.episodes)
     );
 }
 

@@ -156,9 +156,23 @@ pub struct Observed {
     pub peak_kb: u64,
     /// (seconds since start, VmRSS kB), every 50 ms.
     pub samples: Vec<(f64, u64)>,
+    /// (seconds since start, episodes finished), about every second.
+    pub progress: Vec<(f64, usize)>,
 }
 
 impl Observed {
+    /// Episodes per second between the times `a` and `b` episodes were finished (so a run
+    /// that slows down as its folder fills shows it).
+    pub fn rate_between(&self, a: usize, b: usize) -> f64 {
+        let at = |n: usize| {
+            self.progress
+                .iter()
+                .find(|(_, done)| *done >= n)
+                .map_or(self.wall.as_secs_f64(), |p| p.0)
+        };
+        (b - a) as f64 / (at(b) - at(a)).max(1e-9)
+    }
+
     /// Resident memory at this fraction of the run's time.
     pub fn rss_at(&self, frac: f64) -> u64 {
         let t = self.wall.as_secs_f64() * frac;
@@ -206,6 +220,8 @@ pub fn run_binary(url: &str, scale: &Scale, home: &Path, out: &str) -> Observed 
     let pid = child.id();
     let t = Instant::now();
     let mut samples = Vec::new();
+    let mut progress = Vec::new();
+    let mut last_count = Instant::now() - Duration::from_secs(1);
     let mut peak = 0;
     let status = loop {
         if let Some(kb) = status_kb(pid, "VmRSS:") {
@@ -213,6 +229,10 @@ pub fn run_binary(url: &str, scale: &Scale, home: &Path, out: &str) -> Observed 
         }
         if let Some(kb) = status_kb(pid, "VmHWM:") {
             peak = peak.max(kb);
+        }
+        if last_count.elapsed() >= Duration::from_secs(1) {
+            last_count = Instant::now();
+            progress.push((t.elapsed().as_secs_f64(), finished(&out)));
         }
         if let Some(s) = child.try_wait().unwrap() {
             break s;
@@ -229,16 +249,24 @@ pub fn run_binary(url: &str, scale: &Scale, home: &Path, out: &str) -> Observed 
         .read_to_string(&mut err)
         .unwrap();
     assert!(status.success(), "agrivln run failed: {err}");
-    let done = std::fs::read_dir(&out)
-        .unwrap()
-        .flatten()
-        .filter(|e| e.path().join("predict.json").is_file())
-        .count();
-    assert_eq!(done, scale.episodes, "{err}");
+    assert_eq!(finished(&out), scale.episodes, "{err}");
     Observed {
         steps: scale.episodes * scale.steps_per_episode,
         wall,
         peak_kb: peak,
         samples,
+        progress,
     }
+}
+
+/// Episodes of a run folder whose run_status.json says they ended.
+fn finished(out: &Path) -> usize {
+    std::fs::read_dir(out).map_or(0, |d| {
+        d.flatten()
+            .filter(|e| {
+                std::fs::read_to_string(e.path().join("run_status.json"))
+                    .is_ok_and(|s| s.contains("\"finished\""))
+            })
+            .count()
+    })
 }
