@@ -1,7 +1,8 @@
 //! The depth map from file to file, agrivln against matplotlib on the same real frames in the
 //! same run: per frame, read the npz, percentiles, normalise, turbo_r, encode the PNG and
 //! write it. agrivln's side is the code `agrivln depth render` runs, timed here; matplotlib's
-//! is `tools/bench_matplotlib.py` in its own Python process.
+//! is `tools/bench_matplotlib.py` in its own Python process. The frames are npz files as
+//! docs/a2a-format.md describes them under "Depth folders".
 //!
 //! The Python side needs numpy and matplotlib: `AGRIVLN_MATPLOTLIB_PYTHON`, else
 //! `target/mpl-venv/bin/python3` (`tools/bench_depth` makes it), else `python3`. Without
