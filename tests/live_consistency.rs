@@ -124,11 +124,12 @@ fn consistent(ep: &Path) -> usize {
             "log.json {i}"
         );
     }
-    // Nothing half-written left beside them.
+    // Nothing half-written left beside them (the episode's lock may still be going away).
     let names: Vec<String> = std::fs::read_dir(ep)
         .unwrap()
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n != ".agrivln.lock")
         .collect();
     assert!(
         names
@@ -212,6 +213,10 @@ fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
     let pane = t.wait(&session, "the exit", |p| p.contains("EXITED-"));
     assert!(pane.contains("EXITED-0"), "{pane}");
     t.run(&["kill-server"]);
+    assert!(
+        !farm.join(".agrivln.lock").exists(),
+        "the lock outlived the run"
+    );
     // One request per step (and one subtask list): the stop dropped nothing it had saved
     // and repeated no step.
     let steps = srv
