@@ -181,7 +181,7 @@ fn per_step(c: &mut Criterion) {
 fn throughput(c: &mut Criterion) {
     let tmp = runner_data::bench_dir();
     // 16 episodes × 11 steps (T_stop 1.8 s), 1280×720 frames.
-    let eps = runner_data::synthetic_frames(&tmp.path().join("ds"), 16, 1.8);
+    let eps = runner_data::copies_of_a_real_frame(&tmp.path().join("ds"), 16, 1.8);
     let srv = vlm_server::Server::start();
     srv.record
         .store(false, std::sync::atomic::Ordering::Relaxed);

@@ -58,7 +58,7 @@ fn real_frame() -> PathBuf {
 }
 
 /// `n` episodes `farm_1 … farm_n` stopping at `stop`, every frame a copy of a real one.
-pub fn synthetic_frames(root: &Path, n: usize, stop: f64) -> Vec<Arc<Episode>> {
+pub fn copies_of_a_real_frame(root: &Path, n: usize, stop: f64) -> Vec<Arc<Episode>> {
     let frame = std::fs::read(real_frame()).unwrap();
     (1..=n)
         .map(|i| {
