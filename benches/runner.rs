@@ -1,9 +1,6 @@
 //! Runner benchmarks, all through the code `agrivln run` uses, against the scripted chat
 //! server of the tests (real HTTP on 127.0.0.1, TCP_NODELAY as Ollama and vLLM set it):
 //!
-//! The path timed is the one docs/architecture.md describes under "Data flow"; the files
-//! written are those of docs/a2a-format.md, "Run folders".
-//!
 //! - the step, per method (mde-hybrid, mde-matrix, agrivln's frame-only), over the shipped
 //!   episodes with a warm ground-truth depth cache: frame read, npz read, matrix sampling,
 //!   percentiles, turbo_r colouring and PNG encode of the map, prompt, base64 JSON body, the
@@ -14,6 +11,9 @@
 //! - memory at the benchmark's scale: `agrivln run --method mde-hybrid` (the binary) over
 //!   1,560 episodes of 1280×720 frames and 360×640 depth, its resident memory sampled while
 //!   it runs and its peak compared with a run over a tenth of them.
+//!
+//! The path timed is the one docs/architecture.md describes under "Data flow"; the files
+//! written are those of docs/a2a-format.md, "Run folders".
 
 #[path = "support/runner_data.rs"]
 mod runner_data;
