@@ -241,6 +241,19 @@ mod tests {
     }
 
     #[test]
+    fn a_spec_from_another_generator_version_is_refused_with_the_advice() {
+        let mut spec = SynthSpec::derive(42, Place::Farm, 1);
+        spec.version = VERSION - 1;
+        let e = SynthEpisode::generate(spec).unwrap_err();
+        assert!(
+            e.contains(&format!("version {}", VERSION - 1))
+                && e.contains("regenerate it with `agrivln synth`"),
+            "{e}"
+        );
+        assert!(SynthEpisode::generate(SynthSpec::derive(42, Place::Farm, 1)).is_ok());
+    }
+
+    #[test]
     fn runs_have_both_complexities_and_labels_fit_the_route() {
         let mut seen = std::collections::HashSet::new();
         for place in Place::ALL {
