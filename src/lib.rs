@@ -38,6 +38,7 @@ pub mod cli;
 pub mod depth;
 pub mod episode;
 pub mod eval;
+pub mod figure;
 pub mod fsio;
 pub mod jpeg;
 pub mod notice;

@@ -73,6 +73,10 @@ pub struct EvalArgs {
     /// tables where p < 1 − level. RUN is one of the --run folders (its path or its name).
     #[arg(long, value_name = "RUN")]
     pub baseline: Option<PathBuf>,
+    /// Also draw the evaluation as a figure, FILE.svg or FILE.png: SR and NE per scene and
+    /// per complexity with the --ci intervals, NE and stop-time error per episode.
+    #[arg(long, value_name = "FILE", conflicts_with = "agreement")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `--ci`: a level in (0, 1), or none.
@@ -164,6 +168,10 @@ fn on_ctrl_c(f: fn()) {
 pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     if let Some(pair) = &a.agreement {
         return agreement(&pair[0], &pair[1], a.format);
+    }
+    // A bad picture name is refused before the runs are read.
+    if let Some(p) = &a.plot {
+        crate::figure::Format::of(p, "--plot")?;
     }
     let dataset_root = a.dataset.clone().unwrap_or_default();
     let (dataset, notes) = Dataset::discover(&dataset_root)?;
@@ -352,6 +360,16 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         manifests,
     };
     crate::out!("{}", render(a.format, &evaluations, &ctx));
+    if let Some(p) = &a.plot {
+        crate::figure::plot::write_plot(
+            p,
+            &evaluations,
+            ctx.uncertainty.as_ref(),
+            &ctx.dataset,
+            a.protocol,
+        )?;
+        crate::say!("wrote {}", p.display());
+    }
     if failed {
         return Ok(ExitCode::from(1));
     }

@@ -5,6 +5,7 @@ mod cache;
 mod check;
 pub mod depth;
 mod eval;
+mod figure;
 pub mod numbers;
 mod prompts;
 pub mod run;
@@ -53,6 +54,9 @@ pub enum Command {
     Prompts(prompts::PromptsArgs),
     /// The agrivln cache (ground-truth depth, ONNX estimates): `info`, `clear`, `trim`.
     Cache(cache::CacheArgs),
+    /// Figures for papers and slides: a step (frame, depth map, matrix, thought, action vs
+    /// label), a strip of steps, or the episode as a GIF; SVG or PNG.
+    Figure(Box<figure::FigureArgs>),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -78,6 +82,7 @@ pub fn main() -> ExitCode {
         Some(Command::Annotate(a)) => annotate::run(a),
         Some(Command::Prompts(a)) => prompts::run(a),
         Some(Command::Cache(a)) => cache::run(a),
+        Some(Command::Figure(a)) => figure::run(*a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {
