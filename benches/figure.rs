@@ -1,1 +1,82 @@
-fn main() {}
+//! How long a figure takes: a step figure of a shipped episode (1280×720 frame, 360×640
+//! depth) as SVG and as PNG at its natural size, a five-step strip as PNG, and one
+//! animation frame. Depth comes from an npz folder, as after `agrivln depth run`, so the
+//! numbers are the figure's own (no ray casting).
+
+use std::path::{Path, PathBuf};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use ndarray::Array2;
+
+use agrivln::episode::TimeKey;
+use agrivln::figure::animate::{AnimateOptions, frame_figure};
+use agrivln::figure::strip::{StripOptions, strip_figure};
+use agrivln::figure::{EpisodeData, StepOptions, step_figure};
+
+fn setup(tmp: &Path) -> EpisodeData {
+    let episodes = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+    let depth = tmp.join("depth");
+    for i in 0..28 {
+        let key = TimeKey::from_step(i);
+        let d = Array2::from_shape_fn((360, 640), |(y, x)| 0.5 + (x * 7 + y * 3 + i) as f32 * 0.01);
+        agrivln::depth::npz::write_depth(
+            &depth.join("farm_1").join(format!("frame_{key}.npz")),
+            &d,
+        )
+        .unwrap();
+    }
+    let runs: Vec<PathBuf> = Vec::new();
+    EpisodeData::load(&episodes, &runs, "farm_1", Some(&depth), None).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = setup(tmp.path());
+    let key: TimeKey = "2'4".parse().unwrap();
+    let opts = StepOptions::default();
+    let mut g = c.benchmark_group("figure");
+    g.sample_size(20);
+    g.bench_function("step_svg", |b| {
+        b.iter(|| step_figure(&data, key, &opts).unwrap().svg(None).len())
+    });
+    g.bench_function("step_png", |b| {
+        b.iter(|| {
+            step_figure(&data, key, &opts)
+                .unwrap()
+                .png(None)
+                .unwrap()
+                .len()
+        })
+    });
+    let keys: Vec<TimeKey> = ["0'0", "1'2", "2'4", "3'6", "4'8"]
+        .iter()
+        .map(|k| k.parse().unwrap())
+        .collect();
+    let sopts = StripOptions {
+        depth_row: true,
+        ..Default::default()
+    };
+    g.bench_function("strip5_png", |b| {
+        b.iter(|| {
+            strip_figure(&data, &keys, &sopts)
+                .unwrap()
+                .png(None)
+                .unwrap()
+                .len()
+        })
+    });
+    let inputs = data.inputs(key).unwrap();
+    let aopts = AnimateOptions::default();
+    g.bench_function("animation_frame", |b| {
+        b.iter(|| {
+            frame_figure(&data, &inputs, &aopts)
+                .pixmap(Some(640))
+                .unwrap()
+                .width()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -256,7 +256,8 @@ fn panels_width_and_fonts_are_options() {
     assert!(svg.contains("width=\"400pt\""));
     assert!(svg.contains("id=\"panel-depth\"") && !svg.contains("id=\"panel-matrix\""));
     assert!(!svg.contains("id=\"panel-thought\""));
-    assert!(svg.contains("font-size=\"24\""));
+    // Titles are 1.05 × the body size.
+    assert!(svg.contains("font-size=\"25.2\""));
 }
 
 #[test]
@@ -308,12 +309,9 @@ fn a_strip_shows_each_step_with_its_action_and_label() {
         s(&p),
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // farm_1's 28 steps every 10th: 0'0, 2'0, 4'0, three 320-unit columns 14 apart.
     let img = image::open(&p).unwrap();
-    assert!(
-        img.width() > 4 * 320,
-        "four steps side by side: {}",
-        img.width()
-    );
+    assert_eq!(img.width(), 2 * 24 + 3 * 320 + 2 * 14);
 }
 
 #[test]
@@ -353,6 +351,33 @@ fn an_animation_has_one_frame_per_step() {
     }
     // farm_1 steps while t < 5.081 + 0.4: 0'0 … 5'4, 28 steps.
     assert_eq!(frames, 28);
+    // Every third step, each frame lasting its three steps in real time.
+    let o = agrivln(&[
+        "figure",
+        s(&episodes()),
+        "--run",
+        s(&run),
+        "--episode",
+        "farm_1",
+        "--animate",
+        s(&p),
+        "--depth",
+        s(&depth),
+        "--width",
+        "320",
+        "--every",
+        "3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&p).unwrap();
+    let mut dec = gif::DecodeOptions::new().read_info(&bytes[..]).unwrap();
+    assert_eq!(dec.width(), 320);
+    let mut frames = 0;
+    while let Some(f) = dec.read_next_frame().unwrap() {
+        assert_eq!(f.delay, 60);
+        frames += 1;
+    }
+    assert_eq!(frames, 10);
 }
 
 #[test]
@@ -362,6 +387,8 @@ fn bad_input_is_one_sentence_and_a_failure() {
     let other = tmp.path().join("other");
     std::fs::create_dir_all(other.join("garden_1")).unwrap();
     let out = tmp.path().join("x.png");
+    let jpg = tmp.path().join("x.jpg");
+    let mp4 = tmp.path().join("x.mp4");
     let ds = episodes();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
@@ -397,23 +424,11 @@ fn bad_input_is_one_sentence_and_a_failure() {
             "does not exist",
         ),
         (
-            vec![
-                "--episode",
-                "farm_1",
-                "--at",
-                "0'0",
-                "--out",
-                s(&tmp.path().join("x.jpg")),
-            ],
+            vec!["--episode", "farm_1", "--at", "0'0", "--out", s(&jpg)],
             "name the file .png or .svg",
         ),
         (
-            vec![
-                "--episode",
-                "farm_1",
-                "--animate",
-                s(&tmp.path().join("x.mp4")),
-            ],
+            vec!["--episode", "farm_1", "--animate", s(&mp4)],
             "name the file .gif",
         ),
         (vec!["--episode", "farm_1", "--out", s(&out)], "needs --at"),

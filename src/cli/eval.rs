@@ -172,6 +172,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     // A bad picture name is refused before the runs are read.
     if let Some(p) = &a.plot {
         crate::figure::Format::of(p, "--plot")?;
+        crate::figure::output::check_target(p)?;
     }
     let dataset_root = a.dataset.clone().unwrap_or_default();
     let (dataset, notes) = Dataset::discover(&dataset_root)?;

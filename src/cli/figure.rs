@@ -51,8 +51,8 @@ pub struct FigureArgs {
         conflicts_with = "every"
     )]
     pub times: Vec<TimeKey>,
-    /// The strip's steps: every N-th step from 0'0 (N ≥ 1).
-    #[arg(long, value_name = "N", requires = "strip", value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    /// The strip's (or the animation's) steps: every N-th step from 0'0 (N ≥ 1).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub every: Option<u32>,
     /// Add the depth maps as a second row of the strip.
     #[arg(long, requires = "strip")]
@@ -138,8 +138,14 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
             g.display()
         );
     }
+    for p in a.out.iter().chain(a.animate.iter()) {
+        crate::figure::output::check_target(p)?;
+    }
     if a.out.is_some() && !a.strip && a.at.is_none() {
         bail!("--out needs --at A'B (the step to draw) or --strip (with --times or --every)");
+    }
+    if a.every.is_some() && !a.strip && a.animate.is_none() {
+        bail!("--every N picks the steps of a --strip or an --animate; add one of them");
     }
     if a.strip && a.times.is_empty() && a.every.is_none() {
         bail!("--strip needs its steps: --times 0'0,2'4,… or --every N");
@@ -190,6 +196,11 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
             matrix: a.matrix,
             speed: a.speed,
             width: a.width,
+            every: if a.strip {
+                1
+            } else {
+                a.every.unwrap_or(1) as usize
+            },
         };
         let n = write_gif(&data, &opts, gif, &mut |i, n| {
             if i == n || i % 10 == 0 {

@@ -36,6 +36,8 @@ pub struct AnimateOptions {
     pub speed: f32,
     /// Width in pixels (default: the natural width).
     pub width: Option<u32>,
+    /// Draw every n-th step (1: all); each frame then lasts n steps, so time runs true.
+    pub every: usize,
 }
 
 impl Default for AnimateOptions {
@@ -46,6 +48,7 @@ impl Default for AnimateOptions {
             matrix: MatrixSize { cols: 16, rows: 9 },
             speed: 1.0,
             width: None,
+            every: 1,
         }
     }
 }
@@ -177,7 +180,13 @@ pub fn gif_bytes(
     opts: &AnimateOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> anyhow::Result<(Vec<u8>, usize)> {
-    let mut keys = data.episode.step_keys();
+    let every = opts.every.max(1);
+    let mut keys: Vec<_> = data
+        .episode
+        .step_keys()
+        .into_iter()
+        .step_by(every)
+        .collect();
     if keys.len() > MAX_FRAMES {
         crate::say!(
             "note: the animation stops after {MAX_FRAMES} of {} steps",
@@ -190,7 +199,10 @@ pub fn gif_bytes(
     }
     // One step lasts `interval` seconds; GIF delays are in hundredths.
     let step_s = Params::default().interval as f32;
-    let delay = ((step_s * 100.0 / opts.speed).round() as u16).max(2);
+    let delay = ((step_s * every as f32 * 100.0 / opts.speed)
+        .round()
+        .min(60_000.0) as u16)
+        .max(2);
     let pal = palette();
     let mut size = None;
     let mut enc: Option<gif::Encoder<Vec<u8>>> = None;

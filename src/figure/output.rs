@@ -93,8 +93,15 @@ impl Figure {
     }
 }
 
-/// Writes output bytes atomically, with a sentence that names the file when it cannot.
-pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+/// Refuses, before any drawing, a target whose folder does not exist or that is a folder.
+pub fn check_target(path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        bail!(
+            "{}: is a folder; name the figure's file, e.g. {}",
+            path.display(),
+            path.join("figure.png").display()
+        );
+    }
     if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
         && !parent.is_dir()
     {
@@ -104,6 +111,12 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
             parent.display()
         );
     }
+    Ok(())
+}
+
+/// Writes output bytes atomically, with a sentence that names the file when it cannot.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    check_target(path)?;
     fsio::write_atomic(path, bytes).map_err(|e| {
         anyhow::anyhow!(
             "{}: cannot write the figure ({}); choose a writable path",

@@ -75,7 +75,7 @@ fn nice_max(v: f64) -> f64 {
         return 1.0;
     }
     let p = 10f64.powf(v.log10().floor());
-    for m in [1.0, 2.0, 2.5, 5.0, 10.0] {
+    for m in [1.0, 2.0, 4.0, 5.0, 8.0, 10.0] {
         if m * p >= v {
             return m * p;
         }
@@ -85,17 +85,7 @@ fn nice_max(v: f64) -> f64 {
 
 /// Axes of a panel: the box, horizontal grid lines with labels from `lo` to `hi`.
 #[allow(clippy::too_many_arguments)]
-fn axes(
-    svg: &mut Svg,
-    st: &Style,
-    x: f32,
-    y: f32,
-    w: f32,
-    h: f32,
-    lo: f64,
-    hi: f64,
-    digits: usize,
-) {
+fn axes(svg: &mut Svg, st: &Style, x: f32, y: f32, w: f32, h: f32, lo: f64, hi: f64) {
     let f = st.font * 0.75;
     for i in 0..=4 {
         let v = lo + (hi - lo) * i as f64 / 4.0;
@@ -114,7 +104,7 @@ fn axes(
             f,
             st.palette.muted,
             Anchor::End,
-            &format!("{v:.digits$}"),
+            &num(v as f32),
         );
     }
     svg.line(x, y, x, y + h, st.palette.rule, 1.0);
@@ -159,17 +149,7 @@ fn bars(
                 .fold(0.0, f64::max),
         )
     });
-    axes(
-        svg,
-        st,
-        px,
-        py,
-        pw,
-        ph,
-        0.0,
-        top,
-        if top <= 2.0 { 2 } else { 1 },
-    );
+    axes(svg, st, px, py, pw, ph, 0.0, top);
     let ng = groups.len().max(1) as f32;
     let gw = pw / ng;
     let nr = groups.first().map_or(1, |g| g.1.len()).max(1) as f32;
@@ -276,10 +256,19 @@ fn boxes(
     if hi - lo < 1e-9 {
         hi = lo + 1.0;
     }
-    let pad = (hi - lo) * 0.08;
-    lo = if lo < 0.0 { lo - pad } else { lo };
-    hi += pad;
-    axes(svg, st, px, py, pw, ph, lo, hi, 1);
+    // Ends a quarter of which is a round number, so the grid lines fall on round values.
+    // Both signs: symmetric about 0, so 0 is a grid line.
+    if lo < 0.0 && hi > 0.0 {
+        hi = nice_max(hi.max(-lo));
+        lo = -hi;
+    } else {
+        hi = if hi > 0.0 { nice_max(hi) } else { 0.0 };
+        lo = if lo < 0.0 { -nice_max(-lo) } else { 0.0 };
+    }
+    if hi - lo < 1e-9 {
+        hi = lo + 1.0;
+    }
+    axes(svg, st, px, py, pw, ph, lo, hi);
     let ypos = |v: f64| py + ph - (((v - lo) / (hi - lo)).clamp(0.0, 1.0) as f32) * ph;
     if lo < 0.0 {
         let zy = ypos(0.0);
@@ -632,7 +621,7 @@ mod tests {
     #[test]
     fn axis_ends_and_quartiles() {
         assert_eq!(nice_max(0.0), 1.0);
-        assert_eq!(nice_max(3.2), 5.0);
+        assert_eq!(nice_max(3.2), 4.0);
         assert_eq!(nice_max(7.03), 10.0);
         assert_eq!(nice_max(0.18), 0.2);
         assert_eq!(

@@ -209,7 +209,8 @@ pub fn draw(data: &EpisodeData, inp: &StepInputs, opts: &StepOptions) -> Figure 
         );
     }
     svg.close_group();
-    y += GAP * 0.8;
+    // Whole units from here on: at the natural size the depth map lands on whole pixels.
+    y = (y + GAP * 0.8).round();
     let units_word = match units {
         Units::Metres => "m",
         Units::Relative => "relative",
@@ -281,7 +282,7 @@ pub fn draw(data: &EpisodeData, inp: &StepInputs, opts: &StepOptions) -> Figure 
             row_h = row_h.max(h);
             x += col_w[i] + GAP;
         }
-        y += row_h + GAP;
+        y = (y + row_h + GAP).round();
     }
     let page_h = (y - GAP + MARGIN).round();
     svg.set_height(page_h);

@@ -83,7 +83,7 @@ pub fn escape(s: &str) -> String {
             '<' => out.push_str("&lt;"),
             '>' => out.push_str("&gt;"),
             '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
+
             c if (c as u32) < 0x20 => out.push(' '),
             c => out.push(c),
         }
