@@ -622,7 +622,8 @@ mod tests {
     fn axis_ends_and_quartiles() {
         assert_eq!(nice_max(0.0), 1.0);
         assert_eq!(nice_max(3.2), 4.0);
-        assert_eq!(nice_max(7.03), 10.0);
+        assert_eq!(nice_max(7.03), 8.0);
+        assert_eq!(nice_max(9.5), 10.0);
         assert_eq!(nice_max(0.18), 0.2);
         assert_eq!(
             quartiles(&[1.0, 2.0, 3.0, 4.0, 5.0]),

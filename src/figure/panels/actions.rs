@@ -9,6 +9,10 @@ use crate::figure::source::EpisodeData;
 use crate::figure::svg::{Anchor, Svg};
 use crate::figure::theme::action_colour;
 
+/// One timeline cell: the action (none when missing or unknown) and the judge (none for
+/// the label row and missing predictions).
+type Step = (Option<Action>, Option<bool>);
+
 /// The short name of an action for tight captions.
 pub fn short(a: &str) -> &str {
     a.trim_start_matches('[').trim_end_matches(']')
@@ -107,7 +111,7 @@ pub fn draw(
     let row_h = (f * 0.9).round();
     cy += line * 0.6;
     let top = cy;
-    let mut rows: Vec<(String, Vec<(Option<Action>, Option<bool>)>)> = Vec::new();
+    let mut rows: Vec<(String, Vec<Step>)> = Vec::new();
     rows.push((
         "label".into(),
         keys.iter()
@@ -135,16 +139,23 @@ pub fn draw(
             Anchor::Start,
             &clip(name, name_w - f, f * 0.75),
         );
-        for (j, (a, ok)) in cells.iter().enumerate() {
-            let cx = tl_x + j as f32 * cell;
-            if a.is_none() && ok.is_none() && i > 0 {
-                continue;
+        // Runs of equal cells are drawn as one rectangle: no seams between steps.
+        let mut j = 0;
+        while j < cells.len() {
+            let (a, ok) = cells[j];
+            let mut k = j + 1;
+            while k < cells.len() && cells[k] == (a, ok) {
+                k += 1;
             }
-            svg.rect(cx, ry, cell, row_h, &action_colour(*a).hex(), None);
-            if *ok == Some(false) {
-                // A wrong step: a dark bar under the cell (reads in greyscale).
-                svg.rect(cx, ry + row_h, cell, 3.0, &st.palette.wrong.hex(), None);
+            let (cx, cw) = (tl_x + j as f32 * cell, (k - j) as f32 * cell);
+            if !(a.is_none() && ok.is_none() && i > 0) {
+                svg.rect(cx, ry, cw, row_h, &action_colour(a).hex(), None);
+                if ok == Some(false) {
+                    // Wrong steps: a dark bar under the cells (reads in greyscale).
+                    svg.rect(cx, ry + row_h, cw, 3.0, &st.palette.wrong.hex(), None);
+                }
             }
+            j = k;
         }
     }
     let bottom = top + rows.len() as f32 * (row_h + 6.0);
