@@ -578,3 +578,45 @@ fn claim_spans_are_marked_in_the_thought() {
     let png = fig.png(Some(700)).unwrap();
     assert_eq!(image::load_from_memory(&png).unwrap().width(), 700);
 }
+
+/// The outline of an SVG: each group's id and each text's content, in document order.
+fn outline(svg: &str) -> String {
+    let mut out = String::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i..];
+        if let Some(r) = rest.strip_prefix("<g id=\"") {
+            let id = &r[..r.find('"').unwrap()];
+            out.push_str(&format!("group {id}\n"));
+        } else if rest.starts_with("<text ") {
+            let body_start = rest.find('>').unwrap() + 1;
+            let body_end = rest.find("</text>").unwrap();
+            let mut text = String::new();
+            let mut inside = false;
+            for c in rest[body_start..body_end].chars() {
+                match c {
+                    '<' => inside = true,
+                    '>' => inside = false,
+                    c if !inside => text.push(c),
+                    _ => {}
+                }
+            }
+            out.push_str(&format!("  text {text}\n"));
+            rest = &rest[body_end..];
+            continue;
+        }
+        rest = &rest[1..];
+    }
+    out
+}
+
+#[test]
+fn the_step_figure_structure_is_stable() {
+    use agrivln::figure::{EpisodeData, StepOptions, step_figure};
+    let tmp = tempfile::tempdir().unwrap();
+    let run = write_run(tmp.path(), "depth-rule");
+    let depth = write_depth(tmp.path());
+    let data = EpisodeData::load(&episodes(), &[run], "farm_1", Some(&depth), None).unwrap();
+    let fig = step_figure(&data, "0'4".parse().unwrap(), &StepOptions::default()).unwrap();
+    insta::assert_snapshot!("figure_step_outline", outline(&fig.svg(None)));
+}

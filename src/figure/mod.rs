@@ -8,7 +8,8 @@
 //! - [`plot::plot_figure`]: `eval --plot`, per-scene and per-split bars with the evaluator's
 //!   intervals and the NE and stop-time distributions.
 //!
-//! The same inputs give the same bytes: numbers are written at fixed precision, nothing
+//! Where this sits among the modules: docs/architecture.md, "Module map". The same inputs
+//! give the same bytes: numbers are written at fixed precision, nothing
 //! depends on the clock, the machine or its fonts.
 
 pub mod animate;

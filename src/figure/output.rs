@@ -114,7 +114,8 @@ pub fn check_target(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Writes output bytes atomically, with a sentence that names the file when it cannot.
+/// Writes output bytes atomically (docs/architecture.md, "Files and safety"), with a
+/// sentence that names the file when it cannot.
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     check_target(path)?;
     fsio::write_atomic(path, bytes).map_err(|e| {

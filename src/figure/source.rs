@@ -14,7 +14,8 @@ use crate::eval::{EpisodeScore, Params, Protocol, score_episode};
 use crate::fsio::{self, FileKind};
 use crate::run::{EpisodeRun, EvalRun, Prediction, RunDir};
 
-/// One run's files for the episode, with the evaluator's verdict.
+/// One run's files for the episode (docs/a2a-format.md, "Run folders"), with the
+/// evaluator's verdict ("Evaluation protocol"), never re-judged here.
 #[derive(Debug, Clone)]
 pub struct FigureRun {
     /// The run's name (its folder name) as legends show it.
@@ -37,7 +38,8 @@ impl FigureRun {
     }
 }
 
-/// Where the depth of the episode's frames comes from.
+/// Where the depth of the episode's frames comes from (both layouts: docs/a2a-format.md,
+/// "Depth folders").
 #[derive(Clone)]
 pub enum DepthChoice {
     /// npz files (`agrivln depth run` output or a reference cache), in these units.
