@@ -36,10 +36,13 @@ fn viewer(root: &std::path::Path) -> Viewer {
         &[root.join("runs/long-run")],
         Some(&root.join("depth")),
     );
-    let app = agrivln::cli::view::build(&a, ProtocolType::Halfblocks, |_| {
+    let app = agrivln::cli::view::build(&a.resolve().unwrap(), ProtocolType::Halfblocks, |_| {
         let p = Picker::halfblocks();
         let font = p.font_size();
-        (ImageClient::spawn(p, [255, 0, 255], tx), font)
+        (
+            ImageClient::spawn(p, [255, 0, 255], agrivln::tui::event::work_sink(tx)),
+            font,
+        )
     })
     .unwrap();
     let mut v = Viewer {
@@ -80,14 +83,10 @@ impl Viewer {
     }
 
     fn ready(&self) -> bool {
-        let l = self.app.episode_layout();
         let ep = self.app.episode().unwrap();
         [Panel::Frame, Panel::DepthMap].iter().all(|p| {
-            let k = self
-                .app
-                .image_key(ep, self.app.key(), *p, l.get(*p).unwrap())
-                .unwrap();
-            self.app.rendered.peek(&k).is_some()
+            let k = self.app.image_key(ep, self.app.key(), *p).unwrap();
+            self.app.has_image(&k)
         }) && self.app.current_depth().is_some()
     }
 
@@ -148,7 +147,7 @@ fn benches(c: &mut Criterion) {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 if v.app.view.step + 1 >= v.app.view.steps.len() {
-                    v.app.update(agrivln::tui::action::Action::First);
+                    v.app.update(agrivln::tui::action::Command::First.into());
                     v.idle(Duration::from_millis(300));
                 }
                 v.idle(Duration::from_millis(50));

@@ -80,7 +80,10 @@ fn annotate_undo_quit_resume_and_evaluate_as_the_human_row() {
     // Resume where we stopped.
     let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
     let s = h.screen();
-    assert!(s.contains("farm_1 4'0") && s.contains("step 21/27"), "{s}");
+    assert!(s.contains("farm_1 4'0"), "{s}");
+    // Nothing tells the annotator how many frames the episode has (roughly where its label
+    // stop is): no step count, no "of 27".
+    assert!(!s.contains("step 21") && !s.contains("/27"), "{s}");
     // STOP asks first; any other key cancels it without recording anything.
     h.keys("s");
     assert!(h.screen().contains("STOP at 4'0? y confirms"));
@@ -229,7 +232,7 @@ fn annotation_keys_are_remappable() {
     // A pending STOP is taken back by any key, bound or not, help included.
     for k in ['k', '?'] {
         h.keys("s");
-        assert!(h.app.annotation.as_ref().unwrap().session.confirming_stop());
+        assert!(h.app.mode().annotation().unwrap().session.confirming_stop());
         h.keys(&k.to_string());
         let s = h.screen();
         assert!(
@@ -261,5 +264,24 @@ fn snapshot_of_the_annotation_screen() {
     h.key(KeyCode::Enter);
     h.keys("s");
     let s = scrub(&h.screen(), tmp.path());
+    assert!(
+        !s.contains("step 3/27") && !s.contains("/27"),
+        "no frame count: {s}"
+    );
     insta::assert_snapshot!("annotate_screen_100x30", s);
+}
+
+#[test]
+fn the_newest_steps_stay_in_view_at_120x30() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut h = Harness::annotate(&args(&out, "ana"), 120, 30).unwrap();
+    // Notes make the lines above the list wrap; the list must still end at the newest.
+    h.keys("t");
+    h.keys("a long note about the red post that is somewhere ahead on the left of the row");
+    h.key(KeyCode::Enter);
+    h.keys(&"w".repeat(22));
+    let s = h.screen();
+    assert!(s.contains("4'2 [FORWARD]"), "the newest step is shown: {s}");
+    assert!(!s.contains(" 0'0 [FORWARD]"), "the oldest gave way: {s}");
 }

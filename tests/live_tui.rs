@@ -92,7 +92,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     let Plan { cfg, .. } = run_plan(&ds, &out, &server.ollama("qwen"));
     let view = args(&ds, &[], None);
     let mut h = Harness::try_with(120, 36, |images, events| {
-        let mut app = build(&view, ProtocolType::Halfblocks, images)?;
+        let mut app = build(&view.resolve()?, ProtocolType::Halfblocks, images)?;
         app.attach_runner(LiveRunner::new(cfg, events)?);
         Ok(app)
     })

@@ -7,9 +7,9 @@ mod tui_support;
 use std::path::{Path, PathBuf};
 
 use agrivln::run::Prediction;
-use agrivln::tui::app::Screen;
 use agrivln::tui::event::{AppEvent, LiveEvent};
 use agrivln::tui::layout::Panel;
+use agrivln::tui::mode::Screen;
 use ratatui::crossterm::event::KeyCode;
 use tui_support::{Harness, args, scrub, shared_fixture as fixture};
 
@@ -47,9 +47,21 @@ fn browser_lists_episodes_runs_and_notices() {
 fn browser_filters_sort_and_search() {
     let mut h = full(140, 16);
     assert_eq!(h.app.browser_rows().len(), 2);
+    // The filters follow the focused run, and the title says which.
+    h.keys("f");
+    assert!(snap(&mut h).contains("filter failed in good-run"));
+    assert_eq!(
+        h.app.browser_rows().len(),
+        1,
+        "good-run fails garden_2 only (it never stops there)"
+    );
+    h.keys("f");
+    h.key(KeyCode::Tab);
+    assert!(snap(&mut h).contains("focused run: drifting-run"));
     h.keys("f");
     // farm_1 fails in drifting-run; garden_2 has no folder there, which also counts.
     assert_eq!(h.app.browser_rows().len(), 2);
+    assert!(snap(&mut h).contains("filter failed in drifting-run"));
     h.keys("d");
     assert_eq!(
         h.app.browser_rows().len(),
@@ -57,6 +69,9 @@ fn browser_filters_sort_and_search() {
         "only farm_1 ends by deviation"
     );
     h.keys("fd");
+    h.keys("o");
+    assert!(snap(&mut h).contains("sort NE ↓ of drifting-run"));
+    h.keys("ooo");
     h.keys("/bench");
     h.key(KeyCode::Enter);
     assert_eq!(h.app.browser_rows().len(), 1);
@@ -74,7 +89,7 @@ fn browser_filters_sort_and_search() {
 fn episode_view_at_three_times() {
     let mut h = full(160, 48);
     h.key(KeyCode::Enter);
-    assert_eq!(h.app.screen, Screen::Episode);
+    assert_eq!(h.app.screen(), Screen::Episode);
     insta::assert_snapshot!("episode_0_0", snap(&mut h));
     h.keys("llllllll");
     assert_eq!(h.app.key().to_string(), "1'6");
@@ -89,9 +104,9 @@ fn cursor_on_a_matrix_cell_outlines_frame_and_map() {
     let mut h = full(160, 48);
     h.key(KeyCode::Enter);
     h.keys("c");
-    assert_eq!(h.app.view.cursor, Some((8, 4)));
+    assert_eq!(h.app.cursor(), Some((8, 4)));
     h.keys("llk");
-    assert_eq!(h.app.view.cursor, Some((10, 3)));
+    assert_eq!(h.app.cursor(), Some((10, 3)));
     assert_eq!(
         h.app.key().to_string(),
         "0'0",
@@ -112,18 +127,17 @@ fn clicking_the_frame_picks_the_nearest_cell() {
     let mut h = full(160, 48);
     h.key(KeyCode::Enter);
     let _ = h.screen();
-    let l = h.app.episode_layout();
-    let r = l.get(Panel::Frame).unwrap();
-    let img = h.app.image_rect(Panel::Frame, r);
+    let g = h.app.geometry().episode.clone().unwrap();
+    let img = g.image(Panel::Frame).unwrap();
     // The bottom-right corner of the picture is the last cell.
     h.click(img.right() - 1, img.bottom() - 1);
-    assert_eq!(h.app.view.cursor, Some((15, 8)));
+    assert_eq!(h.app.cursor(), Some((15, 8)));
     h.click(img.x, img.y);
-    assert_eq!(h.app.view.cursor, Some((0, 0)));
+    assert_eq!(h.app.cursor(), Some((0, 0)));
     // And on the matrix itself.
-    let m = agrivln::tui::layout::inner(l.get(Panel::Matrix).unwrap());
-    h.click(m.x + 6 * 3 + 1, m.y + 2);
-    assert_eq!(h.app.view.cursor, Some((3, 2)));
+    let m = g.matrix.unwrap();
+    h.click(m.body.x + m.cell_w * 3 + 1, m.body.y + 2);
+    assert_eq!(h.app.cursor(), Some((3, 2)));
 }
 
 #[test]
@@ -133,7 +147,7 @@ fn help_lists_the_live_bindings() {
     h.keys("?");
     insta::assert_snapshot!("help_episode", snap(&mut h));
     h.key(KeyCode::Esc);
-    assert!(!h.app.help);
+    assert!(h.app.mode().overlay().is_none());
     // A remapped key shows in help.
     let dir = tempfile::tempdir().unwrap();
     let keys = dir.path().join("keys.toml");
@@ -155,11 +169,15 @@ fn help_lists_the_live_bindings() {
 fn episode_view_fits_80x24() {
     let mut h = full(80, 24);
     h.key(KeyCode::Enter);
-    h.keys("lll");
-    insta::assert_snapshot!("episode_80x24", snap(&mut h));
+    // 0'4: a frame that decodes (0'6 is the fixture's corrupt one, snapshotted at 120×34).
+    h.keys("ll");
+    let s = snap(&mut h);
+    assert!(!s.contains("cannot decode"), "{s}");
+    assert!(s.contains("▀▀▀"), "the frame is drawn: {s}");
+    insta::assert_snapshot!("episode_80x24", s);
     h.keys("z");
     let s = snap(&mut h);
-    assert!(s.contains("frame 0'6"), "zoomed frame: {s}");
+    assert!(s.contains("frame 0'4"), "zoomed frame: {s}");
 }
 
 #[test]
@@ -219,8 +237,11 @@ fn jumps_follow_disagreements_and_markers() {
     let first = h.app.key();
     assert!(first.seconds() > 0.0, "a marker after 0'0");
     let marks = h.app.markers();
-    assert!(marks.iter().any(|m| m.1 == "deviation window"), "{marks:?}");
-    assert!(marks.iter().any(|m| m.1 == "label stop"));
+    assert!(
+        marks.iter().any(|m| m.kind.label() == "deviation window"),
+        "{marks:?}"
+    );
+    assert!(marks.iter().any(|m| m.kind.label() == "label stop"));
 }
 
 #[test]
@@ -272,6 +293,28 @@ fn raw_reply_and_scrolling() {
     h.keys("r");
     let s = snap(&mut h);
     assert!(s.contains("<thought>raw text at 0'0</thought>"), "{s}");
+    h.keys("r");
+    // A thought that fits its panel does not scroll away: J leaves it in view.
+    h.keys("J");
+    let s = snap(&mut h);
+    assert_eq!(h.app.view.scroll, 0, "nothing to scroll at 160×48");
+    assert!(s.contains("At 0'0 the red post is ahead"), "{s}");
+    // In a short panel J scrolls by lines, and K back.
+    let mut h = full(80, 24);
+    h.key(KeyCode::Enter);
+    h.keys("J");
+    assert!(
+        h.app.view.scroll > 0,
+        "the thought is longer than its panel at 80×24"
+    );
+    let s = snap(&mut h);
+    assert!(
+        !s.contains("[FORWARD] ✓ right"),
+        "the first line scrolled away: {s}"
+    );
+    h.keys("K");
+    assert_eq!(h.app.view.scroll, 0);
+    assert!(snap(&mut h).contains("[FORWARD] ✓ right"));
 }
 
 #[test]

@@ -38,8 +38,11 @@ pub const MAX_STOPS: usize = 3;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
-    /// Steps remain (or the run was interrupted).
+    /// Steps remain and the run is going (or its process was killed).
     Running,
+    /// Steps remain: the run was stopped (`x` in the viewer, Ctrl-C). Running it again
+    /// continues where it stopped.
+    Stopped,
     /// Every step ran, or the third `[STOP]` ended it.
     Finished,
     /// Ended once the verdict was fixed.
@@ -474,6 +477,8 @@ pub async fn run_episode(
             s.log.push(s.states.log_entry(key.next_step()));
             write_step(&dir, &s, job.policy.reports_tokens())?;
             status.steps = s.preds.len();
+            // True at every moment, a paused live run included.
+            status.write(&dir)?;
             send(EpisodeEvent::StepDone {
                 id: ep.id,
                 prediction: Box::new(s.preds[s.preds.len() - 1].clone()),
@@ -512,6 +517,9 @@ pub async fn run_episode(
         } else {
             Status::Finished
         };
+    }
+    if status.status == Status::Running && cancel.is_cancelled() {
+        status.status = Status::Stopped;
     }
     status.write(&dir)?;
     send(EpisodeEvent::Finished {

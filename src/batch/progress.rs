@@ -86,7 +86,7 @@ impl Progress {
                 }
             }
             EpisodeEvent::Finished { id, status } => {
-                if status.status == Status::Running {
+                if matches!(status.status, Status::Running | Status::Stopped) {
                     return; // interrupted; not counted as ended
                 }
                 self.totals.episodes += 1;

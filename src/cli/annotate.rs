@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 use ratatui_image::picker::ProtocolType;
 
-use super::view::{DepthSourceArgs, DisplayArgs, ImagesFor, ViewArgs, check_args, interactive};
+use super::view::{DepthSourceArgs, DisplayArgs, ImagesFor, ViewConfig, interactive};
 use crate::annotate::Session;
 use crate::batch::shard;
 use crate::tui::App;
@@ -21,7 +21,7 @@ run the same command again to resume. Remap keys in the [annotate] section of
 ~/.config/agrivln/keys.toml or with --keys PATH.
 
 Score the result with `agrivln eval --dataset DATASET --run RUN` (the Human row), and compare
-two annotators with `agrivln eval --dataset DATASET --agreement RUN_A RUN_B`.")]
+two annotators (or an annotator and a model) with `agrivln eval --agreement RUN_A RUN_B`.")]
 pub struct AnnotateArgs {
     /// The A2A dataset (a folder of {place}_{id} episodes, or one episode folder).
     #[arg(value_name = "DATASET")]
@@ -50,33 +50,30 @@ pub struct AnnotateArgs {
 }
 
 impl AnnotateArgs {
-    fn view_args(&self) -> ViewArgs {
-        ViewArgs {
-            dataset: self.dataset.clone(),
-            runs: Vec::new(),
-            depth: self.depth.clone(),
-            display: self.display.clone(),
-            episode: None,
-            ..ViewArgs::default()
-        }
-    }
-
-    /// The checks that need no terminal.
-    fn check(&self) -> anyhow::Result<()> {
+    /// The checks that need no terminal, and the viewer's configuration (no runs: nothing
+    /// the annotator should not see).
+    fn resolve(&self) -> anyhow::Result<ViewConfig> {
         if self.annotator.trim().is_empty() {
             bail!("--annotator must name the annotator, e.g. --annotator alice");
         }
-        check_args(&self.view_args())?;
+        let c = ViewConfig::resolve(
+            &self.dataset,
+            &[],
+            &self.depth,
+            &self.display,
+            crate::depth::MatrixSize::DEFAULT,
+            None,
+        )?;
         shard::globs(&self.episodes)?;
-        Ok(())
+        Ok(c)
     }
 }
 
 /// Loads the dataset, opens (or resumes) the session and builds the app in annotation mode
 /// (without a terminal; tests use this too).
 pub fn build(a: &AnnotateArgs, protocol: ProtocolType, images: ImagesFor) -> anyhow::Result<App> {
-    a.check()?;
-    let mut app = super::view::build(&a.view_args(), protocol, images)?;
+    let c = a.resolve()?;
+    let mut app = super::view::build(&c, protocol, images)?;
     let globs = shard::globs(&a.episodes)?;
     let chosen: Vec<_> = app
         .episodes
@@ -99,12 +96,12 @@ pub fn build(a: &AnnotateArgs, protocol: ProtocolType, images: ImagesFor) -> any
 
 /// Runs the command.
 pub fn run(a: AnnotateArgs) -> anyhow::Result<ExitCode> {
-    a.check()?;
+    a.resolve()?;
     // The app (and the session) is built before the terminal is taken over, so a folder
     // that cannot be used is reported as a plain error.
     interactive(
         "agrivln annotate",
         a.display.protocol,
-        |protocol, images, _| build(&a, protocol, images),
+        |protocol, _, images, _| build(&a, protocol, images),
     )
 }

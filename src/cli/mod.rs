@@ -19,7 +19,8 @@ use clap::{Parser, Subcommand};
 #[derive(Debug, Parser)]
 #[command(name = "agrivln", version, about, long_about = None)]
 pub struct Cli {
-    /// What to do (default: `view ./episodes`).
+    /// What to do (default: `view episodes --run sample-runs/depth-rule` on the first
+    /// episode, when both folders are in the current directory; else `view episodes`).
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Size budget of the ground-truth depth cache, like 4G or 500M (default: $AGRIVLN_CACHE_MAX, else 4G).
@@ -78,7 +79,7 @@ pub fn main() -> ExitCode {
         Some(Command::Annotate(a)) => annotate::run(a),
         Some(Command::Prompts(a)) => prompts::run(a),
         Some(Command::Cache(a)) => cache::run(a),
-        None => view::run(view::ViewArgs::default()),
+        None => view::run(view::ViewArgs::first_look()),
     };
     match result {
         Ok(code) => code,

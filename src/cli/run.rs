@@ -176,9 +176,9 @@ pub struct RunArgs {
     /// A folder of prompt templates replacing the built-in ones file by file.
     #[arg(long, value_name = "DIR")]
     pub prompts: Option<PathBuf>,
-    /// Depth matrix size.
-    #[arg(long, default_value = "16x9", value_parser = ["16x9", "32x18", "64x36"])]
-    pub matrix: String,
+    /// Depth matrix size: 16x9, 32x18 or 64x36 (the live viewer shows the same).
+    #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = crate::cli::view::parse_run_matrix)]
+    pub matrix: crate::depth::MatrixSize,
     /// Shrink frames so their longer side is at most N pixels before sending (32 to 16384).
     #[arg(long, value_name = "N", value_parser = numbers::image_side)]
     pub max_image_side: Option<u32>,
@@ -410,11 +410,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     if a.concurrency == 0 {
         bail!("--concurrency must be at least 1");
     }
-    let (cols, rows) = match a.matrix.as_str() {
-        "32x18" => (32, 18),
-        "64x36" => (64, 36),
-        _ => (16, 9),
-    };
+    let (cols, rows) = (a.matrix.cols, a.matrix.rows);
     let (dataset, notes) = Dataset::discover(&a.dataset)?;
     for n in notes {
         crate::say!("{n}");
@@ -646,7 +642,7 @@ fn manifest(
             })
             .map(|p| p.display().to_string())
             .or_else(|| depth_dir.map(|d| d.display().to_string()));
-        m.matrix = Some(a.matrix.clone());
+        m.matrix = Some(a.matrix.to_string());
     }
     if method == Method::Random {
         m.seed = Some(a.seed);
@@ -838,24 +834,30 @@ fn live(
     episodes: Vec<Episode>,
     depth_dir: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
-    use crate::cli::view::{ViewArgs, build, interactive};
+    use crate::cli::view::{ViewConfig, build_with_status, interactive};
     use crate::tui::live::LiveRunner;
-    let view_args = ViewArgs {
-        dataset: a.dataset.clone(),
-        depth: crate::cli::view::DepthSourceArgs {
+    // The viewer is built from this run's own arguments, resolved once: the matrix the
+    // panel shows is the one the model is sent.
+    let view = ViewConfig::resolve(
+        &a.dataset,
+        &[],
+        &crate::cli::view::DepthSourceArgs {
             dir: depth_dir,
             estimator: None,
+            // Ground truth is metres by definition; other folders say so in meta.json.
+            units: a.units.or((a.estimator.as_deref() == Some("ground-truth"))
+                .then_some(crate::depth::Units::Metres)),
         },
-        display: a.display.clone(),
-        ..ViewArgs::default()
-    };
-    crate::cli::view::check_args(&view_args)?;
+        &a.display,
+        a.matrix,
+        None,
+    )?;
     let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
     let code = interactive(
         "agrivln run",
         a.display.protocol,
-        |protocol, images, events| {
-            let mut app = build(&view_args, protocol, images)?;
+        |protocol, status, images, events| {
+            let mut app = build_with_status(&view, protocol, status, images)?;
             let mut runner = LiveRunner::new(cfg, events)?;
             runner
                 .start(shared.clone())

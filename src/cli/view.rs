@@ -6,8 +6,9 @@ use std::process::ExitCode;
 
 use anyhow::{Context as _, bail};
 use ratatui_image::picker::cap_parser::QueryStdioOptions;
-use ratatui_image::picker::{Picker, ProtocolType};
+use ratatui_image::picker::{Capability, Picker, ProtocolType};
 
+use crate::depth::MatrixSize;
 use crate::episode::Dataset;
 use crate::tui::app::{App, AppConfig};
 use crate::tui::data::{DepthSource, Episodes, RunData};
@@ -43,12 +44,16 @@ pub struct DepthSourceArgs {
     /// The estimator whose cache under --depth to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
+    /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
+    /// metres or relative.
+    #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
+    pub units: Option<crate::depth::Units>,
 }
 
 impl DepthSourceArgs {
-    /// The depth source these arguments name (its layout found now).
+    /// The depth source these arguments name (its layout and units found now).
     pub fn open(&self) -> anyhow::Result<DepthSource> {
-        DepthSource::open(self.dir.as_deref(), self.estimator.as_deref())
+        DepthSource::open(self.dir.as_deref(), self.estimator.as_deref(), self.units)
     }
 }
 
@@ -80,9 +85,18 @@ impl Default for DisplayArgs {
 /// Arguments of `agrivln view`.
 #[derive(Debug, Clone, clap::Args)]
 #[command(after_help = "\
-Keys: ←/→ or h/l step, space play, g/G first/last, [/] speed, n/N next/previous disagreement,
-m/M next/previous STOP / deviation / label stop, c cursor, z zoom, tab next run, r raw reply,
-? help, q quit. Remap them in ~/.config/agrivln/keys.toml or with --keys PATH.")]
+Keys: ←/→, h/l or ,/. step, space play, g/G first/last, [/] speed, n/N next/previous
+disagreement, m/M next/previous STOP / deviation / label stop, tab next run (the thought,
+jumps, browser filters and NE sort follow it), r raw reply, J/K scroll the thought, i the whole
+instruction, c cursor (arrows or hjkl move it), z zoom, ? help, esc back, q quit. Browser: f
+failed in the focused run, d deviation, s scene, o sort, / search, enter open. Remap them in
+~/.config/agrivln/keys.toml or with --keys PATH.
+
+Images: --protocol auto asks the terminal and says in the status line which protocol it chose
+and why. Stock xterm gets halfblocks; for sixel start it as
+  xterm -ti vt340 -xrm 'XTerm*allowWindowOps: true'
+(vt340 turns sixel on, allowWindowOps lets the viewer read the cell size). Sixel images are
+kept within xterm's default maxGraphicSize of 1000×1000 pixels.")]
 pub struct ViewArgs {
     /// The A2A dataset (a folder of {place}_{id} episodes, or one episode folder).
     #[arg(value_name = "DATASET", default_value = "episodes")]
@@ -98,10 +112,30 @@ pub struct ViewArgs {
     pub display: DisplayArgs,
     /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36; at most 640x360).
     #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = parse_matrix)]
-    pub matrix: (usize, usize),
+    pub matrix: MatrixSize,
     /// Open this episode instead of the browser.
     #[arg(long, value_name = "ID")]
     pub episode: Option<String>,
+}
+
+/// The sample run shipped with the repository (a depth-rule baseline over `episodes/`),
+/// opened by plain `agrivln` so the first screen has predictions and thoughts.
+pub const SAMPLE_RUN: &str = "sample-runs/depth-rule";
+
+impl ViewArgs {
+    /// What plain `agrivln` opens: `episodes` with the sample run, on the first episode,
+    /// when both are in the current folder; else `episodes` in the browser.
+    pub fn first_look() -> ViewArgs {
+        let mut a = ViewArgs::default();
+        let run = PathBuf::from(SAMPLE_RUN);
+        if a.dataset.is_dir() && run.is_dir() {
+            a.runs.push(run);
+            a.episode = Dataset::discover(&a.dataset)
+                .ok()
+                .and_then(|(d, _)| d.episodes.first().map(|e| e.id.to_string()));
+        }
+        a
+    }
 }
 
 impl Default for ViewArgs {
@@ -114,81 +148,147 @@ impl Default for ViewArgs {
     }
 }
 
-fn parse_matrix(s: &str) -> Result<(usize, usize), String> {
+/// `--matrix` of `view` and `annotate`: any `COLSxROWS` the 640×360 depth can be sampled
+/// at (the depth module's own parser, then the bound).
+pub fn parse_matrix(s: &str) -> Result<MatrixSize, String> {
+    let m: MatrixSize = s.parse()?;
     // A2A depth is 640×360: no more samples than pixels across or down.
-    let bad = || {
-        format!(
+    if m.cols > 640 || m.rows > 360 {
+        return Err(format!(
             "{s:?} is not a matrix shape: expected COLSxROWS like 16x9, columns 1 to 640 and rows 1 to 360"
-        )
-    };
-    let (c, r) = s.split_once(['x', '×']).ok_or_else(bad)?;
-    let (c, r): (usize, usize) = (
-        c.trim().parse().map_err(|_| bad())?,
-        r.trim().parse().map_err(|_| bad())?,
-    );
-    if !(1..=640).contains(&c) || !(1..=360).contains(&r) {
-        return Err(bad());
+        ));
     }
-    Ok((c, r))
+    Ok(m)
 }
 
-/// The checks that need no terminal, so that mistakes are reported before it is taken over.
-pub fn check_args(a: &ViewArgs) -> anyhow::Result<()> {
-    Dataset::discover(&a.dataset)?;
-    a.depth.open()?;
-    for r in &a.runs {
-        crate::run::RunDir::open(r)?;
+/// `--matrix` of `run`: one of the sizes the reference's grid gives on 640×360 depth.
+pub fn parse_run_matrix(s: &str) -> Result<MatrixSize, String> {
+    let m: MatrixSize = s.parse()?;
+    if ![(16, 9), (32, 18), (64, 36)].contains(&(m.cols, m.rows)) {
+        return Err(format!(
+            "{s:?}: the runner sends 16x9, 32x18 or 64x36 (the sizes the reference's grid gives on 640×360 depth)"
+        ));
     }
-    Theme::load(&a.display.theme)?;
-    KeyMap::load(a.display.keys.as_deref())?;
-    Ok(())
+    Ok(m)
+}
+
+/// Everything the viewer is built from, resolved once from the command line (`view`,
+/// `annotate` and `run`'s live viewer all make one): every file named is found and read
+/// here, so a mistake is one sentence before the terminal is taken over.
+pub struct ViewConfig {
+    /// The dataset folder.
+    pub dataset: PathBuf,
+    /// Run folders, checked.
+    pub runs: Vec<PathBuf>,
+    /// Depth, its layout and units found.
+    pub depth: DepthSource,
+    /// Colours.
+    pub theme: Theme,
+    /// Keys.
+    pub keys: KeyMap,
+    /// `--protocol`.
+    pub protocol: ProtocolArg,
+    /// The matrix shape shown.
+    pub matrix: MatrixSize,
+    /// Open this episode instead of the browser.
+    pub episode: Option<String>,
+}
+
+impl ViewConfig {
+    /// Resolves the viewer's arguments.
+    pub fn resolve(
+        dataset: &std::path::Path,
+        runs: &[PathBuf],
+        depth: &DepthSourceArgs,
+        display: &DisplayArgs,
+        matrix: MatrixSize,
+        episode: Option<String>,
+    ) -> anyhow::Result<ViewConfig> {
+        Dataset::discover(dataset)?;
+        let depth = depth.open()?;
+        for r in runs {
+            crate::run::RunDir::open(r)?;
+        }
+        Ok(ViewConfig {
+            dataset: dataset.to_path_buf(),
+            runs: runs.to_vec(),
+            depth,
+            theme: Theme::load(&display.theme)?,
+            keys: KeyMap::load(display.keys.as_deref())?,
+            protocol: display.protocol,
+            matrix,
+            episode,
+        })
+    }
+}
+
+impl ViewArgs {
+    /// The configuration these arguments name.
+    pub fn resolve(&self) -> anyhow::Result<ViewConfig> {
+        ViewConfig::resolve(
+            &self.dataset,
+            &self.runs,
+            &self.depth,
+            &self.display,
+            self.matrix,
+            self.episode.clone(),
+        )
+    }
 }
 
 /// Loads everything and builds the app (without a terminal; tests use this too).
 pub fn build(
-    a: &ViewArgs,
+    c: &ViewConfig,
     protocol: ProtocolType,
     images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
 ) -> anyhow::Result<App> {
-    let (dataset, _) = Dataset::discover(&a.dataset)?;
+    build_with_status(c, protocol, None, images)
+}
+
+/// [`build`], with a line for the status bar at start.
+pub fn build_with_status(
+    c: &ViewConfig,
+    protocol: ProtocolType,
+    status: Option<String>,
+    images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
+) -> anyhow::Result<App> {
+    let (dataset, _) = Dataset::discover(&c.dataset)?;
     let episodes = Episodes::load(&dataset);
     if episodes.loaded.is_empty() {
         bail!(
             "no episode of {} can be opened ({} unusable); run `agrivln check {}` to see why",
-            a.dataset.display(),
+            c.dataset.display(),
             episodes.broken.len(),
-            a.dataset.display()
+            c.dataset.display()
         );
     }
     let mut runs = Vec::new();
-    for r in &a.runs {
+    for r in &c.runs {
         runs.push(RunData::load(r, &episodes.loaded)?);
     }
-    let depth = a.depth.open()?;
-    let theme = Theme::load(&a.display.theme)?;
-    let keys = KeyMap::load(a.display.keys.as_deref())?;
-    let (client, font) = images(&theme);
-    let open = match &a.episode {
+    let (client, font) = images(&c.theme);
+    let open = match &c.episode {
         Some(id) => Some(
             episodes
                 .loaded
                 .iter()
                 .position(|e| e.id.to_string() == *id)
-                .with_context(|| format!("episode {id} is not in {}", a.dataset.display()))?,
+                .with_context(|| format!("episode {id} is not in {}", c.dataset.display()))?,
         ),
         None => None,
     };
     let mut app = App::new(
         AppConfig {
-            root: a.dataset.clone(),
+            root: c.dataset.clone(),
             episodes,
             runs,
-            depth,
-            matrix: a.matrix,
-            theme,
-            keys,
+            depth: c.depth.clone(),
+            matrix: (c.matrix.cols, c.matrix.rows),
+            theme: c.theme.clone(),
+            keys: c.keys.clone(),
             protocol,
             font,
+            status,
         },
         client,
     );
@@ -199,10 +299,11 @@ pub fn build(
 }
 
 /// The picker for `--protocol`: asked of the terminal for `auto` (300 ms at most, then
-/// halfblocks), forced otherwise (with the font size the terminal reports, if any).
-fn picker(p: ProtocolArg) -> Picker {
+/// halfblocks), forced otherwise (with the font size the terminal reports, if any); and,
+/// for `auto`, one line saying what was chosen and why.
+fn picker(p: ProtocolArg) -> (Picker, Option<String>) {
     if p == ProtocolArg::Halfblocks {
-        return Picker::halfblocks();
+        return (Picker::halfblocks(), None);
     }
     let options = QueryStdioOptions {
         timeout_ms: 300,
@@ -216,7 +317,36 @@ fn picker(p: ProtocolArg) -> Picker {
         ProtocolArg::Iterm2 => picker.set_protocol_type(ProtocolType::Iterm2),
         ProtocolArg::Auto | ProtocolArg::Halfblocks => {}
     }
-    picker
+    let note = (p == ProtocolArg::Auto)
+        .then(|| protocol_note(picker.protocol_type(), picker.capabilities()));
+    (picker, note)
+}
+
+/// Why `--protocol auto` chose what it chose, from the terminal's answers.
+pub fn protocol_note(chosen: ProtocolType, caps: &[Capability]) -> String {
+    let has = |c: &Capability| caps.contains(c);
+    let cell = caps
+        .iter()
+        .any(|c| matches!(c, Capability::CellSize(Some(_))));
+    let name = match chosen {
+        ProtocolType::Halfblocks => "halfblocks",
+        ProtocolType::Sixel => "sixel",
+        ProtocolType::Kitty => "kitty",
+        ProtocolType::Iterm2 => "iterm2",
+    };
+    let why = match chosen {
+        ProtocolType::Halfblocks if caps.is_empty() => {
+            "the terminal did not answer the graphics query (tmux, SSH, a plain console)".into()
+        }
+        ProtocolType::Halfblocks if has(&Capability::Sixel) && !cell => {
+            "the terminal has sixel but did not report its cell size (xterm: XTerm*allowWindowOps: true)".to_string()
+        }
+        ProtocolType::Halfblocks => {
+            "the terminal reports no sixel or kitty graphics (xterm: start it with -ti vt340; see --help)".to_string()
+        }
+        _ => "the terminal reported it".to_string(),
+    };
+    format!("images: {name}: {why}; --protocol chooses")
 }
 
 /// Makes the image client for a theme (the worker threads draw the cursor in its colour).
@@ -224,9 +354,9 @@ pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::Font
 
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
-    check_args(&a)?;
-    interactive("agrivln view", a.display.protocol, |protocol, images, _| {
-        build(&a, protocol, images)
+    let c = a.resolve()?;
+    interactive("agrivln view", c.protocol, |protocol, status, images, _| {
+        build_with_status(&c, protocol, status, images)
     })
 }
 
@@ -237,7 +367,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
 pub fn interactive(
     what: &str,
     protocol: ProtocolArg,
-    make: impl FnOnce(ProtocolType, ImagesFor, Sender<AppEvent>) -> anyhow::Result<App>,
+    make: impl FnOnce(ProtocolType, Option<String>, ImagesFor, Sender<AppEvent>) -> anyhow::Result<App>,
 ) -> anyhow::Result<ExitCode> {
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
         bail!(
@@ -245,16 +375,20 @@ pub fn interactive(
         );
     }
     // The terminal must be asked before anything reads input.
-    let picker = picker(protocol);
+    let (picker, note) = picker(protocol);
     let protocol = picker.protocol_type();
     let (tx, rx) = event::channel_pair();
     let worker_tx = tx.clone();
     let mut app = make(
         protocol,
+        note,
         Box::new(move |theme: &Theme| {
             let outline = theme.cursor_rgb();
             let font = picker.font_size();
-            (ImageClient::spawn(picker, outline, worker_tx), font)
+            (
+                ImageClient::spawn(picker, outline, event::work_sink(worker_tx)),
+                font,
+            )
         }),
         tx.clone(),
     )?;

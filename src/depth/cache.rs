@@ -138,6 +138,24 @@ impl DepthStore {
         keys.sort();
         keys
     }
+    /// The units of the folder's values, by the one rule every reader uses: its meta.json
+    /// says, else `given` (`--units`), else it is refused (a relative map read as metres
+    /// would mislead every reader of the numbers).
+    pub fn units(&self, given: Option<Units>) -> anyhow::Result<Units> {
+        Ok(match (self.meta()?.map(|m| m.units), given) {
+            (Some(m), Some(u)) if m != u => bail!(
+                "{}: meta.json says the depth is {m}, not {u}; drop --units",
+                self.root.display()
+            ),
+            (Some(m), _) => m,
+            (None, Some(u)) => u,
+            (None, None) => bail!(
+                "{}: no meta.json says what units this depth is in; pass --units metres or --units relative (or write {{\"units\": \"metres\"}} into {})",
+                self.root.display(),
+                self.root.join(META_FILE).display()
+            ),
+        })
+    }
 
     /// The folder's meta.json (written by `depth run`, or by hand with at least `units`);
     /// `None` when there is none. One that cannot be read is an error: silently ignoring it
@@ -248,19 +266,7 @@ impl NpzEstimator {
         units: Option<Units>,
     ) -> anyhow::Result<NpzEstimator> {
         let store = DepthStore::detect(dir, name)?;
-        let units = match (store.meta()?.map(|m| m.units), units) {
-            (Some(m), Some(u)) if m != u => bail!(
-                "{}: meta.json says the depth is {m}, not {u}; drop --units",
-                store.root.display()
-            ),
-            (Some(m), _) => m,
-            (None, Some(u)) => u,
-            (None, None) => bail!(
-                "{}: no meta.json says what units this depth is in; pass --units metres or --units relative (or write {{\"units\": \"metres\"}} into {})",
-                store.root.display(),
-                store.root.join(META_FILE).display()
-            ),
-        };
+        let units = store.units(units)?;
         Ok(NpzEstimator::new("cache", store, units))
     }
 

@@ -100,11 +100,20 @@ pub struct DepthMatrix {
 /// The pixel coordinates the reference samples along an axis of `len` pixels.
 pub fn sample_positions(width: usize, cols: usize, len: usize) -> Vec<usize> {
     let s = width as f64 / cols as f64;
-    let (start, step) = ((s / 2.0) as usize, s as usize);
+    let (start, step) = ((s / 2.0) as usize, sample_step(width, cols));
     if step == 0 {
         return Vec::new();
     }
     (start..len).step_by(step).collect()
+}
+
+/// The reference's pixel step `int(W / columns)` (0 when there are more columns than
+/// pixels): also the side of the patch one matrix value stands for.
+pub fn sample_step(width: usize, cols: usize) -> usize {
+    if cols == 0 {
+        return 0;
+    }
+    (width as f64 / cols as f64) as usize
 }
 
 impl DepthMatrix {

@@ -104,6 +104,13 @@ fn next_grid_time(t: f64, params: &Params) -> Option<f64> {
     (next > t).then_some(next)
 }
 
+/// The accuracy window `[start, end]` a deviation verdict with `stop_t` was judged on: the
+/// scan stood at `t = stop_t + window * 0.5` and looked back over `[t − window, t]`.
+pub fn deviation_window(stop_t: f64, params: &Params) -> (f64, f64) {
+    let t = round1(stop_t + params.window * 0.5);
+    (round1(f64::max(0.0, t - params.window)), t)
+}
+
 /// The reference scan, float for float: `t = τ/2`, then `t = round(t + interval, 1)` while
 /// `t ≤ T_stop`.
 pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {

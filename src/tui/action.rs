@@ -1,31 +1,33 @@
-//! The semantic actions of the viewer: what keys, mouse clicks and timers are turned into
-//! before the app state changes. Names are the ones used in key map files.
+//! What the app state changes by: an [`Action`], made from input by `tui::input::map` (keys
+//! through the key map become [`Command`]s, whose names are the ones key map files use;
+//! clicks become the positions they hit) and applied by `App::update`, the only place state
+//! changes in answer to the user.
 
 macro_rules! actions {
     ($( $(#[$m:meta])* $variant:ident = $name:literal, $help:literal; )*) => {
-        /// Something the user asked for.
+        /// Something a key asks for (bindable in key map files).
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-        pub enum Action {
+        pub enum Command {
             $( $(#[$m])* $variant, )*
         }
 
-        impl Action {
+        impl Command {
             /// Every action, in help order.
-            pub const ALL: &[Action] = &[$(Action::$variant),*];
+            pub const ALL: &[Command] = &[$(Command::$variant),*];
 
             /// The name used in key map files.
             pub fn name(self) -> &'static str {
-                match self { $(Action::$variant => $name,)* }
+                match self { $(Command::$variant => $name,)* }
             }
 
             /// One line for the help overlay.
             pub fn help(self) -> &'static str {
-                match self { $(Action::$variant => $help,)* }
+                match self { $(Command::$variant => $help,)* }
             }
 
-            /// The action a key map name stands for.
-            pub fn from_name(s: &str) -> Option<Action> {
-                match s { $($name => Some(Action::$variant),)* _ => None }
+            /// The command a key map name stands for.
+            pub fn from_name(s: &str) -> Option<Command> {
+                match s { $($name => Some(Command::$variant),)* _ => None }
             }
         }
     };
@@ -80,8 +82,11 @@ actions! {
     NextMarker = "next_marker", "next STOP / deviation / label stop";
     /// Episode: previous marker.
     PrevMarker = "prev_marker", "previous STOP / deviation / label stop";
-    /// Episode: next run (the one the thought panel and jumps follow).
-    NextRun = "next_run", "focus the next run";
+    /// Next run: the one the thought panel, the jumps and the browser's filters and sort
+    /// follow.
+    NextRun = "next_run", "focus the next run (thought, jumps, filters, sort)";
+    /// Show the whole instruction (panels and the browser cut it to their width).
+    Instruction = "instruction", "show the full instruction";
     /// Episode: show the raw reply instead of the thought.
     ToggleRaw = "toggle_raw", "thought / raw reply";
     /// Episode: zoom the next panel (cycles, then back to all panels).
@@ -116,4 +121,42 @@ actions! {
     Undo = "undo", "undo the last step";
     /// Annotation: write a note (thought) for the next action.
     Thought = "thought", "write a note for this step";
+}
+
+/// One change the user asked for, with what it needs to know of the screen already
+/// resolved (a click is a row, a cell or a time, never a terminal position).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action {
+    /// A bound key's command.
+    Command(Command),
+    /// A character typed into the search line or a note.
+    Type(char),
+    /// Backspace while typing.
+    Erase,
+    /// Enter while typing: keep the text.
+    Submit,
+    /// Esc while typing: drop the text.
+    Cancel,
+    /// Annotation: any key but the confirmation while a STOP waits for it.
+    CancelStop,
+    /// Browser: a click on a row (index into the filtered rows); a click on the selected
+    /// row opens it.
+    ClickRow(usize),
+    /// Episode: put the cursor on matrix cell `(col, row)`.
+    PlaceCursor(usize, usize),
+    /// Episode: a click on an image at `(x, y)`, fractions of its width and height: the
+    /// cursor goes to the nearest matrix cell.
+    PickPoint(f64, f64),
+    /// Episode: a click on the timeline at this time (seconds).
+    Seek(f64),
+    /// Episode: the mouse wheel over the matrix, rows down (negative: up).
+    ScrollMatrix(i32),
+    /// The terminal's new size.
+    Resize(u16, u16),
+}
+
+impl From<Command> for Action {
+    fn from(c: Command) -> Action {
+        Action::Command(c)
+    }
 }

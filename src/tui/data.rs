@@ -4,13 +4,13 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use crate::depth::cache::{DepthStore, META_FILE};
+use crate::depth::cache::DepthStore;
 use crate::episode::{Dataset, Episode, EpisodeId, TimeKey};
 use crate::eval::{EpisodeScore, Params, Protocol, score_episode};
 use crate::fsio::FileError;
 use crate::run::{EpisodeRun, EvalRun, RunDir};
 
-use super::depth_adapter::{self, Units};
+use super::depth_adapter::Units;
 
 /// One run's files for one episode.
 #[derive(Debug, Clone)]
@@ -147,35 +147,46 @@ impl DepthRef {
 pub struct DepthSource {
     /// The npz folder.
     pub store: Option<DepthStore>,
-    /// The estimator named with `--estimator` (used to guess units without a meta.json).
-    pub estimator: Option<String>,
     /// Without a folder, use the synthetic episodes' ground truth.
     pub synthetic: bool,
+    /// The units of the values, by the runner's rule ([`DepthStore::units`]); ground truth
+    /// is metres.
+    pub units: Units,
 }
 
 impl Default for DepthSource {
     fn default() -> Self {
         DepthSource {
             store: None,
-            estimator: None,
             synthetic: true,
+            units: Units::Metres,
         }
     }
 }
 
 impl DepthSource {
-    /// The source for `--depth DIR [--estimator NAME]`, its layout found now (a folder
-    /// without depth episodes is an error); without a folder, ground truth only.
-    pub fn open(dir: Option<&Path>, estimator: Option<&str>) -> anyhow::Result<DepthSource> {
+    /// The source for `--depth DIR [--estimator NAME] [--units U]`, its layout and units
+    /// found now (a folder without depth episodes, or one whose units nothing states, is an
+    /// error); without a folder, ground truth only.
+    pub fn open(
+        dir: Option<&Path>,
+        estimator: Option<&str>,
+        units: Option<Units>,
+    ) -> anyhow::Result<DepthSource> {
         if estimator.is_some() && dir.is_none() {
             anyhow::bail!(
                 "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
             );
         }
+        let store = dir.map(|d| DepthStore::detect(d, estimator)).transpose()?;
+        let units = match &store {
+            Some(s) => s.units(units)?,
+            None => Units::Metres,
+        };
         Ok(DepthSource {
-            store: dir.map(|d| DepthStore::detect(d, estimator)).transpose()?,
-            estimator: estimator.map(str::to_string),
+            store,
             synthetic: true,
+            units,
         })
     }
 
@@ -195,29 +206,6 @@ impl DepthSource {
             key,
         })
     }
-
-    /// The units of the values: from the folder's meta.json (written by `agrivln depth
-    /// run`) when it has one, else guessed from the estimator or folder name.
-    pub fn units(&self) -> Units {
-        let root = self.store.as_ref().map(|s| s.root.clone());
-        let meta = root.as_ref().and_then(|r| {
-            crate::fsio::read_json::<crate::depth::cache::DepthMeta>(&r.join(META_FILE)).ok()
-        });
-        if let Some(m) = meta {
-            return m.units;
-        }
-        // `…/{estimator}/output` is named by its parent.
-        let name = self.estimator.clone().or_else(|| {
-            let r = root?;
-            let named = if r.ends_with("output") {
-                r.parent()?
-            } else {
-                &r
-            };
-            named.file_name().map(|n| n.to_string_lossy().into_owned())
-        });
-        depth_adapter::units(name.as_deref())
-    }
 }
 
 #[cfg(test)]
@@ -225,14 +213,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn units_come_from_meta_json_before_the_folder_name() {
+    fn units_follow_the_runners_rule() {
         let d = tempfile::tempdir().unwrap();
-        // A name that would be guessed as metres.
+        // A name that used to be guessed as metres: without meta.json or --units, refused.
         let dir = d.path().join("my-model");
-        std::fs::create_dir_all(&dir).unwrap();
         std::fs::create_dir_all(dir.join("farm_1")).unwrap();
-        let src = DepthSource::open(Some(&dir), None).unwrap();
-        assert_eq!(src.units(), Units::Metres);
+        let e = DepthSource::open(Some(&dir), None, None).unwrap_err();
+        assert!(format!("{e}").contains("pass --units metres"), "{e}");
+        let src = DepthSource::open(Some(&dir), None, Some(Units::Relative)).unwrap();
+        assert_eq!(src.units, Units::Relative);
         let meta = crate::depth::cache::DepthMeta {
             estimator: "onnx".into(),
             model: None,
@@ -247,6 +236,11 @@ mod tests {
             mean_ms_per_frame: None,
         };
         crate::fsio::write_json(&dir.join("meta.json"), &meta, 2).unwrap();
-        assert_eq!(src.units(), Units::Relative);
+        assert_eq!(
+            DepthSource::open(Some(&dir), None, None).unwrap().units,
+            Units::Relative
+        );
+        assert!(DepthSource::open(Some(&dir), None, Some(Units::Metres)).is_err());
+        assert_eq!(DepthSource::default().units, Units::Metres);
     }
 }

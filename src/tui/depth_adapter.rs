@@ -1,5 +1,5 @@
 //! The one seam between the viewer and the MDE module: depth matrix sampling, depth map
-//! colouring and units. Everything else in the viewer calls only these functions.
+//! colouring. Everything else in the viewer calls only these functions.
 //!
 //! The map is the MDE module's own renderer (`depth::map`, matplotlib's turbo_r, pixel for
 //! pixel what the runner sends to the model); the matrix values come from
@@ -41,28 +41,24 @@ pub fn sample_matrix(
 }
 
 /// Where the matrix samples a `width × height` array (the geometry alone, so the cursor can
-/// be placed on a frame even without depth).
+/// be placed on a frame even without depth): the depth module's own grid
+/// (`depth::matrix::sample_positions`), cut to `rows` rows.
 pub fn sample_points(width: usize, height: usize, cols: usize, rows: usize) -> SamplePoints {
+    use crate::depth::matrix::sample_positions;
     if cols == 0 || width == 0 || height == 0 {
         return Vec::new();
     }
-    let s = width as f64 / cols as f64;
-    let start = (s / 2.0) as usize;
-    let step = (s as usize).max(1);
-    let xs: Vec<usize> = (start..width).step_by(step).collect();
-    (start..height)
-        .step_by(step)
+    let xs = sample_positions(width, cols, width);
+    sample_positions(width, cols, height)
+        .into_iter()
         .take(rows)
         .map(|y| xs.iter().map(|&x| (x, y)).collect())
         .collect()
 }
 
-/// The step between samples (the side of the patch a matrix cell stands for).
+/// The step between samples (the side of the patch a matrix cell stands for), at least 1.
 pub fn sample_step(width: usize, cols: usize) -> usize {
-    if cols == 0 {
-        return 1;
-    }
-    ((width as f64 / cols as f64) as usize).max(1)
+    crate::depth::matrix::sample_step(width, cols).max(1)
 }
 
 /// Python's `round(v, 2)` on the value as a double.
@@ -101,17 +97,6 @@ fn turbo_r_table() -> &'static [[u8; 3]; 256] {
 
 pub use crate::depth::Units;
 
-/// The units of an estimator's output. Depth Anything's relative checkpoints give
-/// disparity; every other source (metric models, ground truth, unnamed folders) metres.
-pub fn units(estimator: Option<&str>) -> Units {
-    match estimator.map(str::to_ascii_lowercase) {
-        Some(n) if n.contains("depth") && n.contains("anything") && !n.contains("metric") => {
-            Units::Relative
-        }
-        _ => Units::Metres,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -138,7 +123,5 @@ mod tests {
         let far = img.get_pixel(85, 0);
         assert!(near[0] > near[2], "near is red: {near:?}");
         assert!(far[2] > far[0], "far is blue: {far:?}");
-        assert_eq!(units(Some("depth_anything_v2_small")), Units::Relative);
-        assert_eq!(units(Some("depth_pro")), Units::Metres);
     }
 }

@@ -1,76 +1,109 @@
-//! Drawing: a pure function of the app state, so tests render it on a `TestBackend`.
+//! Drawing: a pure function of the app state and the geometry computed for this frame
+//! (`App::prepare`), so tests render it on a `TestBackend`.
 
 use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
-use ratatui::widgets::{Block, Paragraph};
+use ratatui::widgets::{Block, Clear, Paragraph, Wrap};
 
-use super::action::Action;
-use super::app::{App, SPEEDS, Screen};
-use super::layout::Panel;
+use super::action::Command;
+use super::app::{App, SPEEDS};
+use super::layout::{EpisodeLayout, Panel};
+use super::mode::{Overlay, Screen};
 use super::panels;
 
 /// Draws the whole screen.
 pub fn draw(f: &mut Frame, app: &App) {
     let area = f.area();
     f.render_widget(Block::default().style(app.theme.base()), area);
-    match app.screen {
+    match app.screen() {
         Screen::Browser => panels::browser::draw(f, area, app),
         Screen::Episode => episode(f, area, app),
         Screen::Annotate => annotate(f, area, app),
     }
-    if app.help {
-        panels::help::draw(f, area, app);
+    match app.mode().overlay() {
+        Some(Overlay::Help) => panels::help::draw(f, area, app),
+        Some(Overlay::Instruction) => instruction(f, area, app),
+        None => {}
     }
 }
 
 fn episode(f: &mut Frame, area: Rect, app: &App) {
-    let l = super::layout::episode(area, app.view.zoom, app.runs.len());
+    let Some(g) = app.geometry().episode.as_ref() else {
+        return;
+    };
+    let l = &g.layout;
     header(f, l.header, app, l.compact_metrics);
+    if too_small(f, app, l) {
+        return;
+    }
     draw_panels(f, &l.panels, app);
     let hints = panels::browser::hints(
         app,
         &[
-            Action::StepForward,
-            Action::PlayPause,
-            Action::NextDisagreement,
-            Action::NextMarker,
-            Action::Cursor,
-            Action::Zoom,
-            Action::NextRun,
-            Action::ToggleRaw,
-            Action::Back,
-            Action::Help,
+            Command::StepForward,
+            Command::PlayPause,
+            Command::NextDisagreement,
+            Command::NextMarker,
+            Command::Cursor,
+            Command::Zoom,
+            Command::NextRun,
+            Command::ToggleRaw,
+            Command::Instruction,
+            Command::Back,
+            Command::Help,
         ],
     );
     f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
+    let _ = area;
+}
+
+/// The notice drawn instead of the panels when the terminal is too small for them.
+fn too_small(f: &mut Frame, app: &App, l: &EpisodeLayout) -> bool {
+    let Some((w, h)) = app.geometry().too_small else {
+        return false;
+    };
+    let a = app.geometry().area;
+    let body = Rect::new(a.x, l.header.bottom(), a.width, a.height.saturating_sub(2));
+    let text = format!(
+        "The terminal is {}×{}: the episode view needs {w}×{h}. Enlarge it, or press {} to zoom one panel ({} goes back).",
+        a.width,
+        a.height,
+        app.keys
+            .describe(super::keymap::Context::Episode, Command::Zoom),
+        app.keys
+            .describe(super::keymap::Context::Global, Command::Back),
+    );
+    panels::message(f, body, &app.theme, &text, false);
+    let hints = panels::browser::hints(app, &[Command::Zoom, Command::Back, Command::Quit]);
+    f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
+    true
 }
 
 /// The annotation screen: the same panels, laid out for entering actions.
 fn annotate(f: &mut Frame, area: Rect, app: &App) {
-    let Some(a) = app
-        .annotation
-        .as_ref()
-        .filter(|a| a.session.current().is_some())
-    else {
+    let Some(g) = app.geometry().episode.as_ref() else {
         panels::annotate::finished(f, area, app);
         return;
     };
-    let l = super::layout::annotate(area, app.view.zoom.is_some(), a.show_depth, a.reveal);
+    let l = &g.layout;
     panels::annotate::header(f, l.header, app, l.compact_metrics);
+    if too_small(f, app, l) {
+        return;
+    }
     draw_panels(f, &l.panels, app);
     let hints = panels::browser::hints(
         app,
         &[
-            Action::Forward,
-            Action::LeftRotate,
-            Action::RightRotate,
-            Action::Stop,
-            Action::Thought,
-            Action::Undo,
-            Action::Zoom,
-            Action::Quit,
-            Action::Help,
+            Command::Forward,
+            Command::LeftRotate,
+            Command::RightRotate,
+            Command::Stop,
+            Command::Thought,
+            Command::Undo,
+            Command::Zoom,
+            Command::Quit,
+            Command::Help,
         ],
     );
     f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
@@ -91,7 +124,7 @@ fn draw_panels(f: &mut Frame, panels: &[(Panel, Rect)], app: &App) {
     }
 }
 
-/// `farm_1  3'4  step 18/40  ▶ 1×  instruction…` (with the focused run's metrics when the
+/// `farm_1  3'4  18/40  ▶ 1×  instruction…` (with the focused run's metrics when the
 /// metrics panel has no room).
 fn header(f: &mut Frame, area: Rect, app: &App, compact: bool) {
     let t = &app.theme;
@@ -119,6 +152,46 @@ fn header(f: &mut Frame, area: Rect, app: &App, compact: bool) {
         spans.extend(panels::metrics::summary(t, s));
         spans.push(Span::raw(" "));
     }
-    spans.push(Span::styled(ep.instruction().to_string(), t.dimmed()));
+    let used: usize = spans.iter().map(|s| s.content.chars().count()).sum();
+    let room = (area.width as usize).saturating_sub(used);
+    spans.push(Span::styled(
+        panels::ellipsis(ep.instruction(), room),
+        t.dimmed(),
+    ));
     f.render_widget(Paragraph::new(Line::from(spans)).style(t.base()), area);
+}
+
+/// The whole instruction, wrapped in a box over the screen.
+fn instruction(f: &mut Frame, area: Rect, app: &App) {
+    let t = &app.theme;
+    let ep = match app.screen() {
+        Screen::Browser => app.selected_episode(),
+        _ => app.episode(),
+    };
+    let Some(ep) = ep else { return };
+    let w = area.width.saturating_sub(4).clamp(20, 90).min(area.width);
+    let text = ep.instruction();
+    let inner_w = w.saturating_sub(2).max(1) as usize;
+    let lines = text.chars().count().div_ceil(inner_w) as u16 + 1;
+    let h = (lines + 3).min(area.height);
+    let r = Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    );
+    f.render_widget(Clear, r);
+    let title = format!(
+        " {} · instruction · {} or esc closes ",
+        ep.id,
+        app.keys
+            .describe(super::keymap::Context::Episode, Command::Instruction)
+    );
+    f.render_widget(panels::block(t, title, true), r);
+    f.render_widget(
+        Paragraph::new(text.to_string())
+            .wrap(Wrap { trim: true })
+            .style(t.base()),
+        super::layout::inner(r),
+    );
 }

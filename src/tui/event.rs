@@ -7,7 +7,7 @@ use std::thread;
 
 use ratatui::crossterm::event::{self, Event};
 
-use super::images::{DepthInfo, ImageKey, Rendered};
+use super::images::{Sink, WorkResult};
 use crate::episode::{EpisodeId, TimeKey};
 use crate::run::{LogEntry, Prediction, TokenEntry};
 
@@ -16,10 +16,8 @@ use crate::run::{LogEntry, Prediction, TokenEntry};
 pub enum AppEvent {
     /// A key, mouse or resize event from the terminal.
     Input(Event),
-    /// An image was decoded, resized and encoded (or failed: the message is shown in place).
-    ImageReady(ImageKey, Result<Arc<Rendered>, String>),
-    /// A depth array was read and sampled (or failed).
-    DepthReady(EpisodeId, TimeKey, Result<Arc<DepthInfo>, String>),
+    /// An image or a depth array is ready (or failed: the message is shown in place).
+    Work(WorkResult),
     /// Playback: time to show the next frame.
     Tick,
     /// Progress of a live run (fed by the runner).
@@ -78,6 +76,16 @@ pub enum LiveEvent {
 /// A new event channel.
 pub fn channel_pair() -> (Sender<AppEvent>, Receiver<AppEvent>) {
     channel()
+}
+
+/// A sink that hands the image workers' results to the app's channel.
+pub fn work_sink(tx: Sender<AppEvent>) -> Sink {
+    let tx = std::sync::Mutex::new(tx);
+    Arc::new(move |r| {
+        tx.lock()
+            .map(|t| t.send(AppEvent::Work(r)).is_ok())
+            .unwrap_or(false)
+    })
 }
 
 /// Starts the thread that forwards terminal input into the channel. It ends when the

@@ -1,4 +1,4 @@
-//! Key map: raw key events → [`Action`]s, from a TOML file with embedded defaults
+//! Key map: raw key events → [`Command`]s, from a TOML file with embedded defaults
 //! (`src/tui/keys.toml`), overridable per action by `--keys PATH` or
 //! `~/.config/agrivln/keys.toml`.
 
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
 
-use super::action::Action;
+use super::action::Command;
 use crate::fsio::{self, FileError};
 
 /// The default key map, as shipped.
@@ -206,7 +206,7 @@ impl fmt::Display for Key {
 /// The live bindings: for each context, each action's keys.
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyMap {
-    sections: BTreeMap<Context, BTreeMap<Action, Vec<Key>>>,
+    sections: BTreeMap<Context, BTreeMap<Command, Vec<Key>>>,
 }
 
 impl KeyMap {
@@ -259,8 +259,8 @@ impl KeyMap {
                 .as_table()
                 .ok_or_else(|| format!("[{section}] must be a table of action = [keys]"))?;
             for (name, keys) in actions {
-                let action = Action::from_name(name).ok_or_else(|| {
-                    let known: Vec<&str> = Action::ALL.iter().map(|a| a.name()).collect();
+                let action = Command::from_name(name).ok_or_else(|| {
+                    let known: Vec<&str> = Command::ALL.iter().map(|a| a.name()).collect();
                     format!(
                         "unknown action {name:?} in [{section}]; actions: {}",
                         known.join(", ")
@@ -282,7 +282,7 @@ impl KeyMap {
     }
 
     /// The action bound to `key` in the first of `contexts` that binds it.
-    pub fn lookup(&self, contexts: &[Context], key: Key) -> Option<Action> {
+    pub fn lookup(&self, contexts: &[Context], key: Key) -> Option<Command> {
         contexts.iter().find_map(|c| {
             self.sections
                 .get(c)?
@@ -293,7 +293,7 @@ impl KeyMap {
     }
 
     /// The keys bound to `action` in `ctx`.
-    pub fn keys(&self, ctx: Context, action: Action) -> &[Key] {
+    pub fn keys(&self, ctx: Context, action: Command) -> &[Key] {
         self.sections
             .get(&ctx)
             .and_then(|s| s.get(&action))
@@ -301,7 +301,7 @@ impl KeyMap {
     }
 
     /// The keys of `action` in `ctx` as text, e.g. `←/h/,`.
-    pub fn describe(&self, ctx: Context, action: Action) -> String {
+    pub fn describe(&self, ctx: Context, action: Command) -> String {
         let keys: Vec<String> = self
             .keys(ctx, action)
             .iter()
@@ -311,8 +311,8 @@ impl KeyMap {
     }
 
     /// Every binding of a context, in help order.
-    pub fn bindings(&self, ctx: Context) -> Vec<(Action, String)> {
-        Action::ALL
+    pub fn bindings(&self, ctx: Context) -> Vec<(Command, String)> {
+        Command::ALL
             .iter()
             .filter(|a| !self.keys(ctx, **a).is_empty())
             .map(|a| (*a, self.describe(ctx, *a)))
@@ -341,41 +341,41 @@ mod tests {
         let ep = [Context::Episode, Context::Global];
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::NONE)),
-            Some(Action::StepForward)
+            Some(Command::StepForward)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('l'), KeyModifiers::NONE)),
-            Some(Action::StepForward)
+            Some(Command::StepForward)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char(' '), KeyModifiers::NONE)),
-            Some(Action::PlayPause)
+            Some(Command::PlayPause)
         );
         // Terminals may or may not report SHIFT with an upper-case letter.
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('G'), KeyModifiers::SHIFT)),
-            Some(Action::Last)
+            Some(Command::Last)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('G'), KeyModifiers::NONE)),
-            Some(Action::Last)
+            Some(Command::Last)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('c'), KeyModifiers::CONTROL)),
-            Some(Action::Quit)
+            Some(Command::Quit)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('?'), KeyModifiers::NONE)),
-            Some(Action::Help)
+            Some(Command::Help)
         );
         let cur = [Context::Cursor, Context::Episode, Context::Global];
         assert_eq!(
             m.lookup(&cur, ev(KeyCode::Left, KeyModifiers::NONE)),
-            Some(Action::CursorLeft)
+            Some(Command::CursorLeft)
         );
         assert_eq!(
             m.lookup(&cur, ev(KeyCode::Char(','), KeyModifiers::NONE)),
-            Some(Action::StepBack)
+            Some(Command::StepBack)
         );
     }
 
@@ -387,18 +387,18 @@ mod tests {
         assert_eq!(m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::NONE)), None);
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Char('f'), KeyModifiers::CONTROL)),
-            Some(Action::StepForward)
+            Some(Command::StepForward)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::SHIFT)),
-            Some(Action::StepForward)
+            Some(Command::StepForward)
         );
         assert_eq!(
             m.lookup(&ep, ev(KeyCode::Left, KeyModifiers::NONE)),
-            Some(Action::StepBack)
+            Some(Command::StepBack)
         );
         assert_eq!(
-            m.describe(Context::Episode, Action::StepForward),
+            m.describe(Context::Episode, Command::StepForward),
             "ctrl+f/shift+→"
         );
     }

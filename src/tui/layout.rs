@@ -1,5 +1,7 @@
-//! Where each panel goes, from 80×24 upward, with one panel zoomed to the whole body.
-//! Shared by drawing and by mouse hit-testing so both agree on every rectangle.
+//! Where everything goes: [`compute`] turns the sizes the screen depends on
+//! ([`LayoutInput`], plain values, no app state) into one [`Geometry`] per frame. The app
+//! keeps it; drawing reads its rectangles and `tui::input` hit-tests clicks against the same
+//! ones, so what is clicked is what was drawn.
 
 use ratatui::layout::{Constraint, Direction, Layout as RLayout, Rect};
 use ratatui_image::FontSize;
@@ -91,7 +93,8 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
             compact_metrics: p != Panel::Metrics,
         };
     }
-    let timeline_h = (runs.max(1) as u16 + 4).min(body.height / 3).max(4);
+    // Border, ticks, markers, labels and one line per run.
+    let timeline_h = (runs.max(1) as u16 + 5).min(body.height / 3).max(4);
     let v = RLayout::default()
         .direction(Direction::Vertical)
         .constraints([Constraint::Min(0), Constraint::Length(timeline_h)])
@@ -116,9 +119,11 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
             .direction(Direction::Vertical)
             .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
             .split(top[2]);
+        // The matrix gets room for 16 values of 5 columns where it can.
+        let matrix_w = (area.width * 55 / 100).max(MATRIX_FULL.min(area.width.saturating_sub(36)));
         let bottom = RLayout::default()
             .direction(Direction::Horizontal)
-            .constraints([Constraint::Percentage(55), Constraint::Percentage(45)])
+            .constraints([Constraint::Length(matrix_w), Constraint::Min(0)])
             .split(halves[1]);
         panels.extend([
             (Panel::Frame, top[0]),
@@ -133,8 +138,8 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
             .direction(Direction::Horizontal)
             .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
             .split(halves[0]);
-        // The matrix needs 3 columns a value to show whole metres: 16 × 3 + borders.
-        let matrix_w = (area.width / 2).max(50.min(area.width.saturating_sub(28)));
+        // The matrix is the widest panel below: values need 5 columns each (`1.54`).
+        let matrix_w = (area.width / 2).max(MATRIX_FULL.min(area.width.saturating_sub(28)));
         let bottom = RLayout::default()
             .direction(Direction::Horizontal)
             .constraints([Constraint::Length(matrix_w), Constraint::Min(0)])
@@ -214,6 +219,334 @@ pub fn annotate(area: Rect, zoom: bool, show_depth: bool, reveal: bool) -> Episo
         footer,
         panels,
         compact_metrics: reveal && !wide,
+    }
+}
+
+/// The smallest terminal the episode view is laid out for (a zoomed panel works below).
+pub const MIN_EPISODE: (u16, u16) = (80, 24);
+/// Columns of one matrix value: a separator and four characters (`1.54`, `12.3`), so every
+/// value keeps at least one decimal; what does not fit scrolls.
+pub const MATRIX_CELL: u16 = 5;
+/// Columns of one matrix value when there is room (`12.34`).
+pub const MATRIX_CELL_WIDE: u16 = 6;
+/// A matrix panel that shows 16 values of [`MATRIX_CELL`] columns, borders included.
+const MATRIX_FULL: u16 = 16 * MATRIX_CELL + 2;
+
+/// The sizes the layout depends on, read from the app state by the app.
+#[derive(Debug, Clone)]
+pub struct LayoutInput {
+    /// The terminal.
+    pub area: Rect,
+    /// What is drawn.
+    pub screen: LayoutScreen,
+    /// The font images are encoded for.
+    pub font: FontSize,
+    /// Pixel size of the frame picture.
+    pub frame_px: (u32, u32),
+    /// Pixel size of the depth map picture.
+    pub depth_px: (u32, u32),
+    /// The matrix shown: `(cols, rows)`.
+    pub matrix: (usize, usize),
+    /// The matrix scroll asked for: first `(col, row)`.
+    pub matrix_scroll: (usize, usize),
+    /// The cursor cell, kept in view.
+    pub cursor: Option<(usize, usize)>,
+    /// Seconds the timeline spans.
+    pub span_seconds: f64,
+    /// Runs on the timeline.
+    pub runs: usize,
+}
+
+/// Which screen, with what its layout needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LayoutScreen {
+    /// The browser: the selection, the rows after filtering, the notice lines.
+    Browser {
+        /// The selected row.
+        selected: usize,
+        /// Rows after filtering.
+        rows: usize,
+        /// Notice lines under the table.
+        notices: usize,
+    },
+    /// The episode view.
+    Episode {
+        /// The zoomed panel.
+        zoom: Option<Panel>,
+    },
+    /// The annotation screen.
+    Annotate {
+        /// Zoomed on the frame.
+        zoom: bool,
+        /// The depth map beside the frame.
+        show_depth: bool,
+        /// The ground truth shown.
+        reveal: bool,
+        /// Every episode is done: the closing screen.
+        finished: bool,
+    },
+}
+
+/// Everything placed on screen in one frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Geometry {
+    /// The terminal.
+    pub area: Rect,
+    /// The browser's table, when the browser is drawn.
+    pub browser: Option<BrowserGeometry>,
+    /// The episode or annotation screen's panels, when drawn.
+    pub episode: Option<EpisodeGeometry>,
+    /// The terminal is smaller than the screen needs: `(needed w, needed h)`.
+    pub too_small: Option<(u16, u16)>,
+}
+
+/// The browser's table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct BrowserGeometry {
+    /// The table with its border.
+    pub table: Rect,
+    /// Where the episode rows are drawn (under the column header).
+    pub rows: Rect,
+    /// The first row shown (keeps the selection in view).
+    pub top: usize,
+    /// Rows that fit.
+    pub shown: usize,
+}
+
+impl BrowserGeometry {
+    /// The row index (into the filtered rows) drawn at terminal line `y`.
+    pub fn row_at(&self, x: u16, y: u16) -> Option<usize> {
+        let r = self.rows;
+        (x >= r.x && x < r.right() && y >= r.y && y < r.bottom())
+            .then(|| self.top + (y - r.y) as usize)
+    }
+}
+
+/// The episode (or annotation) screen.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EpisodeGeometry {
+    /// Header, footer and panels.
+    pub layout: EpisodeLayout,
+    /// Where the frame picture is drawn.
+    pub frame_img: Option<Rect>,
+    /// Where the depth map picture is drawn (its colour bar under it).
+    pub depth_img: Option<Rect>,
+    /// The matrix grid.
+    pub matrix: Option<MatrixGeometry>,
+    /// The timeline's time axis.
+    pub timeline: Option<TimelineGeometry>,
+}
+
+impl EpisodeGeometry {
+    /// The picture rectangle of an image panel.
+    pub fn image(&self, p: Panel) -> Option<Rect> {
+        match p {
+            Panel::Frame => self.frame_img,
+            Panel::DepthMap => self.depth_img,
+            _ => None,
+        }
+    }
+}
+
+/// The matrix grid inside its panel.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MatrixGeometry {
+    /// The panel's inside.
+    pub body: Rect,
+    /// Columns per value.
+    pub cell_w: u16,
+    /// First matrix column shown.
+    pub first_col: usize,
+    /// Matrix columns shown.
+    pub shown_cols: usize,
+    /// First matrix row shown.
+    pub first_row: usize,
+    /// Matrix rows shown.
+    pub shown_rows: usize,
+    /// The matrix's columns.
+    pub cols: usize,
+    /// The matrix's rows.
+    pub rows: usize,
+}
+
+impl MatrixGeometry {
+    /// The matrix cell drawn at terminal cell `(x, y)`.
+    pub fn cell_at(&self, x: u16, y: u16) -> Option<(usize, usize)> {
+        let b = self.body;
+        if x < b.x || y < b.y || x >= b.right() || y >= b.bottom() || self.cell_w == 0 {
+            return None;
+        }
+        let c = self.first_col + ((x - b.x) / self.cell_w) as usize;
+        let r = self.first_row + (y - b.y) as usize;
+        (c < self.first_col + self.shown_cols && r < self.first_row + self.shown_rows)
+            .then_some((c, r))
+    }
+
+    /// True when part of the matrix is scrolled out of view.
+    pub fn clipped(&self) -> bool {
+        self.shown_cols < self.cols || self.shown_rows < self.rows
+    }
+}
+
+/// The timeline's time axis inside its panel.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TimelineGeometry {
+    /// The panel's inside.
+    pub body: Rect,
+    /// Columns of the row names.
+    pub name_w: u16,
+    /// Seconds the axis spans.
+    pub span: f64,
+}
+
+impl TimelineGeometry {
+    /// Columns of the time axis.
+    pub fn axis_w(&self) -> u16 {
+        self.body.width.saturating_sub(self.name_w)
+    }
+
+    /// The axis column of time `s`.
+    pub fn col_of(&self, s: f64) -> usize {
+        let w = self.axis_w().max(1) as usize;
+        (((s / self.span) * w as f64).floor().max(0.0) as usize).min(w - 1)
+    }
+
+    /// The middle time of axis column `c`.
+    pub fn time_of(&self, c: usize) -> f64 {
+        (c as f64 + 0.5) / self.axis_w().max(1) as f64 * self.span
+    }
+
+    /// The time at terminal column `x`, if it is on the axis.
+    pub fn time_at(&self, x: u16, y: u16) -> Option<f64> {
+        let b = self.body;
+        let x0 = b.x + self.name_w;
+        if self.axis_w() == 0 || x < x0 || x >= b.right() || y < b.y || y >= b.bottom() {
+            return None;
+        }
+        Some((x - x0) as f64 / self.axis_w() as f64 * self.span)
+    }
+}
+
+/// Lays out one frame.
+pub fn compute(i: &LayoutInput) -> Geometry {
+    let area = i.area;
+    let mut g = Geometry {
+        area,
+        ..Default::default()
+    };
+    let (layout, zoomed) = match i.screen {
+        LayoutScreen::Browser {
+            selected,
+            rows: _,
+            notices,
+        } => {
+            let n = (notices as u16).min(area.height.saturating_sub(6) / 2);
+            let table = Rect::new(
+                area.x,
+                area.y + 1,
+                area.width,
+                area.height.saturating_sub(2 + n),
+            );
+            let body = inner(table);
+            // Under the column header.
+            let rows = Rect {
+                y: body.y.saturating_add(1),
+                height: body.height.saturating_sub(1),
+                ..body
+            };
+            let shown = (rows.height as usize).max(1);
+            g.browser = Some(BrowserGeometry {
+                table,
+                rows,
+                top: selected.saturating_sub(shown - 1),
+                shown,
+            });
+            return g;
+        }
+        LayoutScreen::Episode { zoom } => (episode(area, zoom, i.runs), zoom.is_some()),
+        LayoutScreen::Annotate {
+            zoom,
+            show_depth,
+            reveal,
+            finished,
+        } => {
+            if finished {
+                return g;
+            }
+            (annotate(area, zoom, show_depth, reveal), zoom)
+        }
+    };
+    if !zoomed && (area.width < MIN_EPISODE.0 || area.height < MIN_EPISODE.1) {
+        g.too_small = Some(MIN_EPISODE);
+        g.episode = Some(EpisodeGeometry {
+            layout: EpisodeLayout {
+                header: layout.header,
+                footer: layout.footer,
+                ..Default::default()
+            },
+            ..Default::default()
+        });
+        return g;
+    }
+    let mut e = EpisodeGeometry {
+        frame_img: layout
+            .get(Panel::Frame)
+            .map(|r| image_rect(inner(r), i.font, i.frame_px.0, i.frame_px.1)),
+        depth_img: layout.get(Panel::DepthMap).map(|r| {
+            let mut b = inner(r);
+            // The colour bar takes the last line.
+            b.height = b.height.saturating_sub(1);
+            image_rect(b, i.font, i.depth_px.0, i.depth_px.1)
+        }),
+        ..Default::default()
+    };
+    if let Some(r) = layout.get(Panel::Matrix) {
+        e.matrix = Some(matrix(inner(r), i.matrix, i.matrix_scroll, i.cursor));
+    }
+    if let Some(r) = layout.get(Panel::Timeline) {
+        let body = inner(r);
+        e.timeline = Some(TimelineGeometry {
+            body,
+            name_w: (body.width / 5).clamp(6, 14),
+            span: i.span_seconds.max(0.2),
+        });
+    }
+    e.layout = layout;
+    g.episode = Some(e);
+    g
+}
+
+/// The matrix grid: cells as wide as fit between 5 and 6 columns, the rest scrolled, with
+/// the cursor always in view.
+fn matrix(
+    body: Rect,
+    (cols, rows): (usize, usize),
+    scroll: (usize, usize),
+    cursor: Option<(usize, usize)>,
+) -> MatrixGeometry {
+    let cell_w = (body.width / cols.max(1) as u16).clamp(MATRIX_CELL, MATRIX_CELL_WIDE);
+    let shown_cols = cols.min((body.width / cell_w) as usize);
+    let shown_rows = rows.min(body.height as usize);
+    let first = |want: usize, n: usize, shown: usize, cur: Option<usize>| {
+        let mut f = want.min(n.saturating_sub(shown));
+        if let Some(c) = cur {
+            if c < f {
+                f = c;
+            } else if shown > 0 && c >= f + shown {
+                f = c + 1 - shown;
+            }
+        }
+        f
+    };
+    MatrixGeometry {
+        body,
+        cell_w,
+        first_col: first(scroll.0, cols, shown_cols, cursor.map(|c| c.0)),
+        shown_cols,
+        first_row: first(scroll.1, rows, shown_rows, cursor.map(|c| c.1)),
+        shown_rows,
+        cols,
+        rows,
     }
 }
 

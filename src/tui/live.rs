@@ -9,9 +9,6 @@ use std::time::Duration;
 
 use tokio::sync::{mpsc, watch};
 
-use super::action::Action;
-use super::app::{App, Screen};
-use super::data::RunData;
 use super::event::{AppEvent, LiveEvent};
 use crate::agent::policy::{BoxFuture, Decision, Prepared, StepContext};
 use crate::agent::vlm::Token;
@@ -300,96 +297,5 @@ async fn forward(
         if events.send(AppEvent::Live(live)).is_err() {
             return;
         }
-    }
-}
-
-impl App {
-    /// Attaches a live runner: its run folder is shown as a run (read from disk when it
-    /// exists, so a resumed run shows its earlier steps).
-    pub fn attach_runner(&mut self, r: LiveRunner) {
-        if !self.runs.iter().any(|x| x.name == r.name()) {
-            let data = if r.out().is_dir() {
-                RunData::load(r.out(), &self.episodes.loaded).ok()
-            } else {
-                None
-            };
-            self.runs.push(data.unwrap_or_else(|| RunData {
-                name: r.name().to_string(),
-                root: r.out().to_path_buf(),
-                episodes: Default::default(),
-                unknown: Vec::new(),
-            }));
-        }
-        self.runner = Some(r);
-        self.dirty = true;
-    }
-
-    /// `● live farm_1 (paused)` while a live run is in progress.
-    pub fn live_badge(&self) -> Option<String> {
-        let r = self.runner.as_ref()?;
-        match r.state() {
-            LiveState::Idle => None,
-            LiveState::Running(ids) => {
-                let what = match ids.as_slice() {
-                    [one] => one.to_string(),
-                    many => format!("{} episodes", many.len()),
-                };
-                Some(format!(
-                    "● live {what}{}",
-                    if r.paused() { " (paused)" } else { "" }
-                ))
-            }
-        }
-    }
-
-    /// Starts, pauses or stops the live run.
-    pub(super) fn live_key(&mut self, a: Action) {
-        let target = match self.screen {
-            Screen::Episode => self.episode().cloned(),
-            _ => self
-                .browser_rows()
-                .get(self.browser.selected)
-                .and_then(|i| self.episodes.loaded.get(*i))
-                .cloned(),
-        };
-        let Some(r) = self.runner.as_mut() else {
-            self.status = Some(
-                "no live runner: start the viewer with `agrivln run DATASET --method … --out RUN` (without --headless)"
-                    .into(),
-            );
-            return;
-        };
-        self.status = Some(match a {
-            Action::RunLive => match target {
-                None => "no episode selected".into(),
-                Some(ep) => {
-                    let id = ep.id;
-                    match r.start(vec![Arc::new(ep)]) {
-                        Ok(Started::Now) => {
-                            self.view.follow = self.screen == Screen::Episode;
-                            format!("{}: running {id}", r.name())
-                        }
-                        Ok(Started::Queued) => {
-                            format!("{}: {id} starts once the stop finishes", r.name())
-                        }
-                        Err(e) => e,
-                    }
-                }
-            },
-            Action::PauseLive if r.state() == LiveState::Idle => "nothing is running".into(),
-            Action::PauseLive => {
-                if r.toggle_pause() {
-                    "paused after the step in flight".into()
-                } else {
-                    "resumed".into()
-                }
-            }
-            Action::StopLive if r.state() == LiveState::Idle => "nothing is running".into(),
-            _ => {
-                r.stop();
-                "stopping: the step in flight is dropped, nothing half-written".into()
-            }
-        });
-        self.dirty = true;
     }
 }

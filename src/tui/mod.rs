@@ -1,18 +1,24 @@
-//! `agrivln view`: the episode inspector. State and actions in [`app`], drawing in
-//! [`draw`], one file per panel in [`panels`], image work on a worker thread in
-//! [`images`], and every event through one channel ([`event`]) so live runs can feed it.
+//! `agrivln view`: the episode inspector, in layers (docs/inspector.md): a terminal event
+//! becomes an [`action::Action`] in [`input`] (a pure function of the event, the [`mode`],
+//! the last frame's [`layout::Geometry`] and the [`keymap`]); [`app`]'s `update` applies
+//! it to the state; before each frame the app computes the [`layout`] once; [`draw`] and
+//! [`panels`] draw from the state and that layout alone. Image work runs on [`images`]'
+//! worker threads and live runs on [`live`]'s runtime, both answering through [`event`].
 
 pub mod action;
 pub mod annotation;
 pub mod app;
 pub mod data;
 pub mod depth_adapter;
+pub mod domain;
 pub mod draw;
 pub mod event;
 pub mod images;
+pub mod input;
 pub mod keymap;
 pub mod layout;
 pub mod live;
+pub mod mode;
 pub mod panels;
 pub mod terminal;
 pub mod theme;
@@ -55,6 +61,7 @@ where
             if sync {
                 terminal::begin_sync();
             }
+            // Drawing reads the state and the geometry `prepare` just computed.
             terminal.draw(|f| draw::draw(f, app))?;
             if sync {
                 terminal::end_sync();

@@ -13,6 +13,7 @@ use agrivln::run::dir::{write_log, write_predictions, write_stl, write_tokens};
 use agrivln::run::{LogEntry, Prediction, StepState, Subtask, SubtaskState, TokenEntry};
 use agrivln::tui::draw::draw;
 use agrivln::tui::event::channel_pair;
+use agrivln::tui::event::work_sink;
 use agrivln::tui::images::ImageClient;
 use agrivln::tui::{App, AppEvent};
 use image::{Rgb, RgbImage};
@@ -70,6 +71,7 @@ pub fn write_fixture(root: &Path) {
     )
     .unwrap();
     depth(&root.join("depth/farm_1"), T_STOP);
+    depth_units(&root.join("depth"));
 
     let good = root.join("runs/good-run");
     let steps = keys(T_STOP);
@@ -108,9 +110,16 @@ pub fn write_long_fixture(root: &Path, t_stop: f64) {
     );
     frames(&ds.join("farm_3"), t_stop);
     depth(&root.join("depth/farm_3"), t_stop);
+    depth_units(&root.join("depth"));
     let steps = keys(t_stop);
     let actions = vec!["[FORWARD]"; steps.len()];
     run_episode(&root.join("runs/long-run/farm_3"), "farm", &steps, &actions);
+}
+
+/// The hand-written meta.json the viewer and the runner need to read a depth folder's
+/// values as metres.
+fn depth_units(dir: &Path) {
+    std::fs::write(dir.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
 }
 
 fn keys(t_stop: f64) -> Vec<TimeKey> {
@@ -278,6 +287,7 @@ pub fn args(dataset: &Path, runs: &[PathBuf], depth: Option<&Path>) -> ViewArgs 
         depth: agrivln::cli::view::DepthSourceArgs {
             dir: depth.map(Path::to_path_buf),
             estimator: None,
+            units: None,
         },
         ..Default::default()
     }
@@ -287,7 +297,7 @@ impl Harness {
     /// Builds the app for `args` on a `w × h` terminal (synchronous image work).
     pub fn new(args: &ViewArgs, w: u16, h: u16) -> Harness {
         Harness::try_with(w, h, |images, _| {
-            build(args, ProtocolType::Halfblocks, images)
+            build(&args.resolve()?, ProtocolType::Halfblocks, images)
         })
         .expect("app builds")
     }
@@ -312,7 +322,10 @@ impl Harness {
             Box::new(move |_: &agrivln::tui::theme::Theme| {
                 let picker = Picker::halfblocks();
                 let font = picker.font_size();
-                (ImageClient::inline(picker, [255, 0, 255], tx), font)
+                (
+                    ImageClient::inline(picker, [255, 0, 255], work_sink(tx)),
+                    font,
+                )
             }),
             events,
         )?;
@@ -354,12 +367,32 @@ impl Harness {
         for y in 0..buf.area.height {
             let mut line = String::new();
             for x in 0..buf.area.width {
-                line.push_str(buf[(x, y)].symbol());
+                // A no-break space (values held together) reads as a space.
+                line.push_str(&buf[(x, y)].symbol().replace('\u{a0}', " "));
             }
             out.push_str(line.trim_end());
             out.push('\n');
         }
         out
+    }
+
+    /// Draws and returns the buffer, styles included.
+    pub fn buffer(&mut self) -> ratatui::buffer::Buffer {
+        self.settle();
+        self.term.draw(|f| draw(f, &self.app)).unwrap();
+        self.term.backend().buffer().clone()
+    }
+
+    /// Scrolls the mouse wheel down over a cell.
+    pub fn wheel_down(&mut self, x: u16, y: u16) {
+        self.app
+            .handle_event(AppEvent::Input(Event::Mouse(MouseEvent {
+                kind: MouseEventKind::ScrollDown,
+                column: x,
+                row: y,
+                modifiers: KeyModifiers::NONE,
+            })));
+        self.settle();
     }
 
     /// Sends a key.

@@ -8,26 +8,25 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Paragraph, Wrap};
 
 use super::{block, message};
-use crate::tui::action::Action;
+use crate::tui::action::Command;
 use crate::tui::app::App;
 use crate::tui::keymap::Context;
 use crate::tui::layout::inner;
 
-/// `farm_1  2'4  step 13/40  episode 2/6  annotator ana` (and the revealed metrics when
-/// the metrics panel has no room).
+/// `farm_1  2'4  episode 2/6  annotator ana` (and the revealed metrics when the metrics
+/// panel has no room). Nothing derived from the frame count or the labels: the number of
+/// frames tells roughly where the label stop is.
 pub fn header(f: &mut Frame, area: Rect, app: &App, compact: bool) {
     let t = &app.theme;
-    let Some(an) = &app.annotation else { return };
+    let Some(an) = app.mode().annotation() else {
+        return;
+    };
     let s = &an.session;
     let Some(ep) = s.current() else { return };
     let (i, n) = s.progress();
     let mut spans = vec![
         Span::styled(format!(" {} ", ep.id), t.strong(t.accent)),
         Span::styled(format!("{} ", s.time()), t.strong(t.title)),
-        Span::styled(
-            format!("step {}/{} ", s.steps().len() + 1, ep.step_keys().len()),
-            t.dimmed(),
-        ),
         Span::styled(format!("episode {}/{n} ", i + 1), t.text(t.fg)),
         Span::styled(format!("annotator {} ", s.annotator()), t.dimmed()),
     ];
@@ -40,12 +39,14 @@ pub fn header(f: &mut Frame, area: Rect, app: &App, compact: bool) {
 /// Draws the annotation pane.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
-    let Some(an) = &app.annotation else { return };
+    let Some(an) = app.mode().annotation() else {
+        return;
+    };
     let s = &an.session;
     let Some(ep) = s.current() else { return };
     f.render_widget(block(t, " annotate ", false), area);
     let body = inner(area);
-    let key = |a: Action| app.keys.describe(Context::Annotate, a);
+    let key = |a: Command| app.keys.describe(Context::Annotate, a);
 
     let mut lines = vec![
         Line::from(Span::styled("instruction", t.strong(t.title))),
@@ -58,7 +59,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             format!(
                 "STOP at {}? {} confirms, any other key cancels",
                 s.time(),
-                key(Action::Confirm)
+                key(Command::Confirm)
             ),
             t.strong(t.warn),
         )));
@@ -79,7 +80,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 Span::styled(n.to_string(), t.base()),
             ])),
             None => lines.push(Line::from(Span::styled(
-                format!("{} adds a note to this step", key(Action::Thought)),
+                format!("{} adds a note to this step", key(Command::Thought)),
                 t.dimmed(),
             ))),
         }
@@ -91,13 +92,15 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             format!(
                 "{} steps · {} undoes the last",
                 s.steps().len(),
-                key(Action::Undo)
+                key(Command::Undo)
             ),
             t.dimmed(),
         ),
     ]));
-    // The newest steps, as many as fit, oldest first.
-    let room = (body.height as usize).saturating_sub(lines.len() + 2);
+    // The newest steps, as many as fit under the lines above as they wrap, oldest first.
+    let w = body.width.max(1) as usize;
+    let above: usize = lines.iter().map(|l| l.width().div_ceil(w).max(1)).sum();
+    let room = (body.height as usize).saturating_sub(above);
     let from = s.steps().len().saturating_sub(room);
     for (i, st) in s.steps().iter().enumerate().skip(from) {
         let mut l = vec![
@@ -111,7 +114,10 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ),
         ];
         if let Some(n) = &st.thought {
-            l.push(Span::styled(format!("  {n}"), t.dimmed()));
+            // One line a step, so the newest always fit.
+            let used = 8 + st.action.as_str().chars().count();
+            let note = super::ellipsis(n, w.saturating_sub(used));
+            l.push(Span::styled(format!("  {note}"), t.dimmed()));
         }
         lines.push(Line::from(l));
     }
@@ -127,7 +133,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 pub fn finished(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     f.render_widget(block(t, " annotation finished ", true), area);
-    let Some(an) = &app.annotation else { return };
+    let Some(an) = app.mode().annotation() else {
+        return;
+    };
     let s = &an.session;
     let (_, n) = s.progress();
     let text = format!(
@@ -135,8 +143,8 @@ pub fn finished(f: &mut Frame, area: Rect, app: &App) {
         s.out().display(),
         app.root.display(),
         s.out().display(),
-        app.keys.describe(Context::Annotate, Action::Undo),
-        app.keys.describe(Context::Global, Action::Quit),
+        app.keys.describe(Context::Annotate, Command::Undo),
+        app.keys.describe(Context::Global, Command::Quit),
     );
     message(f, inner(area), t, &text, false);
 }

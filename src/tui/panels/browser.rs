@@ -8,55 +8,16 @@ use ratatui::widgets::Paragraph;
 
 use super::block;
 use crate::run::StopType;
-use crate::tui::action::Action;
+use crate::tui::action::Command;
 use crate::tui::app::App;
 
 /// Width of one run's column.
 const RUN_COL: usize = 20;
 
-/// Lines of notices under the table: runs with episodes the dataset lacks, unloadable
-/// episodes.
-pub fn notices(app: &App) -> Vec<String> {
-    let mut out = Vec::new();
-    for r in &app.runs {
-        if !r.unknown.is_empty() {
-            let ids: Vec<String> = r.unknown.iter().map(ToString::to_string).collect();
-            out.push(format!(
-                "run {}: {} episode{} not in the dataset: {}",
-                r.name,
-                ids.len(),
-                if ids.len() == 1 { "" } else { "s" },
-                ids.join(", ")
-            ));
-        }
-    }
-    for (id, e) in &app.episodes.broken {
-        out.push(format!("{id} cannot be opened: {e}"));
-    }
-    out
-}
-
-/// The table's rectangle (with its border) inside the screen.
-pub fn table_rect(app: &App) -> Rect {
-    let a = app.area;
-    let n = notices(app)
-        .len()
-        .min(a.height.saturating_sub(6) as usize / 2) as u16;
-    Rect::new(a.x, a.y + 1, a.width, a.height.saturating_sub(2 + n))
-}
-
-/// Rows of episodes that fit in the table.
-fn visible(app: &App) -> usize {
-    table_rect(app).height.saturating_sub(3).max(1) as usize
-}
-
-/// The first row shown, keeping the selection in view.
-pub fn scroll_top(app: &App) -> usize {
-    app.browser.selected.saturating_sub(visible(app) - 1)
-}
-
+/// `s` in exactly `w` columns: cut with `…` so that one column never runs into the next,
+/// and always followed by at least one space.
 fn pad(s: &str, w: usize) -> String {
-    let mut out: String = s.chars().take(w).collect();
+    let mut out = super::ellipsis(s, w.saturating_sub(1));
     while out.chars().count() < w {
         out.push(' ');
     }
@@ -69,11 +30,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let rows = app.browser_rows();
     let b = &app.browser;
     let mut filters = Vec::new();
+    // Filters and the NE sort follow the focused run: say which.
+    let focus = app.focused_run().unwrap_or("no run");
     if b.failed_only {
-        filters.push("failed".to_string());
+        filters.push(format!("failed in {focus}"));
     }
     if b.deviation_only {
-        filters.push("deviation".to_string());
+        filters.push(format!("deviation in {focus}"));
     }
     if let Some(s) = b.scene {
         filters.push(format!("scene {s}"));
@@ -100,10 +63,18 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         Rect { height: 1, ..area },
     );
 
-    let table = table_rect(app);
+    let Some(g) = app.geometry().browser else {
+        return;
+    };
+    let table = g.table;
     let title = format!(
-        " episodes · sort {}{}{} ",
+        " episodes · sort {}{}{}{} ",
         b.sort.label(),
+        if b.sort.by_run() {
+            format!(" of {focus}")
+        } else {
+            String::new()
+        },
         if filters.is_empty() {
             String::new()
         } else {
@@ -122,8 +93,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         pad("cplx", 5),
         pad("T_stop", 8)
     );
-    for r in &app.runs {
-        head.push_str(&pad(&r.name, RUN_COL));
+    for (i, r) in app.runs.iter().enumerate() {
+        let mark = if i == app.view.run && app.runs.len() > 1 {
+            "▸"
+        } else {
+            ""
+        };
+        head.push_str(&pad(&format!("{mark}{}", r.name), RUN_COL));
     }
     head.push_str("instruction");
     let mut lines = vec![Line::from(Span::styled(head, t.strong(t.title)))];
@@ -133,8 +109,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             t.dimmed(),
         )));
     }
-    let top = scroll_top(app);
-    for (n, &i) in rows.iter().enumerate().skip(top).take(visible(app)) {
+    for (n, &i) in rows.iter().enumerate().skip(g.top).take(g.shown) {
         let e = &app.episodes.loaded[i];
         let sel = n == b.selected;
         let base = if sel { t.selected() } else { t.base() };
@@ -171,12 +146,14 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             };
             spans.push(cell);
         }
-        spans.push(Span::styled(e.instruction().to_string(), base));
+        let used = 38 + RUN_COL * app.runs.len();
+        let room = (inner.width as usize).saturating_sub(used);
+        spans.push(Span::styled(super::ellipsis(e.instruction(), room), base));
         lines.push(Line::from(spans));
     }
     f.render_widget(Paragraph::new(lines).style(t.base()), inner);
 
-    let notes = notices(app);
+    let notes = app.notices();
     let y0 = table.bottom();
     for (k, n) in notes
         .iter()
@@ -188,7 +165,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             Rect::new(area.x, y0 + k as u16, area.width, 1),
         );
     }
-    let footer = if b.typing {
+    let footer = if app.mode().typing() {
         Line::from(vec![
             Span::styled(" search: ", t.strong(t.accent)),
             Span::styled(format!("{}▏", b.search), t.base()),
@@ -198,14 +175,16 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         hints(
             app,
             &[
-                Action::Open,
-                Action::FilterFailed,
-                Action::FilterDeviation,
-                Action::FilterScene,
-                Action::Sort,
-                Action::Search,
-                Action::Help,
-                Action::Quit,
+                Command::Open,
+                Command::FilterFailed,
+                Command::FilterDeviation,
+                Command::FilterScene,
+                Command::Sort,
+                Command::Search,
+                Command::NextRun,
+                Command::Instruction,
+                Command::Help,
+                Command::Quit,
             ],
         )
     };
@@ -216,7 +195,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 }
 
 /// A footer of `key action` hints from the live bindings.
-pub fn hints(app: &App, actions: &[Action]) -> Line<'static> {
+pub fn hints(app: &App, actions: &[Command]) -> Line<'static> {
     let t = &app.theme;
     let mut spans = Vec::new();
     if let Some(s) = &app.status {
@@ -224,6 +203,7 @@ pub fn hints(app: &App, actions: &[Action]) -> Line<'static> {
     }
     for &a in actions {
         let key = app
+            .mode()
             .contexts()
             .iter()
             .find_map(|c| app.keys.keys(*c, a).first().copied());
@@ -235,30 +215,31 @@ pub fn hints(app: &App, actions: &[Action]) -> Line<'static> {
     Line::from(spans)
 }
 
-fn short_name(a: Action) -> &'static str {
+fn short_name(a: Command) -> &'static str {
     match a {
-        Action::Open => "open",
-        Action::FilterFailed => "failed",
-        Action::FilterDeviation => "deviation",
-        Action::FilterScene => "scene",
-        Action::Sort => "sort",
-        Action::Search => "search",
-        Action::Help => "help",
-        Action::Quit => "quit",
-        Action::StepForward => "step",
-        Action::PlayPause => "play",
-        Action::NextDisagreement => "disagree",
-        Action::NextMarker => "marker",
-        Action::Cursor => "cursor",
-        Action::Zoom => "zoom",
-        Action::NextRun => "run",
-        Action::ToggleRaw => "raw",
-        Action::Back => "back",
-        Action::Forward => "FORWARD",
-        Action::LeftRotate => "LEFT",
-        Action::RightRotate => "RIGHT",
-        Action::Stop => "STOP",
-        Action::Thought => "note",
+        Command::Open => "open",
+        Command::FilterFailed => "failed",
+        Command::FilterDeviation => "deviation",
+        Command::FilterScene => "scene",
+        Command::Sort => "sort",
+        Command::Search => "search",
+        Command::Help => "help",
+        Command::Quit => "quit",
+        Command::StepForward => "step",
+        Command::PlayPause => "play",
+        Command::NextDisagreement => "disagree",
+        Command::NextMarker => "marker",
+        Command::Cursor => "cursor",
+        Command::Zoom => "zoom",
+        Command::NextRun => "run",
+        Command::ToggleRaw => "raw",
+        Command::Back => "back",
+        Command::Forward => "FORWARD",
+        Command::LeftRotate => "LEFT",
+        Command::RightRotate => "RIGHT",
+        Command::Stop => "STOP",
+        Command::Thought => "note",
+        Command::Instruction => "instruction",
         _ => a.name(),
     }
 }

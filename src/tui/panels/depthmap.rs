@@ -6,7 +6,7 @@ use ratatui::style::Style;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::Paragraph;
 
-use super::{block, current_image, message, outline_cells, patch_cells, picture, rgb};
+use super::{block, image_body, loading_note, message, rgb};
 use crate::tui::app::App;
 use crate::tui::depth_adapter::color_of;
 use crate::tui::layout::{Panel, inner};
@@ -16,13 +16,18 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let mut title = vec![Span::raw(format!(" depth map {} ", app.key()))];
     let depth = app.current_depth().and_then(|d| d.as_ref().ok());
-    if let (Some((c, r)), Some(d)) = (app.view.cursor, depth)
+    if let (Some((c, r)), Some(d)) = (app.cursor(), depth)
         && let Some(v) = d.matrix.get(r).and_then(|row| row.get(c))
     {
         title.push(Span::styled(
-            format!("{v:.2} {} ", app.units.label()),
+            format!("{v:.2} {} ", app.units().label()),
             t.text(t.cursor),
         ));
+    }
+    if app.has_depth()
+        && let Some(n) = loading_note(app, Panel::DepthMap)
+    {
+        title.push(Span::styled(n, t.text(t.warn)));
     }
     f.render_widget(
         block(t, Line::from(title), app.view.zoom == Some(Panel::DepthMap)),
@@ -33,27 +38,23 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         message(f, body, t, "no depth source: start with --depth DIR", false);
         return;
     }
-    match current_image(app, Panel::DepthMap, area) {
-        Some(Ok(img)) => {
-            let rect = app.image_rect(Panel::DepthMap, area);
-            picture(f, rect, img);
-            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks
-                && let Some((patch, dims)) = app.cursor_patch()
-            {
-                outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
-            }
-            if let Some(d) = depth {
-                let bar = Rect::new(
-                    body.x,
-                    rect.bottom().min(body.bottom().saturating_sub(1)),
-                    body.width,
-                    1,
-                );
-                colour_bar(f, bar, app, d.lo, d.hi);
-            }
-        }
-        Some(Err(e)) => message(f, body, t, e, true),
-        None => message(f, body, t, "loading…", false),
+    image_body(f, app, Panel::DepthMap, body);
+    let rect = app
+        .geometry()
+        .episode
+        .as_ref()
+        .and_then(|e| e.depth_img)
+        .unwrap_or_default();
+    if let Some(d) = depth
+        && rect.height > 0
+    {
+        let bar = Rect::new(
+            body.x,
+            rect.bottom().min(body.bottom().saturating_sub(1)),
+            body.width,
+            1,
+        );
+        colour_bar(f, bar, app, d.lo, d.hi);
     }
 }
 
@@ -61,7 +62,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 fn colour_bar(f: &mut Frame, area: Rect, app: &App, lo: f32, hi: f32) {
     let t = &app.theme;
     let left = format!("{lo:.2} ");
-    let right = format!(" {hi:.2} {}", app.units.label());
+    let right = format!(" {hi:.2} {}", app.units().label());
     let n = (area.width as usize).saturating_sub(left.chars().count() + right.chars().count());
     let mut spans = vec![Span::styled(left, t.dimmed())];
     for i in 0..n {

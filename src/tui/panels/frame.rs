@@ -4,7 +4,7 @@ use ratatui::Frame;
 use ratatui::layout::Rect;
 use ratatui::text::{Line, Span};
 
-use super::{block, current_image, message, outline_cells, patch_cells, picture};
+use super::{block, image_body, loading_note};
 use crate::tui::app::{App, FRAME_SIZE};
 use crate::tui::layout::{Panel, inner};
 
@@ -22,22 +22,12 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         );
         title.push(Span::styled(format!("px ({cx}, {cy}) "), t.text(t.cursor)));
     }
+    if let Some(n) = loading_note(app, Panel::Frame) {
+        title.push(Span::styled(n, t.text(t.warn)));
+    }
     f.render_widget(
         block(t, Line::from(title), app.view.zoom == Some(Panel::Frame)),
         area,
     );
-    let body = inner(area);
-    match current_image(app, Panel::Frame, area) {
-        Some(Ok(img)) => {
-            let rect = app.image_rect(Panel::Frame, area);
-            picture(f, rect, img);
-            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks
-                && let Some((patch, dims)) = app.cursor_patch()
-            {
-                outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
-            }
-        }
-        Some(Err(e)) => message(f, body, t, e, true),
-        None => message(f, body, t, "loading…", false),
-    }
+    image_body(f, app, Panel::Frame, inner(area));
 }

@@ -7,7 +7,7 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Clear, Paragraph};
 
 use super::block;
-use crate::tui::action::Action;
+use crate::tui::action::Command;
 use crate::tui::app::App;
 use crate::tui::keymap::Context;
 
@@ -15,12 +15,13 @@ use crate::tui::keymap::Context;
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let mut lines = Vec::new();
-    let mut contexts = app.contexts();
-    if app.screen == crate::tui::app::Screen::Episode && !contexts.contains(&Context::Cursor) {
+    let mut contexts = app.mode().contexts();
+    if app.screen() == crate::tui::mode::Screen::Episode && !contexts.contains(&Context::Cursor) {
         contexts.insert(0, Context::Cursor);
     }
     for ctx in contexts.iter().rev() {
-        let live = |a: &Action| matches!(a, Action::RunLive | Action::PauseLive | Action::StopLive);
+        let live =
+            |a: &Command| matches!(a, Command::RunLive | Command::PauseLive | Command::StopLive);
         // Live keys only mean something with a live runner.
         let b: Vec<_> = app
             .keys
@@ -39,11 +40,11 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         for (a, keys) in b {
             lines.push(Line::from(vec![
                 Span::styled(format!("  {keys:<16}"), t.strong(t.accent)),
-                Span::styled(a.help().to_string(), t.base()),
+                Span::styled(help_in(*ctx, a).to_string(), t.base()),
             ]));
         }
     }
-    if app.screen != crate::tui::app::Screen::Annotate {
+    if app.screen() != crate::tui::mode::Screen::Annotate {
         lines.push(Line::from(Span::styled(
             "mouse: click a matrix cell or an image",
             t.dimmed(),
@@ -100,5 +101,23 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 ..body
             },
         );
+    }
+}
+
+/// What a command does in a context: the browser's keys move the selection, not frames.
+pub fn help_in(ctx: Context, c: Command) -> &'static str {
+    match (ctx, c) {
+        (Context::Browser, Command::Up) => "selection up",
+        (Context::Browser, Command::Down) => "selection down",
+        (Context::Browser, Command::PageUp) => "page up",
+        (Context::Browser, Command::PageDown) => "page down",
+        (Context::Browser, Command::First) => "first episode",
+        (Context::Browser, Command::Last) => "last episode",
+        (Context::Browser, Command::NextRun) => "focus the next run (filters and NE sort use it)",
+        (Context::Episode, Command::PageUp) => "scroll the thought up",
+        (Context::Episode, Command::PageDown) => "scroll the thought down",
+        (Context::Episode, Command::NextRun) => "focus the next run (thought, jumps)",
+        (Context::Cursor, Command::Up | Command::Down) => c.help(),
+        _ => c.help(),
     }
 }

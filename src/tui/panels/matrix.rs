@@ -1,5 +1,7 @@
 //! The depth matrix the model sees, values coloured like the depth map, with the
-//! misalignment cursor on one cell.
+//! misalignment cursor on one cell. Every value keeps at least one decimal (`.54`, `1.49`,
+//! `12.3`), so the depth rule's 1.5 m threshold stays readable; what does not fit scrolls
+//! (the layout's `MatrixGeometry`).
 
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -12,29 +14,19 @@ use crate::tui::app::App;
 use crate::tui::depth_adapter::color_of;
 use crate::tui::layout::{Panel, inner};
 
-/// Widest cell: a separator and `99.99`.
-const MAX_CELL: u16 = 6;
-
 /// Draws the matrix panel.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let (cols, rows) = app.matrix;
     let mut title = vec![Span::raw(format!(
         " depth matrix {cols}×{rows} ({}) ",
-        app.units.label()
+        app.units().label()
     ))];
     let body = inner(area);
     let depth = app.current_depth();
-    let (first, shown) = visible_rows(app, body.height);
-    if let Some(Ok(d)) = depth {
-        let n = d.matrix.len();
-        if shown < n {
-            title.push(Span::styled(
-                format!("rows {}–{} of {n} ", first + 1, first + shown),
-                t.dimmed(),
-            ));
-        }
-        if let Some((c, r)) = app.view.cursor
+    let g = app.geometry().episode.as_ref().and_then(|e| e.matrix);
+    if let (Some(Ok(d)), Some(g)) = (depth, g) {
+        if let Some((c, r)) = app.cursor()
             && let (Some(v), Some(&(x, y))) = (
                 d.matrix.get(r).and_then(|row| row.get(c)),
                 d.points.get(r).and_then(|row| row.get(c)),
@@ -43,6 +35,28 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             title.push(Span::styled(
                 format!("[{c},{r}] = {v:.2} @ ({x}, {y}) "),
                 t.text(t.cursor),
+            ));
+        }
+        if g.shown_rows < g.rows {
+            title.push(Span::styled(
+                format!(
+                    "rows {}–{}/{} ",
+                    g.first_row + 1,
+                    g.first_row + g.shown_rows,
+                    g.rows
+                ),
+                t.dimmed(),
+            ));
+        }
+        if g.shown_cols < g.cols {
+            title.push(Span::styled(
+                format!(
+                    "cols {}–{}/{} ",
+                    g.first_col + 1,
+                    g.first_col + g.shown_cols,
+                    g.cols
+                ),
+                t.dimmed(),
             ));
         }
     }
@@ -58,20 +72,24 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         Some(Err(e)) => return message(f, body, t, e, true),
         Some(Ok(d)) => d,
     };
-    let ncols = d.matrix.first().map_or(0, Vec::len).max(1) as u16;
-    let cw = (body.width / ncols).clamp(1, MAX_CELL) as usize;
+    let Some(g) = g.filter(|g| g.shown_cols > 0 && g.shown_rows > 0) else {
+        return message(f, body, t, "too small: z zooms this panel", false);
+    };
+    let cw = g.cell_w as usize;
     let lines: Vec<Line> = d
         .matrix
         .iter()
         .enumerate()
-        .skip(first)
-        .take(shown)
+        .skip(g.first_row)
+        .take(g.shown_rows)
         .map(|(r, row)| {
             Line::from(
                 row.iter()
                     .enumerate()
+                    .skip(g.first_col)
+                    .take(g.shown_cols)
                     .map(|(c, &v)| {
-                        let on_cursor = app.view.cursor == Some((c, r));
+                        let on_cursor = app.cursor() == Some((c, r));
                         cell(app, v, d.lo, d.hi, cw, on_cursor)
                     })
                     .collect::<Vec<_>>(),
@@ -81,24 +99,31 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     f.render_widget(Paragraph::new(lines).style(t.base()), body);
 }
 
+/// A value in `w` characters with at least one decimal where any fits: `12.34`/`1.54` in 5,
+/// `1.54`/`12.3` in 4, and `.54`/`1.5` in 3 (whole metres only from 10 m up, far beyond any
+/// threshold).
+pub fn value_text(v: f32, w: usize) -> String {
+    if !v.is_finite() {
+        return format!("{:>w$}", "nan");
+    }
+    let mut forms = vec![format!("{v:.2}")];
+    if (0.0..1.0).contains(&v) {
+        // `.54`: the leading zero gives way to the second decimal.
+        forms.push(format!("{v:.2}")[1..].to_string());
+    }
+    forms.push(format!("{v:.1}"));
+    forms.push(format!("{v:.0}"));
+    let s = forms
+        .into_iter()
+        .find(|f| f.chars().count() <= w)
+        .unwrap_or_else(|| format!("{v:.0}"));
+    format!("{s:>w$}")
+}
+
 fn cell(app: &App, v: f32, lo: f32, hi: f32, cw: usize, on_cursor: bool) -> Span<'static> {
     let t = &app.theme;
-    let text = match cw {
-        6.. => format!("{v:>5.2}"),
-        5 => format!("{v:>4.1}"),
-        3 | 4 => format!("{:>w$.0}", v, w = cw - 1),
-        _ => String::new(),
-    };
     let sep = if on_cursor { "▶" } else { " " };
-    let s = if cw <= 1 {
-        if on_cursor {
-            "▶".to_string()
-        } else {
-            " ".to_string()
-        }
-    } else {
-        format!("{sep}{text}")
-    };
+    let s = format!("{sep}{}", value_text(v, cw.saturating_sub(1)));
     if on_cursor {
         return Span::styled(
             s,
@@ -127,35 +152,27 @@ fn contrast(app: &App, c: [u8; 3]) -> Color {
     }
 }
 
-/// The first matrix row shown and how many fit in `height` lines, keeping the cursor in
-/// view.
-pub fn visible_rows(app: &App, height: u16) -> (usize, usize) {
-    let rows = match app.current_depth() {
-        Some(Ok(d)) => d.matrix.len(),
-        _ => app.matrix.1,
-    };
-    let shown = rows.min(height as usize);
-    let cursor = app.view.cursor.map_or(0, |(_, r)| r);
-    let first = if shown == 0 {
-        0
-    } else {
-        cursor.saturating_sub(shown - 1).min(rows - shown)
-    };
-    (first, shown)
-}
+#[cfg(test)]
+mod tests {
+    use super::value_text;
 
-/// The matrix cell under terminal cell `(x, y)` of the panel's inside.
-pub fn cell_at(app: &App, body: Rect, x: u16, y: u16) -> Option<(usize, usize)> {
-    if x < body.x || y < body.y || x >= body.right() || y >= body.bottom() {
-        return None;
+    #[test]
+    fn values_keep_a_decimal_at_every_width() {
+        // The depth rule's threshold is 1.5 m: 1.49 and 1.54 must not both read "1".
+        assert_eq!(value_text(1.49, 5), " 1.49");
+        assert_eq!(value_text(0.54, 4), "0.54");
+        assert_eq!(value_text(1.54, 4), "1.54");
+        assert_eq!(value_text(12.34, 4), "12.3");
+        assert_eq!(value_text(12.34, 5), "12.34");
+        assert_eq!(value_text(60.0, 4), "60.0");
+        assert_eq!(value_text(0.54, 3), ".54");
+        assert_eq!(value_text(1.49, 3), "1.5");
+        for v in [0.54f32, 0.69, 0.94, 1.49, 3.21, 9.5] {
+            for w in 3..=5 {
+                let s = value_text(v, w);
+                assert!(s.contains('.'), "{v} in {w}: {s:?}");
+                assert_eq!(s.chars().count(), w, "{v} in {w}: {s:?}");
+            }
+        }
     }
-    let Some(Ok(d)) = app.current_depth() else {
-        return None;
-    };
-    let ncols = d.matrix.first().map_or(0, Vec::len);
-    let cw = (body.width / ncols.max(1) as u16).clamp(1, MAX_CELL);
-    let c = ((x - body.x) / cw) as usize;
-    let (first, shown) = visible_rows(app, body.height);
-    let r = first + (y - body.y) as usize;
-    (c < ncols && r < first + shown).then_some((c, r))
 }

@@ -16,10 +16,10 @@ use crate::tui::theme::Theme;
 pub fn summary<'a>(t: &Theme, s: &EpisodeScore) -> Vec<Span<'a>> {
     let colour = if s.sr == 1 { t.ok } else { t.bad };
     vec![
-        Span::styled(format!("SR {}", s.sr), t.strong(colour)),
-        Span::styled(format!(" NE {:.2} m ", s.ne), t.base()),
+        Span::styled(format!("SR\u{a0}{}", s.sr), t.strong(colour)),
+        Span::styled(format!(" NE\u{a0}{:.2}\u{a0}m ", s.ne), t.base()),
         Span::styled(
-            format!("{} {:.1} s", s.kind.as_str(), s.stop_t),
+            format!("{}\u{a0}{:.1}\u{a0}s", s.kind.as_str(), s.stop_t),
             t.text(colour),
         ),
     ]
@@ -34,19 +34,28 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     );
     let body = inner(area);
     let Some(ep) = app.episode() else { return };
+    // Values are held together with no-break spaces: a narrow panel wraps between items,
+    // never inside one ("7.2 m", "high (4)").
+    let nb = |s: String| s.replace(' ', "\u{a0}");
     let mut lines = vec![Line::from(vec![
         Span::styled(
-            format!("label stop {:.1} s", ep.stop_time()),
+            nb(format!("label stop {:.1} s", ep.stop_time())),
             t.text(t.label_stop),
         ),
         Span::styled(
             format!(
-                "  length {}  {} ({})",
-                ep.info
-                    .known_length()
-                    .map_or("unknown".into(), |l| format!("{l:.1} m")),
-                ep.complexity().as_str(),
-                ep.subtask_count()
+                "  {}  {}",
+                nb(format!(
+                    "length {}",
+                    ep.info
+                        .known_length()
+                        .map_or("unknown".into(), |l| format!("{l:.1} m"))
+                )),
+                nb(format!(
+                    "{} ({})",
+                    ep.complexity().as_str(),
+                    ep.subtask_count()
+                ))
             ),
             t.dimmed(),
         ),
@@ -75,11 +84,14 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 lines.push(Line::from(l));
                 let (tp, tc) = s.mean_tokens();
                 let tok = match (tp, tc) {
-                    (Some(p), Some(c)) => format!("  tokens {p:.0} / {c:.0}"),
+                    (Some(p), Some(c)) => format!("  tokens\u{a0}{p:.0}\u{a0}/\u{a0}{c:.0}"),
                     _ => String::new(),
                 };
                 lines.push(Line::from(Span::styled(
-                    format!("  ISR {}/{}  steps {}{tok}", s.isr.0, s.isr.1, s.steps),
+                    format!(
+                        "  ISR\u{a0}{}/{}  steps\u{a0}{}{tok}",
+                        s.isr.0, s.isr.1, s.steps
+                    ),
                     t.dimmed(),
                 )));
             }

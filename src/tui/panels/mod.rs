@@ -1,4 +1,5 @@
-//! One file per panel; each draws from the app state alone.
+//! One file per panel; each draws from the app state and the frame's geometry alone
+//! (`&App`, never changed here).
 
 pub mod annotate;
 pub mod browser;
@@ -17,7 +18,7 @@ use ratatui::style::Color;
 use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, BorderType, Borders, Paragraph, Wrap};
 
-use super::app::App;
+use super::app::{App, Shown};
 use super::images::Rendered;
 use super::theme::Theme;
 
@@ -133,26 +134,51 @@ pub fn patch_cells(img: Rect, patch: (u32, u32, u32, u32), dims: (usize, usize))
     )
 }
 
-/// The image a panel shows now: the current one, or the last one shown for this episode
-/// while the current one is being made; `Err` when it failed.
-pub fn current_image(
-    app: &App,
-    p: super::layout::Panel,
-    r: Rect,
-) -> Option<Result<&Rendered, &str>> {
-    let ep = app.episode()?;
-    let key = app.image_key(ep, app.key(), p, r)?;
-    match app.rendered.peek(&key) {
-        Some(Ok(img)) => Some(Ok(img)),
-        Some(Err(e)) => Some(Err(e.as_str())),
-        None => {
-            let src = key.source;
-            app.shown
-                .get(&src)
-                .filter(|(id, img)| *id == ep.id && (img.size.width, img.size.height) == key.cells)
-                .map(|(_, img)| Ok(&**img))
-        }
+/// ` · loading 1'6` in an image panel's title while the current step's picture is being
+/// made (the picture shown is then an earlier step's, named too).
+pub fn loading_note(app: &App, p: super::layout::Panel) -> Option<String> {
+    match app.image_shown(p) {
+        Shown::Stale(_, k) => Some(format!("⟳ loading {} (showing {k}) ", app.key())),
+        Shown::Loading => Some(format!("⟳ loading {} ", app.key())),
+        _ => None,
     }
+}
+
+/// Draws an image panel's picture (the current one, or the last one while it loads), or
+/// its error or loading line.
+pub fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body: Rect) {
+    let t = &app.theme;
+    let rect = app
+        .geometry()
+        .episode
+        .as_ref()
+        .and_then(|e| e.image(p))
+        .unwrap_or_default();
+    match app.image_shown(p) {
+        Shown::Current(img) | Shown::Stale(img, _) => {
+            picture(f, rect, img);
+            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks
+                && let Some((patch, dims)) = app.cursor_patch()
+            {
+                outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
+            }
+        }
+        Shown::Failed(e) => message(f, body, t, e, true),
+        Shown::Loading => message(f, body, t, &format!("loading {}…", app.key()), false),
+    }
+}
+
+/// `s` cut to `w` characters, ending in `…` when cut.
+pub fn ellipsis(s: &str, w: usize) -> String {
+    if s.chars().count() <= w {
+        return s.to_string();
+    }
+    if w == 0 {
+        return String::new();
+    }
+    let mut out: String = s.chars().take(w - 1).collect();
+    out.push('…');
+    out
 }
 
 /// A colour as an RGB array (for colormap lookups drawn as cell colours).

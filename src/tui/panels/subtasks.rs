@@ -70,6 +70,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             )));
         }
     }
+    if lines.is_empty() {
+        return message(f, body, t, "STL.json lists no subtasks", false);
+    }
     f.render_widget(
         Paragraph::new(lines)
             .wrap(Wrap { trim: false })

@@ -10,14 +10,14 @@ use super::{block, message};
 use crate::tui::app::App;
 use crate::tui::layout::{Panel, inner};
 
-/// Field names a raw model reply may be stored under in predict.json.
-const RAW_FIELDS: [&str; 3] = ["raw_reply", "raw", "reply"];
-
 /// Draws the thought panel.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let what = if app.view.raw { "raw reply" } else { "thought" };
-    let title = format!(" {what}{} · {} ", super::run_suffix(app), app.key());
+    let mut title = format!(" {what}{} · {} ", super::run_suffix(app), app.key());
+    if app.view.scroll > 0 {
+        title.push_str(&format!("· line {} ", app.view.scroll + 1));
+    }
     f.render_widget(block(t, title, app.view.zoom == Some(Panel::Thought)), area);
     let body = inner(area);
     if app.runs.is_empty() {
@@ -65,18 +65,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 lines.push(Line::from(Span::styled(s.clone(), t.text(t.doing))));
             }
             lines.push(Line::default());
-            let text = if app.view.raw {
-                RAW_FIELDS
-                    .iter()
-                    .find_map(|k| p.extra.get(*k))
-                    .map(|v| match v {
-                        serde_json::Value::String(s) => s.clone(),
-                        other => serde_json::to_string_pretty(other).unwrap_or_default(),
-                    })
-                    .unwrap_or_else(|| "(no raw reply stored in predict.json)".into())
-            } else {
-                p.thought.clone().unwrap_or_else(|| "(no thought)".into())
-            };
+            let text = app.thought_text().unwrap_or_default();
             lines.extend(
                 text.lines()
                     .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
@@ -92,7 +81,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     f.render_widget(
         Paragraph::new(lines)
             .wrap(Wrap { trim: false })
-            .scroll((app.view.scroll, 0))
+            .scroll((app.view.scroll.min(app.thought_scroll_max()), 0))
             .style(t.base()),
         body,
     );

@@ -10,9 +10,9 @@ use ratatui::widgets::Paragraph;
 
 use super::block;
 use crate::episode::Action;
-use crate::run::StopType;
-use crate::tui::app::{App, deviation_window};
-use crate::tui::layout::{Panel, inner};
+use crate::tui::app::App;
+use crate::tui::domain::{MarkerKind, deviation_window};
+use crate::tui::layout::{Panel, TimelineGeometry};
 
 /// One letter per action.
 fn letter(a: Action) -> char {
@@ -25,28 +25,38 @@ fn letter(a: Action) -> char {
     }
 }
 
-/// Columns taken by the row names.
-fn name_width(body: Rect) -> u16 {
-    (body.width / 5).clamp(6, 14)
+/// Seconds between two time ticks, so that labels stay at least `min_cols` apart.
+fn tick_step(span: f64, axis_w: usize, min_cols: usize) -> f64 {
+    let per_col = span / axis_w.max(1) as f64;
+    [
+        0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 30.0, 60.0, 120.0, 300.0, 600.0,
+    ]
+    .into_iter()
+    .find(|s| s / per_col >= min_cols as f64)
+    .unwrap_or(600.0)
 }
 
-/// The seconds the timeline spans.
-fn span_seconds(app: &App) -> f64 {
-    app.view
-        .steps
-        .last()
-        .map_or(1.0, |k| k.seconds() + 0.2)
-        .max(0.2)
-}
-
-/// The time at terminal column `x` of the panel's inside, if it is on the time axis.
-pub fn time_at(app: &App, body: Rect, x: u16) -> Option<f64> {
-    let nw = name_width(body);
-    let w = body.width.saturating_sub(nw);
-    if w == 0 || x < body.x + nw || x >= body.right() {
-        return None;
+/// The tick line: `0s      2s      4s` under the axis columns.
+fn ticks(g: &TimelineGeometry) -> String {
+    let w = g.axis_w() as usize;
+    let step = tick_step(g.span, w, 6);
+    let mut line = vec![' '; w];
+    let mut t = 0.0;
+    while t < g.span {
+        let c = g.col_of(t);
+        let label = if step < 1.0 {
+            format!("{t:.1}s")
+        } else {
+            format!("{t:.0}s")
+        };
+        if c + label.len() <= w && line[c..c + label.len()].iter().all(|ch| *ch == ' ') {
+            for (k, ch) in label.chars().enumerate() {
+                line[c + k] = ch;
+            }
+        }
+        t += step;
     }
-    Some((x - body.x - nw) as f64 / w as f64 * span_seconds(app))
+    line.into_iter().collect()
 }
 
 /// Draws the timeline panel.
@@ -60,16 +70,18 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         ),
         area,
     );
-    let body = inner(area);
     let Some(ep) = app.episode() else { return };
-    let nw = name_width(body) as usize;
-    let w = (body.width as usize).saturating_sub(nw);
+    let Some(g) = app.geometry().episode.as_ref().and_then(|e| e.timeline) else {
+        return;
+    };
+    let body = g.body;
+    let nw = g.name_w as usize;
+    let w = g.axis_w() as usize;
     if w == 0 {
         return;
     }
-    let total = span_seconds(app);
-    let col_of = |s: f64| (((s / total) * w as f64).floor() as usize).min(w - 1);
-    let col_time = |c: usize| (c as f64 + 0.5) / w as f64 * total;
+    let col_of = |s: f64| g.col_of(s);
+    let col_time = |c: usize| g.time_of(c);
     let now_col = col_of(app.key().seconds());
     let name = |s: &str| {
         let mut n: String = s.chars().take(nw - 1).collect();
@@ -86,21 +98,26 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         }
     };
 
-    // Markers.
-    let mut marks: Vec<Span> = vec![Span::styled(name(""), t.dimmed())];
+    // Markers: the same list the marker jumps follow.
+    let marks_list = app.markers();
     let focus = app.run_episode(app.view.run).map(|(_, s)| s);
-    let dev = focus
-        .filter(|s| s.kind == StopType::Deviation)
-        .map(deviation_window);
-    let stop = focus
-        .filter(|s| s.kind != StopType::NoStop)
-        .map(|s| s.stop_t);
+    let dev = marks_list
+        .iter()
+        .any(|m| m.kind == MarkerKind::DeviationWindow)
+        .then(|| focus.map(deviation_window))
+        .flatten();
+    let at = |c: usize, kinds: &[MarkerKind]| {
+        marks_list
+            .iter()
+            .any(|m| kinds.contains(&m.kind) && col_of(m.t) == c)
+    };
+    let mut marks: Vec<Span> = vec![Span::styled(name(""), t.dimmed())];
     for c in 0..w {
         let (sym, colour) = if c == now_col {
             ("┃", t.time_cursor)
-        } else if c == col_of(ep.stop_time()) {
+        } else if at(c, &[MarkerKind::LabelStop]) {
             ("▼", t.label_stop)
-        } else if stop.is_some_and(|s| c == col_of(s)) {
+        } else if at(c, &[MarkerKind::PredictedStop, MarkerKind::DeviationStop]) {
             ("◆", t.pred_stop)
         } else if dev.is_some_and(|(a, b)| col_time(c) >= a && col_time(c) <= b) {
             ("═", t.deviation)
@@ -109,8 +126,15 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         };
         marks.push(Span::styled(sym, t.strong(colour)));
     }
-    let mut lines = vec![Line::from(marks)];
-
+    let mut lines = Vec::new();
+    // Time ticks when there is a line for them.
+    if body.height as usize >= app.runs.len() + 3 {
+        lines.push(Line::from(vec![
+            Span::styled(name("t"), t.dimmed()),
+            Span::styled(ticks(&g), t.dimmed()),
+        ]));
+    }
+    lines.push(Line::from(marks));
     // Labels.
     let mut row = vec![Span::styled(name("label"), t.strong(t.fg))];
     for c in 0..w {
@@ -147,7 +171,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 let mut cols: Vec<Option<(char, bool)>> = vec![None; w];
                 for (p, ok) in r.predictions().iter().zip(&score.judges) {
                     let Some(s) = p.seconds() else { continue };
-                    if s < 0.0 || s >= total {
+                    if s < 0.0 || s >= g.span {
                         continue;
                     }
                     let c = col_of(s);

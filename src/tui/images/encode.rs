@@ -1,0 +1,178 @@
+//! Resizing a picture to its panel, drawing the misalignment outline into it, and encoding
+//! it for the terminal's graphics protocol.
+
+use image::{DynamicImage, Rgb, RgbImage, imageops};
+use ratatui::layout::Size;
+use ratatui_image::picker::{Picker, ProtocolType};
+use ratatui_image::protocol::Protocol;
+use ratatui_image::{FontSize, Resize};
+
+use super::job::Outline;
+
+/// The largest sixel side sent, in pixels: xterm's default `maxGraphicSize` is 1000×1000,
+/// and xterm drops a larger image without a word (a blank panel), so nothing bigger goes out.
+pub const SIXEL_MAX_SIDE: u32 = 1000;
+
+/// The sixel side limit in force.
+pub fn sixel_side_limit() -> u32 {
+    SIXEL_MAX_SIDE
+}
+
+/// An encoded image ready to draw.
+pub struct Rendered {
+    /// The encoded picture.
+    pub protocol: Protocol,
+    /// Its size in cells.
+    pub size: Size,
+    /// Estimated bytes held (halfblocks: cells; sixel/iTerm2: about a byte per pixel; kitty
+    /// base64 RGBA: about 6 bytes per pixel).
+    pub bytes: usize,
+}
+
+impl std::fmt::Debug for Rendered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Rendered({}x{})", self.size.width, self.size.height)
+    }
+}
+
+/// The pixel size an image of `cells` gets at `font`, shrunk (aspect kept) so that a sixel
+/// never exceeds [`SIXEL_MAX_SIDE`].
+pub fn pixel_size(protocol: ProtocolType, font: FontSize, cells: (u16, u16)) -> (u32, u32) {
+    let (w, h) = (
+        (cells.0 as u32 * font.width as u32).max(1),
+        (cells.1 as u32 * font.height as u32).max(1),
+    );
+    let limit = sixel_side_limit();
+    if protocol != ProtocolType::Sixel || (w <= limit && h <= limit) {
+        return (w, h);
+    }
+    let k = limit as f64 / w.max(h) as f64;
+    (
+        ((w as f64 * k).floor() as u32).max(1),
+        ((h as f64 * k).floor() as u32).max(1),
+    )
+}
+
+/// Resizes `src` to `cells` at the picker's font size, draws the outline, encodes.
+pub fn encode(
+    picker: &Picker,
+    src: &RgbImage,
+    cells: (u16, u16),
+    outline: Option<Outline>,
+    color: [u8; 3],
+) -> Result<Rendered, String> {
+    let font = picker.font_size();
+    let (w, h) = pixel_size(picker.protocol_type(), font, cells);
+    // Through `DynamicImage`: its resize is instantiated inside the image crate, which is
+    // optimised even in dev builds (a generic `imageops::resize` here would not be).
+    // Shrinking (the usual case) uses the area-averaging thumbnail filter, several times
+    // faster than a triangle filter at the same quality for downscaling.
+    let dynamic = DynamicImage::ImageRgb8(src.clone());
+    let mut img = if w <= src.width() && h <= src.height() {
+        dynamic.thumbnail_exact(w, h)
+    } else {
+        dynamic.resize_exact(w, h, imageops::FilterType::Triangle)
+    }
+    .into_rgb8();
+    if let Some(o) = outline {
+        draw_outline(&mut img, o, font, color);
+    }
+    // A capped sixel takes fewer cells than the panel offers: ask for what it covers.
+    let size = Size::new(
+        (w / font.width.max(1) as u32).clamp(1, cells.0 as u32) as u16,
+        (h / font.height.max(1) as u32).clamp(1, cells.1 as u32) as u16,
+    );
+    let protocol = picker
+        .new_protocol(DynamicImage::ImageRgb8(img), size, Resize::Fit(None))
+        .map_err(|e| format!("cannot encode image: {e}"))?;
+    let px = (w * h) as usize;
+    let bytes = match picker.protocol_type() {
+        ProtocolType::Halfblocks => cells.0 as usize * cells.1 as usize * 24,
+        ProtocolType::Sixel | ProtocolType::Iterm2 => px,
+        ProtocolType::Kitty => px * 6,
+    };
+    Ok(Rendered {
+        size: protocol.size(),
+        protocol,
+        bytes,
+    })
+}
+
+/// Draws the cursor rectangle into a resized image, thick enough to survive the terminal's
+/// scaling (a quarter of a cell, at least 2 pixels). The line is the cursor colour between
+/// a black and a white rim: sixel's palette quantiser keeps black and white exactly and the
+/// colour as one flat entry, so no speckle of a neighbouring palette colour appears in it.
+fn draw_outline(img: &mut RgbImage, o: Outline, font: FontSize, color: [u8; 3]) {
+    let (w, h) = img.dimensions();
+    let sx = |x: u32| (x as u64 * w as u64 / o.of_w.max(1) as u64) as u32;
+    let sy = |y: u32| (y as u64 * h as u64 / o.of_h.max(1) as u64) as u32;
+    let (x0, y0) = (sx(o.x0).min(w - 1), sy(o.y0).min(h - 1));
+    let (x1, y1) = (sx(o.x1).clamp(x0 + 1, w), sy(o.y1).clamp(y0 + 1, h));
+    let t = (font.width as u32 / 4).max(3);
+    for y in y0..y1 {
+        for x in x0..x1 {
+            // Distance from the rectangle's edge, inwards.
+            let d = (x - x0).min(x1 - 1 - x).min(y - y0).min(y1 - 1 - y);
+            if d >= t {
+                continue;
+            }
+            let c = if d == 0 {
+                [0, 0, 0]
+            } else if d + 1 == t {
+                [255, 255, 255]
+            } else {
+                color
+            };
+            img.put_pixel(x, y, Rgb(c));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sixel_images_never_exceed_xterms_limit() {
+        let font = FontSize::new(10, 20);
+        // A zoomed panel at 200×60 cells is 2000×1200 px: shrunk to fit 1000.
+        let (w, h) = pixel_size(ProtocolType::Sixel, font, (200, 60));
+        assert!(w <= SIXEL_MAX_SIDE && h <= SIXEL_MAX_SIDE, "{w}×{h}");
+        assert_eq!((w, h), (1000, 600));
+        // Other protocols and small sixels are left alone.
+        assert_eq!(
+            pixel_size(ProtocolType::Kitty, font, (200, 60)),
+            (2000, 1200)
+        );
+        assert_eq!(pixel_size(ProtocolType::Sixel, font, (60, 20)), (600, 400));
+        let mut picker = Picker::halfblocks();
+        picker.set_protocol_type(ProtocolType::Sixel);
+        let src = RgbImage::from_pixel(1280, 720, Rgb([10, 120, 40]));
+        let r = encode(&picker, &src, (200, 60), None, [255, 0, 255]).unwrap();
+        assert!(
+            r.size.width as u32 * 10 <= SIXEL_MAX_SIDE
+                && r.size.height as u32 * 20 <= SIXEL_MAX_SIDE,
+            "{:?}",
+            r.size
+        );
+    }
+
+    #[test]
+    fn the_outline_is_three_flat_colours() {
+        let mut img = RgbImage::from_fn(160, 90, |x, y| Rgb([(x % 256) as u8, (y * 2) as u8, 90]));
+        let o = Outline {
+            x0: 40,
+            y0: 20,
+            x1: 80,
+            y1: 60,
+            of_w: 160,
+            of_h: 90,
+        };
+        draw_outline(&mut img, o, FontSize::new(10, 20), [255, 0, 255]);
+        let rim: Vec<[u8; 3]> = (40..80).map(|x| img.get_pixel(x, 20).0).collect();
+        assert!(rim.iter().all(|c| *c == [0, 0, 0]), "outer rim black");
+        assert_eq!(img.get_pixel(41, 40).0, [255, 0, 255], "the line itself");
+        assert_eq!(img.get_pixel(42, 40).0, [255, 255, 255], "inner rim white");
+        assert_ne!(img.get_pixel(50, 40).0, [255, 255, 255], "inside untouched");
+    }
+}

@@ -1,0 +1,27 @@
+//! Image work off the UI thread, one idea per file: what a job is ([`job`]), the
+//! byte-bounded cache ([`lru`]), reading frames and depth ([`decode`]), resizing and
+//! encoding for the terminal ([`encode`]), the worker that does jobs and answers with its own
+//! [`WorkResult`] ([`worker`]), and the client the app hands jobs to ([`client`]). Nothing
+//! here knows the app's event type: the client is given a sink for results.
+
+pub mod client;
+pub mod decode;
+pub mod encode;
+pub mod job;
+pub mod lru;
+pub mod worker;
+
+pub use client::{ImageClient, Sink};
+pub use decode::{DepthInfo, short_path};
+pub use encode::{Rendered, encode, sixel_side_limit};
+pub use job::{ImageFrom, ImageKey, Job, Outline, Source};
+pub use lru::ByteLru;
+pub use worker::{WorkResult, Worker};
+
+/// Bytes of decoded sources each worker keeps (one for frames, one for depth maps): about
+/// 17 frames, or 69 depth maps, at A2A's sizes.
+pub const SOURCE_CACHE_BYTES: usize = 48 << 20;
+/// Bytes of encoded images the UI keeps (see [`Rendered::bytes`] for the estimate).
+pub const RENDERED_CACHE_BYTES: usize = 48 << 20;
+/// Frames prefetched on each side of the current one.
+pub const PREFETCH: usize = 3;

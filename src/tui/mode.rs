@@ -1,0 +1,127 @@
+//! The viewer's modes as one enum: each variant holds the state only it has, so that
+//! combinations that cannot happen (help over a search being typed, a cursor in the
+//! browser, a note typed outside annotation) cannot be represented.
+
+use super::annotation::Annotation;
+use super::keymap::Context;
+
+/// An overlay drawn over a mode, which keeps its state underneath.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Overlay {
+    /// The key help.
+    Help,
+    /// The whole instruction of the episode in view (or selected).
+    Instruction,
+}
+
+/// Which screen a mode shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Screen {
+    /// The episode list.
+    Browser,
+    /// One episode.
+    Episode,
+    /// Annotation mode: one frame at a time, actions entered by hand.
+    Annotate,
+}
+
+/// What the viewer is doing.
+#[derive(Debug)]
+pub enum Mode {
+    /// The episode list; `typing` while the search line takes the keys.
+    Browser {
+        /// The search line is being typed.
+        typing: bool,
+    },
+    /// One episode; the misalignment cursor on a matrix cell `(col, row)` when on.
+    Episode {
+        /// The cursor.
+        cursor: Option<(usize, usize)>,
+    },
+    /// Annotation (`agrivln annotate`): the session, and a note while one is typed.
+    Annotate(Box<Annotation>),
+    /// An overlay over a mode.
+    Overlay(Overlay, Box<Mode>),
+}
+
+impl Mode {
+    /// The mode under any overlays.
+    pub fn base(&self) -> &Mode {
+        match self {
+            Mode::Overlay(_, m) => m.base(),
+            m => m,
+        }
+    }
+
+    /// The mode under any overlays, to change.
+    pub fn base_mut(&mut self) -> &mut Mode {
+        match self {
+            Mode::Overlay(_, m) => m.base_mut(),
+            m => m,
+        }
+    }
+
+    /// The overlay on top, if any.
+    pub fn overlay(&self) -> Option<Overlay> {
+        match self {
+            Mode::Overlay(o, _) => Some(*o),
+            _ => None,
+        }
+    }
+
+    /// The screen drawn under the overlays.
+    pub fn screen(&self) -> Screen {
+        match self.base() {
+            Mode::Browser { .. } => Screen::Browser,
+            Mode::Episode { .. } => Screen::Episode,
+            Mode::Annotate(_) => Screen::Annotate,
+            Mode::Overlay(..) => unreachable!("base() peels overlays"),
+        }
+    }
+
+    /// The misalignment cursor, in the episode view.
+    pub fn cursor(&self) -> Option<(usize, usize)> {
+        match self.base() {
+            Mode::Episode { cursor } => *cursor,
+            _ => None,
+        }
+    }
+
+    /// The annotation session, in annotation mode.
+    pub fn annotation(&self) -> Option<&Annotation> {
+        match self.base() {
+            Mode::Annotate(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// The annotation session, to change.
+    pub fn annotation_mut(&mut self) -> Option<&mut Annotation> {
+        match self.base_mut() {
+            Mode::Annotate(a) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// True while keys are text (the search line, a note), not commands.
+    pub fn typing(&self) -> bool {
+        match self {
+            Mode::Browser { typing } => *typing,
+            Mode::Annotate(a) => a.typing.is_some(),
+            _ => false,
+        }
+    }
+
+    /// The key map contexts a key is looked up in, most specific first.
+    pub fn contexts(&self) -> Vec<Context> {
+        match self.base() {
+            Mode::Browser { .. } => vec![Context::Browser, Context::Global],
+            Mode::Episode { cursor: Some(_) } => {
+                vec![Context::Cursor, Context::Episode, Context::Global]
+            }
+            Mode::Episode { cursor: None } => vec![Context::Episode, Context::Global],
+            Mode::Annotate(_) => vec![Context::Annotate, Context::Global],
+            Mode::Overlay(..) => unreachable!("base() peels overlays"),
+        }
+    }
+}
