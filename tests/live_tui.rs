@@ -9,7 +9,8 @@ use std::path::Path;
 use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
-use agrivln::cli::run::{Plan, plan};
+use agrivln::agent::episode_loop::{RunStatus, Status};
+use agrivln::cli::run::{Plan, live_view, plan};
 use agrivln::cli::view::build;
 use agrivln::cli::{Cli, Command};
 use agrivln::episode::Dataset;
@@ -152,6 +153,13 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     std::thread::sleep(Duration::from_millis(400));
     assert_eq!(server.count(), calls, "no model call while paused");
     assert_eq!(steps_on_disk(&farm), paused_at);
+    // run_status.json is true while paused: the steps written, still running.
+    let st = RunStatus::load(&farm).unwrap().unwrap();
+    assert_eq!(
+        (st.status, st.steps),
+        (Status::Running, paused_at),
+        "{st:?}"
+    );
     // Resume, then stop part-way.
     h.keys("p");
     wait(&mut h, "a step after resuming", |_| {
@@ -162,6 +170,13 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     assert!(h.screen().contains("stopped"), "{}", h.screen());
     let stopped_at = steps_on_disk(&farm);
     assert!(stopped_at > paused_at && stopped_at < 27, "{stopped_at}");
+    // And after x it says stopped, with the steps written.
+    let st = RunStatus::load(&farm).unwrap().unwrap();
+    assert_eq!(
+        (st.status, st.steps),
+        (Status::Stopped, stopped_at),
+        "{st:?}"
+    );
     // Start again: it continues where it stopped and finishes.
     h.keys("R");
     wait(&mut h, "the end of the episode", |h| {
@@ -199,4 +214,38 @@ fn live_keys_without_a_runner_say_how_to_get_one() {
     let mut h = Harness::new(&args(&tmp.path().join("dataset"), &[], None), 100, 30);
     h.keys("R");
     assert!(h.screen().contains("no live runner"));
+}
+
+#[test]
+fn the_live_viewer_shows_the_matrix_the_model_is_sent() {
+    let tmp = tempfile::tempdir().unwrap();
+    write_fixture(tmp.path());
+    let ds = tmp.path().join("dataset");
+    let cli = Cli::try_parse_from([
+        "agrivln",
+        "run",
+        ds.to_str().unwrap(),
+        "--method",
+        "random",
+        "--matrix",
+        "32x18",
+        "--out",
+        tmp.path().join("out").to_str().unwrap(),
+    ])
+    .unwrap();
+    let Some(Command::Run(a)) = cli.command else {
+        panic!("not a run command")
+    };
+    let view = live_view(&a, None).unwrap();
+    assert_eq!((view.matrix.cols, view.matrix.rows), (32, 18));
+    let h = Harness::try_with(120, 36, |images, _| {
+        build(&view, ProtocolType::Halfblocks, images)
+    })
+    .unwrap();
+    assert_eq!(h.app.matrix, (32, 18));
+    // One parser: a size the reference grid does not give is refused, not read as 16x9.
+    let e = Cli::try_parse_from(["agrivln", "run", "x", "--matrix", "20x10", "--out", "o"])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("16x9, 32x18 or 64x36"), "{e}");
 }

@@ -393,9 +393,10 @@ fn resume_after_a_kill_and_after_ctrl_c() {
                 "{}",
                 text(&out.stderr)
             );
+            // Stopped by Ctrl-C, and saying so (a killed process leaves "running").
             assert_eq!(
                 read(&run.join("farm_2/run_status.json"))["status"],
-                "running"
+                "stopped"
             );
         }
         // Whatever is on disk parses, and the files agree.

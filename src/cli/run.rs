@@ -825,20 +825,13 @@ fn print_table(a: &RunArgs, episodes: &[Episode], failed: &[crate::episode::Epis
     episodes.len() - scored.len()
 }
 
-/// Without `--headless`: the run in the viewer. One episode opens at once and is followed
-/// step by step; several start as a batch shown in the browser (R reruns the selected one,
-/// p pauses, x stops). The eval table follows when the viewer is closed.
-fn live(
+/// The live viewer's configuration, resolved once from this run's own arguments: the
+/// matrix the panel shows is the one the model is sent, the depth the one it reads.
+pub fn live_view(
     a: &RunArgs,
-    cfg: BatchConfig,
-    episodes: Vec<Episode>,
     depth_dir: Option<PathBuf>,
-) -> anyhow::Result<ExitCode> {
-    use crate::cli::view::{ViewConfig, build_with_status, interactive};
-    use crate::tui::live::LiveRunner;
-    // The viewer is built from this run's own arguments, resolved once: the matrix the
-    // panel shows is the one the model is sent.
-    let view = ViewConfig::resolve(
+) -> anyhow::Result<crate::cli::view::ViewConfig> {
+    crate::cli::view::ViewConfig::resolve(
         &a.dataset,
         &[],
         &crate::cli::view::DepthSourceArgs {
@@ -851,7 +844,21 @@ fn live(
         &a.display,
         a.matrix,
         None,
-    )?;
+    )
+}
+
+/// Without `--headless`: the run in the viewer. One episode opens at once and is followed
+/// step by step; several start as a batch shown in the browser (R reruns the selected one,
+/// p pauses, x stops). The eval table follows when the viewer is closed.
+fn live(
+    a: &RunArgs,
+    cfg: BatchConfig,
+    episodes: Vec<Episode>,
+    depth_dir: Option<PathBuf>,
+) -> anyhow::Result<ExitCode> {
+    use crate::cli::view::{build_with_status, interactive};
+    use crate::tui::live::LiveRunner;
+    let view = live_view(a, depth_dir)?;
     let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
     let code = interactive(
         "agrivln run",

@@ -151,12 +151,15 @@ impl Default for ViewArgs {
 /// `--matrix` of `view` and `annotate`: any `COLSxROWS` the 640×360 depth can be sampled
 /// at (the depth module's own parser, then the bound).
 pub fn parse_matrix(s: &str) -> Result<MatrixSize, String> {
-    let m: MatrixSize = s.parse()?;
     // A2A depth is 640×360: no more samples than pixels across or down.
-    if m.cols > 640 || m.rows > 360 {
-        return Err(format!(
+    let bad = || {
+        format!(
             "{s:?} is not a matrix shape: expected COLSxROWS like 16x9, columns 1 to 640 and rows 1 to 360"
-        ));
+        )
+    };
+    let m: MatrixSize = s.parse().map_err(|_| bad())?;
+    if m.cols > 640 || m.rows > 360 {
+        return Err(bad());
     }
     Ok(m)
 }
