@@ -1,9 +1,16 @@
-//! Viewer benchmarks: stepping to the next frame and drawing with prefetch (halfblocks,
-//! TestBackend), sixel encoding of both images, and resident memory over a 300-frame
-//! episode (the caches are bounded in bytes).
+//! Viewer benchmarks: the whole benchmark opened with 8 runs (time until the browser is
+//! drawn, until every verdict is in, peak resident memory), stepping to the next frame and
+//! drawing with prefetch (halfblocks, TestBackend), sixel encoding of both images, and
+//! resident memory over a 300-frame episode (the caches are bounded in bytes).
+//!
+//! The scale part runs first, in the same process, so its peak memory is its own:
+//! `AGRIVLN_TUI_SCALE=EPISODES[xRUNS]` changes its size (default 1560x8), `0` skips it.
 
 #[path = "../tests/tui_support/mod.rs"]
 mod tui_support;
+
+#[path = "support/scale.rs"]
+mod scale;
 
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
@@ -112,7 +119,121 @@ fn rss_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
+fn rss_peak_mb() -> f64 {
+    let s = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// Opens a generated benchmark-sized tree with several runs as `agrivln view` does (scores
+/// on the background thread), and reports the open time, the time to every verdict and
+/// the peak resident memory, then steps through an episode.
+fn scale_figures() {
+    let spec = std::env::var("AGRIVLN_TUI_SCALE").unwrap_or_else(|_| "1560x8".into());
+    if spec == "0" {
+        return;
+    }
+    let (episodes, runs) = spec
+        .split_once('x')
+        .map_or((spec.parse().unwrap_or(1560), 8), |(e, r)| {
+            (e.parse().unwrap_or(1560), r.parse().unwrap_or(8))
+        });
+    let dir = tempfile::tempdir().unwrap();
+    let t = Instant::now();
+    scale::write_tree(dir.path(), episodes, 60);
+    let first = dir.path().join("runs/scale-run");
+    let mut run_dirs = vec![first.clone()];
+    for k in 2..=runs {
+        let to = dir.path().join(format!("runs/scale-run-{k}"));
+        for e in std::fs::read_dir(&first).unwrap() {
+            let e = e.unwrap();
+            let d = to.join(e.file_name());
+            std::fs::create_dir_all(&d).unwrap();
+            for f in std::fs::read_dir(e.path()).unwrap() {
+                let f = f.unwrap();
+                std::fs::copy(f.path(), d.join(f.file_name())).unwrap();
+            }
+        }
+        run_dirs.push(to);
+    }
+    println!(
+        "scale tree: {episodes} episodes × 60 steps × {runs} runs written in {:.1} s",
+        t.elapsed().as_secs_f64()
+    );
+    let rss_before = rss_mb();
+    let a = tui_support::args(&dir.path().join("dataset"), &run_dirs, None);
+    let (tx, rx) = channel_pair();
+    let start = Instant::now();
+    let cfg = a.resolve().unwrap();
+    let scores = tx.clone();
+    let mut app =
+        agrivln::cli::view::build_app(&cfg, ProtocolType::Halfblocks, None, Some(scores), |_| {
+            let p = Picker::halfblocks();
+            let font = p.font_size();
+            (
+                ImageClient::spawn(p, [255, 0, 255], agrivln::tui::event::work_sink(tx)),
+                font,
+            )
+        })
+        .unwrap();
+    let area = Rect::new(0, 0, 200, 60);
+    let mut term = Terminal::new(TestBackend::new(200, 60)).unwrap();
+    app.prepare(area);
+    term.draw(|f| draw(f, &app)).unwrap();
+    let browser = start.elapsed();
+    // Every verdict in, the browser redrawn as events arrive (as the main loop does).
+    let total = episodes * runs;
+    let mut got = 0;
+    while got < total {
+        match rx.recv_timeout(Duration::from_secs(60)) {
+            Ok(ev) => {
+                if matches!(ev, AppEvent::Scored(_)) {
+                    got += 1;
+                }
+                app.handle_event(ev);
+                while let Ok(ev) = rx.try_recv() {
+                    if matches!(ev, AppEvent::Scored(_)) {
+                        got += 1;
+                    }
+                    app.handle_event(ev);
+                }
+                app.prepare(area);
+                term.draw(|f| draw(f, &app)).unwrap();
+            }
+            Err(_) => break,
+        }
+    }
+    let scored = start.elapsed();
+    // Sort by NE of the focused run (every score is read), open an episode, step 20 times.
+    app.update(agrivln::tui::action::Command::Sort.into());
+    app.update(agrivln::tui::action::Command::Open.into());
+    let mut steps = Vec::new();
+    for _ in 0..20 {
+        let s = Instant::now();
+        app.update(agrivln::tui::action::Command::StepForward.into());
+        app.prepare(area);
+        while let Ok(ev) = rx.try_recv() {
+            app.handle_event(ev);
+        }
+        term.draw(|f| draw(f, &app)).unwrap();
+        steps.push(s.elapsed());
+    }
+    steps.sort();
+    println!(
+        "scale open ({episodes} episodes × {runs} runs, halfblocks 200×60): browser drawn in {:.0} ms, every verdict ({got} of {total}) in {:.2} s, peak resident memory {:.0} MB ({:.0} MB before opening), step + draw p50 {:.2} ms in an episode with {runs} runs",
+        browser.as_secs_f64() * 1e3,
+        scored.as_secs_f64(),
+        rss_peak_mb(),
+        rss_before,
+        steps[steps.len() / 2].as_secs_f64() * 1e3,
+    );
+}
+
 fn benches(c: &mut Criterion) {
+    scale_figures();
     let dir = tempfile::tempdir().unwrap();
     tui_support::write_long_fixture(dir.path(), T_STOP);
 

@@ -248,11 +248,24 @@ pub fn build(
     build_with_status(c, protocol, None, images)
 }
 
-/// [`build`], with a line for the status bar at start.
+/// [`build`], with a line for the status bar at start; with `scores`, the runs' verdicts
+/// are made on a background thread and sent there (the browser is up at once), else now.
 pub fn build_with_status(
     c: &ViewConfig,
     protocol: ProtocolType,
     status: Option<String>,
+    images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
+) -> anyhow::Result<App> {
+    build_app(c, protocol, status, None, images)
+}
+
+/// Builds the app; with `scores` the runs are scored on a background thread that sends its
+/// verdicts there, else before returning.
+pub fn build_app(
+    c: &ViewConfig,
+    protocol: ProtocolType,
+    status: Option<String>,
+    scores: Option<Sender<AppEvent>>,
     images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
 ) -> anyhow::Result<App> {
     let (dataset, _) = Dataset::discover(&c.dataset)?;
@@ -267,7 +280,23 @@ pub fn build_with_status(
     }
     let mut runs = Vec::new();
     for r in &c.runs {
-        runs.push(RunData::load(r, &episodes.loaded)?);
+        runs.push(match scores {
+            Some(_) => RunData::open(r, &episodes.loaded)?,
+            None => RunData::load(r, &episodes.loaded)?,
+        });
+    }
+    if let Some(tx) = scores {
+        let jobs = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (i, r.root.clone(), r.episodes.keys().copied().collect()))
+            .collect();
+        let tx = std::sync::Mutex::new(tx);
+        crate::tui::data::spawn_scorer(jobs, episodes.loaded.clone(), move |s| {
+            tx.lock()
+                .map(|t| t.send(AppEvent::Scored(s)).is_ok())
+                .unwrap_or(false)
+        });
     }
     let (client, font) = images(&c.theme);
     let open = match &c.episode {
@@ -358,9 +387,11 @@ pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::Font
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     let c = a.resolve()?;
-    interactive("agrivln view", c.protocol, |protocol, status, images, _| {
-        build_with_status(&c, protocol, status, images)
-    })
+    interactive(
+        "agrivln view",
+        c.protocol,
+        |protocol, status, images, events| build_app(&c, protocol, status, Some(events), images),
+    )
 }
 
 /// Takes over the terminal for an app made by `make` (given the detected protocol, the

@@ -1,5 +1,8 @@
-//! What the viewer shows, loaded once at start: the dataset's episodes, each run's files and
-//! scores (through `eval::score_episode`, never re-implemented), and where depth lives.
+//! What the viewer shows: the dataset's episodes, each run's scores (through
+//! `eval::score_episode`, never re-implemented), and where depth lives. A run's files are
+//! read in full only for the episode in view; the browser needs only the verdicts, which a
+//! background scorer ([`spawn_scorer`]) fills in after the browser is up, so a benchmark-sized
+//! tree opens at once and stays small in memory.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,13 +18,17 @@ use super::depth_adapter::Units;
 /// One run's files for one episode.
 #[derive(Debug, Clone)]
 pub enum RunEpisode {
-    /// Files read and scored.
+    /// Files read and scored (the episode in view, or a live run's).
     Loaded {
         /// The files.
         run: Box<EpisodeRun>,
         /// The evaluator's verdict.
         score: Box<EpisodeScore>,
     },
+    /// Scored; the files are read again when the episode is opened.
+    Scored(Box<EpisodeScore>),
+    /// Not scored yet: the background scorer is on its way.
+    Pending,
     /// A file in the episode's run folder could not be read.
     Broken(String),
 }
@@ -40,28 +47,20 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// Reads every episode of `root` that `episodes` holds, and scores it.
-    pub fn load(root: &Path, episodes: &[Episode]) -> Result<RunData, FileError> {
+    /// Lists the episode folders of `root` that `episodes` holds, each waiting for its
+    /// score (nothing is read beyond the folder listing).
+    pub fn open(root: &Path, episodes: &[Episode]) -> Result<RunData, FileError> {
         let dir = RunDir::open(root)?;
         let (ids, _) = dir.episodes();
+        let known: std::collections::HashSet<EpisodeId> = episodes.iter().map(|e| e.id).collect();
         let mut out = BTreeMap::new();
         let mut unknown = Vec::new();
         for id in ids {
-            let Some(ep) = episodes.iter().find(|e| e.id == id) else {
+            if known.contains(&id) {
+                out.insert(id, RunEpisode::Pending);
+            } else {
                 unknown.push(id);
-                continue;
-            };
-            let entry = match EpisodeRun::load(&dir.episode_dir(id)) {
-                Ok(run) => {
-                    let score = score(ep, &run);
-                    RunEpisode::Loaded {
-                        run: Box::new(run),
-                        score: Box::new(score),
-                    }
-                }
-                Err(e) => RunEpisode::Broken(e.to_string()),
-            };
-            out.insert(id, entry);
+            }
         }
         Ok(RunData {
             name: dir.name,
@@ -71,13 +70,128 @@ impl RunData {
         })
     }
 
-    /// The loaded files and score of an episode, if the run has them.
+    /// [`RunData::open`], then every episode scored now (a live run's folder).
+    pub fn load(root: &Path, episodes: &[Episode]) -> Result<RunData, FileError> {
+        let mut r = RunData::open(root, episodes)?;
+        for ep in episodes {
+            if r.episodes.contains_key(&ep.id) {
+                let s = score_folder(ep, &r.root.join(ep.id.to_string()));
+                r.set_score(ep.id, s);
+            }
+        }
+        Ok(r)
+    }
+
+    /// Keeps a score from the scorer (an entry read in full meanwhile is left alone).
+    pub fn set_score(&mut self, id: EpisodeId, s: Result<EpisodeScore, String>) {
+        if let Some(e) = self.episodes.get_mut(&id)
+            && matches!(e, RunEpisode::Pending)
+        {
+            *e = match s {
+                Ok(s) => RunEpisode::Scored(Box::new(s)),
+                Err(why) => RunEpisode::Broken(why),
+            };
+        }
+    }
+
+    /// Reads the files of `ep` in full (the episode being opened) and scores them.
+    pub fn read_episode(&mut self, ep: &Episode) {
+        let Some(e) = self.episodes.get_mut(&ep.id) else {
+            return;
+        };
+        if matches!(e, RunEpisode::Loaded { .. }) {
+            return;
+        }
+        *e = match EpisodeRun::load(&self.root.join(ep.id.to_string())) {
+            Ok(run) => {
+                let s = score(ep, &run);
+                RunEpisode::Loaded {
+                    run: Box::new(run),
+                    score: Box::new(s),
+                }
+            }
+            Err(err) => RunEpisode::Broken(err.to_string()),
+        };
+    }
+
+    /// Drops the files of an episode read in full, keeping its score.
+    pub fn forget_files(&mut self, id: EpisodeId) {
+        if let Some(e) = self.episodes.get_mut(&id)
+            && let RunEpisode::Loaded { score, .. } = e
+        {
+            *e = RunEpisode::Scored(score.clone());
+        }
+    }
+
+    /// The loaded files and score of an episode, if the run has them read.
     pub fn get(&self, id: EpisodeId) -> Option<(&EpisodeRun, &EpisodeScore)> {
         match self.episodes.get(&id)? {
             RunEpisode::Loaded { run, score } => Some((run, score)),
-            RunEpisode::Broken(_) => None,
+            _ => None,
         }
     }
+
+    /// The score of an episode, once known.
+    pub fn score(&self, id: EpisodeId) -> Option<&EpisodeScore> {
+        match self.episodes.get(&id)? {
+            RunEpisode::Loaded { score, .. } | RunEpisode::Scored(score) => Some(score),
+            _ => None,
+        }
+    }
+
+    /// Episodes still waiting for their score.
+    pub fn pending(&self) -> usize {
+        self.episodes
+            .values()
+            .filter(|e| matches!(e, RunEpisode::Pending))
+            .count()
+    }
+}
+
+/// Scores an episode's run folder from what evaluation reads (no thoughts).
+pub fn score_folder(ep: &Episode, dir: &Path) -> Result<EpisodeScore, String> {
+    let run = EvalRun::load(dir).map_err(|e| e.to_string())?;
+    Ok(score_episode(
+        ep,
+        Some(&run),
+        &Params::default(),
+        Protocol::A2a,
+    ))
+}
+
+/// A score computed by the background scorer: run index, episode, verdict.
+pub type Scored = (usize, EpisodeId, Result<EpisodeScore, String>);
+
+/// Scores every pending episode of `runs` on a background thread (both cores through
+/// rayon), handing each verdict to `sink` as it is made; stops when `sink` returns false.
+pub fn spawn_scorer(
+    runs: Vec<(usize, PathBuf, Vec<EpisodeId>)>,
+    episodes: Vec<Episode>,
+    sink: impl Fn(Scored) -> bool + Send + Sync + 'static,
+) {
+    use rayon::prelude::*;
+    let by_id: std::collections::HashMap<EpisodeId, Episode> =
+        episodes.into_iter().map(|e| (e.id, e)).collect();
+    let _ = std::thread::Builder::new()
+        .name("agrivln-scores".into())
+        .spawn(move || {
+            // Episode by episode across the runs, so a row's cells fill in together.
+            let jobs: Vec<(usize, &PathBuf, EpisodeId)> = {
+                let mut v: Vec<_> = runs
+                    .iter()
+                    .flat_map(|(i, root, ids)| ids.iter().map(move |id| (*i, root, *id)))
+                    .collect();
+                v.sort_by_key(|(i, _, id)| (*id, *i));
+                v
+            };
+            let _ = jobs.par_iter().try_for_each(|(i, root, id)| {
+                let Some(ep) = by_id.get(id) else {
+                    return Ok(());
+                };
+                let s = score_folder(ep, &root.join(id.to_string()));
+                if sink((*i, *id, s)) { Ok(()) } else { Err(()) }
+            });
+        });
 }
 
 /// Scores an episode's run files with the A2A protocol.

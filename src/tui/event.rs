@@ -18,6 +18,8 @@ pub enum AppEvent {
     Input(Event),
     /// An image or a depth array is ready (or failed: the message is shown in place).
     Work(WorkResult),
+    /// The background scorer has a run's verdict on an episode.
+    Scored(super::data::Scored),
     /// Playback: time to show the next frame.
     Tick,
     /// Progress of a live run (fed by the runner).

@@ -329,7 +329,7 @@ impl App {
         match run.episodes.get(&id) {
             None => Some(format!("{} has no folder for {id}", run.name)),
             Some(RunEpisode::Broken(e)) => Some(e.clone()),
-            Some(RunEpisode::Loaded { .. }) => None,
+            Some(_) => None,
         }
     }
 
@@ -392,7 +392,7 @@ impl App {
 
     /// The focused run's score of episode `id`, if it has one.
     fn focused_score(&self, id: EpisodeId) -> Option<&EpisodeScore> {
-        self.runs.get(self.view.run)?.get(id).map(|(_, s)| s)
+        self.runs.get(self.view.run)?.score(id)
     }
 
     /// The rows the browser shows, as indices into the loaded episodes. The failed and

@@ -22,6 +22,12 @@ impl App {
                 }
             }
             AppEvent::Work(r) => self.receive(r),
+            AppEvent::Scored((i, id, s)) => {
+                if let Some(r) = self.runs.get_mut(i) {
+                    r.set_score(id, s);
+                    self.dirty = true;
+                }
+            }
             AppEvent::Tick => self.tick(),
             AppEvent::Live(l) => self.live(l),
         }
@@ -195,6 +201,16 @@ impl App {
         let Some(ep) = self.episodes.loaded.get(i) else {
             return;
         };
+        // Only the episode in view has its run files in memory.
+        let previous = self.episodes.loaded.get(self.view.episode).map(|e| e.id);
+        for r in &mut self.runs {
+            if let Some(p) = previous
+                && p != ep.id
+            {
+                r.forget_files(p);
+            }
+            r.read_episode(ep);
+        }
         let mut steps = ep.step_keys();
         // Runs may hold predictions past the reference's loop (their frames may be absent:
         // the panels say so).

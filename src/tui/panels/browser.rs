@@ -44,6 +44,12 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     if !b.search.is_empty() {
         filters.push(format!("\"{}\"", b.search));
     }
+    let pending: usize = app.runs.iter().map(|r| r.pending()).sum();
+    let scoring = if pending > 0 {
+        format!(" · scoring, {pending} to go")
+    } else {
+        String::new()
+    };
     let header = Line::from(vec![
         Span::styled(" agrivln ", t.strong(t.accent)),
         Span::styled(format!("{} ", app.root.display()), t.base()),
@@ -57,6 +63,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ),
             t.dimmed(),
         ),
+        Span::styled(scoring, t.text(t.warn)),
     ]);
     f.render_widget(
         Paragraph::new(header).style(t.base()),
@@ -123,8 +130,8 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             Span::styled(pad(&format!("{:.1} s", e.stop_time()), 8), base),
         ];
         for r in &app.runs {
-            let cell = match r.get(e.id) {
-                Some((_, s)) => {
+            let cell = match r.score(e.id) {
+                Some(s) => {
                     let kind = match s.kind {
                         StopType::ValidStop => "stop",
                         StopType::Deviation => "deviation",
@@ -136,10 +143,10 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                     Span::styled(pad(&format!("{mark} {:>5.2} {kind}", s.ne), RUN_COL), style)
                 }
                 None => {
-                    let what = if r.episodes.contains_key(&e.id) {
-                        "unreadable"
-                    } else {
-                        "–"
+                    let what = match r.episodes.get(&e.id) {
+                        Some(crate::tui::data::RunEpisode::Pending) => "…",
+                        Some(_) => "unreadable",
+                        None => "–",
                     };
                     Span::styled(pad(what, RUN_COL), if sel { base } else { t.dimmed() })
                 }
