@@ -27,13 +27,17 @@ fn imports(text: &str, own: &str) -> BTreeSet<String> {
             .collect();
         out.insert(name);
     }
-    for line in text.lines() {
-        let l = line.trim_start();
-        if let Some(rest) = l.strip_prefix("use super::") {
-            let name: String = rest
-                .chars()
-                .take_while(|c| c.is_alphanumeric() || *c == '_')
-                .collect();
+    // `super::x` anywhere (a `use` line or a path inside the code).
+    for (i, _) in text.match_indices("super::") {
+        if text[..i].ends_with("self_::") || text[..i].ends_with("super::") {
+            continue;
+        }
+        let rest = &text[i + "super::".len()..];
+        let name: String = rest
+            .chars()
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .collect();
+        if name != "super" {
             out.insert(name);
         }
     }
@@ -66,7 +70,9 @@ fn graph() -> BTreeMap<String, BTreeSet<String>> {
             // `use super::` inside a sub-module's child names its siblings (in `X/mod.rs` it
             // is `tui` itself).
             let text = if rel.components().count() > 1 && rel.file_name().unwrap() != "mod.rs" {
-                text.replace("use super::", "use self_::")
+                // In a child, `super::super::x` is `tui::x`, `super::x` a sibling.
+                text.replace("super::super::", "crate::tui::")
+                    .replace("super::", "self_::")
             } else {
                 text
             };

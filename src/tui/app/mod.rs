@@ -395,6 +395,19 @@ impl App {
         self.runs.get(self.view.run)?.score(id)
     }
 
+    /// Whether the focused run failed episode `id`: SR 0, or no folder for it (eval scores
+    /// a missing episode as failed); one not scored yet is not counted until it is.
+    fn focused_failed(&self, id: EpisodeId) -> bool {
+        let Some(run) = self.runs.get(self.view.run) else {
+            return true;
+        };
+        match run.episodes.get(&id) {
+            None | Some(RunEpisode::Broken(_)) => true,
+            Some(RunEpisode::Pending) => false,
+            Some(_) => run.score(id).is_some_and(|s| s.sr == 0),
+        }
+    }
+
     /// The rows the browser shows, as indices into the loaded episodes. The failed and
     /// deviation filters and the NE sort follow the focused run.
     pub fn browser_rows(&self) -> Vec<usize> {
@@ -407,10 +420,7 @@ impl App {
             .enumerate()
             .filter(|(_, e)| b.scene.is_none_or(|s| e.place() == s))
             .filter(|(_, e)| needle.is_empty() || e.instruction().to_lowercase().contains(&needle))
-            .filter(|(_, e)| {
-                // No folder for the episode counts as failed: eval scores it so.
-                !b.failed_only || self.focused_score(e.id).is_none_or(|s| s.sr == 0)
-            })
+            .filter(|(_, e)| !b.failed_only || self.focused_failed(e.id))
             .filter(|(_, e)| {
                 !b.deviation_only
                     || self
