@@ -3,7 +3,7 @@
 //! drawing with prefetch (halfblocks, TestBackend), sixel encoding of both images, and
 //! resident memory over a 300-frame episode (the caches are bounded in bytes).
 //!
-//! The scale part runs first, in the same process, so its peak memory is its own:
+//! The scale part runs first, in a child process, so its peak memory is its own:
 //! `AGRIVLN_TUI_SCALE=EPISODES[xRUNS]` changes its size (default 1560x8), `0` skips it.
 
 #[path = "../tests/tui_support/mod.rs"]
@@ -233,7 +233,20 @@ fn scale_figures() {
 }
 
 fn benches(c: &mut Criterion) {
-    scale_figures();
+    // The scale figures run in a child process of this bench, so that its peak memory is
+    // its own and the figures below are not raised by it.
+    if std::env::var_os("AGRIVLN_TUI_SCALE_CHILD").is_some() {
+        scale_figures();
+        std::process::exit(0);
+    }
+    if std::env::var("AGRIVLN_TUI_SCALE").as_deref() != Ok("0") {
+        let status = std::process::Command::new(std::env::current_exe().unwrap())
+            .args(std::env::args().skip(1))
+            .env("AGRIVLN_TUI_SCALE_CHILD", "1")
+            .status()
+            .unwrap();
+        assert!(status.success(), "the scale run failed: {status}");
+    }
     let dir = tempfile::tempdir().unwrap();
     tui_support::write_long_fixture(dir.path(), T_STOP);
 
