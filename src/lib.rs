@@ -34,6 +34,7 @@ pub mod agent;
 pub mod annotate;
 pub mod batch;
 pub mod check;
+pub mod claims;
 pub mod cli;
 pub mod depth;
 pub mod episode;

@@ -1,0 +1,84 @@
+//! Which cells of the matrix the model was sent a claim points at.
+//!
+//! A cell matches when its printed value (the matrix is already rounded as the prompt
+//! prints it) equals the claimed value, or lies in the claimed range. When no cell matches
+//! exactly, the cells holding the nearest value are taken if that value is within
+//! [`tolerance`] of the claim, and the match is marked approximate: models round (`about
+//! 0.4 m` for 0.44) and convert units (`44 cm`).
+
+use super::extract::Claimed;
+
+/// Absolute part of the tolerance for approximate matches, metres.
+pub const TOLERANCE_ABS: f64 = 0.05;
+
+/// Relative part of the tolerance: a share of the claimed value.
+pub const TOLERANCE_REL: f64 = 0.05;
+
+/// Printed values are 2-decimal numbers; this absorbs the binary error of `44 × 0.01`.
+const EXACT_EPS: f64 = 1e-9;
+
+/// How far a value may be from a claim and still be cited approximately:
+/// `max(0.05 m, 5 % of the claim)`.
+pub fn tolerance(c: &Claimed) -> f64 {
+    f64::max(TOLERANCE_ABS, TOLERANCE_REL * c.hi.abs())
+}
+
+/// A cited cell of the matrix.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Cell {
+    /// Row, from the top, 0-based.
+    pub row: usize,
+    /// Column, from the left, 0-based.
+    pub col: usize,
+    /// The value as the prompt printed it.
+    pub value: f64,
+}
+
+/// The cells a claim cites.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resolution {
+    /// In row-major order; empty when nothing matches within the tolerance.
+    pub cells: Vec<Cell>,
+    /// No cell matched exactly; these hold the nearest value.
+    pub approximate: bool,
+}
+
+/// Resolves `claimed` against `matrix` (`values[row][col]`, as printed).
+pub fn resolve(claimed: &Claimed, matrix: &[Vec<f64>]) -> Resolution {
+    let all = || {
+        matrix.iter().enumerate().flat_map(|(r, row)| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| v.is_finite())
+                .map(move |(c, &v)| Cell {
+                    row: r,
+                    col: c,
+                    value: v,
+                })
+        })
+    };
+    let exact: Vec<Cell> = all()
+        .filter(|c| claimed.distance_to(c.value) <= EXACT_EPS)
+        .collect();
+    if !exact.is_empty() {
+        return Resolution {
+            cells: exact,
+            approximate: false,
+        };
+    }
+    let nearest = all()
+        .map(|c| claimed.distance_to(c.value))
+        .fold(f64::INFINITY, f64::min);
+    if nearest > tolerance(claimed) {
+        return Resolution {
+            cells: Vec::new(),
+            approximate: true,
+        };
+    }
+    Resolution {
+        cells: all()
+            .filter(|c| claimed.distance_to(c.value) <= nearest + EXACT_EPS)
+            .collect(),
+        approximate: true,
+    }
+}
