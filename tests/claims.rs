@@ -177,7 +177,7 @@ fn verdicts() {
     // A named region narrows the cited cells to those inside it.
     let f = &analyse("The top-left shows 5 m.", &m, None)[0];
     assert_eq!(f.verdict, Verdict::Consistent);
-    assert!(f.cells.iter().all(|c| c.row < 3 && c.col < 6));
+    assert!(f.cells.iter().all(|c| c.row < 3 && c.col < 5));
     assert!(f.matched.len() > f.cells.len());
 }
 

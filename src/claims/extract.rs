@@ -4,7 +4,9 @@
 //! What is recognised (English only):
 //! - values: `0.44 m`, `0.44m`, `44 cm`, `440 mm`, `approximately 1.3 meters`, `1.2 metres`;
 //!   ranges `1.27-to-1.49 meters`, `1.27 - 1.49 m`, `1.2 to 1.5 m`, `between 2 and 3 m`;
-//!   unitless values only right after the word depth: `a depth value of 0.44`, `depth is 0.8`.
+//!   unitless values only right after the word depth (`a depth value of 0.44`, `depth is
+//!   0.8`) or a decimal right after a direction (`left 3.21, centre 1.30`, as the
+//!   depth-rule baseline and many models write them), read in the matrix's own units.
 //! - not claims: numbers without a length unit (`3 subtasks`, `row 3`, `2.4 s`,
 //!   `0.2 seconds`, `45 degrees`), speeds (`1.3 m/s`), percentages.
 //! - regions: see [`super::region::find_region`]; objects: nouns of [`OBJECT_NOUNS`] or
@@ -143,6 +145,10 @@ static UNITLESS: LazyLock<Regex> = LazyLock::new(|| {
     ))
     .expect("static regex")
 });
+static REGION_VALUE: LazyLock<Regex> = LazyLock::new(|| {
+    Regex::new(r"(?i)\b(?:left|right|centre|center|middle|ahead)\s*[:=]?\s*(\d+\.\d+)")
+        .expect("static regex")
+});
 static HEDGE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
         r"(?i)(?:approximately|approx\.?|about|around|roughly|nearly|almost|close to|~|≈)\s*$",
@@ -217,7 +223,10 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
         let v = v * unit.scale();
         found.push((m.range(), Claimed { lo: v, hi: v }, unit));
     }
-    for c in UNITLESS.captures_iter(text) {
+    let unitless = UNITLESS
+        .captures_iter(text)
+        .chain(REGION_VALUE.captures_iter(text));
+    for c in unitless {
         let Some(n) = c.get(1) else { continue };
         let after = text[n.end()..].trim_start().to_ascii_lowercase();
         let timeish = ["s ", "s.", "s,", "sec", "%", "°", "deg", "x", "×"]

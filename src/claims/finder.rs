@@ -9,10 +9,11 @@ use rayon::prelude::*;
 
 use super::source::{MatrixSource, Override};
 use super::{Finding, FrameTruth, analyse};
-use crate::episode::{Action, Episode, EpisodeId, Place, TimeKey};
+use crate::episode::{Action, Episode, EpisodeId, Place};
 use crate::eval::scan::{judged_steps, scan};
 use crate::eval::{Params, Protocol};
 use crate::run::{Prediction, PredictionCore, RunDir, StopType};
+use crate::synth::GroundTruth;
 
 /// How a step's action relates to the episode's end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -39,6 +40,8 @@ pub struct StepFindings {
     pub stop: Option<StopWhen>,
     /// The stop scan saw this step's `[STOP]` and ended the episode there.
     pub ended: bool,
+    /// The text the claims were read from (their spans index it).
+    pub text: String,
     /// The claims of the step's thought.
     pub findings: Vec<Finding>,
 }
@@ -99,16 +102,11 @@ pub struct FindOptions {
     pub progress: bool,
 }
 
-/// The ground truth of synthetic episodes, per frame; `None` for other episodes.
-pub type TruthFn<'a> =
-    &'a (dyn Fn(&Episode, TimeKey, &[Vec<f64>]) -> anyhow::Result<Option<FrameTruth>> + Sync);
-
 /// Analyses the run at `root` over `episodes`.
 pub fn find_run(
     episodes: &[Episode],
     root: &Path,
     opts: &FindOptions,
-    truth: TruthFn<'_>,
 ) -> anyhow::Result<RunFindings> {
     let run = RunDir::open(root)?;
     let synthetic = episodes
@@ -121,7 +119,7 @@ pub fn find_run(
     let results: Vec<Result<Option<EpisodeFindings>, String>> = episodes
         .par_iter()
         .map(|ep| {
-            let r = find_episode(ep, &run.episode_dir(ep.id), &source, truth);
+            let r = find_episode(ep, &run.episode_dir(ep.id), &source);
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if opts.progress {
                 let mut l = last.lock().unwrap_or_else(|p| p.into_inner());
@@ -170,7 +168,6 @@ pub fn find_episode(
     ep: &Episode,
     dir: &Path,
     source: &MatrixSource,
-    truth: TruthFn<'_>,
 ) -> Result<Option<EpisodeFindings>, String> {
     let path = dir.join(crate::run::names::PREDICT);
     let preds: Option<Vec<Prediction>> =
@@ -190,7 +187,10 @@ pub fn find_episode(
     let t_stop = ep.stop_time();
     let verdict = scan(&steps, t_stop, &Params::default(), Protocol::A2a);
     let mut claimed = Vec::new();
-    let mut synthetic = false;
+    // One scene per episode, for its depth (when that is what the run read) and its
+    // label maps; opened on the first claim.
+    let mut gt: Option<GroundTruth> = None;
+    let is_synthetic = ep.info.raw.get("synth").is_some();
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
         // Cheap first: most thoughts of a run without depth words cost no depth read.
@@ -198,14 +198,36 @@ pub fn find_episode(
             continue;
         }
         let Some(key) = p.key() else { continue };
-        let matrix = source.matrix(ep, key).map_err(|e| {
+        if is_synthetic && gt.is_none() {
+            gt = Some(GroundTruth::open(&ep.dir).map_err(|e| e.to_string())?);
+        }
+        let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
+        let depth = source.depth(ep, key, gt.as_ref()).map_err(|e| {
             format!(
                 "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
                 ep.id
             )
         })?;
-        let t = truth(ep, key, &matrix.values).map_err(|e| format!("{} {key}: {e:#}", ep.id))?;
-        synthetic |= t.is_some();
+        let matrix = source.matrix(&depth).map_err(at)?;
+        let t: Option<FrameTruth> = match &gt {
+            Some(g) => {
+                let labels = g.labels(key).map_err(|e| at(e.into()))?;
+                // The label map lines up with the exact depth, not with an estimate.
+                let exact = if source.is_synthetic() {
+                    depth.data.clone()
+                } else {
+                    g.depth(key).map_err(|e| at(e.into()))?
+                };
+                Some(super::labels::build(
+                    &labels,
+                    &exact,
+                    matrix.rows(),
+                    matrix.cols(),
+                    &g.episode().text.target,
+                ))
+            }
+            None => None,
+        };
         let findings = analyse(text, &matrix.values, t.as_ref());
         if findings.is_empty() {
             continue;
@@ -225,6 +247,7 @@ pub fn find_episode(
                 }
             }),
             ended: is_stop && verdict.kind == StopType::ValidStop && secs == Some(verdict.stop_t),
+            text: text.to_string(),
             findings,
         });
     }
@@ -232,6 +255,6 @@ pub fn find_episode(
         id: ep.id,
         steps: preds.len(),
         claimed,
-        synthetic,
+        synthetic: gt.is_some(),
     }))
 }

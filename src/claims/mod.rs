@@ -9,6 +9,7 @@
 
 pub mod extract;
 pub mod finder;
+pub mod labels;
 pub mod region;
 pub mod report;
 pub mod resolve;

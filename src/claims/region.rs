@@ -1,8 +1,7 @@
 //! Regions of the view: the words a thought uses for them, and the regions of matrix cells.
 //!
-//! The matrix is partitioned 3×3 (top/middle/bottom × left/centre/right: row band
-//! `row·3 / rows`, column band `col·3 / cols`), and "ahead" is the centre column band, any
-//! row. A named region constrains a band on one or both axes, or exact rows and columns
+//! The matrix is partitioned 3×3 (top/middle/bottom × left/centre/right; see
+//! [`Band::of`]), and "ahead" is the centre column band, any row. A named region constrains a band on one or both axes, or exact rows and columns
 //! ("row 3", "columns 7 to 10", counted from 1 as people count; a thought that says "row 0"
 //! counts from 0).
 
@@ -24,12 +23,16 @@ pub enum Band {
 }
 
 impl Band {
-    /// The band of index `i` among `n`.
+    /// The band of index `i` among `n`: the first `⌊n/3⌋` are low, the last from
+    /// `⌈2n/3⌉` high, the rest the middle, so the partition is symmetric about the centre
+    /// (16 columns: 5, 6, 5) and agrees with the depth-rule baseline's thirds.
     pub fn of(i: usize, n: usize) -> Band {
-        match (i * 3).checked_div(n.max(1)).unwrap_or(0) {
-            0 => Band::Low,
-            1 => Band::Mid,
-            _ => Band::High,
+        if i < n / 3 {
+            Band::Low
+        } else if i < (2 * n).div_ceil(3) {
+            Band::Mid
+        } else {
+            Band::High
         }
     }
 }

@@ -35,8 +35,8 @@ pub struct Summary {
     pub claims: usize,
     /// Claims that cite cells (not unresolved).
     pub resolved: usize,
-    /// Claims per verdict, in [`Verdict::ALL`] order.
-    pub verdicts: Vec<(Verdict, usize)>,
+    /// Claims per verdict.
+    pub verdicts: std::collections::BTreeMap<Verdict, usize>,
     /// Steps whose action was wrong and which hold a mismatch.
     pub wrong_after_mismatch: usize,
     /// Premature `[STOP]`s in steps that hold a mismatch.
@@ -67,9 +67,7 @@ impl Summary {
                 for f in &st.findings {
                     s.claims += 1;
                     s.resolved += usize::from(f.verdict != Verdict::Unresolved);
-                    if let Some(slot) = s.verdicts.iter_mut().find(|(v, _)| *v == f.verdict) {
-                        slot.1 += 1;
-                    }
+                    *s.verdicts.entry(f.verdict).or_default() += 1;
                     if let Some(err) = f.truth.as_ref().and_then(|t| t.error) {
                         err_sum += err;
                         s.distance_errors += 1;
@@ -132,11 +130,11 @@ impl Case<'_> {
 /// The cases of every run, ranked: premature STOPs after a mismatch, then other wrong
 /// actions after one, then the other mismatches, then ambiguous and unresolved claims;
 /// within a tier by run, episode and time.
-pub fn cases<'a>(runs: &'a [RunFindings], texts: &'a TextStore) -> Vec<Case<'a>> {
+pub fn cases(runs: &[RunFindings]) -> Vec<Case<'_>> {
     let mut out = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        for (ei, e) in r.episodes.iter().enumerate() {
-            for (si, st) in e.claimed.iter().enumerate() {
+    for r in runs {
+        for e in &r.episodes {
+            for st in &e.claimed {
                 let mism = st.has_mismatch();
                 for f in &st.findings {
                     if f.verdict == Verdict::Consistent {
@@ -157,7 +155,7 @@ pub fn cases<'a>(runs: &'a [RunFindings], texts: &'a TextStore) -> Vec<Case<'a>>
                         step: st,
                         finding: f,
                         tier,
-                        text: texts.get(ri, ei, si),
+                        text: &st.text,
                     });
                 }
             }
@@ -166,23 +164,6 @@ pub fn cases<'a>(runs: &'a [RunFindings], texts: &'a TextStore) -> Vec<Case<'a>>
     // Stable: dataset and time order within a tier.
     out.sort_by_key(|c| c.tier);
     out
-}
-
-/// The thought texts of the claimed steps, kept beside the findings (which hold spans).
-#[derive(Debug, Clone, Default)]
-pub struct TextStore {
-    /// `[run][episode][step]`.
-    pub texts: Vec<Vec<Vec<String>>>,
-}
-
-impl TextStore {
-    fn get(&self, r: usize, e: usize, s: usize) -> &str {
-        self.texts
-            .get(r)
-            .and_then(|x| x.get(e))
-            .and_then(|x| x.get(s))
-            .map_or("", String::as_str)
-    }
 }
 
 fn cells_text(f: &Finding) -> String {
@@ -388,8 +369,8 @@ fn csv_field(s: &str) -> String {
 }
 
 /// Renders the report. `limit`: how many cases (0: all).
-pub fn render(runs: &[RunFindings], texts: &TextStore, format: Format, limit: usize) -> String {
-    let all = cases(runs, texts);
+pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
+    let all = cases(runs);
     let shown: Vec<&Case<'_>> = all
         .iter()
         .take(if limit == 0 { usize::MAX } else { limit })

@@ -7,20 +7,21 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use anyhow::bail;
+use anyhow::{Context, bail};
 
 use crate::depth::cache::{DepthStore, NpzEstimator};
 use crate::depth::{
-    DepthFrame, DepthMatrix, Estimator, FrameRef, MatrixSize, Prepare, Prepared,
-    SyntheticEstimator, Units,
+    DepthFrame, DepthMatrix, Estimator, FrameRef, MatrixSize, Prepare, Prepared, Units,
 };
 use crate::episode::{Episode, TimeKey};
 use crate::run::RunManifest;
+use crate::synth::GroundTruth;
 
 /// Where a run's depth comes from, and the matrix size it printed.
 #[derive(Clone)]
 pub struct MatrixSource {
-    prepare: Arc<dyn Prepare>,
+    /// `None`: the synthetic ground truth, read through the episode's [`GroundTruth`].
+    prepare: Option<Arc<dyn Prepare>>,
     /// The matrix size of the prompts.
     pub size: MatrixSize,
     /// What it is, for messages (`ground-truth`, `cache from depth/m`).
@@ -38,10 +39,11 @@ pub struct Override {
 }
 
 impl MatrixSource {
-    /// The ground truth of synthetic episodes, rendered or read from the cache.
+    /// The ground truth of synthetic episodes, rendered or read from the cache (the
+    /// runner's `ground-truth` without a folder: `depth::SyntheticTruth` reads the same).
     pub fn synthetic(size: MatrixSize) -> MatrixSource {
         MatrixSource {
-            prepare: SyntheticEstimator::new().preparer(),
+            prepare: None,
             size,
             describe: "ground-truth".into(),
         }
@@ -59,7 +61,7 @@ impl MatrixSource {
         // Units do not change the printed values; meta.json's are kept for messages.
         let units = store.meta()?.map_or(Units::Metres, |m| m.units);
         Ok(MatrixSource {
-            prepare: NpzEstimator::new("cache", store, units).preparer(),
+            prepare: Some(NpzEstimator::new("cache", store, units).preparer()),
             size,
             describe: format!("npz from {}", dir.display()),
         })
@@ -123,18 +125,41 @@ impl MatrixSource {
         }
     }
 
-    /// The matrix of `ep` at `key`, as the prompt printed it.
-    pub fn matrix(&self, ep: &Episode, key: TimeKey) -> anyhow::Result<DepthMatrix> {
+    /// True when the depth is the synthetic ground truth (read through [`GroundTruth`]).
+    pub fn is_synthetic(&self) -> bool {
+        self.prepare.is_none()
+    }
+
+    /// The depth frame of `ep` at `key` as the runner read it; `gt` is the episode's ground
+    /// truth, needed when [`MatrixSource::is_synthetic`].
+    pub fn depth(
+        &self,
+        ep: &Episode,
+        key: TimeKey,
+        gt: Option<&GroundTruth>,
+    ) -> anyhow::Result<DepthFrame> {
+        let Some(prepare) = &self.prepare else {
+            let gt = gt.context("synthetic depth needs the episode's ground truth")?;
+            return Ok(DepthFrame {
+                data: gt.depth(key)?,
+                float64: None,
+                units: Units::Metres,
+            });
+        };
         let frame = FrameRef {
             episode: ep.id,
             key,
             image: ep.frame_path(key),
         };
-        let d = match self.prepare.prepare(&frame)? {
-            Prepared::Depth(d) => d,
+        match prepare.prepare(&frame)? {
+            Prepared::Depth(d) => Ok(d),
             Prepared::Tensor(_) => bail!("this depth source needs a model run"),
-        };
-        Ok(sample(&d, self.size)?)
+        }
+    }
+
+    /// The matrix of a depth frame at this source's size, as the prompt printed it.
+    pub fn matrix(&self, d: &DepthFrame) -> anyhow::Result<DepthMatrix> {
+        Ok(sample(d, self.size)?)
     }
 }
 

@@ -5,6 +5,7 @@ mod cache;
 mod check;
 pub mod depth;
 mod eval;
+mod misalign;
 pub mod numbers;
 mod prompts;
 pub mod run;
@@ -53,6 +54,9 @@ pub enum Command {
     Prompts(prompts::PromptsArgs),
     /// The agrivln cache (ground-truth depth, ONNX estimates): `info`, `clear`, `trim`.
     Cache(cache::CacheArgs),
+    /// Find misalignment: which matrix cells each depth claim of a run's thoughts cites,
+    /// what is really there, and which failures followed a mismatch.
+    Misalign(misalign::MisalignArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -78,6 +82,7 @@ pub fn main() -> ExitCode {
         Some(Command::Annotate(a)) => annotate::run(a),
         Some(Command::Prompts(a)) => prompts::run(a),
         Some(Command::Cache(a)) => cache::run(a),
+        Some(Command::Misalign(a)) => misalign::run(a),
         None => view::run(view::ViewArgs::default()),
     };
     match result {

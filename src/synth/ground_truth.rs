@@ -124,6 +124,24 @@ impl GroundTruth {
         Ok(d)
     }
 
+    /// The label map at `key` (what each depth pixel shows, see `synth::labels`), 360×640:
+    /// read from the cache beside the depth, or rendered (~50 ms) and cached under the same
+    /// budget.
+    pub fn labels(&self, key: TimeKey) -> Result<Array2<u8>, FileError> {
+        let path = super::labels::labels_path(&self.cache_dir, key);
+        if path.is_file()
+            && let Ok(l) = super::labels::read(&path, super::spec::DEPTH_SHAPE)
+        {
+            cache_budget::touch(&path);
+            return Ok(l);
+        }
+        let l = self.episode.labels(key);
+        super::labels::write(&path, &l)?;
+        let size = std::fs::metadata(&path).map_or(0, |m| m.len());
+        cache_budget::after_write(&self.budgeted, size, self.budget);
+        Ok(l)
+    }
+
     /// The generated episode (route, scene, instruction).
     pub fn episode(&self) -> &SynthEpisode {
         &self.episode

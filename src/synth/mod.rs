@@ -16,9 +16,11 @@
 pub mod bvh;
 pub mod cache_budget;
 pub mod camera;
+pub mod class;
 pub mod geometry;
 pub mod ground_truth;
 pub mod instruction;
+pub mod labels;
 pub mod layout;
 pub mod material;
 pub mod math;

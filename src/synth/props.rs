@@ -1,6 +1,7 @@
 //! Reusable objects built from primitives: trees, bushes, rocks, fences, houses, planters,
 //! the greenhouse's blue boxes and a person-shaped figure.
 
+use super::class::ObjectClass;
 use super::geometry::{Plane, Shape, Yaw};
 use super::material::{Material, Tex, srgb};
 use super::math::Vec3;
@@ -62,6 +63,7 @@ pub fn block(b: &mut SceneBuilder, x: f32, z: f32, y0: f32, yaw: f32, half: Vec3
 
 /// A broadleaf tree of height about `h`.
 pub fn tree(b: &mut SceneBuilder, c: &Common, rng: &mut Rng, x: f32, z: f32, h: f32) {
+    let start = b.mark();
     let trunk_h = h * rng.range(0.35, 0.5);
     b.add(
         Shape::Cylinder {
@@ -89,10 +91,12 @@ pub fn tree(b: &mut SceneBuilder, c: &Common, rng: &mut Rng, x: f32, z: f32, h: 
             *rng.pick(&c.leaves),
         );
     }
+    b.class_from(start, ObjectClass::Tree);
 }
 
 /// A conifer of height `h`.
 pub fn conifer(b: &mut SceneBuilder, c: &Common, x: f32, z: f32, h: f32) {
+    let start = b.mark();
     b.add(
         Shape::Cylinder {
             base: Vec3::new(x, 0.0, z),
@@ -117,10 +121,12 @@ pub fn conifer(b: &mut SceneBuilder, c: &Common, x: f32, z: f32, h: f32) {
         },
         c.needles,
     );
+    b.class_from(start, ObjectClass::Tree);
 }
 
 /// A rounded bush of radius about `r`.
 pub fn bush(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32) {
+    let start = b.mark();
     let ry = r * rng.range(0.6, 0.85);
     b.add(
         Shape::ellipsoid(
@@ -130,10 +136,12 @@ pub fn bush(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32)
         ),
         m,
     );
+    b.class_from(start, ObjectClass::Bush);
 }
 
 /// A half-buried rock of size about `r`.
 pub fn rock(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32) {
+    let start = b.mark();
     let ry = r * rng.range(0.5, 0.8);
     b.add(
         Shape::ellipsoid(
@@ -143,6 +151,7 @@ pub fn rock(b: &mut SceneBuilder, m: u16, rng: &mut Rng, x: f32, z: f32, r: f32)
         ),
         m,
     );
+    b.class_from(start, ObjectClass::Rock);
 }
 
 /// A post-and-rail fence from `a` to `b` with posts about every 2 m.
@@ -152,6 +161,7 @@ pub fn fence(bld: &mut SceneBuilder, m: u16, a: (f32, f32), b: (f32, f32), heigh
     if len < 0.1 {
         return;
     }
+    let start = bld.mark();
     let yaw = dx.atan2(dz);
     let posts = (len / 2.0).ceil() as usize;
     for i in 0..=posts {
@@ -176,6 +186,7 @@ pub fn fence(bld: &mut SceneBuilder, m: u16, a: (f32, f32), b: (f32, f32), heigh
             m,
         );
     }
+    bld.class_from(start, ObjectClass::Fence);
 }
 
 /// Materials of a house.
@@ -195,6 +206,7 @@ pub struct HouseMats {
 /// `yaw`; the ridge runs along `yaw`. `w` across, `d` along, `h` to the eaves.
 #[allow(clippy::too_many_arguments)]
 pub fn house(b: &mut SceneBuilder, m: HouseMats, x: f32, z: f32, yaw: f32, w: f32, d: f32, h: f32) {
+    let start = b.mark();
     let y = Yaw::new(yaw);
     b.add(
         Shape::Box {
@@ -221,6 +233,7 @@ pub fn house(b: &mut SceneBuilder, m: HouseMats, x: f32, z: f32, yaw: f32, w: f3
         let (wx, wz) = at(-w * 0.5 - 0.02, v);
         block(b, wx, wz, 1.0, yaw, Vec3::new(0.04, 0.45, 0.4), m.window);
     }
+    b.class_from(start, ObjectClass::Building);
 }
 
 /// A gable-roof prism: base at `c` (height `c.y`), `half_w` to the eaves either side of the
@@ -244,6 +257,7 @@ pub fn gable(c: Vec3, yaw: Yaw, half_w: f32, rise: f32, half_d: f32) -> Shape {
 
 /// A standing person about 1.7 m tall facing `yaw`.
 pub fn person(b: &mut SceneBuilder, c: &Common, shirt: u16, x: f32, z: f32, yaw: f32) {
+    let start = b.mark();
     let y = Yaw::new(yaw);
     let at = |u: f32| {
         let o = y.to_world(Vec3::new(u, 0.0, 0.0));
@@ -269,6 +283,7 @@ pub fn person(b: &mut SceneBuilder, c: &Common, shirt: u16, x: f32, z: f32, yaw:
         Shape::ellipsoid(Vec3::new(x, 1.57, z), Vec3::new(0.1, 0.125, 0.11), y),
         c.skin,
     );
+    b.class_from(start, ObjectClass::Person);
 }
 
 /// The greenhouse's blue plastic box, with soil and optionally plants on it.
@@ -285,8 +300,11 @@ pub fn blue_box(
     plants: usize,
 ) {
     let half = Vec3::new(0.32, 0.16, 0.22);
+    let start = b.mark();
     block(b, x, z, y0, yaw, half, blue);
     block(b, x, z, y0 + 0.3, yaw, Vec3::new(0.29, 0.025, 0.19), c.soil);
+    b.class_from(start, ObjectClass::Box);
+    let plants_start = b.mark();
     let yw = Yaw::new(yaw);
     for k in 0..plants {
         let u = -0.18 + 0.36 * (k as f32 + 0.5) / plants as f32;
@@ -301,6 +319,7 @@ pub fn blue_box(
             *rng.pick(&c.leaves),
         );
     }
+    b.class_from(plants_start, ObjectClass::Plant);
 }
 
 /// A raised wooden planter with flowers of the given material.
@@ -315,6 +334,7 @@ pub fn planter(
     len: f32,
     flowers: u16,
 ) {
+    let start = b.mark();
     let h = 0.4;
     block(
         b,
@@ -356,4 +376,5 @@ pub fn planter(
             );
         }
     }
+    b.class_from(start, ObjectClass::Planter);
 }

@@ -2,6 +2,7 @@
 //! the renderer asks of them (nearest hit, sunlight blocked or not).
 
 use super::bvh::Bvh;
+use super::class::{ObjectClass, Tag};
 use super::geometry::{Ray, Shape};
 use super::material::vnoise_flat;
 use super::material::{Material, srgb};
@@ -188,6 +189,8 @@ pub struct Scene {
     pub ground: Ground,
     /// Sky and lighting.
     pub sky: Sky,
+    /// Class and target flag of each object, by index (label maps).
+    pub tags: Vec<Tag>,
     bvh: Bvh,
     /// The objects' shapes in BVH leaf order, so a leaf's shapes sit side by side in memory.
     packed: Vec<Packed>,
@@ -254,6 +257,7 @@ impl Scene {
             .collect();
         Scene {
             packed,
+            tags: vec![Tag::default(); objects.len()],
             objects,
             materials,
             ground,
@@ -335,6 +339,9 @@ pub struct SceneBuilder {
     pub objects: Vec<Object>,
     /// Materials so far.
     pub materials: Vec<Material>,
+    /// Tags of the objects so far (classed after they are added, so classing never
+    /// touches geometry, materials or the random draws: frames stay byte for byte).
+    pub tags: Vec<Tag>,
 }
 
 impl SceneBuilder {
@@ -347,11 +354,33 @@ impl SceneBuilder {
     /// Adds an object.
     pub fn add(&mut self, shape: Shape, material: u16) {
         self.objects.push(Object { shape, material });
+        self.tags.push(Tag::default());
+    }
+
+    /// The number of objects so far: where the next one's index starts.
+    pub fn mark(&self) -> usize {
+        self.objects.len()
+    }
+
+    /// Classes the objects added since `start`.
+    pub fn class_from(&mut self, start: usize, class: ObjectClass) {
+        for t in self.tags.iter_mut().skip(start) {
+            t.class = class;
+        }
+    }
+
+    /// Marks the objects added since `start` as the instruction's target.
+    pub fn target_from(&mut self, start: usize) {
+        for t in self.tags.iter_mut().skip(start) {
+            t.target = true;
+        }
     }
 
     /// Finishes the scene.
     pub fn finish(self, ground: Ground, sky: Sky) -> Scene {
-        Scene::new(self.objects, self.materials, ground, sky)
+        let mut scene = Scene::new(self.objects, self.materials, ground, sky);
+        scene.tags = self.tags;
+        scene
     }
 }
 

@@ -173,6 +173,11 @@ impl SynthEpisode {
     pub fn depth(&self, key: TimeKey) -> Array2<f32> {
         render_depth(&self.scene, &self.camera(key), DEPTH_SHAPE.1, DEPTH_SHAPE.0)
     }
+
+    /// The label map at `key`, [`DEPTH_SHAPE`]: what each depth pixel shows.
+    pub fn labels(&self, key: TimeKey) -> Array2<u8> {
+        super::labels::render_labels(&self.scene, &self.camera(key), DEPTH_SHAPE.1, DEPTH_SHAPE.0)
+    }
 }
 
 /// Plans a route: low complexity walks straight to the target; high complexity walks,

@@ -1,6 +1,7 @@
 //! Farm: crop rows on furrowed soil either side of a dirt track, a fence, a red barn, tree
 //! lines and low hills; the target is a farmer, a water tank or a marker post.
 
+use super::super::class::ObjectClass;
 use super::super::geometry::{Shape, Yaw};
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
@@ -28,6 +29,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         })
         .collect();
     let mut jitter = Rng::new(rng.next_u64());
+    let crops_start = b.mark();
     along_legs(lay, spacing, &laterals, 2.0, 14.0, |x, z, _| {
         let r = plant_r * jitter.range(0.75, 1.15);
         let (x, z) = (x + jitter.range(-0.04, 0.04), z + jitter.range(-0.04, 0.04));
@@ -42,6 +44,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             );
         }
     });
+    b.class_from(crops_start, ObjectClass::CropRow);
     // A fence along the field edge on one side, beyond the rows.
     let leg = lay.first_leg();
     let side = if rng.chance(0.5) { 1.0 } else { -1.0 };
@@ -88,6 +91,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         }
     });
     let hill = b.material(Material::new(srgb(0.45, 0.55, 0.30), Tex::Plain));
+    let hills_start = b.mark();
     for k in 0..6 {
         let a = leg.yaw() + (k as f32 - 2.5) * 0.6 + rng.range(-0.2, 0.2);
         let dist = rng.range(140.0, 220.0);
@@ -101,8 +105,10 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             hill,
         );
     }
+    b.class_from(hills_start, ObjectClass::Hill);
     // The target.
     let (tx, tz) = lay.target;
+    let target_start = b.mark();
     let target = match rng.int(0, 2) {
         0 => {
             let shirt = b.material(Material::new(srgb(0.78, 0.15, 0.12), Tex::Plain));
@@ -126,6 +132,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 },
                 tank,
             );
+            b.class_from(target_start, ObjectClass::Tank);
             "the blue water tank"
         }
         _ => {
@@ -148,9 +155,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 Vec3::new(0.3, 0.2, 0.03),
                 post,
             );
+            b.class_from(target_start, ObjectClass::Sign);
             "the white sign post"
         }
     };
+    b.target_from(target_start);
     let ground = Ground {
         base: srgb(0.42, 0.31, 0.21),
         patches: srgb(0.36, 0.27, 0.18),

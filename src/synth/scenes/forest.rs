@@ -1,6 +1,7 @@
 //! Forest: dense broadleaf trees and conifers over leaf litter, undergrowth, rocks and
 //! fallen logs beside a dirt trail; the target is a boulder, a stump or a signpost.
 
+use super::super::class::ObjectClass;
 use super::super::geometry::{Shape, Yaw};
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
@@ -37,6 +38,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             }
         }
     });
+    let logs_start = b.mark();
     scatter(rng, lay, 15.0, 25, 2.5, |rng, x, z| {
         let yaw = rng.range(0.0, std::f32::consts::PI);
         if lay.clear_rect(x, z, yaw, 0.2, 2.0) {
@@ -51,7 +53,9 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             );
         }
     });
+    b.class_from(logs_start, ObjectClass::Log);
     let (tx, tz) = lay.target;
+    let target_start = b.mark();
     let target = match rng.int(0, 2) {
         0 => {
             b.add(
@@ -62,6 +66,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 ),
                 moss,
             );
+            b.class_from(target_start, ObjectClass::Rock);
             "the big mossy rock"
         }
         1 => {
@@ -73,6 +78,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 },
                 c.bark,
             );
+            b.class_from(target_start, ObjectClass::Stump);
             "the tree stump"
         }
         _ => {
@@ -95,9 +101,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 Vec3::new(0.4, 0.12, 0.03),
                 sign,
             );
+            b.class_from(target_start, ObjectClass::Sign);
             "the wooden signpost"
         }
     };
+    b.target_from(target_start);
     let ground = Ground {
         base: srgb(0.30, 0.27, 0.17),
         patches: srgb(0.26, 0.36, 0.16),

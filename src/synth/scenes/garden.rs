@@ -1,6 +1,7 @@
 //! Garden: a lawn with a gravel path, raised flower beds, clipped hedges, round bushes, a
 //! low picket fence and a few trees; the target is a bench, a flower bed or a big bush.
 
+use super::super::class::ObjectClass;
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
 use super::super::math::Vec3;
@@ -34,6 +35,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             }
             2 => {
                 if lay.clear_rect(x, z, yaw, 0.4, 1.4) {
+                    let hedge_start = b.mark();
                     props::block(
                         &mut b,
                         x,
@@ -43,6 +45,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                         Vec3::new(0.4, sub.range(0.4, 0.6), 1.4),
                         hedge,
                     );
+                    b.class_from(hedge_start, ObjectClass::Bush);
                 }
             }
             _ => {
@@ -56,11 +59,13 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         }
     });
     // A picket fence farther out on both sides.
+    let fence_start = b.mark();
     along_legs(lay, 0.25, &[3.3, -3.3], 1.0, 8.0, |x, z, yaw| {
         if lay.clear(x, z, 0.1) {
             props::block(&mut b, x, z, 0.0, yaw, Vec3::new(0.04, 0.42, 0.015), paint);
         }
     });
+    b.class_from(fence_start, ObjectClass::Fence);
     scatter(rng, lay, 20.0, 60, 3.5, |rng, x, z| {
         if lay.distance(x, z) > 5.0 {
             if rng.chance(0.5) {
@@ -78,6 +83,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     });
     let (tx, tz) = lay.target;
     let yaw = lay.end_yaw + std::f32::consts::FRAC_PI_2;
+    let target_start = b.mark();
     let target = match rng.int(0, 2) {
         0 => {
             let seat = b.material(Material::new(srgb(0.6, 0.42, 0.25), Tex::Planks));
@@ -97,17 +103,21 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                     c.wood,
                 );
             }
+            b.class_from(target_start, ObjectClass::Bench);
             "the wooden bench"
         }
         1 => {
             props::planter(&mut b, &c, rng, tx, tz, yaw, 1.6, flowers[0]);
+            b.class_from(target_start, ObjectClass::Planter);
             "the raised flower bed with red flowers"
         }
         _ => {
             props::bush(&mut b, c.leaves[2], rng, tx, tz, 0.7);
+            b.class_from(target_start, ObjectClass::Bush);
             "the big round bush"
         }
     };
+    b.target_from(target_start);
     let ground = Ground {
         base: srgb(0.36, 0.55, 0.22),
         patches: srgb(0.42, 0.58, 0.25),

@@ -1,6 +1,7 @@
 //! Greenhouse: a film-covered hall with steel posts and roof ribs, rows of blue plastic
 //! boxes along the aisles; the target is the one box with plants growing in it.
 
+use super::super::class::ObjectClass;
 use super::super::geometry::{Plane, Shape, Yaw};
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
@@ -42,6 +43,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     let blue = b.material(Material::new(srgb(0.12, 0.32, 0.72), Tex::Plain));
 
     let (cx, cz) = world(uc, vc);
+    let frame_start = b.mark();
     // Walls: two long sides and two ends, as thin boxes of film.
     for &(u, v, hu, hv) in &[
         (ulo, vc, 0.03, hd),
@@ -95,6 +97,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         },
         steel,
     );
+    b.class_from(frame_start, ObjectClass::GreenhouseFrame);
     // Rows of blue boxes along the hall, broken where the route crosses them.
     let row_gap = 1.3;
     let mut u = uc - hw + 0.7;
@@ -110,6 +113,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 } else if seedlings > 0 {
                     // A lone seedling in an otherwise empty box.
                     let r = 0.07;
+                    let seedling = b.mark();
                     b.add(
                         Shape::ellipsoid(
                             Vec3::new(x, 0.36, z),
@@ -118,6 +122,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                         ),
                         c.leaves[2],
                     );
+                    b.class_from(seedling, ObjectClass::Plant);
                 }
             }
             v += 0.72;
@@ -126,6 +131,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
     }
     // The target: a blue box with big plants on it.
     let (tx, tz) = lay.target;
+    let target_start = b.mark();
     props::blue_box(
         &mut b,
         &c,
@@ -153,6 +159,8 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             fruit,
         );
     }
+    b.class_from(target_start, ObjectClass::Box);
+    b.target_from(target_start);
     let ground = Ground {
         base: srgb(0.40, 0.33, 0.26),
         patches: srgb(0.46, 0.40, 0.33),

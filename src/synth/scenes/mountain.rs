@@ -1,6 +1,7 @@
 //! Mountain: a stony trail between rising slopes, boulders, sparse conifers and snowy peaks
 //! in the distance; the target is a stone cairn, a boulder or a small hut.
 
+use super::super::class::ObjectClass;
 use super::super::geometry::{Plane, Shape, Yaw};
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
@@ -36,10 +37,12 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         if !lay.clear_rect(fx + mid.x, fz + mid.z, yaw, width * 0.5, 2.2) {
             continue;
         }
+        let piece = b.mark();
         b.add(
             wedge(Vec3::new(fx, 0.0, fz), y, side, width, rise, 2.2),
             slope,
         );
+        b.class_from(piece, ObjectClass::Hill);
     }
     scatter(rng, lay, 25.0, 260, 0.5, |rng, x, z| {
         let d = lay.distance(x, z);
@@ -58,6 +61,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         }
     });
     let leg = lay.final_leg(0.0);
+    let peaks = b.mark();
     for k in 0..7 {
         let a = leg.yaw() + (k as f32 - 3.0) * 0.45 + rng.range(-0.15, 0.15);
         let dist = rng.range(220.0, 330.0);
@@ -71,7 +75,9 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
             peak,
         );
     }
+    b.class_from(peaks, ObjectClass::Hill);
     let (tx, tz) = lay.target;
+    let target_start = b.mark();
     let target = match rng.int(0, 2) {
         0 => {
             for k in 0..4 {
@@ -85,6 +91,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                     c.rock,
                 );
             }
+            b.class_from(target_start, ObjectClass::Cairn);
             "the stone cairn"
         }
         1 => {
@@ -96,6 +103,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 ),
                 c.rock,
             );
+            b.class_from(target_start, ObjectClass::Rock);
             "the large boulder"
         }
         _ => {
@@ -118,9 +126,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 3.2,
                 2.1,
             );
+            b.class_from(target_start, ObjectClass::Building);
             "the small wooden hut"
         }
     };
+    b.target_from(target_start);
     let ground = Ground {
         base: srgb(0.45, 0.47, 0.32),
         patches: srgb(0.52, 0.5, 0.45),

@@ -1,6 +1,7 @@
 //! Village: a lane between houses with gable roofs, garden walls, fences and trees, a
 //! person outside; the target is a person, a green gate or a red mailbox.
 
+use super::super::class::ObjectClass;
 use super::super::geometry::Shape;
 use super::super::layout::Layout;
 use super::super::material::{Material, Tex, srgb};
@@ -64,7 +65,9 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         for seg in [-1.0f32, 1.0] {
             let (sx, sz) = (wx + s * seg * 2.3, wz + cy * seg * 2.3);
             if lay.clear_rect(sx, sz, yaw, 0.15, 1.8) {
+                let wall = b.mark();
                 props::block(&mut b, sx, sz, 0.0, yaw, Vec3::new(0.15, 0.45, 1.8), stone);
+                b.class_from(wall, ObjectClass::Building);
             }
         }
     }
@@ -87,10 +90,12 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
         props::person(&mut b, &c, shirt, px, pz, leg.yaw() + std::f32::consts::PI);
     }
     let (tx, tz) = lay.target;
+    let target_start = b.mark();
     let target = match rng.int(0, 2) {
         0 => {
             let coat = b.material(Material::new(srgb(0.85, 0.55, 0.15), Tex::Plain));
             props::person(&mut b, &c, coat, tx, tz, lay.end_yaw + std::f32::consts::PI);
+            b.class_from(target_start, ObjectClass::Person);
             "the person in the orange coat"
         }
         1 => {
@@ -118,6 +123,7 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                     stone,
                 );
             }
+            b.class_from(target_start, ObjectClass::Fence);
             "the green wooden gate"
         }
         _ => {
@@ -139,9 +145,11 @@ pub(super) fn generate(rng: &mut Rng, lay: &Layout) -> Generated {
                 },
                 red,
             );
+            b.class_from(target_start, ObjectClass::Mailbox);
             "the red mailbox"
         }
     };
+    b.target_from(target_start);
     // A house closing the view beyond the target.
     let end = lay.final_leg(0.0);
     let (ex, ez) = end.at(end.len + 7.0, 0.0);

@@ -1,0 +1,132 @@
+//! `agrivln misalign`: which cells each depth claim of a run's thoughts points at, what is
+//! really there, and which failures followed a mismatch.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::bail;
+
+use crate::claims::finder::{FindOptions, find_run};
+use crate::claims::report::{Format, render};
+use crate::claims::source::Override;
+use crate::depth::MatrixSize;
+use crate::episode::{Dataset, Episode};
+
+/// Arguments of `agrivln misalign`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Each step's thought (its raw reply when it has none) is read for depth claims: numbers with a
+length unit (0.44 m, 44 cm, 1.27-to-1.49 meters, between 2 and 3 m; unitless only after the
+word depth), the region words beside them (left, right, centre/ahead/in front, top/upper,
+bottom/lower, corners, row 3, column 5) and the object they name (the person, the blue box).
+Each claim is resolved against the matrix the model was sent at that step, rebuilt from the
+run's depth source (run.json) with the prompt's sampling and rounding: the cells printing the
+value or lying in the range, else the cells holding the nearest value within max(0.05 m, 5%),
+marked ≈. Regions: a 3×3 partition of the matrix, and ahead = the centre columns.
+
+Verdicts: consistent; region mismatch (the named region holds none of the cited cells);
+object mismatch (synthetic episodes: the named object is in view and no cited cell shows it);
+ambiguous (the value lies in 5 or more of the 9 regions and nothing narrows it); unresolved
+(no cell holds the value). Cases are ranked: premature STOPs after a mismatch in the same
+step, then other wrong actions after one, then other mismatches, then ambiguous and
+unresolved claims.
+
+Runs without run.json (the reference tools') on synthetic episodes are read against their
+exact depth; otherwise pass --depth-dir (and --matrix when it was not 16x9).")]
+pub struct MisalignArgs {
+    /// The dataset the runs were made on.
+    #[arg(long, short, value_name = "DATASET")]
+    pub dataset: PathBuf,
+    /// A run folder; repeat for several.
+    #[arg(long = "run", short, value_name = "RUN", required = true, num_args = 1..)]
+    pub runs: Vec<PathBuf>,
+    /// Output format.
+    #[arg(long, short, value_enum, default_value_t = Format::Table)]
+    pub format: Format,
+    /// How many cases to list, worst first (0: all).
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub limit: usize,
+    /// Only episodes whose `{place}_{id}` matches (shell-style, e.g. 'farm_*'); repeatable.
+    #[arg(long, value_name = "GLOB")]
+    pub episodes: Vec<String>,
+    /// The npz folder the runs read their depth from, instead of run.json's.
+    #[arg(long, value_name = "DIR")]
+    pub depth_dir: Option<PathBuf>,
+    /// The matrix size the prompts printed, instead of run.json's (16x9, 32x18, 64x36).
+    #[arg(long, value_name = "COLSxROWS")]
+    pub matrix: Option<MatrixSize>,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// Runs the command.
+pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
+    let (dataset, notes) = Dataset::discover(&a.dataset)?;
+    for n in notes {
+        crate::say!("{n}");
+    }
+    let globs = crate::batch::shard::globs(&a.episodes)?;
+    let chosen = crate::batch::shard::select(&dataset.episodes, globs.as_ref(), None);
+    if chosen.is_empty() {
+        bail!(
+            "{}: no episodes{}; pass a folder of {{place}}_{{id}} episodes",
+            a.dataset.display(),
+            if a.episodes.is_empty() {
+                String::new()
+            } else {
+                format!(" match --episodes {}", a.episodes.join(" "))
+            }
+        );
+    }
+    let subset = Dataset {
+        root: dataset.root.clone(),
+        episodes: chosen,
+    };
+    let mut failed = false;
+    let mut episodes: Vec<Episode> = Vec::new();
+    for r in subset.load_all() {
+        match r {
+            Ok((e, _)) => episodes.push(e),
+            Err(e) => {
+                crate::say!("error: {e} (episode left out)");
+                failed = true;
+            }
+        }
+    }
+    let opts = FindOptions {
+        over: Override {
+            depth_dir: a.depth_dir.clone(),
+            matrix: a.matrix,
+        },
+        progress: !a.quiet,
+    };
+    let mut runs = Vec::new();
+    for root in &a.runs {
+        let r = find_run(&episodes, root, &opts)?;
+        for e in &r.errors {
+            crate::say!("error: {e}");
+            failed = true;
+        }
+        if !r.missing.is_empty() {
+            crate::say!(
+                "{}: no predictions for {} episode(s): {}",
+                r.name,
+                r.missing.len(),
+                r.missing
+                    .iter()
+                    .take(10)
+                    .map(|m| m.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        runs.push(r);
+    }
+    crate::out!("{}", render(&runs, a.format, a.limit));
+    Ok(if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
