@@ -81,10 +81,7 @@ impl Summary {
 
     /// The count of one verdict.
     pub fn count(&self, v: Verdict) -> usize {
-        self.verdicts
-            .iter()
-            .find(|(w, _)| *w == v)
-            .map_or(0, |x| x.1)
+        self.verdicts.get(&v).copied().unwrap_or(0)
     }
 
     /// Its share of the claims.
