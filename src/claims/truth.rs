@@ -122,7 +122,7 @@ pub fn names(noun: &str, o: &TrueObject) -> bool {
         || o.name
             .split(|c: char| !c.is_alphabetic())
             .any(|w| w.eq_ignore_ascii_case(noun) && !STOP_WORDS.contains(&noun))
-        || (noun == "target" || noun == "destination") && o.target
+        || matches!(noun, "target" | "destination" | "goal") && o.target
 }
 
 /// What the ground truth says about one claim.

@@ -40,6 +40,12 @@ pub struct SynthArgs {
     /// Write into non-empty folders, replacing episodes with the same names.
     #[arg(long)]
     pub force: bool,
+    /// Place two near objects (a plant, a post or a crate, 0.3-1.5 m ahead of the stop, 35-44°
+    /// off the axis) at the edges of the view while the target stays ahead, so the
+    /// smallest depth values sit away from the target: a probe for misalignment (see
+    /// `agrivln misalign`). info.json records them under "distractors".
+    #[arg(long)]
+    pub distractors: bool,
 }
 
 fn parse_place(s: &str) -> Result<Place, String> {
@@ -63,8 +69,11 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     for &place in &scenes {
         for i in 1..=a.per_scene {
             let id = EpisodeId { place, num: i };
-            let ep = SynthEpisode::generate(SynthSpec::derive(a.seed, place, i))
-                .map_err(anyhow::Error::msg)?;
+            let spec = SynthSpec {
+                distractors: a.distractors,
+                ..SynthSpec::derive(a.seed, place, i)
+            };
+            let ep = SynthEpisode::generate(spec).map_err(anyhow::Error::msg)?;
             jobs.push((id, ep));
         }
     }

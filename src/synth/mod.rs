@@ -17,6 +17,7 @@ pub mod bvh;
 pub mod cache_budget;
 pub mod camera;
 pub mod class;
+pub mod distractors;
 pub mod geometry;
 pub mod ground_truth;
 pub mod instruction;

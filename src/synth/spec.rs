@@ -44,6 +44,8 @@ pub struct SynthSpec {
     pub complexity: Complexity,
     /// Generator version.
     pub version: u32,
+    /// Near objects at the edges of the view at the stop (`synth --distractors`).
+    pub distractors: bool,
 }
 
 impl SynthSpec {
@@ -62,17 +64,23 @@ impl SynthSpec {
             seed: s,
             complexity,
             version: VERSION,
+            distractors: false,
         }
     }
 
-    /// The `"synth"` value stored in info.json.
+    /// The `"synth"` value stored in info.json (`"distractors": true` only when set, so
+    /// episodes without them keep their bytes).
     pub fn to_json(&self) -> Value {
-        json!({
+        let mut v = json!({
             "scene": self.scene.as_str(),
             "seed": self.seed,
             "complexity": self.complexity.as_str(),
             "version": self.version,
-        })
+        });
+        if self.distractors {
+            v["distractors"] = Value::Bool(true);
+        }
+        v
     }
 
     /// Reads the `"synth"` value; the error says which field is wrong.
@@ -94,22 +102,31 @@ impl SynthSpec {
         let version = field("version")?
             .as_u64()
             .ok_or("\"synth.version\" is not a whole number")? as u32;
+        let distractors = match v.get("distractors") {
+            None => false,
+            Some(d) => d
+                .as_bool()
+                .ok_or("\"synth.distractors\" must be true or false")?,
+        };
         Ok(SynthSpec {
             scene,
             seed,
             complexity,
             version,
+            distractors,
         })
     }
 
-    /// A short name for cache folders, e.g. `farm-low-s123-v2`.
+    /// A short name for cache folders, e.g. `farm-low-s123-v2` (`-d` after it with
+    /// distractors, whose frames differ).
     pub fn cache_key(&self) -> String {
         format!(
-            "{}-{}-s{}-v{}",
+            "{}-{}-s{}-v{}{}",
             self.scene,
             self.complexity.as_str(),
             self.seed,
-            self.version
+            self.version,
+            if self.distractors { "-d" } else { "" }
         )
     }
 }
@@ -127,6 +144,8 @@ pub struct SynthEpisode {
     pub instruction: String,
     /// What the scene generator said about itself.
     pub text: SceneText,
+    /// The near objects `--distractors` placed (none without it).
+    pub distractors: Vec<super::distractors::Distractor>,
 }
 
 impl SynthEpisode {
@@ -143,12 +162,20 @@ impl SynthEpisode {
         let layout = Layout::new(&trajectory, scenes::target_ahead(spec.scene), 0.7);
         let generated = scenes::generate(spec.scene, &mut Rng::new(rng.next_u64()), &layout);
         let instruction = instruction(&generated.text, &trajectory.turns(), &mut rng);
+        let (scene, distractors) = if spec.distractors {
+            // Drawn from their own stream, so the rest of the episode is as without them.
+            let ds = super::distractors::place(spec.seed, &trajectory);
+            (super::distractors::add_to(generated.scene, &ds), ds)
+        } else {
+            (generated.scene, Vec::new())
+        };
         Ok(SynthEpisode {
             spec,
             trajectory,
-            scene: generated.scene,
+            scene,
             instruction,
             text: generated.text,
+            distractors,
         })
     }
 

@@ -74,11 +74,15 @@ pub fn write_episode(
         })
         .collect();
     fsio::write_json(&dir.join("label.json"), &labels, 4)?;
-    let info = json!({
+    let mut info = json!({
         "instruction": ep.instruction,
         "length": ep.trajectory.length(),
         "synth": ep.spec.to_json(),
     });
+    if !ep.distractors.is_empty() {
+        // What was placed, for readers; the recipe above is what rebuilds them.
+        info["distractors"] = ep.distractors.iter().map(|d| d.to_json()).collect();
+    }
     fsio::write_json(&dir.join("info.json"), &info, 4)?;
     let keys = ep.keys();
     let (w, h) = opts.frame_size;
