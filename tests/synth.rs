@@ -243,3 +243,116 @@ fn ground_truth_estimator_and_score_need_no_depth_folder() {
         "{v}"
     );
 }
+
+/// `--distractors`: the same seed gives the same episode, info.json records what was placed
+/// (and still reads as an A2A info.json), and nothing else about the episode moves.
+#[test]
+fn distractors_are_deterministic_recorded_and_readable() {
+    use agrivln::synth::class::ObjectClass;
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let spec = SynthSpec {
+        distractors: true,
+        ..SynthSpec::derive(5, Place::Farm, 1)
+    };
+    for dir in [a.path(), b.path()] {
+        let ep = SynthEpisode::generate(spec).unwrap();
+        write_episode(&dir.join("farm_1"), &ep, &small(), &|| {}).unwrap();
+    }
+    assert_eq!(files(a.path()), files(b.path()));
+    let info: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("farm_1/info.json")).unwrap()).unwrap();
+    assert_eq!(info["synth"]["distractors"], true);
+    let ds = info["distractors"].as_array().unwrap();
+    assert_eq!(ds.len(), 2);
+    let sides: Vec<&str> = ds.iter().map(|d| d["side"].as_str().unwrap()).collect();
+    assert!(
+        sides.contains(&"left") && sides.contains(&"right"),
+        "{sides:?}"
+    );
+    for d in ds {
+        assert!(["plant", "post", "crate"].contains(&d["class"].as_str().unwrap()));
+        let f = d["forward_m"].as_f64().unwrap();
+        assert!((0.3..=1.5).contains(&f), "{d}");
+    }
+    // The A2A reader takes the extra field without a word, and check passes.
+    let (_, problems) = agrivln::episode::Info::load(&a.path().join("farm_1/info.json")).unwrap();
+    assert!(problems.is_empty(), "{problems:?}");
+    let report = check(a.path(), &[], CheckOptions::default()).unwrap();
+    assert_eq!(report.problems.errors(), 0, "{:?}", report.problems.items);
+    // The recipe rebuilds them: the route, instruction and labels are those without.
+    let with = SynthEpisode::generate(SynthSpec::from_json(&info["synth"]).unwrap()).unwrap();
+    let without = SynthEpisode::generate(SynthSpec::derive(5, Place::Farm, 1)).unwrap();
+    assert_eq!(with.distractors.len(), 2);
+    assert_eq!(with.instruction, without.instruction);
+    assert_eq!(with.trajectory, without.trajectory);
+    assert_eq!(
+        with.scene.objects.len(),
+        without.scene.objects.len() + 2,
+        "one shape per distractor"
+    );
+    // At the stop they are the nearest thing off the ground at the sides of the view.
+    let key = *with.keys().last().unwrap();
+    let labels = with.labels(key);
+    let depth = with.depth(key);
+    for d in &with.distractors {
+        let near = labels
+            .iter()
+            .zip(depth.iter())
+            .filter(|&(&l, _)| ObjectClass::from_code(l) == Some(d.class) && l < 128)
+            .map(|(_, &z)| z)
+            .fold(f32::INFINITY, f32::min);
+        assert!(near.is_finite(), "{:?} not in view", d.class);
+        assert!(near < 1.6, "{:?} at {near} m", d.class);
+    }
+    // Episodes without distractors keep the bytes of the shipped ones (info.json is what
+    // the README's regeneration command writes).
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes/farm_1");
+    let info: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(shipped.join("info.json")).unwrap()).unwrap();
+    let spec = SynthSpec::from_json(&info["synth"]).unwrap();
+    assert!(!spec.distractors);
+    let c = tempfile::tempdir().unwrap();
+    let ep = SynthEpisode::generate(spec).unwrap();
+    write_episode(&c.path().join("farm_1"), &ep, &small(), &|| {}).unwrap();
+    for f in ["info.json", "label.json"] {
+        assert_eq!(
+            std::fs::read(c.path().join("farm_1").join(f)).unwrap(),
+            std::fs::read(shipped.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+}
+
+/// Label maps: classed pixels that line up with the exact depth, cached beside it and
+/// rendered again when missing or damaged.
+#[test]
+fn label_maps_line_up_with_the_depth_and_are_cached() {
+    use agrivln::synth::class::{ObjectClass, TARGET};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes/farm_1");
+    let cache = tempfile::tempdir().unwrap();
+    let gt = GroundTruth::open_with_cache(&root, cache.path()).unwrap();
+    let key = *gt.episode().keys().last().unwrap();
+    let labels = gt.labels(key).unwrap();
+    let depth = gt.depth(key).unwrap();
+    assert_eq!(labels.dim(), (360, 640));
+    let class = |l: u8| ObjectClass::from_code(l).unwrap();
+    for (&l, &z) in labels.iter().zip(depth.iter()) {
+        if class(l) == ObjectClass::Sky {
+            assert_eq!(z, SKY_DEPTH);
+        }
+    }
+    // The target stands ahead at the stop: the centre column shows it.
+    let centre: Vec<u8> = (0..360).map(|y| labels[[y, 320]]).collect();
+    assert!(centre.iter().any(|&l| l & TARGET != 0), "{centre:?}");
+    // The farm has crop rows and a path.
+    assert!(labels.iter().any(|&l| class(l) == ObjectClass::CropRow));
+    assert!(labels.iter().any(|&l| class(l) == ObjectClass::Path));
+    // Cached beside the depth; rebuilt when removed or damaged.
+    let path = gt.cache_dir().join(format!("frame_{key}.labels.png"));
+    assert!(path.is_file());
+    std::fs::write(&path, b"not a png").unwrap();
+    assert_eq!(gt.labels(key).unwrap(), labels);
+    std::fs::remove_file(&path).unwrap();
+    assert_eq!(gt.labels(key).unwrap(), labels);
+    assert!(path.is_file());
+}
