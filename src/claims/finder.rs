@@ -202,21 +202,19 @@ pub fn find_episode(
             gt = Some(GroundTruth::open(&ep.dir).map_err(|e| e.to_string())?);
         }
         let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
-        let depth = source.depth(ep, key, gt.as_ref()).map_err(|e| {
+        let (matrix, depth) = source.printed(ep, key, gt.as_ref()).map_err(|e| {
             format!(
                 "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
                 ep.id
             )
         })?;
-        let matrix = source.matrix(&depth).map_err(at)?;
         let t: Option<FrameTruth> = match &gt {
             Some(g) => {
                 let labels = g.labels(key).map_err(|e| at(e.into()))?;
                 // The label map lines up with the exact depth, not with an estimate.
-                let exact = if source.is_synthetic() {
-                    depth.data.clone()
-                } else {
-                    g.depth(key).map_err(|e| at(e.into()))?
+                let exact = match depth {
+                    Some(d) if source.is_synthetic() => d.data,
+                    _ => g.depth(key).map_err(|e| at(e.into()))?,
                 };
                 Some(super::labels::build(
                     &labels,

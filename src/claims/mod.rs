@@ -14,6 +14,7 @@ pub mod region;
 pub mod report;
 pub mod resolve;
 pub mod source;
+pub mod sparse;
 pub mod truth;
 pub mod verdict;
 

@@ -22,6 +22,8 @@ use crate::synth::GroundTruth;
 pub struct MatrixSource {
     /// `None`: the synthetic ground truth, read through the episode's [`GroundTruth`].
     prepare: Option<Arc<dyn Prepare>>,
+    /// The npz folder, for reading only the sampled rows (`claims::sparse`).
+    store: Option<DepthStore>,
     /// The matrix size of the prompts.
     pub size: MatrixSize,
     /// What it is, for messages (`ground-truth`, `cache from depth/m`).
@@ -44,6 +46,7 @@ impl MatrixSource {
     pub fn synthetic(size: MatrixSize) -> MatrixSource {
         MatrixSource {
             prepare: None,
+            store: None,
             size,
             describe: "ground-truth".into(),
         }
@@ -61,7 +64,8 @@ impl MatrixSource {
         // Units do not change the printed values; meta.json's are kept for messages.
         let units = store.meta()?.map_or(Units::Metres, |m| m.units);
         Ok(MatrixSource {
-            prepare: Some(NpzEstimator::new("cache", store, units).preparer()),
+            prepare: Some(NpzEstimator::new("cache", store.clone(), units).preparer()),
+            store: Some(store),
             size,
             describe: format!("npz from {}", dir.display()),
         })
@@ -155,6 +159,24 @@ impl MatrixSource {
             Prepared::Depth(d) => Ok(d),
             Prepared::Tensor(_) => bail!("this depth source needs a model run"),
         }
+    }
+
+    /// The matrix of `ep` at `key` as the prompt printed it, with the whole depth frame
+    /// when it had to be read (synthetic depth, or an npz file the row reader does not
+    /// take, see `claims::sparse`).
+    pub fn printed(
+        &self,
+        ep: &Episode,
+        key: TimeKey,
+        gt: Option<&GroundTruth>,
+    ) -> anyhow::Result<(DepthMatrix, Option<DepthFrame>)> {
+        if let Some(store) = &self.store
+            && let Some(m) = super::sparse::matrix(&store.npz_path(ep.id, key), self.size)
+        {
+            return Ok((m, None));
+        }
+        let d = self.depth(ep, key, gt)?;
+        Ok((self.matrix(&d)?, Some(d)))
     }
 
     /// The matrix of a depth frame at this source's size, as the prompt printed it.
