@@ -390,6 +390,13 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                 .collect();
             s.push_str(&table(&shead, &rows, md));
             s.push('\n');
+            if all.is_empty() {
+                let _ = writeln!(
+                    s,
+                    "no cases: every claim is consistent with the matrix its model was sent"
+                );
+                return s;
+            }
             let _ = writeln!(
                 s,
                 "{} cases ({} mismatches); {} shown, worst first:",
