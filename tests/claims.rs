@@ -234,3 +234,23 @@ fn object_mismatch_and_distance_error_from_the_truth() {
             .is_none()
     );
 }
+
+#[test]
+fn the_partition_is_symmetric_and_ahead_is_the_centre_columns() {
+    use agrivln::claims::Region;
+    let bands = |n: usize| {
+        let mut c = [0usize; 3];
+        for i in 0..n {
+            c[Band::of(i, n) as usize] += 1;
+        }
+        c
+    };
+    assert_eq!(bands(16), [5, 6, 5]);
+    assert_eq!(bands(9), [3, 3, 3]);
+    assert_eq!(bands(32), [10, 12, 10]);
+    assert_eq!(bands(18), [6, 6, 6]);
+    assert_eq!(Region::of_cell(0, 0, 9, 16).name(), "top-left");
+    assert_eq!(Region::of_cell(8, 15, 9, 16).name(), "bottom-right");
+    assert!(Region::of_cell(4, 5, 9, 16).ahead());
+    assert!(!Region::of_cell(4, 4, 9, 16).ahead());
+}
