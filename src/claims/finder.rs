@@ -194,7 +194,8 @@ pub fn find_episode(
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
         // Cheap first: most thoughts of a run without depth words cost no depth read.
-        if super::extract(text, &[]).is_empty() {
+        let plain = super::extract(text, &[]);
+        if plain.is_empty() {
             continue;
         }
         let Some(key) = p.key() else { continue };
@@ -226,7 +227,11 @@ pub fn find_episode(
             }
             None => None,
         };
-        let findings = analyse(text, &matrix.values, t.as_ref());
+        // Without a truth there are no extra object names: the claims found are final.
+        let findings = match &t {
+            Some(t) => analyse(text, &matrix.values, Some(t)),
+            None => super::analyse_claims(plain, &matrix.values, None),
+        };
         if findings.is_empty() {
             continue;
         }

@@ -48,9 +48,19 @@ pub struct Finding {
 /// when there is one.
 pub fn analyse(text: &str, matrix: &[Vec<f64>], truth: Option<&FrameTruth>) -> Vec<Finding> {
     let extra = truth.map(FrameTruth::name_words).unwrap_or_default();
+    analyse_claims(extract(text, &extra), matrix, truth)
+}
+
+/// [`analyse`] of claims already extracted (with the truth's name words, where there is a
+/// truth, so that its objects are found).
+pub fn analyse_claims(
+    claims: Vec<Claim>,
+    matrix: &[Vec<f64>],
+    truth: Option<&FrameTruth>,
+) -> Vec<Finding> {
     let rows = matrix.len();
     let cols = matrix.first().map_or(0, Vec::len);
-    extract(text, &extra)
+    claims
         .into_iter()
         .map(|claim| {
             let r = resolve(&claim.value, matrix);
