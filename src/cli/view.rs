@@ -355,9 +355,15 @@ pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::Font
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     let c = a.resolve()?;
-    interactive("agrivln view", c.protocol, |protocol, status, images, _| {
-        build_with_status(&c, protocol, status, images)
-    })
+    interactive(
+        "agrivln view",
+        c.protocol,
+        |protocol, status, images, tx| {
+            let mut app = build_with_status(&c, protocol, status, images)?;
+            app.start_claims(tx);
+            Ok(app)
+        },
+    )
 }
 
 /// Takes over the terminal for an app made by `make` (given the detected protocol, the

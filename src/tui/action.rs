@@ -54,6 +54,8 @@ actions! {
     FilterFailed = "filter_failed", "filter: failed episodes only";
     /// Browser: show only episodes some run ended by deviation.
     FilterDeviation = "filter_deviation", "filter: deviation episodes only";
+    /// Browser: show only episodes whose thoughts (focused run) hold a claim mismatch.
+    FilterMismatch = "filter_mismatch", "filter: episodes with claim mismatches only";
     /// Browser: cycle the scene filter.
     FilterScene = "filter_scene", "filter: cycle scene";
     /// Browser: cycle the sort order.
@@ -78,6 +80,10 @@ actions! {
     NextDisagreement = "next_disagreement", "next disagreement with the ground truth";
     /// Episode: previous disagreement.
     PrevDisagreement = "prev_disagreement", "previous disagreement";
+    /// Episode: next step whose thought holds a claim mismatch (focused run).
+    NextMismatch = "next_mismatch", "next step with a claim mismatch";
+    /// Episode: previous step with a claim mismatch.
+    PrevMismatch = "prev_mismatch", "previous step with a claim mismatch";
     /// Episode: next marker (label stop, predicted stop, deviation window, [STOP]).
     NextMarker = "next_marker", "next STOP / deviation / label stop";
     /// Episode: previous marker.

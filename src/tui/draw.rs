@@ -40,19 +40,24 @@ fn episode(f: &mut Frame, area: Rect, app: &App) {
     draw_panels(f, &l.panels, app);
     let hints = panels::browser::hints(
         app,
-        &[
-            Command::StepForward,
-            Command::PlayPause,
-            Command::NextDisagreement,
+        &super::claims_view::with_hint(
+            app,
+            &[
+                Command::StepForward,
+                Command::PlayPause,
+                Command::NextDisagreement,
+                Command::NextMarker,
+                Command::Cursor,
+                Command::Zoom,
+                Command::NextRun,
+                Command::ToggleRaw,
+                Command::Instruction,
+                Command::Back,
+                Command::Help,
+            ],
             Command::NextMarker,
-            Command::Cursor,
-            Command::Zoom,
-            Command::NextRun,
-            Command::ToggleRaw,
-            Command::Instruction,
-            Command::Back,
-            Command::Help,
-        ],
+            Command::NextMismatch,
+        ),
     );
     f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
     let _ = area;

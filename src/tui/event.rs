@@ -22,6 +22,8 @@ pub enum AppEvent {
     Tick,
     /// Progress of a live run (fed by the runner).
     Live(LiveEvent),
+    /// Claims analysed, or a label map read (`tui::claims_view`).
+    Claims(super::claims_view::ClaimsEvent),
 }
 
 /// What a runner reports while it works on an episode; the viewer shows the thought as it

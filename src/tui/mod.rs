@@ -8,6 +8,7 @@
 pub mod action;
 pub mod annotation;
 pub mod app;
+pub mod claims_view;
 pub mod data;
 pub mod depth_adapter;
 pub mod domain;

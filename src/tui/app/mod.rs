@@ -90,6 +90,8 @@ pub struct BrowserState {
     pub failed_only: bool,
     /// Only episodes the focused run ended by deviation.
     pub deviation_only: bool,
+    /// Only episodes where the focused run's thoughts hold a claim mismatch.
+    pub mismatch_only: bool,
     /// Only this scene.
     pub scene: Option<Place>,
     /// The order.
@@ -184,6 +186,8 @@ pub struct App {
     pub live: HashMap<(String, EpisodeId), LiveStep>,
     /// The live runner (`agrivln run` without `--headless`).
     pub runner: Option<LiveRunner>,
+    /// The runs' depth claims and the label maps under the cursor (`tui::claims_view`).
+    pub claims: super::claims_view::ClaimsState,
     /// Something changed since the last draw.
     pub dirty: bool,
     /// Quit requested.
@@ -246,6 +250,7 @@ impl App {
             status: cfg.status,
             live: HashMap::new(),
             runner: None,
+            claims: Default::default(),
             dirty: true,
             quit: false,
             mode: Mode::Browser { typing: false },
@@ -382,6 +387,11 @@ impl App {
     /// The cursor's patch in depth-array pixels: `(x0, y0, x1, y1)` and the array size.
     pub fn cursor_patch(&self) -> Option<(Patch, (usize, usize))> {
         let (c, r) = self.cursor()?;
+        self.cell_patch(c, r)
+    }
+
+    /// The patch of matrix cell `(c, r)` in depth-array pixels, and the array size.
+    pub fn cell_patch(&self, c: usize, r: usize) -> Option<(Patch, (usize, usize))> {
         let (points, dims, step) = self.sample_points();
         let &(x, y) = points.get(r)?.get(c)?;
         let half = step / 2;
@@ -416,6 +426,13 @@ impl App {
                     || self
                         .focused_score(e.id)
                         .is_some_and(|s| s.kind == StopType::Deviation)
+            })
+            .filter(|(_, e)| {
+                !b.mismatch_only
+                    || self
+                        .claims
+                        .mismatches(self.view.run, e.id)
+                        .is_some_and(|n| n > 0)
             })
             .map(|(i, _)| i)
             .collect();

@@ -51,6 +51,7 @@ impl App {
     pub fn prepare(&mut self, area: Rect) {
         self.area = area;
         self.geometry = layout::compute(&self.layout_input(area));
+        self.prepare_claims();
         if let Some(m) = self.geometry.episode.as_ref().and_then(|e| e.matrix) {
             // What the cursor scrolled to is where the wheel goes on from.
             self.view.matrix_scroll = (m.first_col, m.first_row);

@@ -24,6 +24,10 @@ impl App {
             AppEvent::Work(r) => self.receive(r),
             AppEvent::Tick => self.tick(),
             AppEvent::Live(l) => self.live(l),
+            AppEvent::Claims(c) => {
+                self.claims.receive(c);
+                self.dirty = true;
+            }
         }
     }
 
@@ -146,6 +150,10 @@ impl App {
             }
             Command::FilterDeviation => {
                 b.deviation_only = !b.deviation_only;
+                b.selected = 0;
+            }
+            Command::FilterMismatch => {
+                b.mismatch_only = !b.mismatch_only;
                 b.selected = 0;
             }
             Command::FilterScene => {
@@ -295,6 +303,22 @@ impl App {
                     None => {
                         self.status = Some(format!(
                             "no {} disagreement",
+                            if forward { "later" } else { "earlier" }
+                        ))
+                    }
+                }
+            }
+            Command::NextMismatch | Command::PrevMismatch => {
+                let forward = c == Command::NextMismatch;
+                let times = match self.episode() {
+                    Some(e) => self.claims.mismatch_times(self.view.run, e.id),
+                    None => Vec::new(),
+                };
+                match self.jump(&times, forward) {
+                    Some(s) => self.set_step(s),
+                    None => {
+                        self.status = Some(format!(
+                            "no {} step with a claim mismatch",
                             if forward { "later" } else { "earlier" }
                         ))
                     }

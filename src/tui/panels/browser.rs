@@ -14,6 +14,9 @@ use crate::tui::app::App;
 /// Width of one run's column.
 const RUN_COL: usize = 20;
 
+/// Width of the focused run's claim-mismatch column.
+const CLAIMS_COL: usize = 6;
+
 /// `s` in exactly `w` columns: cut with `…` so that one column never runs into the next,
 /// and always followed by at least one space.
 fn pad(s: &str, w: usize) -> String {
@@ -37,6 +40,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     }
     if b.deviation_only {
         filters.push(format!("deviation in {focus}"));
+    }
+    if b.mismatch_only {
+        filters.push(format!("claim mismatches in {focus}"));
     }
     if let Some(s) = b.scene {
         filters.push(format!("scene {s}"));
@@ -101,6 +107,10 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         };
         head.push_str(&pad(&format!("{mark}{}", r.name), RUN_COL));
     }
+    let claims_col = !app.runs.is_empty() && app.claims.started();
+    if claims_col {
+        head.push_str(&pad(crate::tui::claims_view::COLUMN, CLAIMS_COL));
+    }
     head.push_str("instruction");
     let mut lines = vec![Line::from(Span::styled(head, t.strong(t.title)))];
     if rows.is_empty() {
@@ -146,7 +156,12 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             };
             spans.push(cell);
         }
-        let used = 38 + RUN_COL * app.runs.len();
+        if claims_col {
+            let (text, colour) = crate::tui::claims_view::count_cell(app, e.id);
+            let style = if sel { base.fg(colour) } else { t.text(colour) };
+            spans.push(Span::styled(pad(&text, CLAIMS_COL), style));
+        }
+        let used = 38 + RUN_COL * app.runs.len() + if claims_col { CLAIMS_COL } else { 0 };
         let room = (inner.width as usize).saturating_sub(used);
         spans.push(Span::styled(super::ellipsis(e.instruction(), room), base));
         lines.push(Line::from(spans));
@@ -174,18 +189,23 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     } else {
         hints(
             app,
-            &[
-                Command::Open,
-                Command::FilterFailed,
+            &crate::tui::claims_view::with_hint(
+                app,
+                &[
+                    Command::Open,
+                    Command::FilterFailed,
+                    Command::FilterDeviation,
+                    Command::FilterScene,
+                    Command::Sort,
+                    Command::Search,
+                    Command::NextRun,
+                    Command::Instruction,
+                    Command::Help,
+                    Command::Quit,
+                ],
                 Command::FilterDeviation,
-                Command::FilterScene,
-                Command::Sort,
-                Command::Search,
-                Command::NextRun,
-                Command::Instruction,
-                Command::Help,
-                Command::Quit,
-            ],
+                Command::FilterMismatch,
+            ),
         )
     };
     f.render_widget(
@@ -220,6 +240,8 @@ fn short_name(a: Command) -> &'static str {
         Command::Open => "open",
         Command::FilterFailed => "failed",
         Command::FilterDeviation => "deviation",
+        Command::FilterMismatch => "mismatch",
+        Command::NextMismatch => "mismatch",
         Command::FilterScene => "scene",
         Command::Sort => "sort",
         Command::Search => "search",

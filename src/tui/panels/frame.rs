@@ -21,6 +21,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ((y0 + y1) as f64 / 2.0 * k) as u32,
         );
         title.push(Span::styled(format!("px ({cx}, {cy}) "), t.text(t.cursor)));
+        if let Some(name) = app.cursor_object() {
+            title.push(Span::styled(format!("{name} "), t.strong(t.cursor)));
+        }
     }
     if let Some(n) = loading_note(app, Panel::Frame) {
         title.push(Span::styled(n, t.text(t.warn)));

@@ -76,6 +76,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         return message(f, body, t, "too small: z zooms this panel", false);
     };
     let cw = g.cell_w as usize;
+    let cited = crate::tui::claims_view::cited_on_screen(app);
     let lines: Vec<Line> = d
         .matrix
         .iter()
@@ -90,7 +91,12 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                     .take(g.shown_cols)
                     .map(|(c, &v)| {
                         let on_cursor = app.cursor() == Some((c, r));
-                        cell(app, v, d.lo, d.hi, cw, on_cursor)
+                        match cited.get(&(c, r)) {
+                            Some(&verdict) if !on_cursor => {
+                                crate::tui::claims_view::cited_cell(app, v, cw, verdict)
+                            }
+                            _ => cell(app, v, d.lo, d.hi, cw, on_cursor),
+                        }
                     })
                     .collect::<Vec<_>>(),
             )

@@ -157,10 +157,11 @@ pub fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body: Rect)
     match app.image_shown(p) {
         Shown::Current(img) | Shown::Stale(img, _) => {
             picture(f, rect, img);
-            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks
-                && let Some((patch, dims)) = app.cursor_patch()
-            {
-                outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
+            if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks {
+                crate::tui::claims_view::outline_patches(f, app, rect);
+                if let Some((patch, dims)) = app.cursor_patch() {
+                    outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
+                }
             }
         }
         Shown::Failed(e) => message(f, body, t, e, true),

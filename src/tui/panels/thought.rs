@@ -18,6 +18,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     if app.view.scroll > 0 {
         title.push_str(&format!("· line {} ", app.view.scroll + 1));
     }
+    if let Some(c) = app.claims_summary() {
+        title.push_str(&format!("· {c} "));
+    }
     f.render_widget(block(t, title, app.view.zoom == Some(Panel::Thought)), area);
     let body = inner(area);
     if app.runs.is_empty() {
@@ -66,10 +69,19 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             }
             lines.push(Line::default());
             let text = app.thought_text().unwrap_or_default();
-            lines.extend(
-                text.lines()
-                    .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
-            );
+            match app.step_claims().filter(|c| c.text == text) {
+                // The claims' spans index the text they were read from: marked only
+                // when that is the text shown.
+                Some(c) => lines.extend(crate::tui::claims_view::highlight::lines(
+                    &text,
+                    &crate::tui::claims_view::highlight::marks(t, c),
+                    t.base(),
+                )),
+                None => lines.extend(
+                    text.lines()
+                        .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
+                ),
+            }
         }
         (None, None) => {
             let why = app

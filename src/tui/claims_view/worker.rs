@@ -1,0 +1,258 @@
+//! The claims worker: one thread that analyses every run's episodes in dataset order with
+//! `claims::finder::find_episode` (the same call `agrivln misalign` makes), answering the
+//! label-map requests of the step on screen between episodes so the cursor never waits for
+//! a whole run. Tests use the inline form, which does the same work at once.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
+use std::thread;
+
+use crate::claims::finder::{EpisodeFindings, find_episode};
+use crate::claims::source::{MatrixSource, Override};
+use crate::depth::MatrixSize;
+use crate::episode::{Episode, EpisodeId, TimeKey};
+use crate::run::RunDir;
+use crate::synth::GroundTruth;
+
+/// What the worker reports.
+#[derive(Debug, Clone)]
+pub enum ClaimsEvent {
+    /// Run `run`'s matrices are rebuilt at this size.
+    Source {
+        /// Index into the app's runs.
+        run: usize,
+        /// The grid its prompts printed.
+        size: MatrixSize,
+    },
+    /// Run `run`'s matrices cannot be rebuilt: one sentence saying why and what to pass.
+    RunFailed {
+        /// Index into the app's runs.
+        run: usize,
+        /// Why.
+        error: String,
+    },
+    /// One episode of run `run` analysed (`Ok(None)`: no predictions for it).
+    Episode {
+        /// Index into the app's runs.
+        run: usize,
+        /// The episode.
+        id: EpisodeId,
+        /// Its findings, or why they could not be made.
+        result: Result<Option<EpisodeFindings>, String>,
+    },
+    /// Run `run` is analysed to the end.
+    RunDone {
+        /// Index into the app's runs.
+        run: usize,
+    },
+    /// The label map of one step, on the viewer's matrix grid.
+    Truth {
+        /// The episode.
+        id: EpisodeId,
+        /// The step.
+        key: TimeKey,
+        /// The cells' objects, or why the map could not be read.
+        result: super::Truth,
+    },
+}
+
+/// What the viewer asks of the worker while it works.
+#[derive(Debug, Clone)]
+pub enum Request {
+    /// The label map of a synthetic episode's step, on a `cols × rows` grid.
+    Truth {
+        /// The episode.
+        id: EpisodeId,
+        /// Its folder.
+        dir: PathBuf,
+        /// The step.
+        key: TimeKey,
+        /// Grid columns.
+        cols: usize,
+        /// Grid rows.
+        rows: usize,
+    },
+}
+
+/// What to analyse.
+#[derive(Debug, Clone)]
+pub struct Job {
+    /// The run folders, in the app's order.
+    pub runs: Vec<PathBuf>,
+    /// The dataset's loaded episodes.
+    pub episodes: Vec<Episode>,
+    /// The viewer's `--depth DIR` and matrix size: used for a run whose run.json does not
+    /// say where its depth came from (runs made by the reference tools have none).
+    pub fallback: Option<(PathBuf, MatrixSize)>,
+}
+
+/// The viewer's handle on the worker.
+pub enum Client {
+    /// The worker thread.
+    Thread(Sender<Request>),
+    /// Requests answered in the caller's thread.
+    Inline(Box<TruthReader>),
+}
+
+impl Client {
+    /// Hands over a request; the inline client answers at once.
+    pub fn ask(&mut self, req: Request) -> Option<ClaimsEvent> {
+        match self {
+            Client::Thread(tx) => {
+                let _ = tx.send(req);
+                None
+            }
+            Client::Inline(r) => Some(r.answer(req)),
+        }
+    }
+}
+
+/// Starts the worker thread; it ends when `sink` says nobody listens or the client is
+/// dropped.
+pub fn spawn(job: Job, sink: impl Fn(ClaimsEvent) -> bool + Send + 'static) -> Client {
+    let (tx, rx) = channel::<Request>();
+    thread::Builder::new()
+        .name("agrivln-claims".into())
+        .spawn(move || work(job, &rx, &sink))
+        .expect("spawn claims worker");
+    Client::Thread(tx)
+}
+
+/// Does the whole analysis now, handing each answer to `sink`; the returned client answers
+/// label-map requests at once.
+pub fn inline(job: Job, mut sink: impl FnMut(ClaimsEvent)) -> Client {
+    let (_tx, rx) = channel::<Request>();
+    analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {
+        sink(e);
+        true
+    });
+    Client::Inline(Box::default())
+}
+
+fn work(job: Job, rx: &Receiver<Request>, sink: &dyn Fn(ClaimsEvent) -> bool) {
+    let mut reader = TruthReader::default();
+    if !analyse(&job, rx, &mut reader, &mut |e| sink(e)) {
+        return;
+    }
+    while let Ok(req) = rx.recv() {
+        if !sink(reader.answer(req)) {
+            return;
+        }
+    }
+}
+
+/// Every run, episode by episode, answering requests in between; `false` when nobody
+/// listens any more.
+fn analyse(
+    job: &Job,
+    rx: &Receiver<Request>,
+    reader: &mut TruthReader,
+    sink: &mut dyn FnMut(ClaimsEvent) -> bool,
+) -> bool {
+    let synthetic = job
+        .episodes
+        .first()
+        .is_some_and(|e| e.info.raw.get("synth").is_some());
+    for (run, root) in job.runs.iter().enumerate() {
+        let source = MatrixSource::for_run(root, &Override::default(), synthetic).or_else(|e| {
+            match &job.fallback {
+                Some((dir, size)) => MatrixSource::npz(dir, *size),
+                None => Err(e),
+            }
+        });
+        let dir = RunDir::open(root);
+        let (source, dir) = match (source, dir) {
+            (Ok(s), Ok(d)) => (s, d),
+            (Err(e), _) => {
+                let error = format!("claims not checked: {e:#}");
+                if !sink(ClaimsEvent::RunFailed { run, error }) {
+                    return false;
+                }
+                continue;
+            }
+            (_, Err(e)) => {
+                let error = format!("claims not checked: {e}");
+                if !sink(ClaimsEvent::RunFailed { run, error }) {
+                    return false;
+                }
+                continue;
+            }
+        };
+        if !sink(ClaimsEvent::Source {
+            run,
+            size: source.size,
+        }) {
+            return false;
+        }
+        for ep in &job.episodes {
+            loop {
+                match rx.try_recv() {
+                    Ok(req) => {
+                        if !sink(reader.answer(req)) {
+                            return false;
+                        }
+                    }
+                    Err(TryRecvError::Empty) => break,
+                    Err(TryRecvError::Disconnected) => return false,
+                }
+            }
+            let result = find_episode(ep, &dir.episode_dir(ep.id), &source);
+            if !sink(ClaimsEvent::Episode {
+                run,
+                id: ep.id,
+                result,
+            }) {
+                return false;
+            }
+        }
+        if !sink(ClaimsEvent::RunDone { run }) {
+            return false;
+        }
+    }
+    true
+}
+
+/// Reads label maps, keeping the last episode's scene open (steps are asked for one after
+/// another in the same episode).
+#[derive(Default)]
+pub struct TruthReader {
+    open: Option<(PathBuf, GroundTruth)>,
+}
+
+impl TruthReader {
+    fn answer(&mut self, req: Request) -> ClaimsEvent {
+        let Request::Truth {
+            id,
+            dir,
+            key,
+            cols,
+            rows,
+        } = req;
+        let result = self.read(&dir, key, cols, rows).map(Arc::new);
+        ClaimsEvent::Truth { id, key, result }
+    }
+
+    fn read(
+        &mut self,
+        dir: &std::path::Path,
+        key: TimeKey,
+        cols: usize,
+        rows: usize,
+    ) -> Result<crate::claims::FrameTruth, String> {
+        if self.open.as_ref().is_none_or(|(d, _)| d != dir) {
+            let gt = GroundTruth::open(dir).map_err(|e| e.to_string())?;
+            self.open = Some((dir.to_path_buf(), gt));
+        }
+        let (_, gt) = self.open.as_ref().expect("opened above");
+        let labels = gt.labels(key).map_err(|e| e.to_string())?;
+        let depth = gt.depth(key).map_err(|e| e.to_string())?;
+        Ok(crate::claims::labels::build(
+            &labels,
+            &depth,
+            rows,
+            cols,
+            &gt.episode().text.target,
+        ))
+    }
+}
