@@ -5,6 +5,7 @@ mod cache;
 mod check;
 pub mod depth;
 mod eval;
+mod figure;
 mod misalign;
 pub mod numbers;
 mod prompts;
@@ -58,6 +59,9 @@ pub enum Command {
     /// Find misalignment: which matrix cells each depth claim of a run's thoughts cites,
     /// what is really there, and which failures followed a mismatch.
     Misalign(misalign::MisalignArgs),
+    /// Figures for papers and slides: a step (frame, depth map, matrix, thought, action vs
+    /// label), a strip of steps, or the episode as a GIF; SVG or PNG.
+    Figure(Box<figure::FigureArgs>),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -84,6 +88,7 @@ pub fn main() -> ExitCode {
         Some(Command::Prompts(a)) => prompts::run(a),
         Some(Command::Cache(a)) => cache::run(a),
         Some(Command::Misalign(a)) => misalign::run(a),
+        Some(Command::Figure(a)) => figure::run(*a),
         None => view::run(view::ViewArgs::first_look()),
     };
     match result {
