@@ -34,7 +34,10 @@ fn the_cursor_names_the_object_under_it() {
     let (c, r) = h.app.cursor().unwrap();
     let name = h.app.cursor_object().expect("the label map names the cell");
     let s = h.screen();
-    assert!(s.contains(&format!("{name} ")), "the frame title names it: {s}");
+    assert!(
+        s.contains(&format!("{name} ")),
+        "the frame title names it: {s}"
+    );
     // The value is the matrix cell's, in metres.
     let d = match h.app.current_depth() {
         Some(Ok(d)) => d.clone(),

@@ -206,3 +206,99 @@ fn a_run_without_a_depth_source_says_so() {
     let s = snap(&mut h);
     assert!(s.contains("claims not checked"), "{s}");
 }
+
+#[test]
+fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
+    let mut h = harness(80, 24);
+    h.keys("D");
+    assert_eq!(
+        h.app.mode().overlay(),
+        Some(agrivln::tui::mode::Overlay::Dashboard)
+    );
+    let s = snap(&mut h);
+    // farm_1 is good-run's valid stop (NE 0.28 m) and drifting-run's deviation (4.80 m).
+    assert!(
+        s.contains("farm: good-run SR 100.0% NE 0.28 m (1 ep) · drifting-run SR 0.0% NE 4.80"),
+        "{s}"
+    );
+    assert!(
+        s.contains("SR % per scene") && s.contains("NE histogram · good-run"),
+        "{s}"
+    );
+    assert!(s.contains("outcomes · good-run"), "{s}");
+    insta::assert_snapshot!("dashboard_80x24", s);
+    // The selected scene's label is drawn reversed in the accent colour.
+    let buf = h.buffer();
+    let theme = h.app.theme.clone();
+    let (x, y) = find(&buf, "farm").expect("the farm group's label");
+    assert!(
+        buf[(x, y)]
+            .modifier
+            .contains(ratatui::style::Modifier::REVERSED)
+    );
+    assert_eq!(buf[(x, y)].fg, theme.accent);
+
+    // Enter on the farm bars: the browser shows farm episodes only.
+    h.key(KeyCode::Enter);
+    assert!(h.app.mode().overlay().is_none());
+    let rows = h.app.browser_rows();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "farm_1");
+    assert!(snap(&mut h).contains("scene farm"));
+    h.key(KeyCode::Esc);
+    assert_eq!(h.app.browser_rows().len(), 2, "esc clears the pick");
+
+    // The outcomes chart: good-run never stops on garden_2.
+    h.keys("D");
+    h.keys("kll");
+    let s = snap(&mut h);
+    assert!(s.contains("good-run: no_stop 1"), "{s}");
+    h.key(KeyCode::Enter);
+    let rows = h.app.browser_rows();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "garden_2");
+    h.key(KeyCode::Esc);
+    // drifting-run has no folder for garden_2: its missing bar picks it.
+    h.keys("D");
+    h.key(KeyCode::Tab);
+    h.keys("ll");
+    let s = snap(&mut h);
+    assert!(s.contains("drifting-run: missing 1"), "{s}");
+    h.key(KeyCode::Enter);
+    let rows = h.app.browser_rows();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "garden_2");
+    assert!(snap(&mut h).contains("missing in drifting-run"));
+    // D closes the dashboard without a pick.
+    h.key(KeyCode::Esc);
+    h.keys("DD");
+    assert!(h.app.mode().overlay().is_none());
+    assert_eq!(h.app.browser_rows().len(), 2);
+}
+
+#[test]
+fn the_export_key_writes_the_step_figure() {
+    let mut h = harness(160, 48);
+    let out = tempfile::tempdir().unwrap();
+    h.app.figures = out.path().join("figs");
+    h.key(KeyCode::Enter);
+    h.keys("a");
+    assert_eq!(h.app.key().to_string(), "1'0");
+    h.keys("e");
+    let path = out.path().join("figs").join("farm_1_1'0.png");
+    let s = snap(&mut h);
+    assert!(
+        s.contains("wrote ") && s.contains("farm_1_1'0.png"),
+        "the status line names the file: {s}"
+    );
+    let img = image::open(&path).expect("a PNG that decodes");
+    assert!(img.width() > 200 && img.height() > 100);
+    // A folder that cannot be made is said in place, and the viewer goes on.
+    let file = out.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    h.app.figures = file.join("sub");
+    h.keys("e");
+    assert!(snap(&mut h).contains("figure not written"));
+    h.keys("l");
+    assert_eq!(h.app.key().to_string(), "1'2");
+}

@@ -88,9 +88,18 @@ impl Default for DisplayArgs {
 Keys: ←/→, h/l or ,/. step, space play, g/G first/last, [/] speed, n/N next/previous
 disagreement, m/M next/previous STOP / deviation / label stop, tab next run (the thought,
 jumps, browser filters and NE sort follow it), r raw reply, J/K scroll the thought, i the whole
-instruction, c cursor (arrows or hjkl move it), z zoom, ? help, esc back, q quit. Browser: f
-failed in the focused run, d deviation, s scene, o sort, / search, enter open. Remap them in
-~/.config/agrivln/keys.toml or with --keys PATH.
+instruction, c cursor (arrows or hjkl move it), z zoom, a/A next/previous step with a claim
+mismatch, e write this step's figure (PNG under figures/), ? help, esc back, q quit. Browser:
+f failed in the focused run, d deviation, a claim mismatches, s scene, o sort, / search, D
+dashboard, enter open. Dashboard: ←/→ bar, ↑/↓ chart, enter filters the browser to the bar's
+episodes, tab next run, esc or D back. Remap them in ~/.config/agrivln/keys.toml or with
+--keys PATH.
+
+Misalignment: each run's depth claims (as `agrivln misalign` finds them) are marked in the
+thought and their cells on the matrix and images, coloured by verdict (consistent green,
+region mismatch red, object mismatch bright red, ambiguous yellow, unresolved dim); on
+synthetic episodes the cursor names the object under it. A run without run.json is read
+against --depth DIR.
 
 Images: --protocol auto asks the terminal and says in the status line which protocol it chose
 and why. Stock xterm gets halfblocks; for sixel start it as

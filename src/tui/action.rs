@@ -58,6 +58,8 @@ actions! {
     FilterMismatch = "filter_mismatch", "filter: episodes with claim mismatches only";
     /// Browser: cycle the scene filter.
     FilterScene = "filter_scene", "filter: cycle scene";
+    /// Browser: open (or close) the dashboard of the loaded runs.
+    Dashboard = "dashboard", "dashboard: per-scene SR / NE, NE histogram, outcomes";
     /// Browser: cycle the sort order.
     Sort = "sort", "cycle sort order";
     /// Browser: type a search in instructions.
@@ -84,6 +86,8 @@ actions! {
     NextMismatch = "next_mismatch", "next step with a claim mismatch";
     /// Episode: previous step with a claim mismatch.
     PrevMismatch = "prev_mismatch", "previous step with a claim mismatch";
+    /// Episode: write the step figure (`agrivln figure`) of the current step.
+    ExportFigure = "export_figure", "write this step's figure (PNG, path in the status line)";
     /// Episode: next marker (label stop, predicted stop, deviation window, [STOP]).
     NextMarker = "next_marker", "next STOP / deviation / label stop";
     /// Episode: previous marker.

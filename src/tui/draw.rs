@@ -24,6 +24,7 @@ pub fn draw(f: &mut Frame, app: &App) {
     match app.mode().overlay() {
         Some(Overlay::Help) => panels::help::draw(f, area, app),
         Some(Overlay::Instruction) => instruction(f, area, app),
+        Some(Overlay::Dashboard) => panels::dashboard::draw(f, area, app),
         None => {}
     }
 }

@@ -27,16 +27,19 @@ pub enum Context {
     Cursor,
     /// Annotation mode (`agrivln annotate`).
     Annotate,
+    /// The dashboard of the loaded runs.
+    Dashboard,
 }
 
 impl Context {
     /// Every context, in file order.
-    pub const ALL: [Context; 5] = [
+    pub const ALL: [Context; 6] = [
         Context::Global,
         Context::Browser,
         Context::Episode,
         Context::Cursor,
         Context::Annotate,
+        Context::Dashboard,
     ];
 
     /// The section name in key map files.
@@ -47,6 +50,7 @@ impl Context {
             Context::Episode => "episode",
             Context::Cursor => "cursor",
             Context::Annotate => "annotate",
+            Context::Dashboard => "dashboard",
         }
     }
 }
@@ -252,7 +256,7 @@ impl KeyMap {
                 .find(|c| c.name() == section)
                 .ok_or_else(|| {
                     format!(
-                        "unknown section [{section}]: expected global, browser, episode, cursor or annotate"
+                        "unknown section [{section}]: expected global, browser, episode, cursor, annotate or dashboard"
                     )
                 })?;
             let actions = v

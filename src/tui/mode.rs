@@ -12,6 +12,8 @@ pub enum Overlay {
     Help,
     /// The whole instruction of the episode in view (or selected).
     Instruction,
+    /// The dashboard of the loaded runs (over the browser).
+    Dashboard,
 }
 
 /// Which screen a mode shows.
@@ -69,6 +71,14 @@ impl Mode {
         }
     }
 
+    /// Whether `o` is open, on top or under another overlay.
+    pub fn has_overlay(&self, o: Overlay) -> bool {
+        match self {
+            Mode::Overlay(p, m) => *p == o || m.has_overlay(o),
+            _ => false,
+        }
+    }
+
     /// The screen drawn under the overlays.
     pub fn screen(&self) -> Screen {
         match self.base() {
@@ -114,6 +124,9 @@ impl Mode {
 
     /// The key map contexts a key is looked up in, most specific first.
     pub fn contexts(&self) -> Vec<Context> {
+        if self.has_overlay(Overlay::Dashboard) {
+            return vec![Context::Dashboard, Context::Global];
+        }
         match self.base() {
             Mode::Browser { .. } => vec![Context::Browser, Context::Global],
             Mode::Episode { cursor: Some(_) } => {

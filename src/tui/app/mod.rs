@@ -94,6 +94,8 @@ pub struct BrowserState {
     pub mismatch_only: bool,
     /// Only this scene.
     pub scene: Option<Place>,
+    /// Only the episodes of the bar picked on the dashboard.
+    pub pick: Option<super::dashboard::Pick>,
     /// The order.
     pub sort: Sort,
     /// Case-insensitive text the instruction must contain.
@@ -186,6 +188,10 @@ pub struct App {
     pub live: HashMap<(String, EpisodeId), LiveStep>,
     /// The live runner (`agrivln run` without `--headless`).
     pub runner: Option<LiveRunner>,
+    /// Where the export key writes step figures (`tui::export`).
+    pub figures: PathBuf,
+    /// The dashboard's numbers and selection (`tui::dashboard`).
+    pub dashboard: super::dashboard::Dashboard,
     /// The runs' depth claims and the label maps under the cursor (`tui::claims_view`).
     pub claims: super::claims_view::ClaimsState,
     /// Something changed since the last draw.
@@ -251,6 +257,8 @@ impl App {
             live: HashMap::new(),
             runner: None,
             claims: Default::default(),
+            dashboard: Default::default(),
+            figures: PathBuf::from(super::export::DEFAULT_DIR),
             dirty: true,
             quit: false,
             mode: Mode::Browser { typing: false },
@@ -433,6 +441,10 @@ impl App {
                         .claims
                         .mismatches(self.view.run, e.id)
                         .is_some_and(|n| n > 0)
+            })
+            .filter(|(_, e)| {
+                b.pick
+                    .is_none_or(|p| super::dashboard::admits(self, p, e, self.view.run))
             })
             .map(|(i, _)| i)
             .collect();

@@ -43,6 +43,15 @@ impl App {
             self.quit = true;
             return;
         }
+        if self.mode.overlay() == Some(Overlay::Dashboard) {
+            match a {
+                Action::Command(Command::Help) => self.push_overlay(Overlay::Help),
+                Action::Command(Command::Back | Command::Dashboard) => self.pop_overlay(),
+                Action::Command(c) if self.dashboard_command(c) => self.pop_overlay(),
+                _ => {}
+            }
+            return;
+        }
         if let Some(o) = self.mode.overlay() {
             // An overlay takes the keys until it is closed.
             let closes = match a {
@@ -173,7 +182,14 @@ impl App {
             Command::Sort => b.sort = b.sort.next(),
             Command::Search => self.mode = Mode::Browser { typing: true },
             Command::NextRun => self.next_run(),
-            Command::Back => b.search.clear(),
+            Command::Back => {
+                b.search.clear();
+                b.pick = None;
+            }
+            Command::Dashboard => {
+                self.open_dashboard();
+                self.push_overlay(Overlay::Dashboard);
+            }
             Command::Open => self.open_selected(),
             _ => {}
         }
@@ -338,6 +354,7 @@ impl App {
                 }
             }
             Command::NextRun => self.next_run(),
+            Command::ExportFigure => self.export_figure(),
             Command::ToggleRaw => {
                 self.view.raw = !self.view.raw;
                 self.view.scroll = 0;

@@ -44,6 +44,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     if b.mismatch_only {
         filters.push(format!("claim mismatches in {focus}"));
     }
+    if let Some(p) = &b.pick {
+        filters.push(p.describe(focus));
+    }
     if let Some(s) = b.scene {
         filters.push(format!("scene {s}"));
     }

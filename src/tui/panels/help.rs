@@ -118,6 +118,13 @@ pub fn help_in(ctx: Context, c: Command) -> &'static str {
         (Context::Episode, Command::PageDown) => "scroll the thought down",
         (Context::Episode, Command::NextRun) => "focus the next run (thought, jumps)",
         (Context::Cursor, Command::Up | Command::Down) => c.help(),
+        (Context::Dashboard, Command::Up) => "previous chart",
+        (Context::Dashboard, Command::Down) => "next chart",
+        (Context::Dashboard, Command::StepBack) => "previous bar",
+        (Context::Dashboard, Command::StepForward) => "next bar",
+        (Context::Dashboard, Command::Open) => "filter the browser to the bar's episodes",
+        (Context::Dashboard, Command::NextRun) => "focus the next run (histogram, outcomes)",
+        (Context::Dashboard, Command::Dashboard) => "close the dashboard",
         _ => c.help(),
     }
 }

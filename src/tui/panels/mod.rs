@@ -3,6 +3,7 @@
 
 pub mod annotate;
 pub mod browser;
+pub mod dashboard;
 pub mod depthmap;
 pub mod frame;
 pub mod help;
