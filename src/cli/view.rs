@@ -257,11 +257,24 @@ pub fn build(
     build_with_status(c, protocol, None, images)
 }
 
-/// [`build`], with a line for the status bar at start.
+/// [`build`], with a line for the status bar at start; with `scores`, the runs' verdicts
+/// are made on a background thread and sent there (the browser is up at once), else now.
 pub fn build_with_status(
     c: &ViewConfig,
     protocol: ProtocolType,
     status: Option<String>,
+    images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
+) -> anyhow::Result<App> {
+    build_app(c, protocol, status, None, images)
+}
+
+/// Builds the app; with `scores` the runs are scored on a background thread that sends its
+/// verdicts there, else before returning.
+pub fn build_app(
+    c: &ViewConfig,
+    protocol: ProtocolType,
+    status: Option<String>,
+    scores: Option<Sender<AppEvent>>,
     images: impl FnOnce(&Theme) -> (ImageClient, ratatui_image::FontSize),
 ) -> anyhow::Result<App> {
     let (dataset, _) = Dataset::discover(&c.dataset)?;
@@ -276,7 +289,23 @@ pub fn build_with_status(
     }
     let mut runs = Vec::new();
     for r in &c.runs {
-        runs.push(RunData::load(r, &episodes.loaded)?);
+        runs.push(match scores {
+            Some(_) => RunData::open(r, &episodes.loaded)?,
+            None => RunData::load(r, &episodes.loaded)?,
+        });
+    }
+    if let Some(tx) = scores {
+        let jobs = runs
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (i, r.root.clone(), r.episodes.keys().copied().collect()))
+            .collect();
+        let tx = std::sync::Mutex::new(tx);
+        crate::tui::data::spawn_scorer(jobs, episodes.loaded.clone(), move |s| {
+            tx.lock()
+                .map(|t| t.send(AppEvent::Scored(s)).is_ok())
+                .unwrap_or(false)
+        });
     }
     let (client, font) = images(&c.theme);
     let open = match &c.episode {
@@ -370,9 +399,9 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     interactive(
         "agrivln view",
         c.protocol,
-        |protocol, status, images, tx| {
-            let mut app = build_with_status(&c, protocol, status, images)?;
-            app.start_claims(tx);
+        |protocol, status, images, events| {
+            let mut app = build_app(&c, protocol, status, Some(events.clone()), images)?;
+            app.start_claims(events);
             Ok(app)
         },
     )

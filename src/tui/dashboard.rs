@@ -8,6 +8,7 @@ use crate::episode::{Episode, Place};
 use crate::eval::{Aggregate, EpisodeScore, Params, Protocol, Splits, score_episode};
 use crate::run::StopType;
 use crate::tui::app::App;
+use crate::tui::data::RunEpisode;
 
 /// Edges of the NE histogram's bins, metres (the last bin is open).
 pub const NE_BINS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 5.0, f64::INFINITY];
@@ -129,6 +130,8 @@ pub struct RunNumbers {
     pub scores: Vec<EpisodeScore>,
     /// Episodes whose run files could not be read (left out of the aggregates).
     pub unreadable: usize,
+    /// Episodes the background scorer has not scored yet (left out until it has).
+    pub pending: usize,
 }
 
 impl RunNumbers {
@@ -157,22 +160,25 @@ pub struct Dashboard {
     pub chart: usize,
     /// The selected bar of each chart.
     pub bar: [usize; 4],
+    /// Scores arrived since the numbers were made.
+    pub stale: bool,
 }
 
 /// Scores every loaded episode against one run: its score, or the evaluator's score of a
 /// missing episode when the run has no folder for it.
-fn scores(app: &App, run: usize) -> (Vec<EpisodeScore>, usize) {
+fn scores(app: &App, run: usize) -> (Vec<EpisodeScore>, usize, usize) {
     let r = &app.runs[run];
     let mut out = Vec::new();
-    let mut unreadable = 0;
+    let (mut unreadable, mut pending) = (0, 0);
     for ep in &app.episodes.loaded {
-        match (r.get(ep.id), r.episodes.contains_key(&ep.id)) {
-            (Some((_, s)), _) => out.push(s.clone()),
-            (None, true) => unreadable += 1,
-            (None, false) => out.push(missing(ep)),
+        match (r.score(ep.id), r.episodes.get(&ep.id)) {
+            (Some(s), _) => out.push(s.clone()),
+            (None, Some(RunEpisode::Pending)) => pending += 1,
+            (None, Some(_)) => unreadable += 1,
+            (None, None) => out.push(missing(ep)),
         }
     }
-    (out, unreadable)
+    (out, unreadable, pending)
 }
 
 fn missing(ep: &Episode) -> EpisodeScore {
@@ -184,12 +190,13 @@ impl Dashboard {
     pub fn of(app: &App) -> Dashboard {
         let runs = (0..app.runs.len())
             .map(|i| {
-                let (scores, unreadable) = scores(app, i);
+                let (scores, unreadable, pending) = scores(app, i);
                 RunNumbers {
                     name: app.runs[i].name.clone(),
                     splits: Splits::of(&scores),
                     scores,
                     unreadable,
+                    pending,
                 }
             })
             .collect();
@@ -245,14 +252,14 @@ pub fn admits(app: &App, pick: Pick, ep: &Episode, run: usize) -> bool {
         Pick::Ne(lo, hi) => app
             .runs
             .get(run)
-            .and_then(|r| r.get(ep.id))
-            .is_some_and(|(_, s)| s.ne >= lo && s.ne < hi),
+            .and_then(|r| r.score(ep.id))
+            .is_some_and(|s| !s.missing && s.ne >= lo && s.ne < hi),
         Pick::Outcome(o) => {
             let Some(r) = app.runs.get(run) else {
                 return false;
             };
-            match r.get(ep.id) {
-                Some((_, s)) => o.admits(s),
+            match r.score(ep.id) {
+                Some(s) => o.admits(s),
                 None => o == Outcome::Missing && !r.episodes.contains_key(&ep.id),
             }
         }
@@ -260,6 +267,18 @@ pub fn admits(app: &App, pick: Pick, ep: &Episode, run: usize) -> bool {
 }
 
 impl App {
+    /// Before a frame: the numbers made again when scores arrived while the dashboard is
+    /// open (never while drawing).
+    pub fn prepare_dashboard(&mut self) {
+        if self.dashboard.stale
+            && self
+                .mode()
+                .has_overlay(crate::tui::mode::Overlay::Dashboard)
+        {
+            self.open_dashboard();
+        }
+    }
+
     /// Opens the dashboard on the runs' numbers as they are now.
     pub fn open_dashboard(&mut self) {
         let keep = (self.dashboard.chart, self.dashboard.bar);

@@ -71,6 +71,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             t.text(run_colour(t, i)),
         ));
     }
+    let pending: usize = d.runs.iter().map(|r| r.pending).sum();
+    if pending > 0 {
+        head.push(Span::styled(
+            format!("⟳ scoring, {pending} episodes to go "),
+            t.text(t.warn),
+        ));
+    }
     f.render_widget(Paragraph::new(Line::from(head)).style(t.base()), header);
     if d.runs.is_empty() {
         let body = Rect::new(
