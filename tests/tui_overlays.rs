@@ -102,6 +102,18 @@ fn the_browser_counts_mismatches_and_filters_on_them() {
     // farm_1 has one step with a mismatch in good-run.
     let line = s.lines().find(|l| l.contains("farm_1")).unwrap();
     assert!(line.contains(" 1 "), "{line}");
+    // drifting-run has no folder for garden_2: no count, a dash.
+    h.key(KeyCode::Tab);
+    let s = snap(&mut h);
+    let col = |s: &str, name: &str| {
+        let head = s.lines().find(|l| l.contains("mism")).unwrap();
+        let at = head[..head.find("mism").unwrap()].chars().count();
+        let line = s.lines().find(|l| l.contains(name)).unwrap();
+        line.chars().nth(at).unwrap()
+    };
+    assert_eq!(col(&s, "garden_2"), '–', "{s}");
+    assert!(col(&s, "farm_1").is_ascii_digit(), "{s}");
+    h.key(KeyCode::Tab);
     h.keys("a");
     let s = snap(&mut h);
     assert!(s.contains("filter claim mismatches in good-run"), "{s}");

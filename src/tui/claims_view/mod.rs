@@ -221,13 +221,19 @@ pub fn with_hint(
 pub const COLUMN: &str = "mism";
 
 /// The browser's cell for episode `id`: steps with a mismatch in the focused run (`…` while
-/// analysing, `!` when the episode or the run could not be analysed), and its colour.
+/// analysing, `!` when the episode or the run could not be analysed, `–` when the run has
+/// no folder for it), and its colour.
 pub fn count_cell(app: &crate::tui::app::App, id: EpisodeId) -> (String, Color) {
     let t = &app.theme;
     let run = app.view.run;
     let failed = app.claims.runs.get(run).is_some_and(|r| r.error.is_some())
         || matches!(app.claims.episode(run, id), Some(Err(_)));
+    let no_folder = app
+        .runs
+        .get(run)
+        .is_some_and(|r| !r.episodes.contains_key(&id));
     match app.claims.mismatches(run, id) {
+        _ if no_folder => ("–".into(), t.dim),
         _ if failed => ("!".into(), t.warn),
         Some(0) => ("0".into(), t.dim),
         Some(n) => (n.to_string(), t.bad),
