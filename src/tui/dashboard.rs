@@ -7,8 +7,7 @@
 use crate::episode::{Episode, Place};
 use crate::eval::{Aggregate, EpisodeScore, Params, Protocol, Splits, score_episode};
 use crate::run::StopType;
-use crate::tui::app::App;
-use crate::tui::data::RunEpisode;
+use crate::tui::data::{RunData, RunEpisode};
 
 /// Edges of the NE histogram's bins, metres (the last bin is open).
 pub const NE_BINS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 5.0, f64::INFINITY];
@@ -166,11 +165,10 @@ pub struct Dashboard {
 
 /// Scores every loaded episode against one run: its score, or the evaluator's score of a
 /// missing episode when the run has no folder for it.
-fn scores(app: &App, run: usize) -> (Vec<EpisodeScore>, usize, usize) {
-    let r = &app.runs[run];
+fn scores(r: &RunData, episodes: &[Episode]) -> (Vec<EpisodeScore>, usize, usize) {
     let mut out = Vec::new();
     let (mut unreadable, mut pending) = (0, 0);
-    for ep in &app.episodes.loaded {
+    for ep in episodes {
         match (r.score(ep.id), r.episodes.get(&ep.id)) {
             (Some(s), _) => out.push(s.clone()),
             (None, Some(RunEpisode::Pending)) => pending += 1,
@@ -186,13 +184,14 @@ fn missing(ep: &Episode) -> EpisodeScore {
 }
 
 impl Dashboard {
-    /// The numbers of every run of `app`.
-    pub fn of(app: &App) -> Dashboard {
-        let runs = (0..app.runs.len())
-            .map(|i| {
-                let (scores, unreadable, pending) = scores(app, i);
+    /// The numbers of every run over the dataset's loaded episodes.
+    pub fn of(runs: &[RunData], episodes: &[Episode]) -> Dashboard {
+        let numbers = runs
+            .iter()
+            .map(|r| {
+                let (scores, unreadable, pending) = scores(r, episodes);
                 RunNumbers {
-                    name: app.runs[i].name.clone(),
+                    name: r.name.clone(),
                     splits: Splits::of(&scores),
                     scores,
                     unreadable,
@@ -202,10 +201,10 @@ impl Dashboard {
             .collect();
         let scenes = Place::ALL
             .into_iter()
-            .filter(|p| app.episodes.loaded.iter().any(|e| e.place() == *p))
+            .filter(|p| episodes.iter().any(|e| e.place() == *p))
             .collect();
         Dashboard {
-            runs,
+            runs: numbers,
             scenes,
             ..Dashboard::default()
         }
@@ -245,17 +244,16 @@ impl Dashboard {
     }
 }
 
-/// Whether episode `ep` is one of the picked bar's, for the focused run `run`.
-pub fn admits(app: &App, pick: Pick, ep: &Episode, run: usize) -> bool {
+/// Whether episode `ep` is one of the picked bar's, for the focused run `runs[run]`.
+pub fn admits(runs: &[RunData], pick: Pick, ep: &Episode, run: usize) -> bool {
     match pick {
         Pick::Scene(p) => ep.place() == p,
-        Pick::Ne(lo, hi) => app
-            .runs
+        Pick::Ne(lo, hi) => runs
             .get(run)
             .and_then(|r| r.score(ep.id))
             .is_some_and(|s| !s.missing && s.ne >= lo && s.ne < hi),
         Pick::Outcome(o) => {
-            let Some(r) = app.runs.get(run) else {
+            let Some(r) = runs.get(run) else {
                 return false;
             };
             match r.score(ep.id) {
@@ -263,62 +261,6 @@ pub fn admits(app: &App, pick: Pick, ep: &Episode, run: usize) -> bool {
                 None => o == Outcome::Missing && !r.episodes.contains_key(&ep.id),
             }
         }
-    }
-}
-
-impl App {
-    /// Before a frame: the numbers made again when scores arrived while the dashboard is
-    /// open (never while drawing).
-    pub fn prepare_dashboard(&mut self) {
-        if self.dashboard.stale
-            && self
-                .mode()
-                .has_overlay(crate::tui::mode::Overlay::Dashboard)
-        {
-            self.open_dashboard();
-        }
-    }
-
-    /// Opens the dashboard on the runs' numbers as they are now.
-    pub fn open_dashboard(&mut self) {
-        let keep = (self.dashboard.chart, self.dashboard.bar);
-        self.dashboard = Dashboard::of(self);
-        (self.dashboard.chart, self.dashboard.bar) = keep;
-    }
-
-    /// A command on the dashboard; `true` when it picked a bar (the browser now shows its
-    /// episodes, and the dashboard closes).
-    pub fn dashboard_command(&mut self, c: crate::tui::action::Command) -> bool {
-        use crate::tui::action::Command;
-        match c {
-            Command::Up => self.dashboard.step(-1, 0),
-            Command::Down => self.dashboard.step(1, 0),
-            Command::StepBack => self.dashboard.step(0, -1),
-            Command::StepForward => self.dashboard.step(0, 1),
-            Command::NextRun if !self.runs.is_empty() => {
-                self.view.run = (self.view.run + 1) % self.runs.len();
-            }
-            Command::Open => {
-                if self.runs.is_empty() {
-                    self.status = Some("no run to filter by: start with --run RUN".into());
-                    return false;
-                }
-                let Some(p) = self.dashboard.pick() else {
-                    return false;
-                };
-                self.browser.pick = Some(p);
-                self.browser.selected = 0;
-                let n = self.browser_rows().len();
-                self.status = Some(format!(
-                    "{n} episode{} · {} (esc clears)",
-                    if n == 1 { "" } else { "s" },
-                    p.describe(self.focused_run().unwrap_or("no run"))
-                ));
-                return true;
-            }
-            _ => {}
-        }
-        false
     }
 }
 

@@ -41,7 +41,7 @@ fn episode(f: &mut Frame, area: Rect, app: &App) {
     draw_panels(f, &l.panels, app);
     let hints = panels::browser::hints(
         app,
-        &super::claims_view::with_hint(
+        &panels::claims::with_hint(
             app,
             &[
                 Command::StepForward,

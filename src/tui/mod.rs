@@ -15,7 +15,6 @@ pub mod depth_adapter;
 pub mod domain;
 pub mod draw;
 pub mod event;
-pub mod export;
 pub mod images;
 pub mod input;
 pub mod keymap;

@@ -4,6 +4,9 @@
 //! asks the workers for what it needs. Drawing (`tui::draw`, `tui::panels`) only reads.
 
 mod annotate;
+mod claims;
+mod dashboard;
+mod export;
 mod live;
 mod prepare;
 mod results;
@@ -258,7 +261,7 @@ impl App {
             runner: None,
             claims: Default::default(),
             dashboard: Default::default(),
-            figures: PathBuf::from(super::export::DEFAULT_DIR),
+            figures: PathBuf::from(export::DEFAULT_DIR),
             dirty: true,
             quit: false,
             mode: Mode::Browser { typing: false },
@@ -454,7 +457,7 @@ impl App {
             })
             .filter(|(_, e)| {
                 b.pick
-                    .is_none_or(|p| super::dashboard::admits(self, p, e, self.view.run))
+                    .is_none_or(|p| super::dashboard::admits(&self.runs, p, e, self.view.run))
             })
             .map(|(i, _)| i)
             .collect();

@@ -6,8 +6,6 @@
 //! synthetic episodes the worker also reads the label map of the step on screen, so the
 //! cursor can name the object under it.
 
-mod app;
-mod draw;
 pub mod highlight;
 pub mod worker;
 
@@ -22,7 +20,6 @@ use crate::depth::MatrixSize;
 use crate::episode::{EpisodeId, TimeKey};
 use crate::tui::theme::Theme;
 
-pub use draw::{cited_cell, cited_on_screen, outline_patches};
 pub use worker::{ClaimsEvent, Request};
 
 /// What the worker found for one run.
@@ -195,49 +192,6 @@ impl ClaimsState {
                 .collect(),
             _ => Vec::new(),
         }
-    }
-}
-
-/// `commands` with `c` inserted after `after` when the claims are analysed, so footers
-/// offer the mismatch keys only where they do something.
-pub fn with_hint(
-    app: &crate::tui::app::App,
-    commands: &[crate::tui::action::Command],
-    after: crate::tui::action::Command,
-    c: crate::tui::action::Command,
-) -> Vec<crate::tui::action::Command> {
-    let mut out = commands.to_vec();
-    if app.claims.started() {
-        let at = out
-            .iter()
-            .position(|x| *x == after)
-            .map_or(out.len(), |i| i + 1);
-        out.insert(at, c);
-    }
-    out
-}
-
-/// The browser's header of the focused run's mismatch column.
-pub const COLUMN: &str = "mism";
-
-/// The browser's cell for episode `id`: steps with a mismatch in the focused run (`…` while
-/// analysing, `!` when the episode or the run could not be analysed, `–` when the run has
-/// no folder for it), and its colour.
-pub fn count_cell(app: &crate::tui::app::App, id: EpisodeId) -> (String, Color) {
-    let t = &app.theme;
-    let run = app.view.run;
-    let failed = app.claims.runs.get(run).is_some_and(|r| r.error.is_some())
-        || matches!(app.claims.episode(run, id), Some(Err(_)));
-    let no_folder = app
-        .runs
-        .get(run)
-        .is_some_and(|r| !r.episodes.contains_key(&id));
-    match app.claims.mismatches(run, id) {
-        _ if no_folder => ("–".into(), t.dim),
-        _ if failed => ("!".into(), t.warn),
-        Some(0) => ("0".into(), t.dim),
-        Some(n) => (n.to_string(), t.bad),
-        None => ("…".into(), t.dim),
     }
 }
 

@@ -119,7 +119,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     }
     let claims_col = !app.runs.is_empty() && app.claims.started();
     if claims_col {
-        head.push_str(&pad(crate::tui::claims_view::COLUMN, CLAIMS_COL));
+        head.push_str(&pad(super::claims::COLUMN, CLAIMS_COL));
     }
     head.push_str("instruction");
     let mut lines = vec![Line::from(Span::styled(head, t.strong(t.title)))];
@@ -167,7 +167,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             spans.push(cell);
         }
         if claims_col {
-            let (text, colour) = crate::tui::claims_view::count_cell(app, e.id);
+            let (text, colour) = super::claims::count_cell(app, e.id);
             let style = if sel { base.fg(colour) } else { t.text(colour) };
             spans.push(Span::styled(pad(&text, CLAIMS_COL), style));
         }
@@ -199,7 +199,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     } else {
         hints(
             app,
-            &crate::tui::claims_view::with_hint(
+            &super::claims::with_hint(
                 app,
                 &[
                     Command::Open,

@@ -76,7 +76,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         return message(f, body, t, "too small: z zooms this panel", false);
     };
     let cw = g.cell_w as usize;
-    let cited = crate::tui::claims_view::cited_on_screen(app);
+    let cited = super::claims::cited_on_screen(app);
     let lines: Vec<Line> = d
         .matrix
         .iter()
@@ -93,7 +93,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                         let on_cursor = app.cursor() == Some((c, r));
                         match cited.get(&(c, r)) {
                             Some(&verdict) if !on_cursor => {
-                                crate::tui::claims_view::cited_cell(app, v, cw, verdict)
+                                super::claims::cited_cell(app, v, cw, verdict)
                             }
                             _ => cell(app, v, d.lo, d.hi, cw, on_cursor),
                         }

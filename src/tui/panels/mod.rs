@@ -3,6 +3,7 @@
 
 pub mod annotate;
 pub mod browser;
+pub mod claims;
 pub mod dashboard;
 pub mod depthmap;
 pub mod frame;
@@ -159,7 +160,7 @@ pub fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body: Rect)
         Shown::Current(img) | Shown::Stale(img, _) => {
             picture(f, rect, img);
             if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks {
-                crate::tui::claims_view::outline_patches(f, app, rect);
+                claims::outline_patches(f, app, rect);
                 if let Some((patch, dims)) = app.cursor_patch() {
                     outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
                 }

@@ -8,10 +8,10 @@ use std::sync::Arc;
 
 use ratatui::style::Color;
 
+use super::App;
 use crate::depth::{MatrixSize, SyntheticTruth};
 use crate::figure::svg::Rgb;
 use crate::figure::{DepthChoice, EpisodeData, FigureRun, Mark, StepOptions, step_figure};
-use crate::tui::app::App;
 
 /// Where figures go unless the app is told otherwise: `figures/` in the working folder.
 pub const DEFAULT_DIR: &str = "figures";

@@ -3,11 +3,11 @@
 
 use std::sync::mpsc::Sender;
 
-use super::worker::{self, Job, Request};
-use super::{ClaimsState, Truth};
+use super::App;
 use crate::claims::finder::StepFindings;
 use crate::depth::MatrixSize;
-use crate::tui::app::App;
+use crate::tui::claims_view::worker::{self, Job, Request};
+use crate::tui::claims_view::{ClaimsState, Truth};
 use crate::tui::event::AppEvent;
 
 impl App {
@@ -102,7 +102,7 @@ impl App {
             Some(Ok(d)) => d.matrix.get(r).and_then(|row| row.get(c)).copied(),
             _ => None,
         };
-        super::name_at(truth, c, r, value, self.units().label())
+        crate::tui::claims_view::name_at(truth, c, r, value, self.units().label())
     }
 
     /// One line on the state of the focused run's claims at this step, for the thought
