@@ -4,7 +4,9 @@
 //! verdict of each cited cell, the claim spans of a thought ([`highlight`]), each
 //! episode's mismatch count for the browser, and the steps the mismatch jumps visit. On
 //! synthetic episodes the worker also reads the label map of the step on screen, so the
-//! cursor can name the object under it.
+//! cursor can name the object under it. Nothing here knows the app: its side lives in
+//! `app/claims.rs` and the drawing in `panels/claims.rs`, as docs/inspector.md ("Which
+//! module may import which") lays the layers out.
 
 pub mod highlight;
 pub mod worker;

@@ -1,7 +1,9 @@
 //! The claims worker: one thread that analyses every run's episodes in dataset order with
 //! `claims::finder::find_episode` (the same call `agrivln misalign` makes), answering the
 //! label-map requests of the step on screen between episodes so the cursor never waits for
-//! a whole run. Tests use the inline form, which does the same work at once.
+//! a whole run. Tests use the inline form, which does the same work at once. Its results
+//! reach the main loop as `AppEvent::Claims` (docs/inspector.md, "Background work and its
+//! result types").
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -83,7 +85,8 @@ pub struct Job {
     /// The dataset's loaded episodes.
     pub episodes: Vec<Episode>,
     /// The viewer's `--depth DIR` and matrix size: used for a run whose run.json does not
-    /// say where its depth came from (runs made by the reference tools have none).
+    /// say where its depth came from (runs made by the reference tools have none:
+    /// docs/a2a-format.md, "Run folders").
     pub fallback: Option<(PathBuf, MatrixSize)>,
 }
 
