@@ -49,9 +49,15 @@ impl App {
         self.dirty = true;
     }
 
-    /// Asks for what the overlays of the coming frame need: the label map of the current
-    /// step of a synthetic episode while the cursor is on.
+    /// Asks for what the overlays of the coming frame need: the open episode's claims
+    /// first, and the label map of the current step of a synthetic episode while the cursor
+    /// is on.
     pub fn prepare_claims(&mut self) {
+        let Some(ep) = self.episode() else { return };
+        let id = ep.id;
+        if self.screen() == crate::tui::mode::Screen::Episode {
+            self.claims.hurry(id);
+        }
         let Some(ep) = self.episode() else { return };
         if self.cursor().is_none() || ep.info.raw.get("synth").is_none() {
             return;

@@ -73,6 +73,7 @@ pub struct ClaimsState {
     /// Label maps of steps asked for; only the open episode's are kept.
     truth: HashMap<(EpisodeId, TimeKey), Truth>,
     pending: HashSet<(EpisodeId, TimeKey)>,
+    hurried: HashSet<EpisodeId>,
     client: Option<worker::Client>,
 }
 
@@ -144,7 +145,9 @@ impl ClaimsState {
     /// Asks for the label map of `(id, key)` on a `cols × rows` grid unless it is known
     /// or asked for already.
     pub fn want_truth(&mut self, req: Request) {
-        let Request::Truth { id, key, .. } = &req;
+        let Request::Truth { id, key, .. } = &req else {
+            return;
+        };
         let k = (*id, *key);
         if self.truth.contains_key(&k) || self.pending.contains(&k) {
             return;
@@ -154,6 +157,21 @@ impl ClaimsState {
             if let Some(answer) = c.ask(req) {
                 self.receive(answer);
             }
+        }
+    }
+
+    /// Asks for episode `id` to be analysed next, once per episode, unless every run has
+    /// it (or is done).
+    pub fn hurry(&mut self, id: EpisodeId) {
+        let known = self
+            .runs
+            .iter()
+            .all(|r| r.done || r.episodes.contains_key(&id));
+        if known || !self.hurried.insert(id) {
+            return;
+        }
+        if let Some(c) = &mut self.client {
+            let _ = c.ask(Request::Episode { id });
         }
     }
 

@@ -5,6 +5,7 @@
 //! reach the main loop as `AppEvent::Claims` (docs/inspector.md, "Background work and its
 //! result types").
 
+use std::collections::VecDeque;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
@@ -75,6 +76,11 @@ pub enum Request {
         /// Grid rows.
         rows: usize,
     },
+    /// Analyse this episode next (it was just opened).
+    Episode {
+        /// The episode.
+        id: EpisodeId,
+    },
 }
 
 /// What to analyse.
@@ -106,7 +112,7 @@ impl Client {
                 let _ = tx.send(req);
                 None
             }
-            Client::Inline(r) => Some(r.answer(req)),
+            Client::Inline(r) => r.answer(req),
         }
     }
 }
@@ -139,14 +145,16 @@ fn work(job: Job, rx: &Receiver<Request>, sink: &dyn Fn(ClaimsEvent) -> bool) {
         return;
     }
     while let Ok(req) = rx.recv() {
-        if !sink(reader.answer(req)) {
+        if let Some(e) = reader.answer(req)
+            && !sink(e)
+        {
             return;
         }
     }
 }
 
-/// Every run, episode by episode, answering requests in between; `false` when nobody
-/// listens any more.
+/// Every run, episode by episode, answering requests in between (an episode asked for
+/// goes first, for every run); `false` when nobody listens any more.
 fn analyse(
     job: &Job,
     rx: &Receiver<Request>,
@@ -157,6 +165,7 @@ fn analyse(
         .episodes
         .first()
         .is_some_and(|e| e.info.raw.get("synth").is_some());
+    let mut sources = Vec::new();
     for (run, root) in job.runs.iter().enumerate() {
         let source = MatrixSource::for_run(root, &Override::default(), synthetic).or_else(|e| {
             match &job.fallback {
@@ -164,52 +173,77 @@ fn analyse(
                 None => Err(e),
             }
         });
-        let dir = RunDir::open(root);
-        let (source, dir) = match (source, dir) {
-            (Ok(s), Ok(d)) => (s, d),
-            (Err(e), _) => {
-                let error = format!("claims not checked: {e:#}");
-                if !sink(ClaimsEvent::RunFailed { run, error }) {
-                    return false;
-                }
-                continue;
-            }
-            (_, Err(e)) => {
-                let error = format!("claims not checked: {e}");
-                if !sink(ClaimsEvent::RunFailed { run, error }) {
-                    return false;
-                }
-                continue;
-            }
+        let opened = match (source, RunDir::open(root)) {
+            (Ok(s), Ok(d)) => Ok((s, d)),
+            (Err(e), _) => Err(format!("claims not checked: {e:#}")),
+            (_, Err(e)) => Err(format!("claims not checked: {e}")),
         };
-        if !sink(ClaimsEvent::Source {
+        let ev = match &opened {
+            Ok((s, _)) => ClaimsEvent::Source { run, size: s.size },
+            Err(error) => ClaimsEvent::RunFailed {
+                run,
+                error: error.clone(),
+            },
+        };
+        if !sink(ev) {
+            return false;
+        }
+        sources.push(opened.ok());
+    }
+    let n = job.episodes.len();
+    let mut left: Vec<usize> = sources
+        .iter()
+        .map(|s| if s.is_some() { n } else { 0 })
+        .collect();
+    let mut done = vec![vec![false; n]; sources.len()];
+    let mut queue: VecDeque<(usize, usize)> = (0..sources.len())
+        .filter(|&r| sources[r].is_some())
+        .flat_map(|r| (0..n).map(move |i| (r, i)))
+        .collect();
+    loop {
+        loop {
+            match rx.try_recv() {
+                Ok(Request::Episode { id }) => {
+                    if let Some(k) = job.episodes.iter().position(|e| e.id == id) {
+                        for r in (0..sources.len()).rev() {
+                            if sources[r].is_some() && !done[r][k] {
+                                queue.push_front((r, k));
+                            }
+                        }
+                    }
+                }
+                Ok(req) => {
+                    if let Some(e) = reader.answer(req)
+                        && !sink(e)
+                    {
+                        return false;
+                    }
+                }
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => return false,
+            }
+        }
+        let Some((run, i)) = queue.pop_front() else {
+            break;
+        };
+        if done[run][i] {
+            continue;
+        }
+        let Some((source, dir)) = &sources[run] else {
+            continue;
+        };
+        let ep = &job.episodes[i];
+        let result = find_episode(ep, &dir.episode_dir(ep.id), source);
+        done[run][i] = true;
+        left[run] -= 1;
+        if !sink(ClaimsEvent::Episode {
             run,
-            size: source.size,
+            id: ep.id,
+            result,
         }) {
             return false;
         }
-        for ep in &job.episodes {
-            loop {
-                match rx.try_recv() {
-                    Ok(req) => {
-                        if !sink(reader.answer(req)) {
-                            return false;
-                        }
-                    }
-                    Err(TryRecvError::Empty) => break,
-                    Err(TryRecvError::Disconnected) => return false,
-                }
-            }
-            let result = find_episode(ep, &dir.episode_dir(ep.id), &source);
-            if !sink(ClaimsEvent::Episode {
-                run,
-                id: ep.id,
-                result,
-            }) {
-                return false;
-            }
-        }
-        if !sink(ClaimsEvent::RunDone { run }) {
+        if left[run] == 0 && !sink(ClaimsEvent::RunDone { run }) {
             return false;
         }
     }
@@ -224,16 +258,21 @@ pub struct TruthReader {
 }
 
 impl TruthReader {
-    fn answer(&mut self, req: Request) -> ClaimsEvent {
-        let Request::Truth {
-            id,
-            dir,
-            key,
-            cols,
-            rows,
-        } = req;
+    /// The answer to a request; `None` for one that needs none (an episode to hurry, once
+    /// everything is analysed).
+    fn answer(&mut self, req: Request) -> Option<ClaimsEvent> {
+        let (id, dir, key, cols, rows) = match req {
+            Request::Truth {
+                id,
+                dir,
+                key,
+                cols,
+                rows,
+            } => (id, dir, key, cols, rows),
+            Request::Episode { .. } => return None,
+        };
         let result = self.read(&dir, key, cols, rows).map(Arc::new);
-        ClaimsEvent::Truth { id, key, result }
+        Some(ClaimsEvent::Truth { id, key, result })
     }
 
     fn read(
@@ -257,5 +296,50 @@ impl TruthReader {
             cols,
             &gt.episode().text.target,
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_episode_asked_for_is_analysed_first() {
+        let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+        let (ds, _) = crate::episode::Dataset::discover(&shipped).unwrap();
+        let episodes = crate::tui::data::Episodes::load(&ds).loaded;
+        let last = episodes.last().unwrap().id;
+        let run = tempfile::tempdir().unwrap();
+        for ep in &episodes {
+            let mut p = crate::run::Prediction::new(TimeKey::ZERO, Some("[FORWARD]"));
+            p.thought = Some("The track goes on.".into());
+            let dir = run.path().join(ep.id.to_string());
+            std::fs::create_dir_all(&dir).unwrap();
+            crate::run::dir::write_predictions(&dir, &[p]).unwrap();
+        }
+        let job = Job {
+            runs: vec![run.path().to_path_buf()],
+            episodes: episodes.clone(),
+            fallback: None,
+        };
+        let (tx, rx) = channel();
+        tx.send(Request::Episode { id: last }).unwrap();
+        let mut order = Vec::new();
+        let mut finished = false;
+        assert!(analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {
+            match e {
+                ClaimsEvent::Episode { id, result, .. } => {
+                    assert!(result.is_ok(), "{result:?}");
+                    order.push(id);
+                }
+                ClaimsEvent::RunDone { .. } => finished = true,
+                ClaimsEvent::RunFailed { error, .. } => panic!("{error}"),
+                _ => {}
+            }
+            true
+        }));
+        assert_eq!(order.first(), Some(&last), "{order:?}");
+        assert_eq!(order.len(), episodes.len(), "each episode once: {order:?}");
+        assert!(finished);
     }
 }
