@@ -87,7 +87,7 @@ actions! {
     /// Episode: previous step with a claim mismatch.
     PrevMismatch = "prev_mismatch", "previous step with a claim mismatch";
     /// Episode: write the step figure (`agrivln figure`) of the current step.
-    ExportFigure = "export_figure", "write this step's figure (PNG, path in the status line)";
+    ExportFigure = "export_figure", "write this step's figure as PNG (path in status line)";
     /// Episode: next marker (label stop, predicted stop, deviation window, [STOP]).
     NextMarker = "next_marker", "next STOP / deviation / label stop";
     /// Episode: previous marker.
