@@ -24,6 +24,7 @@ pub fn draw(f: &mut Frame, app: &App) {
     match app.mode().overlay() {
         Some(Overlay::Help) => panels::help::draw(f, area, app),
         Some(Overlay::Instruction) => instruction(f, area, app),
+        Some(Overlay::Dashboard) => panels::dashboard::draw(f, area, app),
         None => {}
     }
 }
@@ -40,19 +41,24 @@ fn episode(f: &mut Frame, area: Rect, app: &App) {
     draw_panels(f, &l.panels, app);
     let hints = panels::browser::hints(
         app,
-        &[
-            Command::StepForward,
-            Command::PlayPause,
-            Command::NextDisagreement,
+        &panels::claims::with_hint(
+            app,
+            &[
+                Command::StepForward,
+                Command::PlayPause,
+                Command::NextDisagreement,
+                Command::NextMarker,
+                Command::Cursor,
+                Command::Zoom,
+                Command::NextRun,
+                Command::ToggleRaw,
+                Command::Instruction,
+                Command::Back,
+                Command::Help,
+            ],
             Command::NextMarker,
-            Command::Cursor,
-            Command::Zoom,
-            Command::NextRun,
-            Command::ToggleRaw,
-            Command::Instruction,
-            Command::Back,
-            Command::Help,
-        ],
+            Command::NextMismatch,
+        ),
     );
     f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
     let _ = area;

@@ -4,6 +4,9 @@
 //! asks the workers for what it needs. Drawing (`tui::draw`, `tui::panels`) only reads.
 
 mod annotate;
+mod claims;
+mod dashboard;
+mod export;
 mod live;
 mod prepare;
 mod results;
@@ -90,8 +93,12 @@ pub struct BrowserState {
     pub failed_only: bool,
     /// Only episodes the focused run ended by deviation.
     pub deviation_only: bool,
+    /// Only episodes where the focused run's thoughts hold a claim mismatch.
+    pub mismatch_only: bool,
     /// Only this scene.
     pub scene: Option<Place>,
+    /// Only the episodes of the bar picked on the dashboard.
+    pub pick: Option<super::dashboard::Pick>,
     /// The order.
     pub sort: Sort,
     /// Case-insensitive text the instruction must contain.
@@ -184,6 +191,12 @@ pub struct App {
     pub live: HashMap<(String, EpisodeId), LiveStep>,
     /// The live runner (`agrivln run` without `--headless`).
     pub runner: Option<LiveRunner>,
+    /// Where the export key writes step figures (`tui::export`).
+    pub figures: PathBuf,
+    /// The dashboard's numbers and selection (`tui::dashboard`).
+    pub dashboard: super::dashboard::Dashboard,
+    /// The runs' depth claims and the label maps under the cursor (`tui::claims_view`).
+    pub claims: super::claims_view::ClaimsState,
     /// Something changed since the last draw.
     pub dirty: bool,
     /// Quit requested.
@@ -246,6 +259,9 @@ impl App {
             status: cfg.status,
             live: HashMap::new(),
             runner: None,
+            claims: Default::default(),
+            dashboard: Default::default(),
+            figures: PathBuf::from(export::DEFAULT_DIR),
             dirty: true,
             quit: false,
             mode: Mode::Browser { typing: false },
@@ -382,6 +398,11 @@ impl App {
     /// The cursor's patch in depth-array pixels: `(x0, y0, x1, y1)` and the array size.
     pub fn cursor_patch(&self) -> Option<(Patch, (usize, usize))> {
         let (c, r) = self.cursor()?;
+        self.cell_patch(c, r)
+    }
+
+    /// The patch of matrix cell `(c, r)` in depth-array pixels, and the array size.
+    pub fn cell_patch(&self, c: usize, r: usize) -> Option<(Patch, (usize, usize))> {
         let (points, dims, step) = self.sample_points();
         let &(x, y) = points.get(r)?.get(c)?;
         let half = step / 2;
@@ -426,6 +447,17 @@ impl App {
                     || self
                         .focused_score(e.id)
                         .is_some_and(|s| s.kind == StopType::Deviation)
+            })
+            .filter(|(_, e)| {
+                !b.mismatch_only
+                    || self
+                        .claims
+                        .mismatches(self.view.run, e.id)
+                        .is_some_and(|n| n > 0)
+            })
+            .filter(|(_, e)| {
+                b.pick
+                    .is_none_or(|p| super::dashboard::admits(&self.runs, p, e, self.view.run))
             })
             .map(|(i, _)| i)
             .collect();

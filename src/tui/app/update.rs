@@ -25,11 +25,16 @@ impl App {
             AppEvent::Scored((i, id, s)) => {
                 if let Some(r) = self.runs.get_mut(i) {
                     r.set_score(id, s);
+                    self.dashboard.stale = true;
                     self.dirty = true;
                 }
             }
             AppEvent::Tick => self.tick(),
             AppEvent::Live(l) => self.live(l),
+            AppEvent::Claims(c) => {
+                self.claims.receive(c);
+                self.dirty = true;
+            }
         }
     }
 
@@ -43,6 +48,15 @@ impl App {
         self.status = None;
         if a == Action::Command(Command::Quit) {
             self.quit = true;
+            return;
+        }
+        if self.mode.overlay() == Some(Overlay::Dashboard) {
+            match a {
+                Action::Command(Command::Help) => self.push_overlay(Overlay::Help),
+                Action::Command(Command::Back | Command::Dashboard) => self.pop_overlay(),
+                Action::Command(c) if self.dashboard_command(c) => self.pop_overlay(),
+                _ => {}
+            }
             return;
         }
         if let Some(o) = self.mode.overlay() {
@@ -154,6 +168,10 @@ impl App {
                 b.deviation_only = !b.deviation_only;
                 b.selected = 0;
             }
+            Command::FilterMismatch => {
+                b.mismatch_only = !b.mismatch_only;
+                b.selected = 0;
+            }
             Command::FilterScene => {
                 let places: Vec<Place> = Place::ALL
                     .into_iter()
@@ -171,7 +189,14 @@ impl App {
             Command::Sort => b.sort = b.sort.next(),
             Command::Search => self.mode = Mode::Browser { typing: true },
             Command::NextRun => self.next_run(),
-            Command::Back => b.search.clear(),
+            Command::Back => {
+                b.search.clear();
+                b.pick = None;
+            }
+            Command::Dashboard => {
+                self.open_dashboard();
+                self.push_overlay(Overlay::Dashboard);
+            }
             Command::Open => self.open_selected(),
             _ => {}
         }
@@ -316,6 +341,22 @@ impl App {
                     }
                 }
             }
+            Command::NextMismatch | Command::PrevMismatch => {
+                let forward = c == Command::NextMismatch;
+                let times = match self.episode() {
+                    Some(e) => self.claims.mismatch_times(self.view.run, e.id),
+                    None => Vec::new(),
+                };
+                match self.jump(&times, forward) {
+                    Some(s) => self.set_step(s),
+                    None => {
+                        self.status = Some(format!(
+                            "no {} step with a claim mismatch",
+                            if forward { "later" } else { "earlier" }
+                        ))
+                    }
+                }
+            }
             Command::NextMarker | Command::PrevMarker => {
                 let forward = c == Command::NextMarker;
                 let marks: Vec<f64> = self.markers().iter().map(|m| m.t).collect();
@@ -330,6 +371,7 @@ impl App {
                 }
             }
             Command::NextRun => self.next_run(),
+            Command::ExportFigure => self.export_figure(),
             Command::ToggleRaw => {
                 self.view.raw = !self.view.raw;
                 self.view.scroll = 0;
