@@ -25,8 +25,9 @@ fn setup(tmp: &Path) -> EpisodeData {
         )
         .unwrap();
     }
+    std::fs::write(depth.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
     let runs: Vec<PathBuf> = Vec::new();
-    EpisodeData::load(&episodes, &runs, "farm_1", Some(&depth), None).unwrap()
+    EpisodeData::load(&episodes, &runs, "farm_1", Some(&depth), None, None).unwrap()
 }
 
 fn bench(c: &mut Criterion) {

@@ -52,6 +52,8 @@ fn write_depth(root: &Path) -> PathBuf {
         agrivln::depth::npz::write_depth(&dir.join("farm_1").join(format!("frame_{key}.npz")), &d)
             .unwrap();
     }
+    // A folder says what its values are (as `agrivln depth run` writes it).
+    std::fs::write(dir.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
     dir
 }
 
@@ -559,7 +561,7 @@ fn claim_spans_are_marked_in_the_thought() {
     let tmp = tempfile::tempdir().unwrap();
     let run = write_run(tmp.path(), "r");
     let depth = write_depth(tmp.path());
-    let data = EpisodeData::load(&episodes(), &[run], "farm_1", Some(&depth), None).unwrap();
+    let data = EpisodeData::load(&episodes(), &[run], "farm_1", Some(&depth), None, None).unwrap();
     let key = "0'2".parse().unwrap();
     let thought = data.runs[0].at(key).unwrap().0.thought.clone().unwrap();
     let start = thought.find("red shirt").unwrap();
@@ -616,7 +618,7 @@ fn the_step_figure_structure_is_stable() {
     let tmp = tempfile::tempdir().unwrap();
     let run = write_run(tmp.path(), "depth-rule");
     let depth = write_depth(tmp.path());
-    let data = EpisodeData::load(&episodes(), &[run], "farm_1", Some(&depth), None).unwrap();
+    let data = EpisodeData::load(&episodes(), &[run], "farm_1", Some(&depth), None, None).unwrap();
     let fig = step_figure(&data, "0'4".parse().unwrap(), &StepOptions::default()).unwrap();
     insta::assert_snapshot!("figure_step_outline", outline(&fig.svg(None)));
 }

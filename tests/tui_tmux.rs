@@ -87,3 +87,58 @@ fn view_runs_in_tmux() {
     assert!(pane.contains("EXITED-0"), "quits cleanly: {pane}");
     t(&["kill-server"]);
 }
+
+/// Plain `agrivln` in the repository opens the shipped episodes with the shipped sample
+/// run, on the first episode: the timeline against the labels and a thought.
+#[test]
+fn plain_agrivln_opens_the_sample_run() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("note: tmux is not installed; skipping the first-look test");
+        return;
+    }
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_agrivln");
+    let session = format!("agrivln-first-{}", std::process::id());
+    let cmd = format!(
+        "cd '{root}' && {} '{bin}'; echo EXITED-$?; sleep 30",
+        common::isolated_env_prefix(),
+    );
+    let sock = dir.path().join("tmux.sock");
+    let sock = sock.to_str().unwrap();
+    let t = |args: &[&str]| {
+        let mut v = vec!["-S", sock];
+        v.extend_from_slice(args);
+        tmux(&v)
+    };
+    t(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "200",
+        "-y",
+        "60",
+        &cmd,
+    ]);
+    let start = Instant::now();
+    let mut pane = String::new();
+    while start.elapsed() < Duration::from_secs(30) {
+        pane = t(&["capture-pane", "-p", "-t", &session]);
+        if pane.contains("nearest in the band ahead") || pane.contains("EXITED-") {
+            break;
+        }
+        sleep(Duration::from_millis(100));
+    }
+    t(&["send-keys", "-t", &session, "q"]);
+    t(&["kill-server"]);
+    assert!(
+        pane.contains("farm_1") && pane.contains("depth-rule"),
+        "the first screen names the episode and the sample run: {pane}"
+    );
+    assert!(
+        pane.contains("nearest in the band ahead"),
+        "the first screen shows the sample run's thought: {pane}"
+    );
+}

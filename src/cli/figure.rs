@@ -89,6 +89,10 @@ pub struct FigureArgs {
     /// The estimator whose cache under --depth to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
+    /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
+    /// metres or relative.
+    #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
+    pub units: Option<crate::depth::Units>,
 }
 
 fn parse_speed(s: &str) -> Result<f32, String> {
@@ -156,6 +160,7 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
         &a.episode,
         a.depth.as_deref(),
         a.estimator.as_deref(),
+        a.units,
     )?;
     if let (Some(out), Some(format)) = (&a.out, format) {
         let fig = if a.strip {

@@ -12,7 +12,7 @@ use crate::depth::MatrixSize;
 use crate::episode::Dataset;
 use crate::tui::app::{App, AppConfig};
 use crate::tui::data::{DepthSource, Episodes, RunData};
-use crate::tui::images::ImageClient;
+use crate::tui::images::{ImageClient, graphics_limit};
 use crate::tui::keymap::KeyMap;
 use crate::tui::theme::Theme;
 use crate::tui::{AppEvent, event, run_loop, terminal};
@@ -358,9 +358,39 @@ fn picker(p: ProtocolArg) -> (Picker, Option<String>) {
         ProtocolArg::Iterm2 => picker.set_protocol_type(ProtocolType::Iterm2),
         ProtocolArg::Auto | ProtocolArg::Halfblocks => {}
     }
-    let note = (p == ProtocolArg::Auto)
+    let mut note = (p == ProtocolArg::Auto)
         .then(|| protocol_note(picker.protocol_type(), picker.capabilities()));
+    if picker.protocol_type() == ProtocolType::Sixel {
+        let limit = ask_graphics_limit();
+        let (w, h) = graphics_limit::limit();
+        let said = match limit {
+            Some(_) => {
+                format!("sixel images up to {w}×{h} px (the terminal's XTSMGRAPHICS answer)")
+            }
+            None => format!(
+                "sixel images capped at {w}×{h} px (the terminal did not answer XTSMGRAPHICS; xterm's default maxGraphicSize)"
+            ),
+        };
+        note = Some(match note {
+            Some(n) => format!("{n}; {said}"),
+            None => format!("images: sixel; {said}"),
+        });
+    }
     (picker, note)
+}
+
+/// Asks the terminal for its largest sixel (raw mode for the moment of the question, as
+/// the picker's own query does) and sets the cap the encoder keeps to.
+fn ask_graphics_limit() -> Option<(u32, u32)> {
+    if ratatui::crossterm::terminal::enable_raw_mode().is_err() {
+        return None;
+    }
+    let got = graphics_limit::query(std::time::Duration::from_millis(300));
+    let _ = ratatui::crossterm::terminal::disable_raw_mode();
+    if let Some(l) = got {
+        graphics_limit::set_limit(l);
+    }
+    got
 }
 
 /// Why `--protocol auto` chose what it chose, from the terminal's answers.

@@ -69,7 +69,12 @@ impl std::fmt::Debug for DepthChoice {
 
 impl DepthChoice {
     /// `--depth DIR [--estimator NAME]`, else the ground truth of a synthetic episode.
-    pub fn open(dir: Option<&Path>, estimator: Option<&str>, ep: &Episode) -> anyhow::Result<Self> {
+    pub fn open(
+        dir: Option<&Path>,
+        estimator: Option<&str>,
+        units: Option<Units>,
+        ep: &Episode,
+    ) -> anyhow::Result<Self> {
         if estimator.is_some() && dir.is_none() {
             bail!(
                 "--estimator needs --depth DIR: figures draw cached depth and do not run estimators"
@@ -77,14 +82,8 @@ impl DepthChoice {
         }
         if let Some(d) = dir {
             let store = DepthStore::detect(d, estimator)?;
-            let units = match store.meta()? {
-                Some(m) => m.units,
-                None => guess_units(
-                    estimator
-                        .map(str::to_string)
-                        .or_else(|| folder_name(&store.root)),
-                ),
-            };
+            // The runner's and the viewer's rule: meta.json, else --units, else an error.
+            let units = store.units(units)?;
             return Ok(DepthChoice::Store { store, units });
         }
         if ep.info.raw.get("synth").is_some() {
@@ -117,27 +116,6 @@ impl DepthChoice {
             DepthChoice::None => Err("no depth: pass --depth DIR".into()),
         }
     }
-}
-
-/// A depth folder without meta.json: the viewer's rule (src/tui), Depth Anything's relative
-/// checkpoints give disparity and every other name metres.
-fn guess_units(name: Option<String>) -> Units {
-    match name.map(|n| n.to_ascii_lowercase()) {
-        Some(n) if n.contains("depth") && n.contains("anything") && !n.contains("metric") => {
-            Units::Relative
-        }
-        _ => Units::Metres,
-    }
-}
-
-/// `…/{estimator}/output` is named by its parent.
-fn folder_name(root: &Path) -> Option<String> {
-    let named = if root.ends_with("output") {
-        root.parent()?
-    } else {
-        root
-    };
-    named.file_name().map(|n| n.to_string_lossy().into_owned())
 }
 
 /// One episode with its runs and depth: everything a step figure, strip or animation needs.
@@ -184,6 +162,7 @@ impl EpisodeData {
         id: &str,
         depth_dir: Option<&Path>,
         estimator: Option<&str>,
+        units: Option<Units>,
     ) -> anyhow::Result<EpisodeData> {
         let (ds, _) = Dataset::discover(dataset)?;
         let parsed: EpisodeId = id
@@ -227,7 +206,7 @@ impl EpisodeData {
                 score,
             });
         }
-        let depth = DepthChoice::open(depth_dir, estimator, &episode)?;
+        let depth = DepthChoice::open(depth_dir, estimator, units, &episode)?;
         Ok(EpisodeData::new(episode, loaded, depth))
     }
 

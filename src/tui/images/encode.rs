@@ -9,14 +9,9 @@ use ratatui_image::{FontSize, Resize};
 
 use super::job::Outline;
 
-/// The largest sixel side sent, in pixels: xterm's default `maxGraphicSize` is 1000×1000,
-/// and xterm drops a larger image without a word (a blank panel), so nothing bigger goes out.
-pub const SIXEL_MAX_SIDE: u32 = 1000;
-
-/// The sixel side limit in force.
-pub fn sixel_side_limit() -> u32 {
-    SIXEL_MAX_SIDE
-}
+/// The largest sixel sent when the terminal does not say (xterm's default
+/// `maxGraphicSize`); xterm drops a larger image without a word (a blank panel).
+pub const SIXEL_MAX_SIDE: u32 = super::graphics_limit::DEFAULT_LIMIT.0;
 
 /// An encoded image ready to draw.
 pub struct Rendered {
@@ -36,20 +31,29 @@ impl std::fmt::Debug for Rendered {
 }
 
 /// The pixel size an image of `cells` gets at `font`, shrunk (aspect kept) so that a sixel
-/// never exceeds [`SIXEL_MAX_SIDE`].
+/// never exceeds the terminal's graphics limit ([`super::graphics_limit::limit`]).
 pub fn pixel_size(protocol: ProtocolType, font: FontSize, cells: (u16, u16)) -> (u32, u32) {
+    pixel_size_within(protocol, font, cells, super::graphics_limit::limit())
+}
+
+/// [`pixel_size`] under an explicit sixel limit (width, height).
+pub fn pixel_size_within(
+    protocol: ProtocolType,
+    font: FontSize,
+    cells: (u16, u16),
+    (lw, lh): (u32, u32),
+) -> (u32, u32) {
     let (w, h) = (
         (cells.0 as u32 * font.width as u32).max(1),
         (cells.1 as u32 * font.height as u32).max(1),
     );
-    let limit = sixel_side_limit();
-    if protocol != ProtocolType::Sixel || (w <= limit && h <= limit) {
+    if protocol != ProtocolType::Sixel || (w <= lw && h <= lh) {
         return (w, h);
     }
-    let k = limit as f64 / w.max(h) as f64;
+    let k = (lw as f64 / w as f64).min(lh as f64 / h as f64);
     (
-        ((w as f64 * k).floor() as u32).max(1),
-        ((h as f64 * k).floor() as u32).max(1),
+        ((w as f64 * k).floor() as u32).clamp(1, lw),
+        ((h as f64 * k).floor() as u32).clamp(1, lh),
     )
 }
 
@@ -131,6 +135,21 @@ fn draw_outline(img: &mut RgbImage, o: Outline, font: FontSize, color: [u8; 3]) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_terminal_that_reports_its_limit_gets_images_up_to_it() {
+        let font = FontSize::new(10, 20);
+        // XTSMGRAPHICS said 2048×1536: the 2000×1200 panel goes out whole.
+        assert_eq!(
+            pixel_size_within(ProtocolType::Sixel, font, (200, 60), (2048, 1536)),
+            (2000, 1200)
+        );
+        // A wide but short limit: the height bounds it, the aspect is kept.
+        assert_eq!(
+            pixel_size_within(ProtocolType::Sixel, font, (200, 60), (4096, 600)),
+            (1000, 600)
+        );
+    }
 
     #[test]
     fn sixel_images_never_exceed_xterms_limit() {

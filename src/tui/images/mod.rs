@@ -1,19 +1,21 @@
 //! Image work off the UI thread, one idea per file: what a job is ([`job`]), the
 //! byte-bounded cache ([`lru`]), reading frames and depth ([`decode`]), resizing and
-//! encoding for the terminal ([`encode`]), the worker that does jobs and answers with its own
+//! encoding for the terminal ([`encode`]) within the size the terminal shows
+//! ([`graphics_limit`]), the worker that does jobs and answers with its own
 //! [`WorkResult`] ([`worker`]), and the client the app hands jobs to ([`client`]). Nothing
 //! here knows the app's event type: the client is given a sink for results.
 
 pub mod client;
 pub mod decode;
 pub mod encode;
+pub mod graphics_limit;
 pub mod job;
 pub mod lru;
 pub mod worker;
 
 pub use client::{ImageClient, Sink};
 pub use decode::{DepthInfo, short_path};
-pub use encode::{Rendered, encode, sixel_side_limit};
+pub use encode::{Rendered, encode};
 pub use job::{ImageFrom, ImageKey, Job, Outline, Source};
 pub use lru::ByteLru;
 pub use worker::{WorkResult, Worker};
