@@ -148,7 +148,10 @@ fn sigkill_mid_session_loses_at_most_the_step_in_flight_and_resumes() {
     let second = start("b");
     let resume_at = agrivln::episode::TimeKey::from_step(kept).to_string();
     let pane = t.wait(&second, &format!("farm_1 {resume_at}"));
-    assert!(pane.contains(&format!("step {}/", kept + 1)), "{pane}");
+    // The header shows the time, never a count of the episode's frames (that would hint at
+    // the label stop); the step list says how many steps are entered.
+    assert!(pane.contains(&format!("entered {kept} steps")), "{pane}");
+    assert!(!pane.contains("step 1/"), "{pane}");
     t.run(&["send-keys", "-t", &second, "d"]);
     wait_saved(&farm, kept + 1);
     t.run(&["send-keys", "-t", &second, "w"]);

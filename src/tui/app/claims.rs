@@ -6,9 +6,11 @@ use std::sync::mpsc::Sender;
 use super::App;
 use crate::claims::finder::StepFindings;
 use crate::depth::MatrixSize;
+use crate::episode::{EpisodeId, TimeKey};
 use crate::tui::claims_view::worker::{self, Job, Request};
 use crate::tui::claims_view::{ClaimsState, Truth};
 use crate::tui::event::AppEvent;
+use crate::tui::images::{Mark, Outline};
 
 impl App {
     fn claims_job(&self) -> Job {
@@ -78,6 +80,40 @@ impl App {
     pub fn step_claims(&self) -> Option<&StepFindings> {
         let id = self.episode()?.id;
         self.claims.step(self.view.run, id, self.key())
+    }
+
+    /// The cited cells of the focused run's claims at step `key` of episode `id`, as
+    /// outlines for graphics-protocol images (halfblocks draw them as text instead):
+    /// severe verdicts last, so they end up on top.
+    pub fn claim_marks(&self, id: EpisodeId, key: TimeKey) -> Vec<Mark> {
+        if self.claims_grid_note().is_some() {
+            return Vec::new();
+        }
+        let Some(step) = self.claims.step(self.view.run, id, key) else {
+            return Vec::new();
+        };
+        let mut cells: Vec<_> = crate::tui::claims_view::cell_verdicts(step)
+            .into_iter()
+            .collect();
+        cells.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        cells
+            .into_iter()
+            .filter_map(|((c, r), v)| {
+                let ((x0, y0, x1, y1), (w, h)) = self.cell_patch(c, r)?;
+                let colour = crate::tui::claims_view::verdict_colour(&self.theme, v);
+                Some(Mark {
+                    outline: Outline {
+                        x0,
+                        y0,
+                        x1,
+                        y1,
+                        of_w: w as u32,
+                        of_h: h as u32,
+                    },
+                    rgb: crate::tui::theme::rgb_of(colour, self.theme.cursor_rgb()),
+                })
+            })
+            .collect()
     }
 
     /// Whether the focused run's claims cite cells of the grid on screen; else the

@@ -592,6 +592,11 @@ impl App {
         if rect.width == 0 || rect.height == 0 {
             return None;
         }
+        let marks = if self.protocol == ProtocolType::Halfblocks {
+            Vec::new()
+        } else {
+            self.claim_marks(ep.id, key)
+        };
         let outline = if self.protocol == ProtocolType::Halfblocks {
             // Halfblocks are overdrawn with box characters at draw time: no re-encode.
             None
@@ -616,6 +621,7 @@ impl App {
             },
             cells: (rect.width, rect.height),
             outline,
+            marks,
         })
     }
 

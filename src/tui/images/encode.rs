@@ -7,7 +7,7 @@ use ratatui_image::picker::{Picker, ProtocolType};
 use ratatui_image::protocol::Protocol;
 use ratatui_image::{FontSize, Resize};
 
-use super::job::Outline;
+use super::job::{Mark, Outline};
 
 /// The largest sixel sent when the terminal does not say (xterm's default
 /// `maxGraphicSize`); xterm drops a larger image without a word (a blank panel).
@@ -65,6 +65,19 @@ pub fn encode(
     outline: Option<Outline>,
     color: [u8; 3],
 ) -> Result<Rendered, String> {
+    encode_marked(picker, src, cells, &[], outline, color)
+}
+
+/// [`encode`] with the cited cells' outlines drawn first, each in its own colour, so the
+/// cursor's stays on top.
+pub fn encode_marked(
+    picker: &Picker,
+    src: &RgbImage,
+    cells: (u16, u16),
+    marks: &[Mark],
+    outline: Option<Outline>,
+    color: [u8; 3],
+) -> Result<Rendered, String> {
     let font = picker.font_size();
     let (w, h) = pixel_size(picker.protocol_type(), font, cells);
     // Through `DynamicImage`: its resize is instantiated inside the image crate, which is
@@ -78,6 +91,9 @@ pub fn encode(
         dynamic.resize_exact(w, h, imageops::FilterType::Triangle)
     }
     .into_rgb8();
+    for m in marks {
+        draw_outline(&mut img, m.outline, font, m.rgb);
+    }
     if let Some(o) = outline {
         draw_outline(&mut img, o, font, color);
     }
@@ -135,6 +151,43 @@ fn draw_outline(img: &mut RgbImage, o: Outline, font: FontSize, color: [u8; 3]) 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cited_cells_are_drawn_into_graphics_images_in_their_colours() {
+        let picker = Picker::halfblocks();
+        let src = RgbImage::from_pixel(640, 360, Rgb([40, 40, 40]));
+        let of = |x0, y0| Outline {
+            x0,
+            y0,
+            x1: x0 + 40,
+            y1: y0 + 40,
+            of_w: 640,
+            of_h: 360,
+        };
+        let red = Mark {
+            outline: of(0, 0),
+            rgb: [255, 0, 0],
+        };
+        let green = Mark {
+            outline: of(320, 160),
+            rgb: [0, 255, 0],
+        };
+        let font = picker.font_size();
+        let (w, h) = pixel_size(picker.protocol_type(), font, (64, 18));
+        let mut img = DynamicImage::ImageRgb8(src.clone())
+            .thumbnail_exact(w, h)
+            .into_rgb8();
+        for m in [red, green] {
+            draw_outline(&mut img, m.outline, font, m.rgb);
+        }
+        let sx = |x: u32| x * w / 640;
+        let sy = |y: u32| y * h / 360;
+        // One pixel inside each rectangle's black rim carries the mark's colour.
+        assert_eq!(img.get_pixel(sx(0) + 1, sy(20)).0, [255, 0, 0]);
+        assert_eq!(img.get_pixel(sx(320) + 1, sy(180)).0, [0, 255, 0]);
+        // And encoding with the marks succeeds at the panel's size.
+        assert!(encode_marked(&picker, &src, (64, 18), &[red, green], None, [255, 0, 255]).is_ok());
+    }
 
     #[test]
     fn a_terminal_that_reports_its_limit_gets_images_up_to_it() {

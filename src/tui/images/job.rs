@@ -31,6 +31,16 @@ pub struct Outline {
     pub of_h: u32,
 }
 
+/// A cited cell's patch outlined in its verdict's colour (graphics protocols draw it into
+/// the picture; halfblocks overdraw it with text instead).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Mark {
+    /// The patch.
+    pub outline: Outline,
+    /// Its colour.
+    pub rgb: [u8; 3],
+}
+
 /// One encoded image, identified by everything that changes its pixels.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct ImageKey {
@@ -44,6 +54,9 @@ pub struct ImageKey {
     pub cells: (u16, u16),
     /// The cursor outline, for protocols that cannot be overdrawn with text.
     pub outline: Option<Outline>,
+    /// The cited cells' outlines (the misalignment overlay), for the same protocols; drawn
+    /// in order, under the cursor.
+    pub marks: Vec<Mark>,
 }
 
 /// The source of an image job.

@@ -15,8 +15,8 @@ pub mod worker;
 
 pub use client::{ImageClient, Sink};
 pub use decode::{DepthInfo, short_path};
-pub use encode::{Rendered, encode};
-pub use job::{ImageFrom, ImageKey, Job, Outline, Source};
+pub use encode::{Rendered, encode, encode_marked};
+pub use job::{ImageFrom, ImageKey, Job, Mark, Outline, Source};
 pub use lru::ByteLru;
 pub use worker::{WorkResult, Worker};
 

@@ -10,7 +10,7 @@ use ratatui_image::picker::Picker;
 
 use super::SOURCE_CACHE_BYTES;
 use super::decode::{DepthInfo, load_depth, load_frame};
-use super::encode::{Rendered, encode};
+use super::encode::{Rendered, encode_marked};
 use super::job::{ImageFrom, ImageKey, Job};
 use super::lru::ByteLru;
 use crate::depth::SyntheticTruth;
@@ -145,7 +145,15 @@ impl Worker {
             ImageFrom::Frame(path) => self.frame(path)?,
             ImageFrom::Depth(d) => self.depth(d, cols, rows)?.1,
         };
-        encode(&self.picker, &src, key.cells, key.outline, self.outline).map(Arc::new)
+        encode_marked(
+            &self.picker,
+            &src,
+            key.cells,
+            &key.marks,
+            key.outline,
+            self.outline,
+        )
+        .map(Arc::new)
     }
 }
 
