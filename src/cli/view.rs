@@ -105,7 +105,8 @@ Images: --protocol auto asks the terminal and says in the status line which prot
 and why. Stock xterm gets halfblocks; for sixel start it as
   xterm -ti vt340 -xrm 'XTerm*allowWindowOps: true'
 (vt340 turns sixel on, allowWindowOps lets the viewer read the cell size). Sixel images are
-kept within xterm's default maxGraphicSize of 1000×1000 pixels.")]
+sized to the largest graphic the terminal reports (XTSMGRAPHICS), else kept within xterm's
+default maxGraphicSize of 1000×1000 pixels.")]
 pub struct ViewArgs {
     /// The A2A dataset (a folder of {place}_{id} episodes, or one episode folder).
     #[arg(value_name = "DATASET", default_value = "episodes")]
