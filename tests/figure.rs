@@ -622,3 +622,43 @@ fn the_step_figure_structure_is_stable() {
     let fig = step_figure(&data, "0'4".parse().unwrap(), &StepOptions::default()).unwrap();
     insta::assert_snapshot!("figure_step_outline", outline(&fig.svg(None)));
 }
+
+/// Through the binary: a step figure of the shipped sample run marks each depth claim of the
+/// thought in its verdict's colour (the depth-rule's claims are all consistent: green), and
+/// `--no-claims` marks none.
+#[test]
+fn the_figure_command_marks_the_misalignment_finders_claims() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let run = root.join("sample-runs/depth-rule");
+    let svg = tmp.path().join("step.svg");
+    let eps = episodes();
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "figure",
+            s(&eps),
+            "--run",
+            s(&run),
+            "--episode",
+            "farm_1",
+            "--at",
+            "2'4",
+            "--out",
+            s(&svg),
+        ];
+        v.extend_from_slice(extra);
+        v.iter().map(|x| x.to_string()).collect::<Vec<_>>()
+    };
+    let a = args(&[]);
+    let o = agrivln(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    // "left 0.67, centre 2.12, right 1.26": three claims, each consistent.
+    assert_eq!(text.matches("class=\"claim\"").count(), 3, "{text}");
+    assert_eq!(text.matches("class=\"claim\" fill=\"#00783c\"").count(), 3);
+    let a = args(&["--no-claims"]);
+    let o = agrivln(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(text.matches("class=\"claim\"").count(), 0);
+}

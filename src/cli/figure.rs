@@ -93,6 +93,12 @@ pub struct FigureArgs {
     /// metres or relative.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
     pub units: Option<crate::depth::Units>,
+    /// Do not mark the depth claims in the thoughts. By default a step figure colours each
+    /// claim by the misalignment finder's verdict against the matrix that run's model was
+    /// sent (as `agrivln misalign` does): green consistent, orange region mismatch, red
+    /// object mismatch, ochre ambiguous, grey unresolved.
+    #[arg(long)]
+    pub no_claims: bool,
 }
 
 fn parse_speed(s: &str) -> Result<f32, String> {
@@ -181,12 +187,21 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
             strip_figure(&data, &keys, &opts)?
         } else {
             let key = a.at.expect("checked above");
+            let claims = if a.no_claims {
+                Vec::new()
+            } else {
+                let (marks, notes) = crate::figure::claims::claim_marks(&data, &a.runs, key);
+                for n in notes {
+                    crate::say!("note: {n}");
+                }
+                marks
+            };
             let opts = StepOptions {
                 panels: a.panels,
                 look: a.theme,
                 font_size: a.font_size,
                 matrix: a.matrix,
-                claims: Vec::new(),
+                claims,
             };
             step_figure(&data, key, &opts)?
         };

@@ -13,6 +13,7 @@
 //! depends on the clock, the machine or its fonts.
 
 pub mod animate;
+pub mod claims;
 pub mod font;
 pub mod output;
 pub mod panels;

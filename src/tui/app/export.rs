@@ -17,10 +17,8 @@ use crate::figure::{DepthChoice, EpisodeData, FigureRun, Mark, StepOptions, step
 pub const DEFAULT_DIR: &str = "figures";
 
 fn rgb(c: Color) -> Rgb {
-    match c {
-        Color::Rgb(r, g, b) => Rgb(r, g, b),
-        _ => Rgb(200, 40, 40),
-    }
+    let [r, g, b] = crate::tui::theme::rgb_of(c, [200, 40, 40]);
+    Rgb(r, g, b)
 }
 
 impl App {
