@@ -110,6 +110,33 @@ fn axes(svg: &mut Svg, st: &Style, x: f32, y: f32, w: f32, h: f32, lo: f64, hi: 
     svg.line(x, y, x, y + h, st.palette.rule, 1.0);
 }
 
+/// Opens a chart's group with its title, and returns the plot area inside it (room on the
+/// left for the axis labels, below for the category labels).
+fn open_panel(
+    svg: &mut Svg,
+    st: &Style,
+    id: &str,
+    title: &str,
+    (x, y, w, h): (f32, f32, f32, f32),
+) -> (f32, f32, f32, f32) {
+    svg.open_group(id);
+    svg.text(
+        x,
+        y + st.title(),
+        st.title(),
+        st.palette.text,
+        Anchor::Start,
+        title,
+    );
+    let left = 52.0;
+    (
+        x + left,
+        y + st.title_band() + 8.0,
+        w - left,
+        h - st.title_band() - 8.0 - st.font * 1.6,
+    )
+}
+
 /// A grouped bar chart: `groups` (label, one bar per run) in the box `(x, y, w, h)`.
 #[allow(clippy::too_many_arguments)]
 fn bars(
@@ -124,22 +151,7 @@ fn bars(
     groups: &[(String, Vec<Option<Bar>>)],
     fixed_max: Option<f64>,
 ) {
-    svg.open_group(id);
-    svg.text(
-        x,
-        y + st.title(),
-        st.title(),
-        st.palette.text,
-        Anchor::Start,
-        title,
-    );
-    let left = 52.0;
-    let (px, py, pw, ph) = (
-        x + left,
-        y + st.title_band() + 8.0,
-        w - left,
-        h - st.title_band() - 8.0 - st.font * 1.6,
-    );
+    let (px, py, pw, ph) = open_panel(svg, st, id, title, (x, y, w, h));
     let top = fixed_max.unwrap_or_else(|| {
         nice_max(
             groups
@@ -229,22 +241,7 @@ fn boxes(
     h: f32,
     series: &[(String, Vec<f64>)],
 ) {
-    svg.open_group(id);
-    svg.text(
-        x,
-        y + st.title(),
-        st.title(),
-        st.palette.text,
-        Anchor::Start,
-        title,
-    );
-    let left = 52.0;
-    let (px, py, pw, ph) = (
-        x + left,
-        y + st.title_band() + 8.0,
-        w - left,
-        h - st.title_band() - 8.0 - st.font * 1.6,
-    );
+    let (px, py, pw, ph) = open_panel(svg, st, id, title, (x, y, w, h));
     let all: Vec<f64> = series
         .iter()
         .flat_map(|(_, v)| v.iter().copied())
