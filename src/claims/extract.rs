@@ -186,10 +186,15 @@ fn rejected(text: &str, start: usize, end: usize) -> bool {
 /// [`OBJECT_NOUNS`] (e.g. the instruction's target words), lower case.
 pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
     let mut found: Vec<(Range<usize>, Claimed, Unit)> = Vec::new();
-    let free = |found: &[(Range<usize>, Claimed, Unit)], r: &Range<usize>| {
-        found
-            .iter()
-            .all(|(f, _, _)| f.end <= r.start || r.end <= f.start)
+    // The spans taken so far (start → end, disjoint), so that a later pattern cannot claim
+    // text an earlier one did: one ordered lookup per match, not a scan of every claim
+    // (a thought repeating "0.5 m" 200,000 times made that scan quadratic).
+    let mut taken: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+    let free = |taken: &std::collections::BTreeMap<usize, usize>, r: &Range<usize>| {
+        taken
+            .range(..r.end)
+            .next_back()
+            .is_none_or(|(_, &end)| end <= r.start)
     };
     for re in [&*BETWEEN, &*RANGE] {
         for c in re.captures_iter(text) {
@@ -197,7 +202,7 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
             let (Some(a), Some(b), Some(u)) = (c.get(1), c.get(3), c.get(4)) else {
                 continue;
             };
-            if rejected(text, m.start(), m.end()) || !free(&found, &m.range()) {
+            if rejected(text, m.start(), m.end()) || !free(&taken, &m.range()) {
                 continue;
             }
             let unit = unit_of(u.as_str());
@@ -205,6 +210,7 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
                 continue;
             };
             let (lo, hi) = (x.min(y) * unit.scale(), x.max(y) * unit.scale());
+            taken.insert(m.start(), m.end());
             found.push((m.range(), Claimed { lo, hi }, unit));
         }
     }
@@ -213,7 +219,7 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
         let (Some(a), Some(u)) = (c.get(1), c.get(2)) else {
             continue;
         };
-        if rejected(text, m.start(), m.end()) || !free(&found, &m.range()) {
+        if rejected(text, m.start(), m.end()) || !free(&taken, &m.range()) {
             continue;
         }
         let unit = unit_of(u.as_str());
@@ -221,6 +227,7 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
             continue;
         };
         let v = v * unit.scale();
+        taken.insert(m.start(), m.end());
         found.push((m.range(), Claimed { lo: v, hi: v }, unit));
     }
     let unitless = UNITLESS
@@ -228,17 +235,25 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
         .chain(REGION_VALUE.captures_iter(text));
     for c in unitless {
         let Some(n) = c.get(1) else { continue };
-        let after = text[n.end()..].trim_start().to_ascii_lowercase();
+        // Only the few characters after the number decide; copying the rest of the text
+        // for each number was quadratic in the thought's length.
+        let after: String = text[n.end()..]
+            .trim_start()
+            .chars()
+            .take(4)
+            .collect::<String>()
+            .to_ascii_lowercase();
         let timeish = ["s ", "s.", "s,", "sec", "%", "°", "deg", "x", "×"]
             .iter()
             .any(|p| after.starts_with(p))
             || after == "s";
-        if timeish || rejected(text, n.start(), n.end()) || !free(&found, &n.range()) {
+        if timeish || rejected(text, n.start(), n.end()) || !free(&taken, &n.range()) {
             continue;
         }
         let Ok(v) = n.as_str().parse::<f64>() else {
             continue;
         };
+        taken.insert(n.start(), n.end());
         found.push((n.range(), Claimed { lo: v, hi: v }, Unit::Matrix));
     }
     found.sort_by_key(|(r, _, _)| r.start);
