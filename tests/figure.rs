@@ -662,3 +662,22 @@ fn the_figure_command_marks_the_misalignment_finders_claims() {
     let text = std::fs::read_to_string(&svg).unwrap();
     assert_eq!(text.matches("class=\"claim\"").count(), 0);
 }
+
+/// An existing folder given as the output is named as a folder, not as an unknown format.
+#[test]
+fn a_folder_as_the_output_is_named_as_one() {
+    let tmp = tempfile::tempdir().unwrap();
+    let eps = episodes();
+    let o = agrivln(&[
+        "figure",
+        s(&eps),
+        "--episode",
+        "farm_1",
+        "--at",
+        "2'4",
+        "--out",
+        s(tmp.path()),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("is a folder"), "{}", stderr(&o));
+}

@@ -29,6 +29,11 @@ impl Format {
         {
             Some("svg") => Ok(Format::Svg),
             Some("png") => Ok(Format::Png),
+            _ if path.is_dir() => bail!(
+                "{flag} {}: is a folder; name the figure's file inside it, e.g. {}",
+                path.display(),
+                path.join("figure.png").display()
+            ),
             _ => bail!(
                 "{flag} {}: unknown picture format; name the file .png or .svg",
                 path.display()
