@@ -9,10 +9,10 @@ mod matplotlib_side;
 use std::hint::black_box;
 use std::io::Cursor;
 
-use agrivln::depth::Colormap;
-use agrivln::depth::map::{encode_png, render_depth_map};
-use agrivln::depth::matrix::DepthMatrix;
-use agrivln::depth::npz::{encode_depth, read_depth, write_depth};
+use agrivln_depth::Colormap;
+use agrivln_depth::map::{encode_png, render_depth_map};
+use agrivln_depth::matrix::DepthMatrix;
+use agrivln_depth::npz::{encode_depth, read_depth, write_depth};
 use criterion::{Criterion, criterion_group, criterion_main};
 use ndarray::Array2;
 use ndarray_npy::{NpzReader, NpzWriter};

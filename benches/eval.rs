@@ -11,14 +11,14 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use agrivln::episode::{Dataset, Episode};
-use agrivln::eval::{EvalOptions, evaluate_run};
-use agrivln::run::RunDir;
+use agrivln_core::episode::{Dataset, Episode};
+use agrivln_core::run::RunDir;
+use agrivln_eval::{EvalOptions, evaluate_run};
 
 #[path = "support/scale.rs"]
 mod scale;
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/suite/common/mod.rs"]
 mod common;
 use common::copy_dir;
 

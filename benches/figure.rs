@@ -8,10 +8,10 @@ use std::path::{Path, PathBuf};
 use criterion::{Criterion, criterion_group, criterion_main};
 use ndarray::Array2;
 
-use agrivln::episode::TimeKey;
-use agrivln::figure::animate::{AnimateOptions, frame_figure};
-use agrivln::figure::strip::{StripOptions, strip_figure};
-use agrivln::figure::{EpisodeData, StepOptions, step_figure};
+use agrivln_core::episode::TimeKey;
+use agrivln_figure::animate::{AnimateOptions, frame_figure};
+use agrivln_figure::strip::{StripOptions, strip_figure};
+use agrivln_figure::{EpisodeData, StepOptions, step_figure};
 
 fn setup(tmp: &Path) -> EpisodeData {
     let episodes = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
@@ -19,11 +19,8 @@ fn setup(tmp: &Path) -> EpisodeData {
     for i in 0..28 {
         let key = TimeKey::from_step(i);
         let d = Array2::from_shape_fn((360, 640), |(y, x)| 0.5 + (x * 7 + y * 3 + i) as f32 * 0.01);
-        agrivln::depth::npz::write_depth(
-            &depth.join("farm_1").join(format!("frame_{key}.npz")),
-            &d,
-        )
-        .unwrap();
+        agrivln_depth::npz::write_depth(&depth.join("farm_1").join(format!("frame_{key}.npz")), &d)
+            .unwrap();
     }
     std::fs::write(depth.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
     let runs: Vec<PathBuf> = Vec::new();

@@ -16,12 +16,12 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use ndarray::Array2;
 use serde_json::json;
 
-use agrivln::claims::finder::{FindOptions, find_run};
-use agrivln::claims::report::{Format, render};
-use agrivln::depth::npz::write_depth;
-use agrivln::depth::{DepthMatrix, MatrixSize};
-use agrivln::episode::{Dataset, Episode, TimeKey};
-use agrivln::run::RunManifest;
+use agrivln_claims::finder::{FindOptions, find_run};
+use agrivln_claims::report::{Format, render};
+use agrivln_core::episode::{Dataset, Episode, TimeKey};
+use agrivln_core::run::RunManifest;
+use agrivln_depth::npz::write_depth;
+use agrivln_depth::{DepthMatrix, MatrixSize};
 
 #[path = "support/scale.rs"]
 mod scale;
@@ -99,7 +99,7 @@ fn setup(root: &Path) {
     m.estimator = Some("cache".into());
     m.depth_source = Some(depth.display().to_string());
     m.matrix = Some("16x9".into());
-    agrivln::fsio::write_json(&RunManifest::path(&run), &m, 2).unwrap();
+    agrivln_core::fsio::write_json(&RunManifest::path(&run), &m, 2).unwrap();
 }
 
 fn once(root: &Path) -> usize {

@@ -17,22 +17,23 @@
 
 #[path = "support/runner_data.rs"]
 mod runner_data;
-#[path = "../tests/support/vlm_server.rs"]
+#[path = "../tests/suite/support/vlm_server.rs"]
 mod vlm_server;
 
 use std::path::Path;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use agrivln::agent::inputs::DepthInputs;
-use agrivln::agent::mde::EstimatorInputs;
-use agrivln::agent::policy::{Policy, Vlm};
-use agrivln::agent::prompt::{Representation, Templates};
-use agrivln::agent::vlm::{ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
-use agrivln::agent::{Cancel, LoopOptions};
-use agrivln::batch::{BatchConfig, Lane, StlSource, run_batch};
-use agrivln::depth::{Estimator, SyntheticEstimator, Units};
-use agrivln::episode::Episode;
+use agrivln_agent::batch::{BatchConfig, Lane, StlSource, run_batch};
+use agrivln_agent::inputs::DepthInputs;
+use agrivln_agent::mde::EstimatorInputs;
+use agrivln_agent::policy::{Policy, Vlm};
+use agrivln_agent::prompt::{Representation, Templates};
+use agrivln_agent::vlm::{ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
+use agrivln_agent::{Cancel, LoopOptions};
+use agrivln_core::episode::Episode;
+use agrivln_depth::{Estimator, Units};
+use agrivln_synth::SyntheticEstimator;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn client(url: &str) -> ChatClient {
@@ -249,7 +250,7 @@ fn batch_frames(srv: &vlm_server::Server, out: &Path, eps: &[Arc<Episode>]) -> (
         client: client(&srv.ollama("m")),
         templates: Arc::new(Templates::default()),
         representation: Representation::None,
-        depth: Arc::new(agrivln::agent::NoDepth),
+        depth: Arc::new(agrivln_agent::NoDepth),
         size: (16, 9),
         max_image_side: None,
     });

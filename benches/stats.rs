@@ -4,11 +4,11 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
-use agrivln::episode::{Complexity, EpisodeId, Place};
-use agrivln::eval::uncertainty::{UncertaintyOptions, compute};
-use agrivln::eval::{EpisodeScore, RunEvaluation, Splits};
-use agrivln::run::StopType;
-use agrivln::stats::Rng;
+use agrivln_core::episode::{Complexity, EpisodeId, Place};
+use agrivln_core::run::StopType;
+use agrivln_eval::stats::Rng;
+use agrivln_eval::uncertainty::{UncertaintyOptions, compute};
+use agrivln_eval::{EpisodeScore, RunEvaluation, Splits};
 
 fn run(r: u64) -> RunEvaluation {
     let mut rng = Rng::new(r, 0);

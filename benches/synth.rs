@@ -3,8 +3,8 @@
 
 use std::hint::black_box;
 
-use agrivln::episode::{Place, TimeKey};
-use agrivln::synth::{FRAME_SIZE, SynthEpisode, SynthSpec};
+use agrivln_core::episode::{Place, TimeKey};
+use agrivln_synth::{FRAME_SIZE, SynthEpisode, SynthSpec};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn frame_and_depth(c: &mut Criterion) {

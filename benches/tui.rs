@@ -6,7 +6,7 @@
 //! The scale part runs first, in a child process, so its peak memory is its own:
 //! `AGRIVLN_TUI_SCALE=EPISODES[xRUNS]` changes its size (default 1560x8), `0` skips it.
 
-#[path = "../tests/tui_support/mod.rs"]
+#[path = "../tests/suite/tui_support/mod.rs"]
 mod tui_support;
 
 #[path = "support/scale.rs"]
@@ -15,11 +15,11 @@ mod scale;
 use std::sync::mpsc::Receiver;
 use std::time::{Duration, Instant};
 
-use agrivln::tui::draw::draw;
-use agrivln::tui::event::channel_pair;
-use agrivln::tui::images::{self, ImageClient};
-use agrivln::tui::layout::Panel;
-use agrivln::tui::{App, AppEvent};
+use agrivln_tui::draw::draw;
+use agrivln_tui::event::channel_pair;
+use agrivln_tui::images::{self, ImageClient};
+use agrivln_tui::layout::Panel;
+use agrivln_tui::{App, AppEvent};
 use criterion::{Criterion, criterion_group, criterion_main};
 use ratatui::Terminal;
 use ratatui::backend::TestBackend;
@@ -47,7 +47,7 @@ fn viewer(root: &std::path::Path) -> Viewer {
         let p = Picker::halfblocks();
         let font = p.font_size();
         (
-            ImageClient::spawn(p, [255, 0, 255], agrivln::tui::event::work_sink(tx)),
+            ImageClient::spawn(p, [255, 0, 255], agrivln_tui::event::work_sink(tx)),
             font,
         )
     })
@@ -174,7 +174,7 @@ fn scale_figures() {
             let p = Picker::halfblocks();
             let font = p.font_size();
             (
-                ImageClient::spawn(p, [255, 0, 255], agrivln::tui::event::work_sink(tx)),
+                ImageClient::spawn(p, [255, 0, 255], agrivln_tui::event::work_sink(tx)),
                 font,
             )
         })
@@ -208,12 +208,12 @@ fn scale_figures() {
     }
     let scored = start.elapsed();
     // Sort by NE of the focused run (every score is read), open an episode, step 20 times.
-    app.update(agrivln::tui::action::Command::Sort.into());
-    app.update(agrivln::tui::action::Command::Open.into());
+    app.update(agrivln_tui::action::Command::Sort.into());
+    app.update(agrivln_tui::action::Command::Open.into());
     let mut steps = Vec::new();
     for _ in 0..20 {
         let s = Instant::now();
-        app.update(agrivln::tui::action::Command::StepForward.into());
+        app.update(agrivln_tui::action::Command::StepForward.into());
         app.prepare(area);
         while let Ok(ev) = rx.try_recv() {
             app.handle_event(ev);
@@ -281,7 +281,7 @@ fn benches(c: &mut Criterion) {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
                 if v.app.view.step + 1 >= v.app.view.steps.len() {
-                    v.app.update(agrivln::tui::action::Command::First.into());
+                    v.app.update(agrivln_tui::action::Command::First.into());
                     v.idle(Duration::from_millis(300));
                 }
                 v.idle(Duration::from_millis(50));
@@ -295,9 +295,8 @@ fn benches(c: &mut Criterion) {
     let frame = image::open(dir.path().join("dataset/farm_3/frames/frame_0'0.jpg"))
         .unwrap()
         .to_rgb8();
-    let d =
-        agrivln::depth::npz::read_depth(&dir.path().join("depth/farm_3/frame_0'0.npz")).unwrap();
-    let (map, _, _) = agrivln::tui::depth_adapter::colorize(&d);
+    let d = agrivln_depth::npz::read_depth(&dir.path().join("depth/farm_3/frame_0'0.npz")).unwrap();
+    let (map, _, _) = agrivln_tui::depth_adapter::colorize(&d);
     let mut sixel = Picker::halfblocks();
     sixel.set_protocol_type(ProtocolType::Sixel);
     g.bench_function("sixel_encode_frame_and_map", |b| {

@@ -5,8 +5,8 @@
 //!
 //! (or under `valgrind --tool=callgrind` for instruction counts). With `SPLIT=1` it also
 //! times primary and shadow rays separately.
-use agrivln::episode::{Place, TimeKey};
-use agrivln::synth::{FRAME_SIZE, SynthEpisode, SynthSpec};
+use agrivln_core::episode::{Place, TimeKey};
+use agrivln_synth::{FRAME_SIZE, SynthEpisode, SynthSpec};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -53,7 +53,7 @@ fn main() {
 
 /// Times the colour frame's primary rays and its shadow rays on their own.
 fn split(ep: &SynthEpisode, key: TimeKey) {
-    use agrivln::synth::geometry::Ray;
+    use agrivln_synth::geometry::Ray;
     let sc = &ep.scene;
     let cam = ep.camera(key);
     let rays = cam.rays(FRAME_SIZE.0, FRAME_SIZE.1);
@@ -66,7 +66,7 @@ fn split(ep: &SynthEpisode, key: TimeKey) {
             let (r, _) = rays.ray(x, y);
             if let Some(h) = sc.intersect(&r) {
                 match h.surface {
-                    agrivln::synth::scene::Surface::Ground => nground += 1,
+                    agrivln_synth::scene::Surface::Ground => nground += 1,
                     _ => nobj += 1,
                 }
                 if h.t < 40.0 && h.n.dot(sc.sky.sun) > 0.0 {

@@ -12,7 +12,7 @@ PATH is the folder holding the reference's `mde_agrivln` package; it is imported
 there and never copied into this project. Needs only the Python standard library. Exits 1
 when any file differs, printing the first differences.
 
-The episodes cover what the protocol decides on (README "Protocols"; docs/a2a-format.md,
+The episodes cover what the protocol decides on (docs/commands.md, "Protocols"; docs/a2a-format.md,
 "Evaluation protocol" and "Reference quirks"): labels with turns and [WAIT] segments and
 times off the 0.2 s grid, predictions that stop early (before 2.0 s), on time, late or
 never, that drift off the labels long enough to count as a deviation, runs cut short, logs

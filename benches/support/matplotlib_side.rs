@@ -12,10 +12,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use agrivln::depth::map::write_depth_map;
-use agrivln::depth::npz::{read_depth, write_depth};
-use agrivln::depth::{Colormap, SyntheticTruth};
-use agrivln::episode::{Dataset, TimeKey};
+use agrivln_core::episode::{Dataset, TimeKey};
+use agrivln_depth::Colormap;
+use agrivln_depth::map::write_depth_map;
+use agrivln_depth::npz::{read_depth, write_depth};
+use agrivln_synth::SyntheticTruth;
 use criterion::Criterion;
 
 const ROUNDS: usize = 10;

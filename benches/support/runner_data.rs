@@ -7,8 +7,8 @@ use std::process::{Command, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use agrivln::depth::SyntheticTruth;
-use agrivln::episode::{Dataset, Episode, EpisodeId, Place, TimeKey};
+use agrivln_core::episode::{Dataset, Episode, EpisodeId, Place, TimeKey};
+use agrivln_synth::SyntheticTruth;
 use serde_json::json;
 
 /// A temporary folder; AGRIVLN_BENCH_DIR puts it elsewhere (e.g. /dev/shm, to take disk
@@ -65,7 +65,7 @@ pub fn copies_of_a_real_frame(root: &Path, n: usize, stop: f64) -> Vec<Arc<Episo
             let name = format!("farm_{i}");
             let dir = root.join(&name);
             write_meta(&dir, stop);
-            for k in agrivln::episode::episode::step_keys(stop) {
+            for k in agrivln_core::episode::episode::step_keys(stop) {
                 std::fs::write(dir.join("frames").join(k.frame_name()), &frame).unwrap();
             }
             let id: EpisodeId = name.parse().unwrap();
@@ -114,8 +114,8 @@ pub fn scale_dataset(root: &Path, n: usize) -> Scale {
         .depth(&shipped().join("farm_1"), TimeKey::from_step(0))
         .unwrap();
     let npz = root.join("depth.npz");
-    agrivln::depth::npz::write_depth(&npz, &truth).unwrap();
-    let keys = agrivln::episode::episode::step_keys(SCALE_STOP);
+    agrivln_depth::npz::write_depth(&npz, &truth).unwrap();
+    let keys = agrivln_core::episode::episode::step_keys(SCALE_STOP);
     for i in 0..n {
         let name = format!("{}_{}", Place::ALL[i % 6], i / 6 + 1);
         let dir = dataset.join(&name);

@@ -4,7 +4,7 @@
 use std::fs;
 use std::path::Path;
 
-use agrivln::episode::{Action, Place, TimeKey};
+use agrivln_core::episode::{Action, Place, TimeKey};
 use serde_json::json;
 
 /// A tiny deterministic generator (splitmix64), so every tree is the same.

@@ -7,10 +7,10 @@ use anyhow::bail;
 use ratatui_image::picker::ProtocolType;
 
 use super::view::{DepthSourceArgs, DisplayArgs, ImagesFor, ViewConfig, interactive};
-use crate::annotate::Session;
-use crate::batch::shard;
-use crate::tui::App;
-use crate::tui::annotation::Annotation;
+use agrivln_agent::annotate::Session;
+use agrivln_agent::batch::shard;
+use agrivln_tui::App;
+use agrivln_tui::annotation::Annotation;
 
 /// Arguments of `agrivln annotate`.
 #[derive(Debug, Clone, clap::Args)]
@@ -61,7 +61,7 @@ impl AnnotateArgs {
             &[],
             &self.depth,
             &self.display,
-            crate::depth::MatrixSize::DEFAULT,
+            agrivln_depth::MatrixSize::DEFAULT,
             None,
         )?;
         shard::globs(&self.episodes)?;

@@ -5,9 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use crate::fsio::{self, human_bytes};
-use crate::synth::cache_budget::{self, DEFAULT_BUDGET, ENV, GROUND_TRUTH_DIR};
-use crate::synth::cache_root;
+use agrivln_core::fsio::{self, human_bytes};
+use agrivln_synth::cache_budget::{self, DEFAULT_BUDGET, ENV, GROUND_TRUTH_DIR};
+use agrivln_synth::cache_root;
 
 /// Where ONNX estimates made ahead by `run --estimator PRESET` land below the cache root.
 const ESTIMATES_DIR: &str = "depth";
@@ -68,7 +68,7 @@ pub fn run(a: CacheArgs) -> anyhow::Result<ExitCode> {
                 None => cache_budget::budget().map_err(anyhow::Error::msg)?,
             };
             let t = cache_budget::trim(&root.join(GROUND_TRUTH_DIR), target);
-            crate::outln!(
+            agrivln_core::outln!(
                 "removed {} file{} ({}) of ground-truth depth from {}; {} left (target {})",
                 t.files,
                 plural(t.files),
@@ -116,12 +116,12 @@ fn leftovers_below(dir: &Path) -> fsio::Leftovers {
 
 fn info(root: &Path) -> anyhow::Result<ExitCode> {
     let budget = cache_budget::budget().map_err(anyhow::Error::msg)?;
-    crate::outln!("cache: {}", root.display());
+    agrivln_core::outln!("cache: {}", root.display());
     if !root.is_dir() {
-        crate::outln!("  empty (the folder is made on first use)");
+        agrivln_core::outln!("  empty (the folder is made on first use)");
     }
     let (gt, gt_files) = cache_budget::usage(&root.join(GROUND_TRUTH_DIR));
-    crate::outln!(
+    agrivln_core::outln!(
         "ground-truth/: {} in {gt_files} file{} of {} budget ({}{}); least recently used files are removed past it",
         human_bytes(gt),
         plural(gt_files),
@@ -143,14 +143,14 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
         .collect();
     folders.sort();
     let sizes: Vec<(u64, usize)> = folders.iter().map(|f| cache_budget::usage(f)).collect();
-    crate::outln!(
+    agrivln_core::outln!(
         "depth/: {} of ONNX estimates in {} folder{}, never evicted (expensive to recompute; `agrivln cache clear --all` removes them)",
         human_bytes(sizes.iter().map(|s| s.0).sum()),
         folders.len(),
         plural(folders.len())
     );
     for (f, (bytes, n)) in folders.iter().zip(&sizes) {
-        crate::outln!(
+        agrivln_core::outln!(
             "  {}: {} in {n} file{}",
             f.file_name().unwrap_or_default().to_string_lossy(),
             human_bytes(*bytes),
@@ -159,7 +159,7 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
     }
     let left = leftovers_below(root);
     if !left.is_empty() {
-        crate::outln!(
+        agrivln_core::outln!(
             "{} left by interrupted agrivln processes: `agrivln cache clear` removes them",
             left.describe()
         );
@@ -206,7 +206,7 @@ fn remove_cache_files(dir: &Path) -> anyhow::Result<(u64, usize, usize)> {
 
 fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
     if !root.is_dir() {
-        crate::outln!("{}: the cache is empty", root.display());
+        agrivln_core::outln!("{}: the cache is empty", root.display());
         return Ok(ExitCode::SUCCESS);
     }
     let mut dirs = vec![root.join(GROUND_TRUTH_DIR)];
@@ -223,7 +223,7 @@ fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
     for (p, _) in &left.items {
         let _ = std::fs::remove_dir_all(p).or_else(|_| std::fs::remove_file(p));
     }
-    crate::outln!(
+    agrivln_core::outln!(
         "removed {} in {} file{} of {} from {}{}",
         human_bytes(freed.0),
         freed.1,
@@ -241,7 +241,7 @@ fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
         }
     );
     if freed.2 > 0 {
-        crate::outln!(
+        agrivln_core::outln!(
             "left {} file{} that agrivln did not write (only .npz, .png and meta.json files are removed)",
             freed.2,
             plural(freed.2)
@@ -250,7 +250,7 @@ fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
     if !all {
         let (kept, _) = cache_budget::usage(&root.join(ESTIMATES_DIR));
         if kept > 0 {
-            crate::outln!(
+            agrivln_core::outln!(
                 "kept {} of ONNX estimates in {} (expensive to recompute): pass --all to remove them too",
                 human_bytes(kept),
                 root.join(ESTIMATES_DIR).display()

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::check::{CheckOptions, check};
-use crate::problem::Severity;
+use agrivln_core::check::{CheckOptions, check};
+use agrivln_core::problem::Severity;
 
 /// Arguments of `agrivln check`.
 #[derive(Debug, clap::Args)]
@@ -42,7 +42,7 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     )?;
     for p in &report.problems.items {
         if !(a.quiet && p.severity == Severity::Warning) {
-            crate::outln!("{p}");
+            agrivln_core::outln!("{p}");
         }
     }
     let errors = report.problems.errors();
@@ -68,7 +68,7 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
         plural(errors),
         plural(warnings)
     ));
-    crate::outln!("{summary}");
+    agrivln_core::outln!("{summary}");
     Ok(if errors > 0 {
         ExitCode::from(1)
     } else {
@@ -83,9 +83,9 @@ fn plural(n: usize) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::episode::info::MAX_LENGTH_METRES;
-    use crate::episode::timekey::MAX_SECONDS;
-    use crate::fsio::FileKind;
+    use agrivln_core::episode::info::MAX_LENGTH_METRES;
+    use agrivln_core::episode::timekey::MAX_SECONDS;
+    use agrivln_core::fsio::FileKind;
 
     #[test]
     fn the_help_gives_the_bounds_the_code_uses() {

@@ -6,16 +6,16 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 
-use crate::depth::cache::{DepthStore, NpzEstimator, ground_truth_source};
-use crate::depth::map::write_depth_map;
-use crate::depth::matrix::{DepthMatrix, MatrixSize};
-use crate::depth::npz::{read_depth, read_depth_array};
-use crate::depth::onnx::{Backend, OnnxEstimator, OnnxOptions, Provider};
-use crate::depth::preset::{OutputKind, PRESET_NAMES, Preset};
-use crate::depth::run::{RunOptions, run_depth};
-use crate::depth::score::{Alignment, ScoreOptions, score};
-use crate::depth::{Colormap, Estimator, Units};
-use crate::episode::Dataset;
+use agrivln_core::episode::Dataset;
+use agrivln_depth::cache::{DepthStore, NpzEstimator, ground_truth_source};
+use agrivln_depth::map::write_depth_map;
+use agrivln_depth::matrix::{DepthMatrix, MatrixSize};
+use agrivln_depth::npz::{read_depth, read_depth_array};
+use agrivln_depth::onnx::{Backend, OnnxEstimator, OnnxOptions, Provider};
+use agrivln_depth::preset::{OutputKind, PRESET_NAMES, Preset};
+use agrivln_depth::run::{RunOptions, run_depth};
+use agrivln_depth::score::{Alignment, ScoreOptions, score};
+use agrivln_depth::{Colormap, Estimator, Units};
 
 /// Arguments of `agrivln depth`.
 #[derive(Debug, Args)]
@@ -65,7 +65,7 @@ pub struct RunArgs {
     /// Intra-op threads for ONNX Runtime (1 to 1024).
     #[arg(long, value_name = "N", value_parser = crate::cli::numbers::threads)]
     pub threads: Option<usize>,
-    /// custom: read the preset from a TOML file (fields of a preset; see README).
+    /// custom: read the preset from a TOML file (fields of a preset; see docs/depth.md, "Estimators and presets").
     #[arg(long, value_name = "FILE")]
     pub preset_file: Option<PathBuf>,
     /// custom: the input name (default: the model's only input).
@@ -182,7 +182,7 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
             let root = a.input.parent().and_then(|p| p.parent());
             // Only a note: a broken meta.json is reported by the commands that rely on it.
             if let Some(meta) = root.and_then(|r| DepthStore::flat(r).meta().ok().flatten()) {
-                crate::say!("note: {}", meta.units.describe());
+                agrivln_core::say!("note: {}", meta.units.describe());
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -207,7 +207,7 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<ExitCode> {
     let ms = m
         .mean_ms_per_frame
         .map_or_else(|| "-".into(), |v| format!("{v:.1}"));
-    crate::outln!(
+    agrivln_core::outln!(
         "{}: {} frames estimated, {} cached; {}; mean {ms} ms/frame",
         a.out.display(),
         m.frames_estimated,
@@ -231,7 +231,7 @@ fn make_estimator(a: &RunArgs) -> anyhow::Result<Box<dyn Estimator>> {
         // demand (and cached), so the shipped episodes need no extra step.
         "ground-truth" => match &a.depth_dir {
             Some(dir) => Ok(Box::new(ground_truth_source(dir)?)),
-            None => Ok(Box::new(crate::depth::SyntheticEstimator::new())),
+            None => Ok(Box::new(agrivln_synth::SyntheticEstimator::new())),
         },
         "cache" => Ok(Box::new(NpzEstimator::cache(
             &need_dir()?,
@@ -361,10 +361,10 @@ fn score_cmd(a: ScoreArgs) -> anyhow::Result<ExitCode> {
         .transpose()?
         .map(|d| d.0);
     // Ground truth: a folder when given, else the synthetic episodes' exact depth.
-    let truth: Box<dyn crate::depth::score::TruthSource> = match (&a.truth, &dataset) {
+    let truth: Box<dyn agrivln_depth::score::TruthSource> = match (&a.truth, &dataset) {
         (Some(dir), _) => Box::new(ground_truth_source(dir)?.store().clone()),
         (None, Some(ds)) => {
-            let set = crate::depth::SyntheticTruthSet::new(
+            let set = agrivln_synth::SyntheticTruthSet::new(
                 ds.episodes.iter().map(|e| (e.id, e.dir.clone())),
             );
             if set.is_empty() {
@@ -404,12 +404,12 @@ fn score_cmd(a: ScoreArgs) -> anyhow::Result<ExitCode> {
     };
     let report = score(&est, truth.as_ref(), only.as_deref(), opts)?;
     if a.json {
-        crate::outln!(
+        agrivln_core::outln!(
             "{}",
-            String::from_utf8_lossy(&crate::fsio::to_json_bytes(&report, 2)).trim_end()
+            String::from_utf8_lossy(&agrivln_core::fsio::to_json_bytes(&report, 2)).trim_end()
         );
     } else {
-        crate::out!("{report}");
+        agrivln_core::out!("{report}");
     }
     Ok(ExitCode::SUCCESS)
 }

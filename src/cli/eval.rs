@@ -5,11 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use crate::episode::{Dataset, Episode};
-use crate::eval::report::{Format, ReportContext, render};
-use crate::eval::uncertainty::{self, UncertaintyOptions};
-use crate::eval::{EvalOptions, Params, Protocol, evaluate_run};
-use crate::run::RunDir;
+use agrivln_core::episode::{Dataset, Episode};
+use agrivln_core::run::RunDir;
+use agrivln_eval::report::{Format, ReportContext, render};
+use agrivln_eval::uncertainty::{self, UncertaintyOptions};
+use agrivln_eval::{EvalOptions, Params, Protocol, evaluate_run};
 
 /// Arguments of `agrivln eval`.
 #[derive(Debug, clap::Args)]
@@ -171,13 +171,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     // A bad picture name is refused before the runs are read.
     if let Some(p) = &a.plot {
-        crate::figure::Format::of(p, "--plot")?;
-        crate::figure::output::check_target(p)?;
+        agrivln_figure::Format::of(p, "--plot")?;
+        agrivln_figure::output::check_target(p)?;
     }
     let dataset_root = a.dataset.clone().unwrap_or_default();
     let (dataset, notes) = Dataset::discover(&dataset_root)?;
     for n in notes {
-        crate::say!("{n}");
+        agrivln_core::say!("{n}");
     }
     let mut episodes: Vec<Episode> = Vec::with_capacity(dataset.episodes.len());
     let mut bad = Vec::new();
@@ -188,7 +188,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
                 // last segment, a negative length) is scored as the reference scores it, and
                 // said.
                 for p in &problems {
-                    crate::say!("{p}");
+                    agrivln_core::say!("{p}");
                 }
                 episodes.push(ep)
             }
@@ -197,7 +197,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     if !bad.is_empty() {
         for e in &bad {
-            crate::say!("error: {e}");
+            agrivln_core::say!("error: {e}");
         }
         bail!(
             "{} episode{} of {} cannot be evaluated; fix the files above (`agrivln check {}` lists every problem)",
@@ -231,13 +231,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         params: Params::default(),
     };
     if a.write_evaluate {
-        on_ctrl_c(crate::eval::interrupt);
+        on_ctrl_c(agrivln_eval::interrupt);
     }
     let mut evaluations = Vec::new();
     let mut failed = false;
     for root in &a.runs {
         let run = RunDir::open(root)?;
-        if let Some(why) = crate::eval::run::dataset_passed_as_run(&run, &dataset_root) {
+        if let Some(why) = agrivln_eval::run::dataset_passed_as_run(&run, &dataset_root) {
             bail!(
                 "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
                 root.display()
@@ -245,17 +245,17 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         }
         let ev = evaluate_run(&episodes, &run, &opts);
         if ev.interrupted {
-            crate::say!(
+            agrivln_core::say!(
                 "interrupted: {} was left as it was (no evaluate.json or judge written)",
                 root.display()
             );
             return Ok(ExitCode::from(130));
         }
         for w in &ev.warnings {
-            crate::say!("{w}");
+            agrivln_core::say!("{w}");
         }
         if !ev.missing.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
                 root.display(),
                 ev.missing.len(),
@@ -264,7 +264,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.unknown.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "warning: {}: {} episode folder{} not in the dataset, not scored: {}",
                 root.display(),
                 ev.unknown.len(),
@@ -277,7 +277,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.no_predictions.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
                 root.display(),
                 ev.no_predictions.len(),
@@ -290,19 +290,19 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if !ev.swept.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "{}: removed {} left by interrupted agrivln processes",
                 root.display(),
                 ev.swept.describe()
             );
         }
         for e in &ev.errors {
-            crate::say!("error: {e}");
+            agrivln_core::say!("error: {e}");
         }
         let unread = ev.errors.len() - ev.write_failures;
         if unread > 0 {
             failed = true;
-            crate::say!(
+            agrivln_core::say!(
                 "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
                 root.display(),
                 if unread == 1 { "" } else { "s" },
@@ -313,7 +313,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         if ev.write_failures > 0 {
             failed = true;
             let folders = ev.scores.len() - ev.missing.len() - unread;
-            crate::say!(
+            agrivln_core::say!(
                 "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
                 root.display(),
                 folders - ev.write_failures,
@@ -348,8 +348,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         .runs
         .iter()
         .map(|root| {
-            crate::run::RunManifest::load(root).unwrap_or_else(|e| {
-                crate::say!("warning: {e}; the table says nothing of what made this run");
+            agrivln_core::run::RunManifest::load(root).unwrap_or_else(|e| {
+                agrivln_core::say!("warning: {e}; the table says nothing of what made this run");
                 None
             })
         })
@@ -360,16 +360,16 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         uncertainty,
         manifests,
     };
-    crate::out!("{}", render(a.format, &evaluations, &ctx));
+    agrivln_core::out!("{}", render(a.format, &evaluations, &ctx));
     if let Some(p) = &a.plot {
-        crate::figure::plot::write_plot(
+        agrivln_figure::plot::write_plot(
             p,
             &evaluations,
             ctx.uncertainty.as_ref(),
             &ctx.dataset,
             a.protocol,
         )?;
-        crate::say!("wrote {}", p.display());
+        agrivln_core::say!("wrote {}", p.display());
     }
     if failed {
         return Ok(ExitCode::from(1));
@@ -379,7 +379,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|e| e.scores.len() - e.missing.len())
             .sum();
-        crate::say!(
+        agrivln_core::say!(
             "wrote evaluate.json and judges for {n} episode folder{}",
             if n == 1 { "" } else { "s" }
         );
@@ -387,7 +387,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn list(ids: &[crate::episode::EpisodeId]) -> String {
+fn list(ids: &[agrivln_core::episode::EpisodeId]) -> String {
     const SHOWN: usize = 12;
     let mut s: Vec<String> = ids.iter().take(SHOWN).map(ToString::to_string).collect();
     if ids.len() > SHOWN {
@@ -397,8 +397,8 @@ fn list(ids: &[crate::episode::EpisodeId]) -> String {
 }
 
 fn agreement(a: &std::path::Path, b: &std::path::Path, format: Format) -> anyhow::Result<ExitCode> {
-    use crate::eval::agreement::{agreement, render};
-    use crate::run::EvalRun;
+    use agrivln_core::run::EvalRun;
+    use agrivln_eval::agreement::{agreement, render};
     let (ra, rb) = (RunDir::open(a)?, RunDir::open(b)?);
     let (ids_a, _) = ra.episodes();
     let (ids_b, _) = rb.episodes();
@@ -427,12 +427,12 @@ fn agreement(a: &std::path::Path, b: &std::path::Path, format: Format) -> anyhow
     let result = agreement(&pairs);
     if format == Format::Json {
         let doc = serde_json::json!({"run_a": ra.name, "run_b": rb.name, "agreement": result});
-        crate::out!(
+        agrivln_core::out!(
             "{}",
-            String::from_utf8_lossy(&crate::fsio::to_json_bytes(&doc, 2))
+            String::from_utf8_lossy(&agrivln_core::fsio::to_json_bytes(&doc, 2))
         );
     } else {
-        crate::out!("{}", render(&result, &ra.name, &rb.name));
+        agrivln_core::out!("{}", render(&result, &ra.name, &rb.name));
     }
     Ok(ExitCode::SUCCESS)
 }

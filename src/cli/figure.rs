@@ -6,11 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use crate::depth::MatrixSize;
-use crate::episode::TimeKey;
-use crate::figure::animate::{AnimateOptions, write_gif};
-use crate::figure::strip::{StripOptions, strip_figure};
-use crate::figure::{EpisodeData, Format, Look, Panels, StepOptions, step_figure};
+use agrivln_core::episode::TimeKey;
+use agrivln_depth::MatrixSize;
+use agrivln_figure::animate::{AnimateOptions, write_gif};
+use agrivln_figure::strip::{StripOptions, strip_figure};
+use agrivln_figure::{EpisodeData, Format, Look, Panels, StepOptions, step_figure};
 
 /// Arguments of `agrivln figure`.
 #[derive(Debug, clap::Args)]
@@ -92,7 +92,7 @@ pub struct FigureArgs {
     /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
     /// metres or relative.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
-    pub units: Option<crate::depth::Units>,
+    pub units: Option<agrivln_depth::Units>,
     /// Do not mark the depth claims in the thoughts. By default a step figure colours each
     /// claim by the misalignment finder's verdict against the matrix that run's model was
     /// sent (as `agrivln misalign` does): green consistent, orange region mismatch, red
@@ -149,7 +149,7 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
         );
     }
     for p in a.out.iter().chain(a.animate.iter()) {
-        crate::figure::output::check_target(p)?;
+        agrivln_figure::output::check_target(p)?;
     }
     if a.out.is_some() && !a.strip && a.at.is_none() {
         bail!("--out needs --at A'B (the step to draw) or --strip (with --times or --every)");
@@ -190,9 +190,9 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
             let claims = if a.no_claims {
                 Vec::new()
             } else {
-                let (marks, notes) = crate::figure::claims::claim_marks(&data, &a.runs, key);
+                let (marks, notes) = agrivln_figure::claims::claim_marks(&data, &a.runs, key);
                 for n in notes {
-                    crate::say!("note: {n}");
+                    agrivln_core::say!("note: {n}");
                 }
                 marks
             };
@@ -206,8 +206,8 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
             step_figure(&data, key, &opts)?
         };
         let bytes = fig.bytes(format, a.width)?;
-        crate::figure::output::write_bytes(out, &bytes)?;
-        crate::say!("wrote {}", out.display());
+        agrivln_figure::output::write_bytes(out, &bytes)?;
+        agrivln_core::say!("wrote {}", out.display());
     }
     if let Some(gif) = &a.animate {
         let opts = AnimateOptions {
@@ -224,10 +224,10 @@ pub fn run(a: FigureArgs) -> anyhow::Result<ExitCode> {
         };
         let n = write_gif(&data, &opts, gif, &mut |i, n| {
             if i == n || i % 10 == 0 {
-                crate::say!("animation: frame {i} of {n}");
+                agrivln_core::say!("animation: frame {i} of {n}");
             }
         })?;
-        crate::say!("wrote {} ({n} frames)", gif.display());
+        agrivln_core::say!("wrote {} ({n} frames)", gif.display());
     }
     Ok(ExitCode::SUCCESS)
 }

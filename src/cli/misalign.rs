@@ -6,11 +6,11 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use crate::claims::finder::{FindOptions, find_run};
-use crate::claims::report::{Format, render};
-use crate::claims::source::Override;
-use crate::depth::MatrixSize;
-use crate::episode::{Dataset, Episode};
+use agrivln_claims::finder::{FindOptions, find_run};
+use agrivln_claims::report::{Format, render};
+use agrivln_claims::source::Override;
+use agrivln_core::episode::{Dataset, Episode};
+use agrivln_depth::MatrixSize;
 
 /// Arguments of `agrivln misalign`.
 #[derive(Debug, clap::Args)]
@@ -64,10 +64,10 @@ pub struct MisalignArgs {
 pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
     let (dataset, notes) = Dataset::discover(&a.dataset)?;
     for n in notes {
-        crate::say!("{n}");
+        agrivln_core::say!("{n}");
     }
-    let globs = crate::batch::shard::globs(&a.episodes)?;
-    let chosen = crate::batch::shard::select(&dataset.episodes, globs.as_ref(), None);
+    let globs = agrivln_agent::batch::shard::globs(&a.episodes)?;
+    let chosen = agrivln_agent::batch::shard::select(&dataset.episodes, globs.as_ref(), None);
     if chosen.is_empty() {
         bail!(
             "{}: no episodes{}; pass a folder of {{place}}_{{id}} episodes",
@@ -89,7 +89,7 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
         match r {
             Ok((e, _)) => episodes.push(e),
             Err(e) => {
-                crate::say!("error: {e} (episode left out)");
+                agrivln_core::say!("error: {e} (episode left out)");
                 failed = true;
             }
         }
@@ -105,11 +105,11 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
     for root in &a.runs {
         let r = find_run(&episodes, root, &opts)?;
         for e in &r.errors {
-            crate::say!("error: {e}");
+            agrivln_core::say!("error: {e}");
             failed = true;
         }
         if !r.missing.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "{}: no predictions for {} episode(s): {}",
                 r.name,
                 r.missing.len(),
@@ -123,7 +123,7 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
         }
         runs.push(r);
     }
-    crate::out!("{}", render(&runs, a.format, a.limit));
+    agrivln_core::out!("{}", render(&runs, a.format, a.limit));
     Ok(if failed {
         ExitCode::from(1)
     } else {

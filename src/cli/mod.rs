@@ -26,7 +26,7 @@ pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Size budget of the ground-truth depth cache, like 4G or 500M (default: $AGRIVLN_CACHE_MAX, else 4G).
-    #[arg(long, global = true, value_name = "SIZE", value_parser = crate::synth::cache_budget::parse_size)]
+    #[arg(long, global = true, value_name = "SIZE", value_parser = agrivln_synth::cache_budget::parse_size)]
     pub cache_max: Option<u64>,
 }
 
@@ -69,10 +69,10 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     // Checked before any work, so a bad value is one sentence at once, not a surprise later.
     match cli.cache_max {
-        Some(b) => crate::synth::cache_budget::set_budget(b),
+        Some(b) => agrivln_synth::cache_budget::set_budget(b),
         None => {
-            if let Err(e) = crate::synth::cache_budget::budget() {
-                crate::say!("error: {e}");
+            if let Err(e) = agrivln_synth::cache_budget::budget() {
+                agrivln_core::say!("error: {e}");
                 return ExitCode::from(2);
             }
         }
@@ -94,7 +94,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(code) => code,
         Err(e) => {
-            crate::say!("error: {e:#}");
+            agrivln_core::say!("error: {e:#}");
             ExitCode::from(1)
         }
     }

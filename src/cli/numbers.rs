@@ -1,6 +1,6 @@
 //! Parsers for the numeric flags: every number is checked when the command line is read,
 //! and a value out of range is refused with the allowed range in the message (clap prints
-//! it as `invalid value 'X' for '--flag <S>': …`). The ranges are in README.md.
+//! it as `invalid value 'X' for '--flag <S>': …`). The ranges are in docs/run.md and docs/limits.md.
 
 /// The longest time limit: a week. Longer ones are a typo, and `Duration`/`Instant`
 /// arithmetic overflows (a panic) far above it.

@@ -28,8 +28,8 @@ stl_system.txt and stl_user.txt: literal templates where only {subtask_list}, {m
 {instruction} are filled in. Each is checked by rendering an example with both the \
 reference's function and the template.
 
-Then: agrivln run DATASET --method mde-matrix --prompts DIR --vlm ... (see README, \
-\"Reproducing the paper\").")]
+Then: agrivln run DATASET --method mde-matrix --prompts DIR --vlm ... (see \
+docs/reproducing.md).")]
     Import {
         /// Your MDE-AgriVLN checkout.
         #[arg(value_name = "REF_DIR")]
@@ -55,9 +55,9 @@ pub fn run(a: PromptsArgs) -> anyhow::Result<ExitCode> {
             python,
             force,
         } => {
-            let imported = crate::agent::prompt_import::import(&reference, &python)?;
-            crate::agent::prompt_import::write(&imported, &out, force)?;
-            crate::say!(
+            let imported = agrivln_agent::prompt_import::import(&reference, &python)?;
+            agrivln_agent::prompt_import::write(&imported, &out, force)?;
+            agrivln_core::say!(
                 "wrote {} templates from {} to {}{}",
                 imported.files.len(),
                 reference.display(),

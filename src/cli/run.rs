@@ -7,18 +7,18 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 
-use crate::agent::inputs::{DepthInputs, NoDepth};
-use crate::agent::policy::{Fixed, Random, Replay, Vlm};
-use crate::agent::prompt::{Representation, TemplateUse, Templates};
-use crate::agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
-use crate::agent::{Cancel, LoopOptions, Policy};
-use crate::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
 use crate::cli::numbers;
-use crate::episode::{Dataset, Episode, EpisodeDir};
-use crate::eval::report::{Format, ReportContext, render};
-use crate::eval::{EvalOptions, evaluate_run};
-use crate::run::manifest::{ModelRef, public_endpoint};
-use crate::run::{RunDir, RunManifest};
+use agrivln_agent::batch::{BatchConfig, Lane, Shard, StlSource, run_batch, shard};
+use agrivln_agent::inputs::{DepthInputs, NoDepth};
+use agrivln_agent::policy::{Fixed, Random, Replay, Vlm};
+use agrivln_agent::prompt::{Representation, TemplateUse, Templates};
+use agrivln_agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
+use agrivln_agent::{Cancel, LoopOptions, Policy};
+use agrivln_core::episode::{Dataset, Episode, EpisodeDir};
+use agrivln_core::run::manifest::{ModelRef, public_endpoint};
+use agrivln_core::run::{RunDir, RunManifest};
+use agrivln_eval::report::{Format, ReportContext, render};
+use agrivln_eval::{EvalOptions, evaluate_run};
 
 /// Which method to run (the rows of the paper's table, plus offline baselines).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -107,19 +107,19 @@ pub struct RunArgs {
     /// --estimator cache: what the npz values are, metres or relative, for a folder without a
     /// meta.json (the reference layout has none); a meta.json that says otherwise wins.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
-    pub units: Option<crate::depth::Units>,
+    pub units: Option<agrivln_depth::Units>,
     /// The ONNX model for --estimator PRESET (see `agrivln depth run --help`).
     #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
     /// ONNX backend: tract (built in) or onnxruntime (needs --ort-lib or ORT_DYLIB_PATH).
     #[arg(long, default_value = "tract")]
-    pub backend: crate::depth::onnx::Backend,
+    pub backend: agrivln_depth::onnx::Backend,
     /// Path of libonnxruntime.so (or its folder) for --backend onnxruntime.
     #[arg(long, value_name = "PATH")]
     pub ort_lib: Option<PathBuf>,
     /// ONNX Runtime execution provider (repeatable): cuda or tensorrt; an error if missing.
     #[arg(long = "ep", value_name = "PROVIDER")]
-    pub providers: Vec<crate::depth::onnx::Provider>,
+    pub providers: Vec<agrivln_depth::onnx::Provider>,
     /// --estimator custom: the preset as a TOML file.
     #[arg(long, value_name = "FILE")]
     pub preset_file: Option<PathBuf>,
@@ -178,7 +178,7 @@ pub struct RunArgs {
     pub prompts: Option<PathBuf>,
     /// Depth matrix size: 16x9, 32x18 or 64x36 (the live viewer shows the same).
     #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = crate::cli::view::parse_run_matrix)]
-    pub matrix: crate::depth::MatrixSize,
+    pub matrix: agrivln_depth::MatrixSize,
     /// Shrink frames so their longer side is at most N pixels before sending (32 to 16384).
     #[arg(long, value_name = "N", value_parser = numbers::image_side)]
     pub max_image_side: Option<u32>,
@@ -231,10 +231,11 @@ fn depth_inputs(
     dataset: &std::path::Path,
     estimator: Option<&str>,
     depth_dir: Option<&std::path::Path>,
-    units: Option<crate::depth::Units>,
+    units: Option<agrivln_depth::Units>,
 ) -> anyhow::Result<Option<Arc<dyn DepthInputs>>> {
-    use crate::agent::mde::EstimatorInputs;
-    use crate::depth::{Estimator, NpzEstimator, SyntheticEstimator, Units, ground_truth_source};
+    use agrivln_agent::mde::EstimatorInputs;
+    use agrivln_depth::{Estimator, NpzEstimator, Units, ground_truth_source};
+    use agrivln_synth::SyntheticEstimator;
     let synthetic = || -> Arc<dyn DepthInputs> {
         Arc::new(EstimatorInputs::new(
             SyntheticEstimator::new().preparer(),
@@ -243,10 +244,10 @@ fn depth_inputs(
     };
     let Some(name) = estimator else {
         // Synthetic episodes carry exact depth: the offline default needs no flag for them.
-        let is_synthetic = crate::episode::Dataset::discover(dataset)
+        let is_synthetic = agrivln_core::episode::Dataset::discover(dataset)
             .ok()
             .and_then(|(d, _)| d.episodes.first().cloned())
-            .is_some_and(|e| crate::synth::ground_truth::read_spec(&e.dir).is_ok());
+            .is_some_and(|e| agrivln_synth::ground_truth::read_spec(&e.dir).is_ok());
         return Ok(is_synthetic.then(synthetic));
     };
     match (name, depth_dir) {
@@ -264,10 +265,12 @@ fn depth_inputs(
             Ok(Some(Arc::new(EstimatorInputs::new(est.preparer(), units))))
         }
         ("cache", None) => bail!("--estimator cache reads npz files: pass --depth-dir DIR"),
-        (other, _) if other != "custom" && !crate::depth::preset::PRESET_NAMES.contains(&other) => {
+        (other, _)
+            if other != "custom" && !agrivln_depth::preset::PRESET_NAMES.contains(&other) =>
+        {
             bail!(
                 "unknown estimator {other:?}: expected ground-truth, cache, custom or one of {}",
-                crate::depth::preset::PRESET_NAMES.join(", ")
+                agrivln_depth::preset::PRESET_NAMES.join(", ")
             )
         }
         (other, _) => bail!(
@@ -300,7 +303,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             if let Some(p) = &a.preset_file {
                 std::fs::read(p).unwrap_or_default().hash(&mut h);
             }
-            crate::synth::cache_root()
+            agrivln_synth::cache_root()
                 .join("depth")
                 .join(format!("{name}-{stem}-{:016x}", h.finish()))
         }
@@ -318,12 +321,12 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
         episodes: chosen.to_vec(),
     };
     if !a.quiet {
-        crate::say!("estimating depth ahead with {name} into {}", dir.display());
+        agrivln_core::say!("estimating depth ahead with {name} into {}", dir.display());
     }
-    crate::depth::run::run_depth(
+    agrivln_depth::run::run_depth(
         &subset,
         est.as_mut(),
-        &crate::depth::run::RunOptions {
+        &agrivln_depth::run::RunOptions {
             out: dir.clone(),
             maps: false,
             colormap: Default::default(),
@@ -350,10 +353,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         episodes,
         depth_dir,
     } = plan(&a)?;
-    // Temporary files a killed run left in the folder this one resumes (README: temporary files).
-    let swept = crate::fsio::sweep_stale_temps_below(&a.out);
+    // Temporary files a killed run left in the folder this one resumes (docs/limits.md, "Temporary files").
+    let swept = agrivln_core::fsio::sweep_stale_temps_below(&a.out);
     if !swept.is_empty() && !a.quiet {
-        crate::say!(
+        agrivln_core::say!(
             "{}: removed {} left by interrupted agrivln processes",
             a.out.display(),
             swept.describe()
@@ -365,7 +368,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
             return live(&a, cfg, episodes, depth_dir);
         }
         if !a.quiet {
-            crate::say!("note: not a terminal, so running headless (--headless says so)");
+            agrivln_core::say!("note: not a terminal, so running headless (--headless says so)");
         }
     }
     headless(&a, cfg, episodes)
@@ -413,7 +416,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     let (cols, rows) = (a.matrix.cols, a.matrix.rows);
     let (dataset, notes) = Dataset::discover(&a.dataset)?;
     for n in notes {
-        crate::say!("{n}");
+        agrivln_core::say!("{n}");
     }
     out_outside_dataset(&a.out, &a.dataset)?;
     let globs = shard::globs(&a.episodes)?;
@@ -433,7 +436,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
             )
         })?;
         for p in &problems {
-            crate::say!("{p}");
+            agrivln_core::say!("{p}");
         }
         episodes.push(ep);
     }
@@ -518,7 +521,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
             let policy: Arc<dyn Policy> = match method {
                 Method::Random => Arc::new(Random { seed: a.seed }),
                 Method::Fixed => Arc::new(Fixed),
-                Method::DepthRule => Arc::new(crate::agent::policy::DepthRule {
+                Method::DepthRule => Arc::new(agrivln_agent::policy::DepthRule {
                     depth: depth.clone(),
                     size: (cols, rows),
                 }),
@@ -575,7 +578,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<Plan> {
     })
 }
 
-/// What run.json records for this run (src/run/manifest.rs).
+/// What run.json records for this run (crates/core/src/run/manifest.rs).
 fn manifest(
     a: &RunArgs,
     method: Method,
@@ -718,7 +721,7 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         let (tx, cancel) = Cancel::new();
         tokio::spawn(async move {
             if tokio::signal::ctrl_c().await.is_ok() {
-                crate::say!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
+                agrivln_core::say!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
                 let _ = tx.send(true);
                 if tokio::signal::ctrl_c().await.is_ok() {
                     std::process::exit(130);
@@ -729,19 +732,19 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
     })?;
     rt.shutdown_timeout(Duration::from_secs(1));
     for (_, why) in &summary.repaired {
-        crate::say!("note: {why}");
+        agrivln_core::say!("note: {why}");
     }
     for (_, why) in &summary.busy {
-        crate::say!("note: {why}");
+        agrivln_core::say!("note: {why}");
     }
     for (id, why) in &summary.failed {
-        crate::say!("error: {id}: {why}");
+        agrivln_core::say!("error: {id}: {why}");
     }
     if let Some(f) = &summary.fatal {
         bail!("stopped: {f}");
     }
     let t = &summary.totals;
-    crate::say!(
+    agrivln_core::say!(
         "{} episode{} run{}, {} skipped (already finished){}, {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
         summary.finished,
         if summary.finished == 1 { "" } else { "s" },
@@ -769,7 +772,7 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
         summary.elapsed.as_secs_f64()
     );
     if summary.interrupted {
-        crate::say!("interrupted: run again with --resume to continue");
+        agrivln_core::say!("interrupted: run again with --resume to continue");
         return Ok(ExitCode::from(130));
     }
     if !a.quiet {
@@ -778,14 +781,14 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
     }
     if !summary.failed.is_empty() {
         let n = summary.failed.len();
-        crate::say!(
+        agrivln_core::say!(
             "{n} episode{} failed and {} left out of the table (run again with --resume to finish {}):",
             if n == 1 { "" } else { "s" },
             if n == 1 { "is" } else { "are" },
             if n == 1 { "it" } else { "them" },
         );
         for (count, why) in summary.failure_causes() {
-            crate::say!("  {count} × {why}");
+            agrivln_core::say!("  {count} × {why}");
         }
     }
     Ok(if summary.failed.is_empty() {
@@ -799,7 +802,11 @@ fn headless(a: &RunArgs, cfg: BatchConfig, episodes: Vec<Episode>) -> anyhow::Re
 /// its server, not its navigation, and scoring its partial predictions would count the
 /// failure as a deviation.
 /// Returns how many were left out.
-fn print_table(a: &RunArgs, episodes: &[Episode], failed: &[crate::episode::EpisodeId]) -> usize {
+fn print_table(
+    a: &RunArgs,
+    episodes: &[Episode],
+    failed: &[agrivln_core::episode::EpisodeId],
+) -> usize {
     let run = RunDir::new(&a.out);
     // Failed in this batch (including those refused before running, such as a finished
     // episode whose files are gone) or marked failed on disk by an earlier one.
@@ -807,10 +814,10 @@ fn print_table(a: &RunArgs, episodes: &[Episode], failed: &[crate::episode::Epis
         .iter()
         .filter(|e| {
             !failed.contains(&e.id)
-                && !crate::agent::RunStatus::load(&run.episode_dir(e.id))
+                && !agrivln_core::run::RunStatus::load(&run.episode_dir(e.id))
                     .ok()
                     .flatten()
-                    .is_some_and(|s| s.status == crate::agent::Status::Failed)
+                    .is_some_and(|s| s.status == agrivln_core::run::status::Status::Failed)
         })
         .cloned()
         .collect();
@@ -821,7 +828,7 @@ fn print_table(a: &RunArgs, episodes: &[Episode], failed: &[crate::episode::Epis
         uncertainty: None,
         manifests: Vec::new(),
     };
-    crate::out!("{}", render(Format::Table, &[ev], &ctx));
+    agrivln_core::out!("{}", render(Format::Table, &[ev], &ctx));
     episodes.len() - scored.len()
 }
 
@@ -839,7 +846,7 @@ pub fn live_view(
             estimator: None,
             // Ground truth is metres by definition; other folders say so in meta.json.
             units: a.units.or((a.estimator.as_deref() == Some("ground-truth"))
-                .then_some(crate::depth::Units::Metres)),
+                .then_some(agrivln_depth::Units::Metres)),
         },
         &a.display,
         a.matrix,
@@ -857,7 +864,7 @@ fn live(
     depth_dir: Option<PathBuf>,
 ) -> anyhow::Result<ExitCode> {
     use crate::cli::view::{build_with_status, interactive};
-    use crate::tui::live::LiveRunner;
+    use agrivln_tui::live::LiveRunner;
     let view = live_view(a, depth_dir)?;
     let shared: Vec<Arc<Episode>> = episodes.iter().cloned().map(Arc::new).collect();
     let code = interactive(
@@ -882,7 +889,7 @@ fn live(
     if !a.quiet {
         let failed = print_table(a, &episodes, &[]);
         if failed > 0 {
-            crate::say!(
+            agrivln_core::say!(
                 "{failed} failed episode{} left out of the table (their run_status.json says why; --resume finishes them)",
                 if failed == 1 { " is" } else { "s are" }
             );

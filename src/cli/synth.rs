@@ -8,10 +8,12 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::episode::{EpisodeId, Place};
-use crate::fsio;
-use crate::synth::writer::{DEFAULT_JPEG_QUALITY, WriteOptions, write_depth_folder, write_episode};
-use crate::synth::{SynthEpisode, SynthSpec};
+use agrivln_core::episode::{EpisodeId, Place};
+use agrivln_core::fsio;
+use agrivln_synth::writer::{
+    DEFAULT_JPEG_QUALITY, WriteOptions, write_depth_folder, write_episode,
+};
+use agrivln_synth::{SynthEpisode, SynthSpec};
 
 /// Arguments of `agrivln synth`.
 #[derive(Debug, clap::Args)]
@@ -101,7 +103,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     for root in std::iter::once(&a.out).chain(&a.depth) {
         let swept = fsio::sweep_stale_temps(root);
         if !swept.is_empty() {
-            crate::say!(
+            agrivln_core::say!(
                 "{}: removed {} left by interrupted agrivln processes",
                 root.display(),
                 swept.describe()
@@ -124,7 +126,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
             fsio::replace_dir(&tmp, &ddir)?;
         }
         if !tty {
-            crate::say!(
+            agrivln_core::say!(
                 "synth: {id}: {frames} frames, {} complexity, {:.3} m ({:.1} s elapsed)",
                 ep.spec.complexity.as_str(),
                 ep.trajectory.length(),
@@ -133,7 +135,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         }
     }
     bar.finish_and_clear();
-    crate::outln!(
+    agrivln_core::outln!(
         "wrote {} episode{} ({} frames) to {}{}",
         jobs.len(),
         if jobs.len() == 1 { "" } else { "s" },

@@ -8,14 +8,14 @@ use anyhow::{Context as _, bail};
 use ratatui_image::picker::cap_parser::QueryStdioOptions;
 use ratatui_image::picker::{Capability, Picker, ProtocolType};
 
-use crate::depth::MatrixSize;
-use crate::episode::Dataset;
-use crate::tui::app::{App, AppConfig};
-use crate::tui::data::{DepthSource, Episodes, RunData};
-use crate::tui::images::{ImageClient, graphics_limit};
-use crate::tui::keymap::KeyMap;
-use crate::tui::theme::Theme;
-use crate::tui::{AppEvent, event, run_loop, terminal};
+use agrivln_core::episode::Dataset;
+use agrivln_depth::MatrixSize;
+use agrivln_tui::app::{App, AppConfig};
+use agrivln_tui::data::{DepthSource, Episodes, RunData};
+use agrivln_tui::images::{ImageClient, graphics_limit};
+use agrivln_tui::keymap::KeyMap;
+use agrivln_tui::theme::Theme;
+use agrivln_tui::{AppEvent, event, run_loop, terminal};
 use std::sync::mpsc::Sender;
 
 /// How images reach the terminal.
@@ -47,7 +47,7 @@ pub struct DepthSourceArgs {
     /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
     /// metres or relative.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
-    pub units: Option<crate::depth::Units>,
+    pub units: Option<agrivln_depth::Units>,
 }
 
 impl DepthSourceArgs {
@@ -220,7 +220,7 @@ impl ViewConfig {
         Dataset::discover(dataset)?;
         let depth = depth.open()?;
         for r in runs {
-            crate::run::RunDir::open(r)?;
+            agrivln_core::run::RunDir::open(r)?;
         }
         Ok(ViewConfig {
             dataset: dataset.to_path_buf(),
@@ -302,7 +302,7 @@ pub fn build_app(
             .map(|(i, r)| (i, r.root.clone(), r.episodes.keys().copied().collect()))
             .collect();
         let tx = std::sync::Mutex::new(tx);
-        crate::tui::data::spawn_scorer(jobs, episodes.loaded.clone(), move |s| {
+        agrivln_tui::data::spawn_scorer(jobs, episodes.loaded.clone(), move |s| {
             tx.lock()
                 .map(|t| t.send(AppEvent::Scored(s)).is_ok())
                 .unwrap_or(false)
@@ -476,8 +476,8 @@ pub fn interactive(
     drop(term);
     drop(guard);
     if let Some(runner) = app.runner.take() {
-        if runner.state() != crate::tui::live::LiveState::Idle {
-            crate::say!("stopping the live run: letting the writes in flight finish");
+        if runner.state() != agrivln_tui::live::LiveState::Idle {
+            agrivln_core::say!("stopping the live run: letting the writes in flight finish");
         }
         runner.shutdown();
     }

@@ -1,0 +1,263 @@
+//! A whole run from disk: every step's thought analysed against the matrix its model was
+//! sent, with the step's action, label and stop, in parallel over episodes.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use super::source::{MatrixSource, Override};
+use super::{Finding, FrameTruth, analyse};
+use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
+use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
+use agrivln_eval::scan::{judged_steps, scan};
+use agrivln_eval::{Params, Protocol};
+use agrivln_synth::GroundTruth;
+
+/// How a step's action relates to the episode's end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopWhen {
+    /// A `[STOP]` before the label stop: the robot stopped short.
+    Premature,
+    /// A `[STOP]` at or after the label stop.
+    OnTime,
+}
+
+/// One step with claims.
+#[derive(Debug, Clone)]
+pub struct StepFindings {
+    /// The time key as written.
+    pub time: String,
+    /// The predicted action as written.
+    pub action: Option<String>,
+    /// The label's action at that time.
+    pub label: Option<Action>,
+    /// The evaluator's judge of the action.
+    pub right: bool,
+    /// A `[STOP]` step: before the label stop or not.
+    pub stop: Option<StopWhen>,
+    /// The stop scan saw this step's `[STOP]` and ended the episode there.
+    pub ended: bool,
+    /// The text the claims were read from (their spans index it).
+    pub text: String,
+    /// The claims of the step's thought.
+    pub findings: Vec<Finding>,
+}
+
+impl StepFindings {
+    /// The step holds a mismatch of either kind.
+    pub fn has_mismatch(&self) -> bool {
+        self.findings.iter().any(|f| f.verdict.is_mismatch())
+    }
+}
+
+/// One episode of a run.
+#[derive(Debug, Clone)]
+pub struct EpisodeFindings {
+    /// The episode.
+    pub id: EpisodeId,
+    /// Steps with predictions.
+    pub steps: usize,
+    /// Steps with at least one claim.
+    pub claimed: Vec<StepFindings>,
+    /// The episode has ground truth (synthetic): object verdicts and distance errors apply.
+    pub synthetic: bool,
+}
+
+/// A whole run.
+#[derive(Debug, Clone)]
+pub struct RunFindings {
+    /// The run's name (its folder's).
+    pub name: String,
+    /// The run folder.
+    pub root: PathBuf,
+    /// What the matrices were rebuilt from.
+    pub source: String,
+    /// Episodes analysed, in dataset order.
+    pub episodes: Vec<EpisodeFindings>,
+    /// Dataset episodes the run has no predictions for.
+    pub missing: Vec<EpisodeId>,
+    /// Episodes that could not be analysed, each one sentence naming the file.
+    pub errors: Vec<String>,
+}
+
+impl RunFindings {
+    /// The scenes present, in their order.
+    pub fn places(&self) -> Vec<Place> {
+        let mut p: Vec<Place> = self.episodes.iter().map(|e| e.id.place).collect();
+        p.sort();
+        p.dedup();
+        p
+    }
+}
+
+/// Options of a finder pass.
+#[derive(Debug, Clone, Default)]
+pub struct FindOptions {
+    /// Instead of run.json's depth source.
+    pub over: Override,
+    /// Progress lines on stderr.
+    pub progress: bool,
+}
+
+/// Analyses the run at `root` over `episodes`.
+pub fn find_run(
+    episodes: &[Episode],
+    root: &Path,
+    opts: &FindOptions,
+) -> anyhow::Result<RunFindings> {
+    let run = RunDir::open(root)?;
+    let synthetic = episodes
+        .first()
+        .is_some_and(|e| e.info.raw.get("synth").is_some());
+    let source = MatrixSource::for_run(root, &opts.over, synthetic)?;
+    let done = AtomicUsize::new(0);
+    let start = Instant::now();
+    let last = std::sync::Mutex::new(Instant::now());
+    let results: Vec<Result<Option<EpisodeFindings>, String>> = episodes
+        .par_iter()
+        .map(|ep| {
+            let r = find_episode(ep, &run.episode_dir(ep.id), &source);
+            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if opts.progress {
+                let mut l = last.lock().unwrap_or_else(|p| p.into_inner());
+                if l.elapsed() >= Duration::from_secs(2) {
+                    *l = Instant::now();
+                    agrivln_core::say!(
+                        "misalign: {}: {n}/{} episodes, {:.0} s",
+                        run.name,
+                        episodes.len(),
+                        start.elapsed().as_secs_f64()
+                    );
+                }
+            }
+            r
+        })
+        .collect();
+    let mut out = RunFindings {
+        name: run.name.clone(),
+        root: root.to_path_buf(),
+        source: source.describe.clone(),
+        episodes: Vec::new(),
+        missing: Vec::new(),
+        errors: Vec::new(),
+    };
+    for (ep, r) in episodes.iter().zip(results) {
+        match r {
+            Ok(Some(f)) => out.episodes.push(f),
+            Ok(None) => out.missing.push(ep.id),
+            Err(e) => out.errors.push(e),
+        }
+    }
+    Ok(out)
+}
+
+/// The text a step's claims are read from: the thought, else the raw reply (which holds
+/// the thought too, so one of them is enough).
+fn step_text(p: &Prediction) -> Option<&str> {
+    p.thought
+        .as_deref()
+        .filter(|t| !t.trim().is_empty())
+        .or_else(|| p.extra.get("raw_reply").and_then(|v| v.as_str()))
+}
+
+/// One episode; `Ok(None)` when the run has no predictions for it.
+pub fn find_episode(
+    ep: &Episode,
+    dir: &Path,
+    source: &MatrixSource,
+) -> Result<Option<EpisodeFindings>, String> {
+    let path = dir.join(agrivln_core::run::names::PREDICT);
+    let preds: Option<Vec<Prediction>> =
+        agrivln_core::run::dir::read_optional(&path).map_err(|e| e.to_string())?;
+    let Some(preds) = preds.filter(|p| !p.is_empty()) else {
+        return Ok(None);
+    };
+    let cores: Vec<PredictionCore> = preds
+        .iter()
+        .map(|p| PredictionCore {
+            time: p.time.clone(),
+            action: p.action.clone(),
+            judge: None,
+        })
+        .collect();
+    let (judges, steps) = judged_steps(&ep.labels, &cores);
+    let t_stop = ep.stop_time();
+    let verdict = scan(&steps, t_stop, &Params::default(), Protocol::A2a);
+    let mut claimed = Vec::new();
+    // One scene per episode, for its depth (when that is what the run read) and its
+    // label maps; opened on the first claim.
+    let mut gt: Option<GroundTruth> = None;
+    let is_synthetic = ep.info.raw.get("synth").is_some();
+    for (i, p) in preds.iter().enumerate() {
+        let Some(text) = step_text(p) else { continue };
+        // Cheap first: most thoughts of a run without depth words cost no depth read.
+        let plain = super::extract(text, &[]);
+        if plain.is_empty() {
+            continue;
+        }
+        let Some(key) = p.key() else { continue };
+        if is_synthetic && gt.is_none() {
+            gt = Some(GroundTruth::open(&ep.dir).map_err(|e| e.to_string())?);
+        }
+        let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
+        let (matrix, depth) = source.printed(ep, key, gt.as_ref()).map_err(|e| {
+            format!(
+                "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
+                ep.id
+            )
+        })?;
+        let t: Option<FrameTruth> = match &gt {
+            Some(g) => {
+                let labels = g.labels(key).map_err(|e| at(e.into()))?;
+                // The label map lines up with the exact depth, not with an estimate.
+                let exact = match depth {
+                    Some(d) if source.is_synthetic() => d.data,
+                    _ => g.depth(key).map_err(|e| at(e.into()))?,
+                };
+                Some(super::labels::build(
+                    &labels,
+                    &exact,
+                    matrix.rows(),
+                    matrix.cols(),
+                    &g.episode().text.target,
+                ))
+            }
+            None => None,
+        };
+        // Without a truth there are no extra object names: the claims found are final.
+        let findings = match &t {
+            Some(t) => analyse(text, &matrix.values, Some(t)),
+            None => super::analyse_claims(plain, &matrix.values, None),
+        };
+        if findings.is_empty() {
+            continue;
+        }
+        let secs = p.seconds();
+        let is_stop = p.is_stop();
+        claimed.push(StepFindings {
+            time: p.time.clone(),
+            action: p.action.clone(),
+            label: secs.and_then(|s| ep.labels.action_at(s)),
+            right: judges[i],
+            stop: is_stop.then(|| {
+                if secs.is_some_and(|s| s < t_stop) {
+                    StopWhen::Premature
+                } else {
+                    StopWhen::OnTime
+                }
+            }),
+            ended: is_stop && verdict.kind == StopType::ValidStop && secs == Some(verdict.stop_t),
+            text: text.to_string(),
+            findings,
+        });
+    }
+    Ok(Some(EpisodeFindings {
+        id: ep.id,
+        steps: preds.len(),
+        claimed,
+        synthetic: gt.is_some(),
+    }))
+}

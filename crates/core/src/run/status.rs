@@ -1,0 +1,73 @@
+//! `run_status.json`: how an episode's run stands (docs/a2a-format.md, "Run folders"). The
+//! evaluator never reads it; the runner's resume, `check` and the viewer do.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::dir::read_optional;
+use crate::fsio;
+
+/// The per-episode status file.
+pub const STATUS_FILE: &str = "run_status.json";
+
+/// How an episode's run stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Steps remain and the run is going (or its process was killed).
+    Running,
+    /// Steps remain: the run was stopped (`x` in the viewer, Ctrl-C). Running it again
+    /// continues where it stopped.
+    Stopped,
+    /// Every step ran, or the third `[STOP]` ended it.
+    Finished,
+    /// Ended once the verdict was fixed.
+    EarlyExit,
+    /// A step failed; `reason` says why. `--resume` retries from that step.
+    Failed,
+}
+
+/// The contents of `run_status.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunStatus {
+    /// Where the episode stands.
+    pub status: Status,
+    /// The policy that ran it.
+    pub method: String,
+    /// Predictions written.
+    pub steps: usize,
+    /// Steps the reference loop would run at most.
+    pub steps_total: usize,
+    /// Model calls made by this process for the episode.
+    pub calls: usize,
+    /// Model calls early exit skipped (an upper bound: a third STOP might have ended the
+    /// full run sooner).
+    pub calls_saved: usize,
+    /// Requests re-sent.
+    pub retries: u64,
+    /// Why it failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// The failure will repeat on every episode (server unreachable, unknown model, bad
+    /// key): the batch stops. Not stored.
+    #[serde(skip)]
+    pub fatal: bool,
+}
+
+impl RunStatus {
+    /// Reads an episode folder's status, if any.
+    pub fn load(dir: &Path) -> anyhow::Result<Option<RunStatus>> {
+        Ok(read_optional(&dir.join(STATUS_FILE))?)
+    }
+
+    /// True when the episode needs no more work.
+    pub fn is_done(&self) -> bool {
+        matches!(self.status, Status::Finished | Status::EarlyExit)
+    }
+
+    /// Writes run_status.json into an episode folder.
+    pub fn write(&self, dir: &Path) -> anyhow::Result<()> {
+        Ok(fsio::write_json(&dir.join(STATUS_FILE), self, 3)?)
+    }
+}

@@ -1,0 +1,276 @@
+//! `agrivln depth run`: estimate depth for every frame of a dataset, resumably.
+//!
+//! Three stages overlap: a decode thread prepares frames (JPEG decode, resize, normalise or
+//! npz read) ahead of inference through a bounded channel; the calling thread runs the
+//! estimator; a writer thread encodes and writes npz (and PNG maps) atomically. Frames whose
+//! npz already exists are skipped, so an interrupted run continues where it stopped.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::cache::{DepthMeta, DepthStore, META_FILE};
+use super::colormap::Colormap;
+use super::estimator::{DEPTH_HEIGHT, DEPTH_WIDTH, DepthFrame, Estimator, EstimatorInfo, FrameRef};
+use super::map::write_depth_map;
+use agrivln_core::episode::{Dataset, TimeKey};
+use agrivln_core::fsio;
+
+/// Options of a batch run.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Output folder: `OUT/{place}_{id}/frame_{a}'{b}.npz` (+ `.png`), `OUT/meta.json`.
+    pub out: PathBuf,
+    /// Also write depth maps.
+    pub maps: bool,
+    /// Colormap of the maps.
+    pub colormap: Colormap,
+    /// Show progress on stderr (a bar on a terminal, plain lines otherwise).
+    pub progress: bool,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// The meta.json written.
+    pub meta: DepthMeta,
+    /// Maps rendered for frames whose npz was cached but whose PNG was missing.
+    pub maps_backfilled: usize,
+}
+
+/// Every frame `frames/frame_{a}'{b}.jpg` of every episode, in dataset and time order.
+pub fn list_frames(dataset: &Dataset) -> anyhow::Result<Vec<FrameRef>> {
+    let mut frames = Vec::new();
+    for ep in &dataset.episodes {
+        let dir = ep.dir.join("frames");
+        let mut keys: Vec<(TimeKey, PathBuf)> = std::fs::read_dir(&dir)
+            .with_context(|| format!("{}: cannot list the frames folder", dir.display()))?
+            .flatten()
+            .filter_map(|e| {
+                let name = e.file_name().to_str()?.to_string();
+                let key: TimeKey = name
+                    .strip_prefix("frame_")?
+                    .strip_suffix(".jpg")?
+                    .parse()
+                    .ok()?;
+                Some((key, e.path()))
+            })
+            .collect();
+        keys.sort();
+        frames.extend(keys.into_iter().map(|(key, image)| FrameRef {
+            episode: ep.id,
+            key,
+            image,
+        }));
+    }
+    Ok(frames)
+}
+
+/// Runs `estimator` over all frames of `dataset` not yet in `opts.out`.
+pub fn run_depth(
+    dataset: &Dataset,
+    estimator: &mut dyn Estimator,
+    opts: &RunOptions,
+) -> anyhow::Result<RunSummary> {
+    let store = DepthStore::flat(&opts.out);
+    // Temporary files a killed run left where this one writes (docs/limits.md, "Temporary files").
+    let swept = fsio::sweep_stale_temps_below(&opts.out);
+    if !swept.is_empty() && opts.progress {
+        agrivln_core::say!(
+            "{}: removed {} left by interrupted agrivln processes",
+            opts.out.display(),
+            swept.describe()
+        );
+    }
+    let info = estimator.info();
+    check_same_estimator(&store, &info)?;
+    let frames = list_frames(dataset)?;
+    let (cached, todo): (Vec<FrameRef>, Vec<FrameRef>) = frames
+        .into_iter()
+        .partition(|f| store.contains(f.episode, f.key));
+    let mut backfilled = 0;
+    if opts.maps {
+        for f in &cached {
+            let png = store.png_path(f.episode, f.key);
+            if !png.is_file() {
+                write_depth_map(&png, &store.read(f.episode, f.key)?, opts.colormap)?;
+                backfilled += 1;
+            }
+        }
+    }
+    let progress = Progress::new(todo.len(), cached.len(), opts.progress);
+    let preparer = estimator.preparer();
+    let mut infer_time = Duration::ZERO;
+    let mut done = 0usize;
+    std::thread::scope(|s| -> anyhow::Result<()> {
+        // Bounded: decoding runs a few frames ahead, never the whole dataset into memory.
+        let (prep_tx, prep_rx) = mpsc::sync_channel(4);
+        let (write_tx, write_rx) = mpsc::sync_channel::<(FrameRef, DepthFrame)>(4);
+        let todo = &todo;
+        s.spawn(move || {
+            for f in todo {
+                let t0 = Instant::now();
+                let r = preparer.prepare(f);
+                let took = t0.elapsed();
+                let failed = r.is_err();
+                if prep_tx.send((f, r, took)).is_err() || failed {
+                    break;
+                }
+            }
+        });
+        let writer = s.spawn({
+            let store = store.clone();
+            let (maps, cmap) = (opts.maps, opts.colormap);
+            move || -> anyhow::Result<()> {
+                for (f, d) in write_rx {
+                    if maps {
+                        write_depth_map(&store.png_path(f.episode, f.key), &d.data, cmap)?;
+                    }
+                    // The npz last: its presence marks the frame done for a resumed run.
+                    store.write(f.episode, f.key, &d.data)?;
+                }
+                Ok(())
+            }
+        });
+        let result = (|| -> anyhow::Result<()> {
+            for (f, prepared, prep_time) in prep_rx {
+                let prepared = prepared?;
+                let t0 = Instant::now();
+                let depth = estimator
+                    .estimate(prepared)
+                    .with_context(|| format!("{} {}", f.episode, f.key))?;
+                // A frame's cost is its preparation (decoding and resizing, or rendering the
+                // exact depth for ground-truth) plus the estimate itself.
+                infer_time += prep_time + t0.elapsed();
+                if depth.data.dim() != (DEPTH_HEIGHT, DEPTH_WIDTH) {
+                    bail!("estimator gave {:?}, not 360×640", depth.data.dim());
+                }
+                if write_tx.send((f.clone(), depth)).is_err() {
+                    break;
+                }
+                done += 1;
+                progress.tick(done);
+            }
+            Ok(())
+        })();
+        drop(write_tx);
+        let written = writer
+            .join()
+            .unwrap_or_else(|_| bail!("the writer thread panicked"));
+        result.and(written)
+    })?;
+    progress.finish(done);
+    let meta = DepthMeta {
+        estimator: info.kind,
+        model: info.model,
+        preset: info.preset,
+        backend: info.backend,
+        execution_providers: info.execution_providers,
+        input_size: info.input_size,
+        output_size: [DEPTH_HEIGHT, DEPTH_WIDTH],
+        units: info.units,
+        frames_estimated: done,
+        frames_cached: cached.len(),
+        mean_ms_per_frame: (done > 0).then(|| infer_time.as_secs_f64() * 1000.0 / done as f64),
+    };
+    fsio::write_json(&opts.out.join(META_FILE), &meta, 2)?;
+    Ok(RunSummary {
+        meta,
+        maps_backfilled: backfilled,
+    })
+}
+
+/// A folder holds one estimator's depth: resuming with another would mix them.
+fn check_same_estimator(store: &DepthStore, info: &EstimatorInfo) -> anyhow::Result<()> {
+    let Some(old) = store.meta()? else {
+        return Ok(());
+    };
+    let same = old.estimator == info.kind
+        && old.preset == info.preset
+        && old.units == info.units
+        && file_name(old.model.as_deref()) == file_name(info.model.as_deref());
+    if !same {
+        bail!(
+            "{}: holds depth from {} ({}, {}); this run uses {} ({}, {}): choose another --out so the two are not mixed",
+            store.root.join(META_FILE).display(),
+            old.preset.as_deref().unwrap_or(&old.estimator),
+            file_name(old.model.as_deref()),
+            old.units,
+            info.preset.as_deref().unwrap_or(&info.kind),
+            file_name(info.model.as_deref()),
+            info.units
+        );
+    }
+    Ok(())
+}
+
+fn file_name(p: Option<&Path>) -> String {
+    p.and_then(|p| p.file_name())
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
+/// A progress bar with frames/s on a terminal; a plain line every ~5 % otherwise.
+struct Progress {
+    bar: Option<ProgressBar>,
+    plain: bool,
+    total: usize,
+    start: Instant,
+}
+
+impl Progress {
+    fn new(total: usize, cached: usize, enabled: bool) -> Progress {
+        let tty = std::io::stderr().is_terminal();
+        if enabled {
+            agrivln_core::say!("depth: {total} frames to estimate, {cached} already cached");
+        }
+        let bar = (enabled && tty && total > 0).then(|| {
+            let b = ProgressBar::new(total as u64);
+            b.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  eta {eta}")
+                    .expect("static template"),
+            );
+            b
+        });
+        Progress {
+            bar,
+            plain: enabled && !tty,
+            total,
+            start: Instant::now(),
+        }
+    }
+
+    fn rate(&self, done: usize) -> f64 {
+        done as f64 / self.start.elapsed().as_secs_f64().max(1e-9)
+    }
+
+    fn tick(&self, done: usize) {
+        if let Some(b) = &self.bar {
+            b.set_position(done as u64);
+        } else if self.plain {
+            let every = (self.total / 20).max(1);
+            if done % every == 0 || done == self.total {
+                agrivln_core::say!(
+                    "depth: {done}/{} frames, {:.1} frames/s",
+                    self.total,
+                    self.rate(done)
+                );
+            }
+        }
+    }
+
+    fn finish(&self, done: usize) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+        if self.bar.is_some() || self.plain {
+            agrivln_core::say!(
+                "depth: {done} frames estimated at {:.1} frames/s",
+                self.rate(done)
+            );
+        }
+    }
+}

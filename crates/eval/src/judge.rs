@@ -1,0 +1,132 @@
+//! Step 1 of docs/a2a-format.md, "Evaluation protocol": is a predicted action right at its
+//! time?
+
+use agrivln_core::episode::{Action, Labels};
+use agrivln_core::run::PredictionCore;
+
+/// Judges one prediction against the labels, as the reference does: the first segment with
+/// `start ≤ t < end`; none → false; a `[WAIT]` segment accepts the previous or the next
+/// segment's action; otherwise the strings must be equal. Null, unknown or unparseable
+/// predictions are false.
+pub fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>) -> bool {
+    let (Some(t), Some(action)) = (time, action) else {
+        return false;
+    };
+    let Some(i) = labels.segment_index_at(t) else {
+        return false;
+    };
+    let segs = &labels.segments;
+    if segs[i].action == Action::Wait {
+        let prev = i.checked_sub(1).map(|j| segs[j].action.as_str());
+        let next = segs.get(i + 1).map(|s| s.action.as_str());
+        prev == Some(action) || next == Some(action)
+    } else {
+        segs[i].action.as_str() == action
+    }
+}
+
+/// Judges every prediction in order.
+pub fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
+    preds
+        .iter()
+        .map(|p| judge(labels, p.seconds(), p.action.as_deref()))
+        .collect()
+}
+
+/// The judge value the reference writes: `"True"` or `"False"`.
+pub fn judge_str(ok: bool) -> &'static str {
+    if ok { "True" } else { "False" }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agrivln_core::episode::Segment;
+
+    fn labels() -> Labels {
+        Labels::new(vec![
+            Segment {
+                action: Action::Forward,
+                start: 0.0,
+                end: 2.0,
+            },
+            Segment {
+                action: Action::Wait,
+                start: 2.0,
+                end: 3.0,
+            },
+            Segment {
+                action: Action::LeftRotate,
+                start: 3.0,
+                end: 4.0,
+            },
+            Segment {
+                action: Action::Stop,
+                start: 4.0,
+                end: 5.0,
+            },
+        ])
+    }
+
+    #[test]
+    fn equal_strings_are_right() {
+        let l = labels();
+        assert!(judge(&l, Some(0.0), Some("[FORWARD]")));
+        assert!(judge(&l, Some(1.8), Some("[FORWARD]")));
+        assert!(!judge(&l, Some(1.8), Some("[LEFT ROTATE]")));
+        assert!(judge(&l, Some(4.4), Some("[STOP]")));
+    }
+
+    #[test]
+    fn segment_ends_are_exclusive() {
+        let l = labels();
+        // 2.0 belongs to the WAIT, 4.0 to the STOP.
+        assert!(judge(&l, Some(4.0), Some("[STOP]")));
+        assert!(!judge(&l, Some(4.0), Some("[LEFT ROTATE]")));
+        // Past the last segment nothing matches.
+        assert!(!judge(&l, Some(5.0), Some("[STOP]")));
+    }
+
+    #[test]
+    fn wait_accepts_either_neighbour() {
+        let l = labels();
+        assert!(judge(&l, Some(2.4), Some("[FORWARD]")));
+        assert!(judge(&l, Some(2.4), Some("[LEFT ROTATE]")));
+        assert!(!judge(&l, Some(2.4), Some("[RIGHT ROTATE]")));
+        assert!(!judge(&l, Some(2.4), Some("[WAIT]")));
+        assert!(!judge(&l, Some(2.4), Some("[STOP]")));
+    }
+
+    #[test]
+    fn wait_at_the_edges_has_one_neighbour() {
+        let l = Labels::new(vec![
+            Segment {
+                action: Action::Wait,
+                start: 0.0,
+                end: 1.0,
+            },
+            Segment {
+                action: Action::Forward,
+                start: 1.0,
+                end: 2.0,
+            },
+            Segment {
+                action: Action::Wait,
+                start: 2.0,
+                end: 3.0,
+            },
+        ]);
+        assert!(judge(&l, Some(0.2), Some("[FORWARD]")));
+        assert!(!judge(&l, Some(0.2), Some("[STOP]")));
+        assert!(judge(&l, Some(2.2), Some("[FORWARD]")));
+    }
+
+    #[test]
+    fn null_and_unknown_actions_are_wrong() {
+        let l = labels();
+        assert!(!judge(&l, Some(0.0), None));
+        assert!(!judge(&l, Some(0.0), Some("FORWARD")));
+        assert!(!judge(&l, Some(0.0), Some("")));
+        assert!(!judge(&l, None, Some("[FORWARD]")));
+    }
+}

@@ -1,0 +1,144 @@
+//! Report writers: the paper-style table, Markdown, LaTeX (booktabs), CSV and JSON.
+
+mod cells;
+mod csv;
+mod json;
+mod latex;
+mod table;
+
+use super::aggregate::Aggregate;
+use super::params::Protocol;
+use super::run::RunEvaluation;
+use super::uncertainty::{Split, Uncertainty};
+use agrivln_core::run::RunManifest;
+
+/// Output format of `agrivln eval`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned text like the paper's comparison table, plus a per-scene table.
+    #[default]
+    Table,
+    /// GitHub-flavoured Markdown tables.
+    Markdown,
+    /// A booktabs table ready to paste into a paper.
+    Latex,
+    /// One row per run and split.
+    Csv,
+    /// Per-episode and aggregate values.
+    Json,
+}
+
+/// What every report needs besides the runs.
+#[derive(Debug, Clone)]
+pub struct ReportContext {
+    /// The dataset folder as given.
+    pub dataset: String,
+    /// The protocol used.
+    pub protocol: Protocol,
+    /// Intervals and comparisons with a baseline, when asked for.
+    pub uncertainty: Option<Uncertainty>,
+    /// Per run (same order), what made it: its run.json, `None` for folders without one
+    /// (the reference tools write none). Empty: not shown.
+    pub manifests: Vec<Option<RunManifest>>,
+}
+
+/// A run's verdicts over all its episodes, disjoint: a missing episode (scored as a run
+/// with no predictions) counts only as missing, not also under its verdict.
+pub(crate) struct Outcomes {
+    pub stops: usize,
+    pub deviations: usize,
+    pub no_stops: usize,
+    pub missing: usize,
+}
+
+impl Outcomes {
+    pub fn of(r: &RunEvaluation) -> Outcomes {
+        use agrivln_core::run::StopType;
+        let present = |k: StopType| {
+            r.scores
+                .iter()
+                .filter(|s| !s.missing && s.kind == k)
+                .count()
+        };
+        Outcomes {
+            stops: present(StopType::ValidStop),
+            deviations: present(StopType::Deviation),
+            no_stops: present(StopType::NoStop),
+            missing: r.scores.iter().filter(|s| s.missing).count(),
+        }
+    }
+}
+
+/// "name: what made it" per run, for the head of the tables; empty when nothing is known.
+pub(crate) fn provenance(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> {
+    if ctx.manifests.is_empty() {
+        return Vec::new();
+    }
+    runs.iter()
+        .zip(&ctx.manifests)
+        .map(|(r, m)| match m {
+            Some(m) => format!("{}: {}", r.name, m.describe()),
+            None => format!(
+                "{}: no run.json (the reference tools and older agrivln builds write none): method and prompts unknown",
+                r.name
+            ),
+        })
+        .collect()
+}
+
+/// Renders the evaluations in `format`.
+pub fn render(format: Format, runs: &[RunEvaluation], ctx: &ReportContext) -> String {
+    match format {
+        Format::Table => table::render_text(runs, ctx),
+        Format::Markdown => table::render_markdown(runs, ctx),
+        Format::Latex => latex::render(runs, ctx),
+        Format::Csv => csv::render(runs, ctx),
+        Format::Json => json::render(runs, ctx),
+    }
+}
+
+/// The three complexity columns of the comparison table.
+pub(crate) fn complexity_columns(
+    r: &RunEvaluation,
+) -> [(&'static str, Split, Option<&Aggregate>); 3] {
+    [
+        ("Low complexity", Split::Low, r.splits.low.as_ref()),
+        ("High complexity", Split::High, r.splits.high.as_ref()),
+        ("All", Split::All, r.splits.all.as_ref()),
+    ]
+}
+
+/// A rate with two decimals, or "–".
+pub(crate) fn fmt2(v: Option<f64>) -> String {
+    v.map_or_else(|| "–".to_string(), |x| format!("{x:.2}"))
+}
+
+/// A token count with thousands separators (the paper writes 1,329), or "–".
+pub(crate) fn fmt_tokens(v: Option<f64>) -> String {
+    let Some(x) = v else { return "–".to_string() };
+    let n = x.round() as i64;
+    let digits = n.abs().to_string();
+    let mut out = String::new();
+    for (i, c) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    if n < 0 { format!("-{out}") } else { out }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_look_like_the_paper() {
+        assert_eq!(fmt_tokens(Some(1329.4)), "1,329");
+        assert_eq!(fmt_tokens(Some(154.0)), "154");
+        assert_eq!(fmt_tokens(Some(1234567.0)), "1,234,567");
+        assert_eq!(fmt_tokens(None), "–");
+        assert_eq!(fmt2(Some(0.3249)), "0.32");
+        assert_eq!(fmt2(None), "–");
+    }
+}

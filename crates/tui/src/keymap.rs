@@ -1,0 +1,428 @@
+//! Key map: raw key events → [`Command`]s, from a TOML file with embedded defaults
+//! (`crates/tui/src/keys.toml`), overridable per action by `--keys PATH` or
+//! `~/.config/agrivln/keys.toml`.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use ratatui::crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+
+use super::action::Command;
+use agrivln_core::fsio::{self, FileError};
+
+/// The default key map, as shipped.
+pub const DEFAULT: &str = include_str!("keys.toml");
+
+/// Where a binding applies; the app asks in order cursor → episode/browser → global.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Context {
+    /// Everywhere.
+    Global,
+    /// The episode list.
+    Browser,
+    /// The episode view.
+    Episode,
+    /// The episode view while the misalignment cursor is on.
+    Cursor,
+    /// Annotation mode (`agrivln annotate`).
+    Annotate,
+    /// The dashboard of the loaded runs.
+    Dashboard,
+}
+
+impl Context {
+    /// Every context, in file order.
+    pub const ALL: [Context; 6] = [
+        Context::Global,
+        Context::Browser,
+        Context::Episode,
+        Context::Cursor,
+        Context::Annotate,
+        Context::Dashboard,
+    ];
+
+    /// The section name in key map files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Context::Global => "global",
+            Context::Browser => "browser",
+            Context::Episode => "episode",
+            Context::Cursor => "cursor",
+            Context::Annotate => "annotate",
+            Context::Dashboard => "dashboard",
+        }
+    }
+}
+
+/// One key with its modifiers, normalised so that `G` and `shift+g` compare equal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Key {
+    code: KeyCodeOrd,
+    ctrl: bool,
+    alt: bool,
+    shift: bool,
+}
+
+/// `KeyCode` has no `Ord`; the codes we bind are kept in this small mirror.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+enum KeyCodeOrd {
+    Char(char),
+    F(u8),
+    Named(u8),
+}
+
+const NAMED: [(&str, KeyCode); 12] = [
+    ("space", KeyCode::Char(' ')),
+    ("enter", KeyCode::Enter),
+    ("esc", KeyCode::Esc),
+    ("tab", KeyCode::Tab),
+    ("backtab", KeyCode::BackTab),
+    ("left", KeyCode::Left),
+    ("right", KeyCode::Right),
+    ("up", KeyCode::Up),
+    ("down", KeyCode::Down),
+    ("pageup", KeyCode::PageUp),
+    ("pagedown", KeyCode::PageDown),
+    ("home", KeyCode::Home),
+];
+const END: u8 = NAMED.len() as u8;
+const BACKSPACE: u8 = END + 1;
+
+impl Key {
+    /// The key of a terminal key event (`None` for keys the viewer never binds).
+    pub fn from_event(ev: &KeyEvent) -> Option<Key> {
+        let code = match ev.code {
+            KeyCode::Char(c) => KeyCodeOrd::Char(c),
+            KeyCode::F(n) => KeyCodeOrd::F(n),
+            KeyCode::End => KeyCodeOrd::Named(END),
+            KeyCode::Backspace => KeyCodeOrd::Named(BACKSPACE),
+            other => KeyCodeOrd::Named(NAMED.iter().position(|(_, k)| *k == other)? as u8),
+        };
+        let m = ev.modifiers;
+        // A typed character already carries its shift ("G"); terminals differ in whether
+        // they also report SHIFT, so it is dropped for characters.
+        let shift = m.contains(KeyModifiers::SHIFT) && !matches!(code, KeyCodeOrd::Char(_));
+        Some(Key {
+            code,
+            ctrl: m.contains(KeyModifiers::CONTROL),
+            alt: m.contains(KeyModifiers::ALT),
+            shift,
+        })
+    }
+
+    /// Parses `g`, `G`, `?`, `space`, `ctrl+c`, `shift+left`, `f5` …
+    pub fn parse(s: &str) -> Result<Key, String> {
+        let mut ctrl = false;
+        let mut alt = false;
+        let mut shift = false;
+        let mut rest = s;
+        loop {
+            let lower = rest.to_ascii_lowercase();
+            if let Some(r) = lower.strip_prefix("ctrl+").filter(|r| !r.is_empty()) {
+                ctrl = true;
+                rest = &rest[rest.len() - r.len()..];
+            } else if let Some(r) = lower.strip_prefix("alt+").filter(|r| !r.is_empty()) {
+                alt = true;
+                rest = &rest[rest.len() - r.len()..];
+            } else if let Some(r) = lower.strip_prefix("shift+").filter(|r| !r.is_empty()) {
+                shift = true;
+                rest = &rest[rest.len() - r.len()..];
+            } else {
+                break;
+            }
+        }
+        let bad = || {
+            format!(
+                "{s:?} is not a key: expected a character or one of space, enter, esc, tab, backtab, left, right, up, down, pageup, pagedown, home, end, backspace, f1…f12, with ctrl+/alt+/shift+"
+            )
+        };
+        let mut chars = rest.chars();
+        let code = match (chars.next(), chars.next()) {
+            (Some(c), None) => {
+                if shift {
+                    shift = false;
+                    KeyCodeOrd::Char(c.to_ascii_uppercase())
+                } else {
+                    KeyCodeOrd::Char(c)
+                }
+            }
+            _ => {
+                let lower = rest.to_ascii_lowercase();
+                if lower == "end" {
+                    KeyCodeOrd::Named(END)
+                } else if lower == "backspace" {
+                    KeyCodeOrd::Named(BACKSPACE)
+                } else if let Some(i) = NAMED.iter().position(|(n, _)| *n == lower) {
+                    if i == 0 {
+                        KeyCodeOrd::Char(' ')
+                    } else {
+                        KeyCodeOrd::Named(i as u8)
+                    }
+                } else if let Some(n) = lower
+                    .strip_prefix('f')
+                    .and_then(|n| n.parse::<u8>().ok())
+                    .filter(|n| (1..=12).contains(n))
+                {
+                    KeyCodeOrd::F(n)
+                } else {
+                    return Err(bad());
+                }
+            }
+        };
+        Ok(Key {
+            code,
+            ctrl,
+            alt,
+            shift,
+        })
+    }
+}
+
+impl fmt::Display for Key {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.ctrl {
+            f.write_str("ctrl+")?;
+        }
+        if self.alt {
+            f.write_str("alt+")?;
+        }
+        if self.shift {
+            f.write_str("shift+")?;
+        }
+        match self.code {
+            KeyCodeOrd::Char(' ') => f.write_str("space"),
+            KeyCodeOrd::Char(c) => write!(f, "{c}"),
+            KeyCodeOrd::F(n) => write!(f, "f{n}"),
+            KeyCodeOrd::Named(END) => f.write_str("end"),
+            KeyCodeOrd::Named(BACKSPACE) => f.write_str("backspace"),
+            KeyCodeOrd::Named(i) => f.write_str(match NAMED[i as usize].0 {
+                "left" => "←",
+                "right" => "→",
+                "up" => "↑",
+                "down" => "↓",
+                n => n,
+            }),
+        }
+    }
+}
+
+/// The live bindings: for each context, each action's keys.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KeyMap {
+    sections: BTreeMap<Context, BTreeMap<Command, Vec<Key>>>,
+}
+
+impl KeyMap {
+    /// The shipped defaults.
+    pub fn defaults() -> KeyMap {
+        let mut m = KeyMap {
+            sections: BTreeMap::new(),
+        };
+        m.apply(DEFAULT).expect("default key map parses");
+        m
+    }
+
+    /// The defaults with a user file applied on top (actions listed there replace theirs).
+    pub fn with_overrides(text: &str) -> Result<KeyMap, String> {
+        let mut m = KeyMap::defaults();
+        m.apply(text)?;
+        Ok(m)
+    }
+
+    /// Loads `--keys PATH`, else `~/.config/agrivln/keys.toml` when it exists, else the
+    /// defaults.
+    pub fn load(path: Option<&Path>) -> Result<KeyMap, FileError> {
+        let path: Option<PathBuf> = match path {
+            Some(p) => Some(p.to_path_buf()),
+            None => user_file().filter(|p| p.is_file()),
+        };
+        let Some(path) = path else {
+            return Ok(KeyMap::defaults());
+        };
+        let text =
+            String::from_utf8_lossy(&fsio::read_bytes(&path, fsio::FileKind::Text)?).into_owned();
+        KeyMap::with_overrides(&text)
+            .map_err(|e| FileError::new(&path, format!("bad key map: {e}")))
+    }
+
+    fn apply(&mut self, text: &str) -> Result<(), String> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| e.message().trim().to_string())?;
+        for (section, v) in &table {
+            let ctx = Context::ALL
+                .into_iter()
+                .find(|c| c.name() == section)
+                .ok_or_else(|| {
+                    format!(
+                        "unknown section [{section}]: expected global, browser, episode, cursor, annotate or dashboard"
+                    )
+                })?;
+            let actions = v
+                .as_table()
+                .ok_or_else(|| format!("[{section}] must be a table of action = [keys]"))?;
+            for (name, keys) in actions {
+                let action = Command::from_name(name).ok_or_else(|| {
+                    let known: Vec<&str> = Command::ALL.iter().map(|a| a.name()).collect();
+                    format!(
+                        "unknown action {name:?} in [{section}]; actions: {}",
+                        known.join(", ")
+                    )
+                })?;
+                let list: Vec<&str> = match keys {
+                    toml::Value::String(s) => vec![s.as_str()],
+                    toml::Value::Array(a) => a.iter().filter_map(|k| k.as_str()).collect(),
+                    _ => return Err(format!("{section}.{name} must be a key or a list of keys")),
+                };
+                let parsed = list
+                    .iter()
+                    .map(|k| Key::parse(k))
+                    .collect::<Result<Vec<_>, _>>()?;
+                self.sections.entry(ctx).or_default().insert(action, parsed);
+            }
+        }
+        Ok(())
+    }
+
+    /// The action bound to `key` in the first of `contexts` that binds it.
+    pub fn lookup(&self, contexts: &[Context], key: Key) -> Option<Command> {
+        contexts.iter().find_map(|c| {
+            self.sections
+                .get(c)?
+                .iter()
+                .find(|(_, keys)| keys.contains(&key))
+                .map(|(a, _)| *a)
+        })
+    }
+
+    /// The keys bound to `action` in `ctx`.
+    pub fn keys(&self, ctx: Context, action: Command) -> &[Key] {
+        self.sections
+            .get(&ctx)
+            .and_then(|s| s.get(&action))
+            .map_or(&[], Vec::as_slice)
+    }
+
+    /// The keys of `action` in `ctx` as text, e.g. `←/h/,`.
+    pub fn describe(&self, ctx: Context, action: Command) -> String {
+        let keys: Vec<String> = self
+            .keys(ctx, action)
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        keys.join("/")
+    }
+
+    /// Every binding of a context, in help order.
+    pub fn bindings(&self, ctx: Context) -> Vec<(Command, String)> {
+        Command::ALL
+            .iter()
+            .filter(|a| !self.keys(ctx, **a).is_empty())
+            .map(|a| (*a, self.describe(ctx, *a)))
+            .collect()
+    }
+}
+
+fn user_file() -> Option<PathBuf> {
+    let base = std::env::var_os("XDG_CONFIG_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".config")))?;
+    Some(base.join("agrivln").join("keys.toml"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ev(code: KeyCode, m: KeyModifiers) -> Key {
+        Key::from_event(&KeyEvent::new(code, m)).unwrap()
+    }
+
+    #[test]
+    fn defaults_follow_the_conventions() {
+        let m = KeyMap::defaults();
+        let ep = [Context::Episode, Context::Global];
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::NONE)),
+            Some(Command::StepForward)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('l'), KeyModifiers::NONE)),
+            Some(Command::StepForward)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char(' '), KeyModifiers::NONE)),
+            Some(Command::PlayPause)
+        );
+        // Terminals may or may not report SHIFT with an upper-case letter.
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('G'), KeyModifiers::SHIFT)),
+            Some(Command::Last)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('G'), KeyModifiers::NONE)),
+            Some(Command::Last)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('c'), KeyModifiers::CONTROL)),
+            Some(Command::Quit)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('?'), KeyModifiers::NONE)),
+            Some(Command::Help)
+        );
+        let cur = [Context::Cursor, Context::Episode, Context::Global];
+        assert_eq!(
+            m.lookup(&cur, ev(KeyCode::Left, KeyModifiers::NONE)),
+            Some(Command::CursorLeft)
+        );
+        assert_eq!(
+            m.lookup(&cur, ev(KeyCode::Char(','), KeyModifiers::NONE)),
+            Some(Command::StepBack)
+        );
+    }
+
+    #[test]
+    fn overrides_replace_one_action() {
+        let m = KeyMap::with_overrides("[episode]\nstep_forward = [\"ctrl+f\", \"shift+right\"]\n")
+            .unwrap();
+        let ep = [Context::Episode];
+        assert_eq!(m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::NONE)), None);
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Char('f'), KeyModifiers::CONTROL)),
+            Some(Command::StepForward)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Right, KeyModifiers::SHIFT)),
+            Some(Command::StepForward)
+        );
+        assert_eq!(
+            m.lookup(&ep, ev(KeyCode::Left, KeyModifiers::NONE)),
+            Some(Command::StepBack)
+        );
+        assert_eq!(
+            m.describe(Context::Episode, Command::StepForward),
+            "ctrl+f/shift+→"
+        );
+    }
+
+    #[test]
+    fn bad_files_say_what_is_wrong() {
+        assert!(
+            KeyMap::with_overrides("[episod]\n")
+                .unwrap_err()
+                .contains("episod")
+        );
+        assert!(
+            KeyMap::with_overrides("[episode]\nfly = [\"x\"]\n")
+                .unwrap_err()
+                .contains("fly")
+        );
+        assert!(
+            KeyMap::with_overrides("[episode]\nzoom = [\"hyper+x\"]\n")
+                .unwrap_err()
+                .contains("hyper+x")
+        );
+    }
+}

@@ -1,0 +1,287 @@
+//! `agrivln annotate` through the app's event API (no terminal): annotate, undo, note, quit
+//! half-way, resume, STOP confirmation, finish, evaluate as the Human row; what the
+//! annotator is (not) shown; remapped keys; a snapshot of the annotation screen.
+
+use crate::tui_support;
+
+use std::path::{Path, PathBuf};
+
+use agrivln::cli::annotate::AnnotateArgs;
+use agrivln_agent::annotate::{ANNOTATOR_FIELD, WALL_TIME_FIELD};
+use agrivln_core::episode::Dataset;
+use agrivln_core::run::{EpisodeRun, RunDir, StopType};
+use agrivln_eval::{EvalOptions, evaluate_run};
+use ratatui::crossterm::event::KeyCode;
+use tui_support::{Harness, scrub, shared_fixture as fixture};
+
+fn args(out: &Path, annotator: &str) -> AnnotateArgs {
+    AnnotateArgs {
+        dataset: fixture().join("dataset"),
+        annotator: annotator.into(),
+        out: out.to_path_buf(),
+        episodes: Vec::new(),
+        show_depth: false,
+        reveal: false,
+        depth: Default::default(),
+        display: agrivln::cli::view::DisplayArgs {
+            protocol: agrivln::cli::view::ProtocolArg::Halfblocks,
+            ..Default::default()
+        },
+    }
+}
+
+fn actions(run: &EpisodeRun) -> Vec<String> {
+    run.predictions()
+        .iter()
+        .map(|p| p.action.clone().unwrap_or_default())
+        .collect()
+}
+
+#[test]
+fn annotate_undo_quit_resume_and_evaluate_as_the_human_row() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human-ana");
+    let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
+    let s = h.screen();
+    assert!(
+        s.contains("farm_1") && s.contains("0'0") && s.contains("episode 1/2"),
+        "{s}"
+    );
+    assert!(s.contains("Walk forward along the crop row"), "{s}");
+
+    // Five FORWARD by three different keys, a LEFT ROTATE, then undo it.
+    h.keys("1w1");
+    h.key(KeyCode::Up);
+    h.keys("w2");
+    let farm = out.join("farm_1");
+    assert_eq!(EpisodeRun::load(&farm).unwrap().predictions().len(), 6);
+    h.keys("u");
+    assert_eq!(EpisodeRun::load(&farm).unwrap().predictions().len(), 5);
+    // A note for the next step: typed keys are text, not actions ("1" stays a character).
+    h.keys("t");
+    h.keys("red post 1 ahead");
+    h.key(KeyCode::Enter);
+    assert!(h.screen().contains("note: red post 1 ahead"));
+    h.keys(&"w".repeat(15));
+    assert!(h.screen().contains("4'0"));
+    // Quit half-way: everything is already on disk.
+    h.keys("q");
+    assert!(h.app.quit);
+    drop(h);
+    let saved = EpisodeRun::load(&farm).unwrap();
+    assert_eq!(actions(&saved), vec!["[FORWARD]"; 20]);
+    let p5 = &saved.predictions()[5];
+    assert_eq!(p5.thought.as_deref(), Some("red post 1 ahead"));
+    assert_eq!(p5.extra[ANNOTATOR_FIELD], "ana");
+    assert!(p5.extra[WALL_TIME_FIELD].as_f64().unwrap() >= 0.0);
+    assert_eq!(saved.predictions()[4].thought, None);
+    assert_eq!(saved.tokens.as_ref().unwrap().len(), 20);
+
+    // Resume where we stopped.
+    let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
+    let s = h.screen();
+    assert!(s.contains("farm_1 4'0"), "{s}");
+    // Nothing tells the annotator how many frames the episode has (roughly where its label
+    // stop is): no step count, no "of 27".
+    assert!(!s.contains("step 21") && !s.contains("/27"), "{s}");
+    // STOP asks first; any other key cancels it without recording anything.
+    h.keys("s");
+    assert!(h.screen().contains("STOP at 4'0? y confirms"));
+    h.keys("w");
+    assert!(h.screen().contains("STOP cancelled"));
+    assert_eq!(EpisodeRun::load(&farm).unwrap().predictions().len(), 20);
+    h.keys("ww");
+    h.key(KeyCode::Char('4'));
+    h.keys("y");
+    let s = h.screen();
+    assert!(s.contains("garden_2") && s.contains("episode 2/2"), "{s}");
+    let saved = EpisodeRun::load(&farm).unwrap();
+    assert_eq!(saved.predictions().len(), 23);
+    assert_eq!(saved.predictions()[22].action.as_deref(), Some("[STOP]"));
+    assert_eq!(saved.predictions()[22].time, "4'4");
+    // garden_2: four LEFT ROTATE, then STOP.
+    h.keys("aaaa");
+    h.keys("sy");
+    let s = h.screen();
+    assert!(s.contains("All 2 episodes are annotated"), "{s}");
+
+    // Scored as the Human row.
+    let (ds, _) = Dataset::discover(&fixture().join("dataset")).unwrap();
+    let eps: Vec<_> = ds.load_all().into_iter().map(|r| r.unwrap().0).collect();
+    let ev = evaluate_run(&eps, &RunDir::new(&out), &EvalOptions::default());
+    let farm = ev
+        .scores
+        .iter()
+        .find(|s| s.id.to_string() == "farm_1")
+        .unwrap();
+    // STOP at 4.4 s against the label stop 5.0: t1 = 0.6 s of t2 = 3.0 + 1.6 s of FORWARD,
+    // NE = 0.6 / 4.6 × 6.5 m = 0.848 m → success; ISR 1/1.
+    assert_eq!((farm.kind, farm.stop_t), (StopType::ValidStop, 4.4));
+    assert_eq!((farm.sr, farm.ne, farm.isr), (1, 0.848, (1, 1)));
+    // garden_2's STOP at 0.8 s comes before the scan's first look at 2.0 s: no_stop.
+    let garden = ev
+        .scores
+        .iter()
+        .find(|s| s.id.to_string() == "garden_2")
+        .unwrap();
+    assert_eq!((garden.kind, garden.sr), (StopType::NoStop, 0));
+
+    // Reopening a finished folder shows it finished; undo reopens the last episode.
+    let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
+    assert!(h.screen().contains("All 2 episodes are annotated"));
+    h.keys("u");
+    let s = h.screen();
+    assert!(s.contains("garden_2 0'8"), "{s}");
+    assert_eq!(
+        EpisodeRun::load(&out.join("garden_2"))
+            .unwrap()
+            .predictions()
+            .len(),
+        4
+    );
+}
+
+#[test]
+fn ground_truth_and_depth_only_when_asked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut h = Harness::annotate(&args(&out, "ana"), 120, 36).unwrap();
+    h.keys("ww");
+    let s = h.screen();
+    for hidden in ["label", "SR ", "depth", "timeline", "good-run"] {
+        assert!(
+            !s.contains(hidden),
+            "{hidden:?} shown without --reveal:\n{s}"
+        );
+    }
+    let mut a = args(&out, "ana");
+    a.reveal = true;
+    a.show_depth = true;
+    a.depth.dir = Some(fixture().join("depth"));
+    let mut h = Harness::annotate(&a, 120, 36).unwrap();
+    let s = h.screen();
+    assert!(s.contains("timeline") && s.contains("label stop"), "{s}");
+    assert!(s.contains("depth"), "{s}");
+    // The revealed timeline follows the steps as they are entered.
+    h.keys("w");
+    assert_eq!(h.app.run_episode(0).unwrap().0.predictions().len(), 3);
+}
+
+#[test]
+fn a_folder_is_continued_only_by_its_annotator_and_never_over_a_model_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
+    h.keys("w");
+    drop(h);
+    let err = Harness::annotate(&args(&out, "ben"), 100, 30)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        err.contains("farm_1/predict.json") && err.contains("annotated by \"ana\""),
+        "{err}"
+    );
+    let model: PathBuf = fixture().join("runs/good-run");
+    let err = Harness::annotate(&args(&model, "ana"), 100, 30)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("is not an annotation"), "{err}");
+    let mut bad = args(&out, "ana");
+    bad.episodes = vec!["forest_*".into()];
+    let err = Harness::annotate(&bad, 100, 30).err().unwrap().to_string();
+    assert!(
+        err.contains("no episode") && err.contains("forest_*"),
+        "{err}"
+    );
+}
+
+#[test]
+fn annotation_keys_are_remappable() {
+    let tmp = tempfile::tempdir().unwrap();
+    let keys = tmp.path().join("keys.toml");
+    std::fs::write(
+        &keys,
+        "[annotate]\nforward = [\"f\"]\nundo = [\"backspace\"]\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("human");
+    let mut a = args(&out, "ana");
+    a.display.keys = Some(keys);
+    let mut h = Harness::annotate(&a, 100, 30).unwrap();
+    h.keys("ff1");
+    let run = EpisodeRun::load(&out.join("farm_1")).unwrap();
+    assert_eq!(
+        actions(&run),
+        vec!["[FORWARD]"; 2],
+        "1 is no longer FORWARD"
+    );
+    h.key(KeyCode::Backspace);
+    assert_eq!(
+        EpisodeRun::load(&out.join("farm_1"))
+            .unwrap()
+            .predictions()
+            .len(),
+        1
+    );
+    h.keys("?");
+    let s = h.screen();
+    assert!(s.contains("annotate FORWARD") && s.contains("f "), "{s}");
+    h.key(KeyCode::Esc);
+    // A pending STOP is taken back by any key, bound or not, help included.
+    for k in ['k', '?'] {
+        h.keys("s");
+        assert!(h.app.mode().annotation().unwrap().session.confirming_stop());
+        h.keys(&k.to_string());
+        let s = h.screen();
+        assert!(
+            s.contains("STOP cancelled") && !s.contains("keys ·"),
+            "{k}: {s}"
+        );
+    }
+    // Ctrl-C quits even while a note is being typed.
+    h.keys("t");
+    h.keys("half a note");
+    h.key_mod(
+        KeyCode::Char('c'),
+        ratatui::crossterm::event::KeyModifiers::CONTROL,
+    );
+    assert!(h.app.quit);
+}
+
+#[test]
+fn snapshot_of_the_annotation_screen() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut a = args(&out, "ana");
+    a.show_depth = true;
+    a.depth.dir = Some(fixture().join("depth"));
+    let mut h = Harness::annotate(&a, 100, 30).unwrap();
+    h.keys("w2");
+    h.keys("t");
+    h.keys("post on the left");
+    h.key(KeyCode::Enter);
+    h.keys("s");
+    let s = scrub(&h.screen(), tmp.path());
+    assert!(
+        !s.contains("step 3/27") && !s.contains("/27"),
+        "no frame count: {s}"
+    );
+    insta::assert_snapshot!("annotate_screen_100x30", s);
+}
+
+#[test]
+fn the_newest_steps_stay_in_view_at_120x30() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut h = Harness::annotate(&args(&out, "ana"), 120, 30).unwrap();
+    // Notes make the lines above the list wrap; the list must still end at the newest.
+    h.keys("t");
+    h.keys("a long note about the red post that is somewhere ahead on the left of the row");
+    h.key(KeyCode::Enter);
+    h.keys(&"w".repeat(22));
+    let s = h.screen();
+    assert!(s.contains("4'2 [FORWARD]"), "the newest step is shown: {s}");
+    assert!(!s.contains(" 0'0 [FORWARD]"), "the oldest gave way: {s}");
+}

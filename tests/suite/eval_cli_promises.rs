@@ -1,0 +1,292 @@
+//! `agrivln eval` promises made in docs/commands.md, through the binary: `--protocol strict` (the
+//! table and the evaluate.json it writes), `--agreement` between two runs, and info.json's
+//! `subtask_count` / numeric `complexity` overriding the complexity split.
+
+use crate::common;
+
+use std::path::Path;
+
+use common::{agrivln, fixture_copy, stderr, stdout};
+use serde_json::{Value, json};
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn read(p: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+}
+
+fn write(p: &Path, v: &Value) {
+    std::fs::write(p, serde_json::to_vec_pretty(v).unwrap()).unwrap();
+}
+
+/// `eval -f json --ci none` of one run; the per-episode values by id.
+fn eval_json(ds: &Path, run: &Path, extra: &[&str]) -> (Value, Vec<(String, Value)>) {
+    let mut args = vec![
+        "eval",
+        "-d",
+        s(ds),
+        "-r",
+        s(run),
+        "-f",
+        "json",
+        "--ci",
+        "none",
+    ];
+    args.extend_from_slice(extra);
+    let o = agrivln(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let eps = v["runs"][0]["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| (e["episode_id"].as_str().unwrap().to_string(), e.clone()))
+        .collect();
+    (v, eps)
+}
+
+fn episode<'a>(eps: &'a [(String, Value)], id: &str) -> &'a Value {
+    &eps.iter().find(|(i, _)| i == id).unwrap().1
+}
+
+#[test]
+fn strict_protocol_from_the_cli_scores_and_writes_the_quirks_fixed() {
+    let d = fixture_copy();
+    let ds = d.path().join("dataset");
+    let run = d.path().join("runs/demo-run");
+    let (a2a, a2a_eps) = eval_json(&ds, &run, &[]);
+    let (strict, strict_eps) = eval_json(&ds, &run, &["--protocol", "strict", "--write-evaluate"]);
+    assert_eq!(
+        (a2a["protocol"].as_str(), strict["protocol"].as_str()),
+        (Some("a2a"), Some("strict"))
+    );
+
+    // greenhouse_1 never stops: a2a scores NE 0 (quirk 2); strict scores the forward path
+    // still ahead of its last prediction, and never a success.
+    let (a, st) = (
+        episode(&a2a_eps, "greenhouse_1"),
+        episode(&strict_eps, "greenhouse_1"),
+    );
+    assert_eq!(
+        (a["type"].as_str(), a["NE"].as_f64()),
+        (Some("no_stop"), Some(0.0))
+    );
+    assert_eq!(st["type"], "no_stop");
+    assert!(st["NE"].as_f64().unwrap() > 0.0, "{st}");
+    assert_eq!(st["SR"], 0);
+    // Mean NE over the run moves with it.
+    assert!(
+        strict["runs"][0]["aggregates"]["all"]["NE"]
+            .as_f64()
+            .unwrap()
+            > a2a["runs"][0]["aggregates"]["all"]["NE"].as_f64().unwrap()
+    );
+
+    // --write-evaluate wrote the strict verdict, not the reference's, into every episode.
+    for (id, e) in &strict_eps {
+        if e["missing"] == true {
+            continue;
+        }
+        let file = read(&run.join(id).join("evaluate.json"));
+        for k in ["SR", "NE", "ISR", "stop_t", "type", "label_stop_time"] {
+            assert_eq!(file[k], e[k], "{id}: evaluate.json {k}: {file}");
+        }
+    }
+    assert_eq!(
+        read(&run.join("greenhouse_1/evaluate.json"))["NE"],
+        st["NE"]
+    );
+    // And a2a writes the reference's back.
+    let (_, _) = eval_json(&ds, &run, &["--write-evaluate"]);
+    assert_eq!(
+        read(&run.join("greenhouse_1/evaluate.json"))["NE"],
+        json!(0)
+    );
+}
+
+/// Per-step actions of a run's episode, by time.
+fn actions(run: &Path, id: &str) -> Vec<(String, String)> {
+    read(&run.join(id).join("predict.json"))
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["time"].as_str().unwrap().to_string(),
+                p["action"].as_str().unwrap_or("").to_string(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn agreement_between_two_runs_counts_steps_and_kappa() {
+    let d = fixture_copy();
+    let a = d.path().join("runs/demo-run");
+    let b = d.path().join("runs/other");
+    common::copy_dir(&a, &b);
+    // Change every third step of farm_1 in B to another action, and cut forest_2 short.
+    let mut preds = read(&b.join("farm_1/predict.json"));
+    for (i, p) in preds.as_array_mut().unwrap().iter_mut().enumerate() {
+        if i % 3 == 0 {
+            let new = if p["action"] == "[FORWARD]" {
+                "[LEFT ROTATE]"
+            } else {
+                "[FORWARD]"
+            };
+            p["action"] = json!(new);
+        }
+    }
+    write(&b.join("farm_1/predict.json"), &preds);
+    let mut short = read(&b.join("forest_2/predict.json"));
+    short.as_array_mut().unwrap().truncate(5);
+    write(&b.join("forest_2/predict.json"), &short);
+
+    // What the output must say, counted here: steps both runs have, equal actions, kappa.
+    let mut both = 0usize;
+    let mut equal = 0usize;
+    let mut pairs = Vec::new();
+    for id in [
+        "farm_1",
+        "forest_2",
+        "greenhouse_1",
+        "mountain_1",
+        "village_9",
+    ] {
+        let (x, y) = (actions(&a, id), actions(&b, id));
+        for (t, act) in &x {
+            if let Some((_, other)) = y.iter().find(|(u, _)| u == t) {
+                both += 1;
+                equal += (act == other) as usize;
+                pairs.push((act.clone(), other.clone()));
+            }
+        }
+    }
+    let labels: std::collections::BTreeSet<&String> =
+        pairs.iter().flat_map(|(x, y)| [x, y]).collect();
+    let n = pairs.len() as f64;
+    let po = equal as f64 / n;
+    let pe: f64 = labels
+        .iter()
+        .map(|l| {
+            let pa = pairs.iter().filter(|(x, _)| x == *l).count() as f64 / n;
+            let pb = pairs.iter().filter(|(_, y)| y == *l).count() as f64 / n;
+            pa * pb
+        })
+        .sum();
+    let kappa = (po - pe) / (1.0 - pe);
+
+    let o = agrivln(&["eval", "--agreement", s(&a), s(&b)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains(&format!("5 episodes, {both} common steps")),
+        "{both} steps in both: {out}"
+    );
+    assert!(
+        out.contains(&format!("agreement {po:.3} · Cohen's kappa {kappa:.3}")),
+        "{equal}/{both} equal, kappa {kappa:.3}: {out}"
+    );
+    // The confusion table, rows A, columns B, in the order of its header.
+    let order = ["[FORWARD]", "[LEFT ROTATE]", "[RIGHT ROTATE]", "[STOP]"];
+    for row in order {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(row))
+            .unwrap_or_else(|| panic!("no row {row}: {out}"));
+        let cells: Vec<usize> = line[row.len()..]
+            .split_whitespace()
+            .map(|c| c.parse().unwrap())
+            .collect();
+        let want: Vec<usize> = order
+            .iter()
+            .map(|col| pairs.iter().filter(|(x, y)| x == row && y == col).count())
+            .chain([pairs
+                .iter()
+                .filter(|(x, y)| x == row && !order.contains(&y.as_str()))
+                .count()])
+            .collect();
+        assert_eq!(cells, want, "row {row}: {out}");
+    }
+    // Agreeing with itself is total.
+    let o = agrivln(&["eval", "--agreement", s(&a), s(&a)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("agreement 1.000 · Cohen's kappa 1.000"),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn info_subtask_count_and_numeric_complexity_override_the_labels() {
+    let d = fixture_copy();
+    let ds = d.path().join("dataset");
+    let run = d.path().join("runs/demo-run");
+    let (_, before) = eval_json(&ds, &run, &[]);
+    let complexity = |eps: &[(String, Value)], id: &str| {
+        episode(eps, id)["complexity"].as_str().unwrap().to_string()
+    };
+    let subtasks =
+        |eps: &[(String, Value)], id: &str| episode(eps, id)["subtasks"].as_u64().unwrap();
+    // From the labels: farm_1 low (2), greenhouse_1 high (4).
+    assert_eq!(
+        (
+            complexity(&before, "farm_1").as_str(),
+            subtasks(&before, "farm_1")
+        ),
+        ("low", 2)
+    );
+    assert_eq!(complexity(&before, "greenhouse_1"), "high");
+
+    let set = |id: &str, k: &str, v: Value| {
+        let p = ds.join(id).join("info.json");
+        let mut info = read(&p);
+        info[k] = v;
+        write(&p, &info);
+    };
+    set("farm_1", "subtask_count", json!(3));
+    set("greenhouse_1", "complexity", json!(1));
+    // A word is not a count: mountain_1 keeps what its labels say.
+    set("mountain_1", "complexity", json!("high"));
+    let (v, after) = eval_json(&ds, &run, &[]);
+    assert_eq!(
+        (
+            complexity(&after, "farm_1").as_str(),
+            subtasks(&after, "farm_1")
+        ),
+        ("high", 3)
+    );
+    assert_eq!(
+        (
+            complexity(&after, "greenhouse_1").as_str(),
+            subtasks(&after, "greenhouse_1")
+        ),
+        ("low", 1)
+    );
+    assert_eq!(
+        complexity(&after, "mountain_1"),
+        complexity(&before, "mountain_1")
+    );
+    // The split tables follow: farm_1 moved to high, greenhouse_1 to low.
+    let agg = &v["runs"][0]["aggregates"];
+    let count = |eps: &[(String, Value)], c: &str| {
+        eps.iter().filter(|(_, e)| e["complexity"] == c).count() as u64
+    };
+    assert_eq!(
+        agg["low"]["episodes"].as_u64().unwrap(),
+        count(&after, "low")
+    );
+    assert_eq!(
+        agg["high"]["episodes"].as_u64().unwrap(),
+        count(&after, "high")
+    );
+    assert_eq!(count(&after, "high"), count(&before, "high"));
+    assert_ne!(
+        agg["high"]["SR"],
+        json!(null),
+        "the high split is scored: {agg}"
+    );
+}

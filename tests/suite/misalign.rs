@@ -1,0 +1,351 @@
+//! `agrivln misalign` end to end: synthetic episodes with distractors, a scripted VLM on
+//! 127.0.0.1 that answers with thoughts citing the distractor's depth while naming the
+//! target (and stopping there), and one citing the target's own cells; then the finder on
+//! both runs, and its refusals of bad input.
+
+use crate::common;
+use crate::support;
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::{Command, Output};
+use std::sync::Arc;
+
+use agrivln_claims::FrameTruth;
+use agrivln_claims::labels::build;
+use agrivln_claims::source::MatrixSource;
+use agrivln_core::episode::{Dataset, Episode, Place};
+use agrivln_depth::MatrixSize;
+use agrivln_synth::writer::{WriteOptions, write_episode};
+use agrivln_synth::{GroundTruth, SynthEpisode, SynthSpec};
+use support::vlm_server::{Answer, STL_REPLY, Server};
+
+fn agrivln(args: &[&str], cache: &Path) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
+    common::isolate(&mut c);
+    c.args(args).env("AGRIVLN_CACHE", cache);
+    c.output().expect("run agrivln")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn reply(thought: &str, action: &str) -> String {
+    format!(
+        "<thought>{thought}</thought><action>{action}</action><state>Subtask NO.1 keeps state of doing.</state>"
+    )
+}
+
+/// What the scripted model says at one step, keyed by the matrix text of its prompt.
+struct Script {
+    /// Matrix text → (reply of the distractor run, reply of the true-cells run).
+    by_matrix: HashMap<String, (String, String)>,
+    /// Steps where the distractor run stops while it cites a distractor.
+    stops: usize,
+}
+
+/// A distractor's cell value that no target cell prints, if the frame has one.
+fn distractor_value(m: &[Vec<f64>], t: &FrameTruth) -> Option<f64> {
+    let class_at = |r: usize, c: usize| &t.objects[t.cells[r][c] as usize];
+    let mut target_values = Vec::new();
+    let mut found = None;
+    for (r, row) in m.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            let o = class_at(r, c);
+            if o.target {
+                target_values.push(v);
+            } else if matches!(o.class.as_str(), "plant" | "post" | "crate") && found.is_none() {
+                found = Some(v);
+            }
+        }
+    }
+    found.filter(|v| !target_values.contains(v))
+}
+
+/// The nearest value among the target's cells.
+fn target_value(m: &[Vec<f64>], t: &FrameTruth) -> Option<f64> {
+    let mut best: Option<f64> = None;
+    for (r, row) in m.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            if t.objects[t.cells[r][c] as usize].target {
+                best = Some(best.map_or(v, |b| b.min(v)));
+            }
+        }
+    }
+    best
+}
+
+fn script(ds: &Path, cache: &Path) -> Script {
+    let (dataset, _) = Dataset::discover(ds).unwrap();
+    let source = MatrixSource::synthetic(MatrixSize::DEFAULT);
+    let mut by_matrix = HashMap::new();
+    let mut stops = 0;
+    for e in &dataset.episodes {
+        let (ep, _) = Episode::load(e.id, &e.dir).unwrap();
+        let gt = GroundTruth::open_with_cache(&ep.dir, cache).unwrap();
+        let target = gt.episode().text.target.clone();
+        for key in ep.step_keys() {
+            let depth = source.depth(&ep, key, Some(&gt)).unwrap();
+            let m = source.matrix(&depth).unwrap();
+            let truth = build(
+                &gt.labels(key).unwrap(),
+                &depth.data,
+                m.rows(),
+                m.cols(),
+                &target,
+            );
+            let walk = "Walking on along the way.";
+            let honest = match target_value(&m.values, &truth) {
+                Some(v) => format!(
+                    "The closest depth value I trust is approximately {v} meters: that is my target, {target}."
+                ),
+                None => walk.to_string(),
+            };
+            let t = key.seconds();
+            let misled = match distractor_value(&m.values, &truth) {
+                Some(v) => {
+                    let early = t >= 2.0 && t < ep.stop_time() - 0.3;
+                    stops += usize::from(early);
+                    reply(
+                        &format!(
+                            "The closest depth value is approximately {v} meters: that is my target, {target}, so I have arrived."
+                        ),
+                        if early { "[STOP]" } else { "[FORWARD]" },
+                    )
+                }
+                None => reply(walk, "[FORWARD]"),
+            };
+            let action = if t >= ep.stop_time() {
+                "[STOP]"
+            } else {
+                "[FORWARD]"
+            };
+            by_matrix.insert(m.to_prompt_text(), (misled, reply(&honest, action)));
+        }
+    }
+    Script { by_matrix, stops }
+}
+
+fn serve(script: Arc<Script>, misled: bool) -> Server {
+    let srv = Server::start();
+    srv.set_default(move |r| {
+        let text = r.text();
+        if text.contains("<instruction>") {
+            return Answer::ok(STL_REPLY);
+        }
+        for (m, (a, b)) in &script.by_matrix {
+            // The body is JSON: the prompt's newlines are escaped there.
+            if text.contains(
+                &serde_json::to_string(m)
+                    .unwrap()
+                    .trim_matches('"')
+                    .to_string(),
+            ) {
+                return Answer::ok(if misled { a } else { b });
+            }
+        }
+        Answer::ok(&reply("No matrix I know.", "[FORWARD]"))
+    });
+    srv
+}
+
+fn run(ds: &Path, out: &Path, srv: &Server, cache: &Path) {
+    let o = agrivln(
+        &[
+            "run",
+            s(ds),
+            "--method",
+            "mde-matrix",
+            "--estimator",
+            "ground-truth",
+            "--vlm",
+            &srv.ollama("m"),
+            "--headless",
+            "--quiet",
+            "--out",
+            s(out),
+        ],
+        cache,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn misalign(args: &[&str], cache: &Path) -> (serde_json::Value, Output) {
+    let mut all = vec!["misalign", "--format", "json", "--limit", "0", "--quiet"];
+    all.extend_from_slice(args);
+    let o = agrivln(&all, cache);
+    let v = serde_json::from_slice(&o.stdout).unwrap_or(serde_json::Value::Null);
+    (v, o)
+}
+
+#[test]
+fn finds_the_distractor_claims_and_ranks_the_premature_stop_first() {
+    let d = tempfile::tempdir().unwrap();
+    let (ds, cache) = (d.path().join("ds"), d.path().join("cache"));
+    for (place, i) in [(Place::Farm, 1), (Place::Village, 1)] {
+        let spec = SynthSpec {
+            distractors: true,
+            ..SynthSpec::derive(4, place, i)
+        };
+        let ep = SynthEpisode::generate(spec).unwrap();
+        let opts = WriteOptions {
+            frame_size: (320, 180),
+            ..WriteOptions::default()
+        };
+        write_episode(&ds.join(format!("{place}_{i}")), &ep, &opts, &|| {}).unwrap();
+    }
+    let script = Arc::new(script(&ds, &cache));
+    assert!(script.stops > 0, "no step sees a distractor early enough");
+
+    let misled = d.path().join("misled");
+    run(&ds, &misled, &serve(script.clone(), true), &cache);
+    let (v, o) = misalign(&["--dataset", s(&ds), "--run", s(&misled)], &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cases = v["cases"].as_array().unwrap();
+    assert!(!cases.is_empty(), "{v:#}");
+    let first = &cases[0];
+    assert_eq!(first["verdict"], "object_mismatch", "{first:#}");
+    assert_eq!(first["tier"], "premature STOP after mismatch", "{first:#}");
+    assert_eq!(first["action"], "[STOP]");
+    assert_eq!(first["stop"], "premature");
+    // The cited cells show a distractor, and the claim is far from the target's distance.
+    let cited = first["actual_objects"].as_str().unwrap();
+    assert!(
+        ["plant", "post", "crate"].iter().any(|c| cited.contains(c)),
+        "{first:#}"
+    );
+    assert!(first["truth"]["error"].as_f64().unwrap() > 0.0);
+    // Every claim citing a distractor value is an object mismatch.
+    let all = &v["summaries"][0]["summary"];
+    assert!(
+        all["verdicts"]["object_mismatch"].as_u64().unwrap() > 0,
+        "{all:#}"
+    );
+    assert!(all["premature_stops_after_mismatch"].as_u64().unwrap() > 0);
+    let misled_error = all["mean_distance_error"].as_f64().unwrap();
+    assert!(misled_error > 0.0);
+    for c in cases {
+        if c["clause"].as_str().unwrap().contains("so I have arrived") {
+            assert_eq!(c["verdict"], "object_mismatch", "{c:#}");
+        }
+    }
+
+    let honest = d.path().join("honest");
+    run(&ds, &honest, &serve(script, false), &cache);
+    let (v, o) = misalign(&["--dataset", s(&ds), "--run", s(&honest)], &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let all = &v["summaries"][0]["summary"];
+    assert!(all["claims"].as_u64().unwrap() > 0, "{all:#}");
+    assert_eq!(all["verdicts"]["object_mismatch"], 0, "{v:#}");
+    assert_eq!(all["verdicts"]["region_mismatch"], 0, "{v:#}");
+    assert_eq!(all["verdicts"]["consistent"], all["claims"], "{v:#}");
+    // The nearest target cell is a sampling step from the target's nearest pixel (cells
+    // are 40 px apart): small, and far below the error of the distractor claims.
+    let honest_error = all["mean_distance_error"].as_f64().unwrap();
+    assert!(
+        honest_error < 0.25 && honest_error < misled_error / 2.0,
+        "{honest_error} vs {misled_error}"
+    );
+
+    // The text table says the same in a form people read.
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&misled),
+            "--quiet",
+            "--limit",
+            "3",
+        ],
+        &cache,
+    );
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("object mismatch:"), "{table}");
+    assert!(table.contains("[STOP] vs [FORWARD]"), "{table}");
+}
+
+#[test]
+fn bad_input_gets_one_sentence() {
+    let d = tempfile::tempdir().unwrap();
+    let cache = d.path().join("cache");
+    let fixture = common::fixture();
+    // The committed fixture is not synthetic and its run has no run.json.
+    let (_, o) = misalign(
+        &[
+            "--dataset",
+            s(&fixture.join("dataset")),
+            "--run",
+            s(&fixture.join("runs/demo-run")),
+        ],
+        &cache,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("run.json: not found") && err.contains("--depth-dir"),
+        "{err}"
+    );
+    // A depth folder that is not there.
+    let (_, o) = misalign(
+        &[
+            "--dataset",
+            s(&fixture.join("dataset")),
+            "--run",
+            s(&fixture.join("runs/demo-run")),
+            "--depth-dir",
+            s(&d.path().join("nowhere")),
+        ],
+        &cache,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("nowhere") && err.contains("does not exist"),
+        "{err}"
+    );
+    // A depth folder that lacks a frame a claim needs: one error line naming the file,
+    // exit status 1.
+    let depth = d.path().join("depth");
+    std::fs::create_dir_all(depth.join("farm_1")).unwrap();
+    std::fs::write(depth.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
+    let claimed = d.path().join("claimed");
+    std::fs::create_dir_all(claimed.join("farm_1")).unwrap();
+    std::fs::write(
+        claimed.join("farm_1/predict.json"),
+        r#"[{"time": "0'0", "action": "[FORWARD]", "thought": "The box is 1.2 m ahead.", "judge": "null"}]"#,
+    )
+    .unwrap();
+    let (_, o) = misalign(
+        &[
+            "--dataset",
+            s(&fixture.join("dataset")),
+            "--run",
+            s(&claimed),
+            "--depth-dir",
+            s(&depth),
+            "--episodes",
+            "farm_1",
+        ],
+        &cache,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("farm_1") && err.contains(".npz"), "{err}");
+    // A run given as a file.
+    let (_, o) = misalign(
+        &[
+            "--dataset",
+            s(&fixture.join("dataset")),
+            "--run",
+            s(&fixture.join("dataset/farm_1/info.json")),
+            "--depth-dir",
+            s(&depth),
+        ],
+        &cache,
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("run folder not found"));
+}
