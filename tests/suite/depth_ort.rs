@@ -1,5 +1,6 @@
-//! The ONNX Runtime path (a separate test binary: ort's backend is process-wide, so this
-//! process uses ONNX Runtime only). Runs when `ORT_DYLIB_PATH` names libonnxruntime.so, as
+//! The ONNX Runtime path. ort's backend is process-wide and the other depth tests of this
+//! binary select tract, so each test here runs in a child process of its own
+//! ([`common::in_own_process`]) that uses ONNX Runtime only. Runs when `ORT_DYLIB_PATH` names libonnxruntime.so, as
 //! `tools/test` (the project's test command) arranges; otherwise each test prints a note
 //! on stderr, uncaptured, and passes.
 
@@ -43,6 +44,12 @@ fn options(dir: &std::path::Path, providers: Vec<Provider>) -> OnnxOptions {
 #[test]
 fn onnxruntime_matches_the_formula_and_tract() {
     let Some(_) = ort_lib() else { return };
+    if !common::in_own_process(concat!(
+        module_path!(),
+        "::onnxruntime_matches_the_formula_and_tract"
+    )) {
+        return;
+    }
     let tmp = tempfile::tempdir().unwrap();
     let mut est = OnnxEstimator::load(options(tmp.path(), Vec::new())).unwrap();
     // A gradient image: the output must be 2·mean_c + 0.5 exactly (up to f32 rounding).
@@ -116,6 +123,12 @@ fn onnxruntime_matches_the_formula_and_tract() {
 #[test]
 fn unavailable_providers_are_errors_not_cpu_fallbacks() {
     let Some(_) = ort_lib() else { return };
+    if !common::in_own_process(concat!(
+        module_path!(),
+        "::unavailable_providers_are_errors_not_cpu_fallbacks"
+    )) {
+        return;
+    }
     let tmp = tempfile::tempdir().unwrap();
     let lib = std::env::var("ORT_DYLIB_PATH").unwrap();
     if lib.contains("gpu") {
@@ -135,6 +148,12 @@ fn unavailable_providers_are_errors_not_cpu_fallbacks() {
 #[test]
 fn onnxruntime_loads_external_weights_after_the_shape_rewrite() {
     let Some(_) = ort_lib() else { return };
+    if !common::in_own_process(concat!(
+        module_path!(),
+        "::onnxruntime_loads_external_weights_after_the_shape_rewrite"
+    )) {
+        return;
+    }
     let tmp = tempfile::tempdir().unwrap();
     let mut opts = options(tmp.path(), Vec::new());
     opts.model = tmp.path().join("ext.onnx");

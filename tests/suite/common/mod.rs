@@ -116,3 +116,37 @@ pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     out.sort();
     out
 }
+
+/// The variable that tells a child started by [`in_own_process`] which test it runs.
+const OWN_PROCESS: &str = "AGRIVLN_TEST_OWN_PROCESS";
+
+/// For a test whose code makes a process-wide choice (ort's backend: ONNX Runtime and tract
+/// cannot both be selected in one process), while every test shares one binary: in the
+/// test process it runs `path` (`module::test`, as `cargo test` lists it) alone in a child
+/// copy of this binary, fails if the child did not run and pass it, and returns false; in
+/// that child it returns true, and the test's body runs there.
+pub fn in_own_process(path: &str) -> bool {
+    let path = path.strip_prefix("suite::").unwrap_or(path);
+    if std::env::var_os(OWN_PROCESS).is_some_and(|v| v == path) {
+        return true;
+    }
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args([path, "--exact", "--test-threads=1"])
+        .env(OWN_PROCESS, path)
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.status.success(),
+        "{path}, run in its own process, failed:\n{text}"
+    );
+    assert!(
+        text.contains("1 passed"),
+        "{path} did not run in its own process (no such test?):\n{text}"
+    );
+    false
+}
