@@ -29,7 +29,7 @@ use agrivln_core::run::status::{RunStatus, Status};
 use agrivln_core::run::{LogEntry, Prediction, PredictionCore, StopType, Subtask, TokenEntry};
 
 /// The reference stops an episode after this many `[STOP]` predictions.
-pub const MAX_STOPS: usize = 3;
+pub(crate) const MAX_STOPS: usize = 3;
 
 /// A failed status for an episode that could not start (e.g. no subtask list); a failure
 /// that will repeat on every episode is marked fatal so the batch stops.
@@ -122,7 +122,7 @@ impl Cancel {
     }
 
     /// Whether it was raised.
-    pub fn is_cancelled(&self) -> bool {
+    pub(crate) fn is_cancelled(&self) -> bool {
         *self.0.borrow()
     }
 
@@ -174,7 +174,7 @@ pub struct EpisodeJob {
 /// Whether the A2A verdict (stop type, stop time, and so SR, NE and ISR) can no longer
 /// change whatever the later steps predict. Uses the evaluator's own judge and scan over
 /// the scan points that the predictions so far already cover.
-pub fn verdict_fixed(ep: &Episode, preds: &[Prediction], params: &Params) -> bool {
+pub(crate) fn verdict_fixed(ep: &Episode, preds: &[Prediction], params: &Params) -> bool {
     let Some(last) = preds.last().and_then(Prediction::seconds) else {
         return false;
     };

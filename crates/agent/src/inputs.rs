@@ -65,7 +65,7 @@ impl DepthInputs for NoDepth {
 
 /// The reference layout of the matrix in the prompt: `[`, then each row as
 /// `  [v, v, …],` on its own line, then `]`; values at 2 decimals as Python prints them.
-pub fn matrix_text(m: &[Vec<f32>]) -> String {
+pub(crate) fn matrix_text(m: &[Vec<f32>]) -> String {
     // The MDE module owns the prompt layout and Python's float printing.
     agrivln_depth::DepthMatrix {
         values: m

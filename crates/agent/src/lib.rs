@@ -9,7 +9,7 @@ pub mod mde;
 pub mod policy;
 pub mod prompt;
 pub mod prompt_import;
-pub mod prompt_literal;
+pub(crate) mod prompt_literal;
 pub mod reply;
 pub mod stl;
 pub mod subtasks;

@@ -225,10 +225,10 @@ pub struct DepthRule {
 
 /// Metres of free space straight ahead that let the robot walk on; nearer than this, it has
 /// walked up to something.
-pub const CLEAR_AHEAD_M: f32 = 1.5;
+pub(crate) const CLEAR_AHEAD_M: f32 = 1.5;
 
 /// Share of the farther side's distance the centre needs, on relative depth, to walk on.
-pub const CLEAR_AHEAD_RELATIVE: f32 = 0.5;
+pub(crate) const CLEAR_AHEAD_RELATIVE: f32 = 0.5;
 
 /// A deterministic heuristic on a depth matrix (rows top to bottom, columns left to right).
 ///
@@ -243,7 +243,7 @@ pub const CLEAR_AHEAD_RELATIVE: f32 = 0.5;
 ///   the robot walks on when the centre is at least [`CLEAR_AHEAD_RELATIVE`] of the farther
 ///   side's distance, otherwise rotates towards the side whose nearest value is farther
 ///   (`[LEFT ROTATE]` on a tie), and never stops (arrival needs metres).
-pub fn depth_rule(m: &[Vec<f32>], units: DepthUnits) -> (Action, String) {
+pub(crate) fn depth_rule(m: &[Vec<f32>], units: DepthUnits) -> (Action, String) {
     let rows = m.len();
     let cols = m.iter().map(Vec::len).min().unwrap_or(0);
     if rows == 0 || cols == 0 {

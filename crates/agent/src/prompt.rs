@@ -31,11 +31,11 @@ pub enum Representation {
 
 impl Representation {
     /// The matrix goes into the user prompt.
-    pub fn uses_matrix(self) -> bool {
+    pub(crate) fn uses_matrix(self) -> bool {
         matches!(self, Representation::Matrix | Representation::Hybrid)
     }
     /// The map goes as a second image.
-    pub fn uses_map(self) -> bool {
+    pub(crate) fn uses_map(self) -> bool {
         matches!(self, Representation::Map | Representation::Hybrid)
     }
     /// Lower-case name, used in template file names.
@@ -210,7 +210,7 @@ impl Default for Templates {
 }
 
 /// The `{identifier}` placeholders in a template, in order of first appearance.
-pub fn placeholders(text: &str) -> Vec<&str> {
+pub(crate) fn placeholders(text: &str) -> Vec<&str> {
     let mut out: Vec<&str> = Vec::new();
     let mut rest = text;
     while let Some(open) = rest.find('{') {
@@ -449,7 +449,7 @@ impl Templates {
 
     /// The user prompt of a step of `rep`: the folder's literal `user_{rep}.txt` when it
     /// has one, else [`Templates::user`].
-    pub fn user_for(
+    pub(crate) fn user_for(
         &self,
         rep: Representation,
         merged_list: &[Value],

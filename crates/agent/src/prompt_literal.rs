@@ -7,7 +7,7 @@ use serde_json::Value;
 
 /// The subtask list as the reference prints it: `json.dumps(list, indent=3,
 /// ensure_ascii=False)` (no trailing newline).
-pub fn subtask_list_text(list: &[Value]) -> String {
+pub(crate) fn subtask_list_text(list: &[Value]) -> String {
     let bytes = agrivln_core::fsio::to_json_bytes(list, 3);
     let mut s = String::from_utf8(bytes).unwrap_or_default();
     s.truncate(s.trim_end().len());

@@ -12,7 +12,7 @@ use super::vlm::{ChatClient, Message, Role};
 use agrivln_core::run::Subtask;
 
 /// Tries per episode, as the reference.
-pub const STL_TRIES: usize = 3;
+pub(crate) const STL_TRIES: usize = 3;
 
 static LIST: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?s)<subtask_list>\s*(\[.*?\])\s*</subtask_list>").expect("static pattern")
@@ -20,7 +20,7 @@ static LIST: LazyLock<Regex> = LazyLock::new(|| {
 
 /// Parses a reply into a subtask list. Step numbers written as strings (`"2"`) become
 /// numbers, because the state machine matches numbers only (as the reference's `==` does).
-pub fn parse_stl(reply: &str) -> Result<Vec<Subtask>, String> {
+pub(crate) fn parse_stl(reply: &str) -> Result<Vec<Subtask>, String> {
     let m = LIST
         .captures(reply)
         .and_then(|c| c.get(1))

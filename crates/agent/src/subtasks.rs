@@ -38,7 +38,7 @@ pub struct Change {
 }
 
 /// Parses the change in a state sentence, if it announces one.
-pub fn parse_change(state: &str) -> Option<Change> {
+pub(crate) fn parse_change(state: &str) -> Option<Change> {
     if !state.contains("change") {
         return None;
     }
@@ -61,7 +61,7 @@ fn step_equals(v: &Value, k: u64) -> bool {
 
 impl SubtaskStates {
     /// Every subtask of `stl` pending (the initial state).
-    pub fn initial(stl: &[Subtask]) -> Self {
+    pub(crate) fn initial(stl: &[Subtask]) -> Self {
         SubtaskStates {
             items: stl
                 .iter()
@@ -71,7 +71,7 @@ impl SubtaskStates {
     }
 
     /// The states of a log entry.
-    pub fn from_log(entry: &LogEntry) -> Self {
+    pub(crate) fn from_log(entry: &LogEntry) -> Self {
         SubtaskStates {
             items: entry
                 .subtask_list
@@ -103,7 +103,7 @@ impl SubtaskStates {
     }
 
     /// The log entry holding these states from `time` on.
-    pub fn log_entry(&self, time: TimeKey) -> LogEntry {
+    pub(crate) fn log_entry(&self, time: TimeKey) -> LogEntry {
         LogEntry {
             time: time.to_string(),
             subtask_list: self

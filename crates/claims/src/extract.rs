@@ -35,12 +35,12 @@ pub struct Claimed {
 
 impl Claimed {
     /// True for a range such as `1.2 to 1.5 m`.
-    pub fn is_range(&self) -> bool {
+    pub(crate) fn is_range(&self) -> bool {
         self.hi > self.lo
     }
 
     /// How far `v` lies outside the claimed value or range (0 inside it).
-    pub fn distance_to(&self, v: f64) -> f64 {
+    pub(crate) fn distance_to(&self, v: f64) -> f64 {
         if v < self.lo {
             self.lo - v
         } else if v > self.hi {
@@ -365,7 +365,7 @@ fn decision_cut(text: &str, from: usize, to: usize) -> usize {
 }
 
 /// Nouns that name things in A2A scenes, singular; plurals (`-s`, `-es`) are matched too.
-pub const OBJECT_NOUNS: &[&str] = &[
+pub(crate) const OBJECT_NOUNS: &[&str] = &[
     "person",
     "people",
     "man",

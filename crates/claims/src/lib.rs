@@ -53,7 +53,7 @@ pub fn analyse(text: &str, matrix: &[Vec<f64>], truth: Option<&FrameTruth>) -> V
 
 /// [`analyse`] of claims already extracted (with the truth's name words, where there is a
 /// truth, so that its objects are found).
-pub fn analyse_claims(
+pub(crate) fn analyse_claims(
     claims: Vec<Claim>,
     matrix: &[Vec<f64>],
     truth: Option<&FrameTruth>,

@@ -78,7 +78,7 @@ impl Region {
 }
 
 /// The distinct regions of `cells` (row, column) in a `rows × cols` matrix, sorted.
-pub fn regions_of(cells: &[(usize, usize)], rows: usize, cols: usize) -> Vec<Region> {
+pub(crate) fn regions_of(cells: &[(usize, usize)], rows: usize, cols: usize) -> Vec<Region> {
     let mut out: Vec<Region> = cells
         .iter()
         .map(|&(r, c)| Region::of_cell(r, c, rows, cols))
@@ -90,7 +90,7 @@ pub fn regions_of(cells: &[(usize, usize)], rows: usize, cols: usize) -> Vec<Reg
 
 /// `top-left, ahead` style names of a set of regions: the 3×3 names, then `ahead` when
 /// any lies in the centre columns.
-pub fn describe_regions(regions: &[Region]) -> String {
+pub(crate) fn describe_regions(regions: &[Region]) -> String {
     let mut names: Vec<&str> = regions.iter().map(Region::name).collect();
     if regions.iter().any(Region::ahead) {
         names.push("ahead");
@@ -227,7 +227,11 @@ fn is_action_word(text: &str, start: usize) -> bool {
 
 /// The region the clause `text[clause]` names for the value at `value`: on each axis the
 /// word nearest the value; exact rows and columns where the clause gives them.
-pub fn find_region(text: &str, clause: Range<usize>, value: Range<usize>) -> Option<NamedRegion> {
+pub(crate) fn find_region(
+    text: &str,
+    clause: Range<usize>,
+    value: Range<usize>,
+) -> Option<NamedRegion> {
     let c = &text[clause.clone()];
     let mut vertical: Option<(usize, Band, Range<usize>)> = None;
     let mut horizontal: Option<(usize, Band, Range<usize>)> = None;

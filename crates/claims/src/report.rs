@@ -24,7 +24,7 @@ pub enum Format {
 
 /// Counts over a set of episodes.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
-pub struct Summary {
+pub(crate) struct Summary {
     /// Episodes.
     pub episodes: usize,
     /// Steps with predictions.
@@ -114,7 +114,7 @@ pub struct Case<'a> {
 
 impl Case<'_> {
     /// Why the case ranks where it does.
-    pub fn tier_name(&self) -> &'static str {
+    pub(crate) fn tier_name(&self) -> &'static str {
         match self.tier {
             0 => "premature STOP after mismatch",
             1 => "wrong action after mismatch",
@@ -202,7 +202,7 @@ fn named_text(f: &Finding) -> String {
 }
 
 /// The objects the cited cells show, by name (synthetic episodes).
-pub fn cited_objects(f: &Finding) -> Option<String> {
+pub(crate) fn cited_objects(f: &Finding) -> Option<String> {
     f.truth
         .as_ref()
         .filter(|t| !t.cited_names.is_empty())
@@ -241,7 +241,7 @@ fn clip(s: &str, n: usize) -> String {
 }
 
 /// The claim's clause as written.
-pub fn clause_text<'a>(c: &Case<'a>) -> &'a str {
+pub(crate) fn clause_text<'a>(c: &Case<'a>) -> &'a str {
     let r = &c.finding.claim.clause;
     c.text.get(r.clone()).unwrap_or("")
 }

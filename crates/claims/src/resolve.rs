@@ -19,7 +19,7 @@ const EXACT_EPS: f64 = 1e-9;
 
 /// How far a value may be from a claim and still be cited approximately:
 /// `max(0.05 m, 5 % of the claim)`.
-pub fn tolerance(c: &Claimed) -> f64 {
+pub(crate) fn tolerance(c: &Claimed) -> f64 {
     f64::max(TOLERANCE_ABS, TOLERANCE_REL * c.hi.abs())
 }
 

@@ -28,7 +28,7 @@ pub struct FrameTruth {
 impl FrameTruth {
     /// Words of the objects' names that can name them in a thought (`farmer`, `shirt`),
     /// for extraction beside the usual nouns.
-    pub fn name_words(&self) -> Vec<String> {
+    pub(crate) fn name_words(&self) -> Vec<String> {
         let mut out: BTreeSet<String> = BTreeSet::new();
         for o in &self.objects {
             for w in o.name.split(|c: char| !c.is_alphabetic()) {

@@ -4,7 +4,7 @@ use super::region::Region;
 
 /// How many of the nine 3×3 regions the cited cells may cover before the value is said to
 /// occur all over the matrix (more than half of them).
-pub const AMBIGUOUS_REGIONS: usize = 5;
+pub(crate) const AMBIGUOUS_REGIONS: usize = 5;
 
 /// What a claim amounts to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]

@@ -77,7 +77,7 @@ pub fn check(root: &Path, runs: &[&Path], opts: CheckOptions) -> Result<CheckRep
 }
 
 /// Checks one episode folder; returns its problems and the number of frames checked.
-pub fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize) {
+pub(crate) fn check_episode(e: &EpisodeDir, opts: CheckOptions) -> (Vec<Problem>, usize) {
     let mut problems = Vec::new();
     let info_path = e.dir.join("info.json");
     match fsio::read_json::<Value>(&info_path) {
@@ -180,7 +180,10 @@ fn check_frame(path: &Path, bytes: &[u8], opts: CheckOptions) -> Option<Problem>
 }
 
 /// Checks a run folder against the dataset; returns problems and the episode count.
-pub fn check_run(dataset: &Dataset, root: &Path) -> Result<(Vec<Problem>, usize), FileError> {
+pub(crate) fn check_run(
+    dataset: &Dataset,
+    root: &Path,
+) -> Result<(Vec<Problem>, usize), FileError> {
     let run = RunDir::open(root)?;
     let (ids, mut problems) = run.episodes();
     if ids.is_empty() {
@@ -437,7 +440,7 @@ fn check_time(path: &Path, i: usize, time: &str, problems: &mut Vec<Problem>) ->
 }
 
 /// Checks the files of one episode's run folder.
-pub fn check_run_episode(dir: &Path) -> Vec<Problem> {
+pub(crate) fn check_run_episode(dir: &Path) -> Vec<Problem> {
     let mut problems = Vec::new();
     let predict_path = dir.join(names::PREDICT);
     match load::<Vec<Prediction>>(&predict_path, &mut problems) {

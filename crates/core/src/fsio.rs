@@ -170,12 +170,12 @@ pub fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError
 
 /// Whether a process with this id is running on this machine (Linux: its `/proc` entry),
 /// for telling a dead writer's leftovers (temporary files, locks) from a live one's.
-pub fn pid_alive(pid: u32) -> bool {
+pub(crate) fn pid_alive(pid: u32) -> bool {
     pid != 0 && Path::new("/proc").join(pid.to_string()).exists()
 }
 
 /// This machine's host name, to tell whether a lock's holder is on this machine.
-pub fn host_name() -> String {
+pub(crate) fn host_name() -> String {
     fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| fs::read_to_string("/etc/hostname"))
         .map(|s| s.trim().to_string())
@@ -194,7 +194,7 @@ fn io_what(e: &std::io::Error) -> String {
 
 /// Parses JSON bytes into `T`. Syntax errors give line and column; type errors give the
 /// path of the offending field (`[3].time_range[1]`).
-pub fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, FileError> {
+pub(crate) fn parse_json<T: DeserializeOwned>(path: &Path, bytes: &[u8]) -> Result<T, FileError> {
     // Most files are well formed: parse without tracking the path (it costs a third of the
     // time on large runs) and only parse again with it to describe an error.
     if let Ok(v) = serde_json::from_slice(bytes) {
@@ -316,7 +316,7 @@ impl Staged {
     /// Puts the file in place only if the destination does not exist yet, complete (a hard
     /// link of the finished temporary file, which fails when the name is taken): `Ok(false)`
     /// when another writer got there first, whose file is then left as it is.
-    pub fn commit_new(self) -> Result<bool, FileError> {
+    pub(crate) fn commit_new(self) -> Result<bool, FileError> {
         match fs::hard_link(&self.tmp, &self.path) {
             Ok(()) => Ok(true),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(false),
@@ -453,7 +453,7 @@ pub fn stage(path: &Path, bytes: &[u8]) -> Result<Staged, FileError> {
 }
 
 /// [`stage`], unless the file already holds exactly `bytes` (then `None`).
-pub fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, FileError> {
+pub(crate) fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, FileError> {
     if let Ok(Some(old)) = read_optional_bytes(path, FileKind::Json)
         && old == bytes
     {
@@ -463,7 +463,7 @@ pub fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Staged>, Fil
 }
 
 /// How every temporary name agrivln writes ends (see [`temp_name`]).
-pub const TEMP_SUFFIX: &str = ".tmp-agrivln";
+pub(crate) const TEMP_SUFFIX: &str = ".tmp-agrivln";
 
 /// A temporary name beside `path`: `.{name}.{pid}.{n}.tmp-agrivln`. The process id lets a
 /// later command tell a dead writer's leftover from a file still being written.
@@ -626,7 +626,7 @@ pub fn replace_dir(tmp: &Path, dir: &Path) -> Result<(), FileError> {
 }
 
 /// Bytes in the regular files below `dir` (links are not followed).
-pub fn tree_size(dir: &Path) -> u64 {
+pub(crate) fn tree_size(dir: &Path) -> u64 {
     let mut total = 0;
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {

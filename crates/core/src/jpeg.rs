@@ -58,7 +58,7 @@ fn ends_with_eoi(bytes: &[u8]) -> bool {
 
 /// The largest side `decode_check` decodes: 8K, six times an A2A frame's width. Without it a
 /// header claiming 65535×65535 pixels would have the decoder allocate 12 GB.
-pub const MAX_DECODE_SIDE: usize = 8192;
+pub(crate) const MAX_DECODE_SIDE: usize = 8192;
 
 /// Decodes the whole image and makes sure every scanline is in the file. Decoders, strict
 /// ones included, read a scan that stops early as if zero bits followed, so a frame whose
@@ -67,7 +67,7 @@ pub const MAX_DECODE_SIDE: usize = 8192;
 /// end-of-image marker. A complete scan ends before them and both decodes agree; a short one
 /// runs into them, and a run of ones is no valid Huffman code, so the second decode fails or
 /// differs.
-pub fn decode_check(bytes: &[u8]) -> Result<(u32, u32), String> {
+pub(crate) fn decode_check(bytes: &[u8]) -> Result<(u32, u32), String> {
     let (w, h, pixels) = strict_decode(bytes)?;
     let end = bytes
         .windows(2)

@@ -133,7 +133,7 @@ fn order_key(v: f32) -> u32 {
 
 /// numpy's `_lerp` on float32 operands with a Python-float weight: `a + (b-a)·t` below 0.5,
 /// `b - (b-a)·(1-t)` from 0.5 up, where `1-t` is computed in float64 before the cast.
-pub fn lerp_f32(a: f32, b: f32, t: f64) -> f32 {
+pub(crate) fn lerp_f32(a: f32, b: f32, t: f64) -> f32 {
     let diff = b - a;
     if t >= 0.5 {
         b - diff * ((1.0 - t) as f32)

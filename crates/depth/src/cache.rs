@@ -19,7 +19,7 @@ use agrivln_core::episode::{EpisodeId, TimeKey};
 use agrivln_core::fsio::{self, FileError};
 
 /// The file describing a depth folder written by `agrivln depth run`.
-pub const META_FILE: &str = "meta.json";
+pub(crate) const META_FILE: &str = "meta.json";
 
 /// A folder of per-frame depth npz files, `root/{place}_{id}/frame_{a}'{b}.npz`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -278,14 +278,14 @@ impl NpzEstimator {
 
 /// The smallest depth array the runner takes: the finest matrix (64×36) needs one pixel per
 /// cell. Smaller arrays would be blown up to 360×640, inventing depth no model measured.
-pub const MIN_PROMPT_SIZE: (usize, usize) = (36, 64);
+pub(crate) const MIN_PROMPT_SIZE: (usize, usize) = (36, 64);
 
 /// How far the height/width ratio may be from the frames' 9/16 (518×924 model outputs are
 /// 0.3 % off): the matrix and the map are laid over the frame.
 const ASPECT_TOLERANCE: f64 = 0.02;
 
 /// Refuses a depth array that cannot stand for a 640×360 frame in a prompt.
-pub fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<(), FileError> {
+pub(crate) fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<(), FileError> {
     let (min_h, min_w) = MIN_PROMPT_SIZE;
     let aspect = h as f64 / w as f64 / (DEPTH_HEIGHT as f64 / DEPTH_WIDTH as f64);
     if h >= min_h && w >= min_w && (aspect - 1.0).abs() <= ASPECT_TOLERANCE {
@@ -301,7 +301,7 @@ pub fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<(), Fil
 
 /// Counts of values a depth frame should not hold.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct InvalidValues {
+pub(crate) struct InvalidValues {
     /// Below zero (only counted for metres: relative values may be shifted).
     pub negative: usize,
     /// ±inf.

@@ -25,11 +25,11 @@ use rayon::prelude::*;
 use agrivln_core::numeric::percentiles_and_extremes_f32;
 
 /// Lower clip percentile.
-pub const LOW_PERCENTILE: f64 = 1.0;
+pub(crate) const LOW_PERCENTILE: f64 = 1.0;
 /// Upper clip percentile.
-pub const HIGH_PERCENTILE: f64 = 99.0;
+pub(crate) const HIGH_PERCENTILE: f64 = 99.0;
 /// The colour of pixels without a value (what the reference's PNG shows there).
-pub const NO_VALUE: [u8; 3] = [255, 255, 255];
+pub(crate) const NO_VALUE: [u8; 3] = [255, 255, 255];
 
 /// The clip range a depth map uses: numpy's P1 and P99 of the finite values, and the
 /// min/max of the clipped data (what `depth_vis.min()`/`.max()` give in the reference).

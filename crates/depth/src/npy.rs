@@ -7,7 +7,7 @@
 use ndarray::{Array2, ShapeBuilder};
 
 /// numpy's default `max_header_size`: a longer header is not one numpy would read.
-pub const MAX_HEADER: usize = 10_000;
+pub(crate) const MAX_HEADER: usize = 10_000;
 
 /// A depth array as the file stores it. float16 is widened to float32 exactly; float64 is
 /// kept, because the depth matrix rounds the float64 value itself, as the reference does.
@@ -86,7 +86,7 @@ pub struct Header {
 
 impl Header {
     /// `float32 ('<f4')`, or the descr alone for types this reader does not take.
-    pub fn dtype_text(&self) -> String {
+    pub(crate) fn dtype_text(&self) -> String {
         match self.float {
             Some(f) => format!("{} ('{}')", f.name(), self.descr),
             None => match numpy_name(&self.descr) {
@@ -97,7 +97,7 @@ impl Header {
     }
 
     /// `360×640`, `0×0`, `1×360×640`, or `a scalar`.
-    pub fn shape_text(&self) -> String {
+    pub(crate) fn shape_text(&self) -> String {
         if self.shape.is_empty() {
             return "a scalar".into();
         }

@@ -33,7 +33,7 @@ pub fn read_depth_array(path: &Path) -> Result<DepthArray, FileError> {
 }
 
 /// Decodes the `depth` array of npz bytes; the error is a sentence without the path.
-pub fn decode_depth(bytes: &[u8]) -> Result<DepthArray, String> {
+pub(crate) fn decode_depth(bytes: &[u8]) -> Result<DepthArray, String> {
     let mut zip = zip::ZipArchive::new(Cursor::new(bytes))
         .map_err(|e| format!("is not an npz file (not a zip archive: {e}): {WRITE_IT}"))?;
     let name = [format!("{KEY}.npy"), KEY.to_string()]

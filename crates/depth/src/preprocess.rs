@@ -21,7 +21,7 @@ pub struct InputSpec {
 }
 
 /// Decodes a JPEG (or any format `image` reads) as RGB.
-pub fn load_rgb(path: &Path) -> anyhow::Result<RgbImage> {
+pub(crate) fn load_rgb(path: &Path) -> anyhow::Result<RgbImage> {
     // Through fsio: a frame that is a FIFO or a link to a device is refused, not read.
     let bytes = agrivln_core::fsio::read_bytes(path, agrivln_core::fsio::FileKind::Jpeg)?;
     let img = image::ImageReader::new(std::io::Cursor::new(bytes))
@@ -60,7 +60,7 @@ pub fn to_tensor(img: &RgbImage, spec: &InputSpec) -> Array4<f32> {
 
 /// Bilinear resize of a depth array with half-pixel centres (OpenCV `INTER_LINEAR`,
 /// PyTorch `align_corners=False`); the identity when the size already matches.
-pub fn resize_depth(src: ArrayView2<f32>, height: usize, width: usize) -> Array2<f32> {
+pub(crate) fn resize_depth(src: ArrayView2<f32>, height: usize, width: usize) -> Array2<f32> {
     let (sh, sw) = src.dim();
     if (sh, sw) == (height, width) {
         return src.to_owned();

@@ -7,9 +7,9 @@ use super::estimator::Units;
 use super::preprocess::InputSpec;
 
 /// ImageNet mean (RGB), used by Depth Anything V2.
-pub const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
+pub(crate) const IMAGENET_MEAN: [f32; 3] = [0.485, 0.456, 0.406];
 /// ImageNet standard deviation (RGB).
-pub const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
+pub(crate) const IMAGENET_STD: [f32; 3] = [0.229, 0.224, 0.225];
 
 /// What a model's (first) output holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -166,7 +166,7 @@ impl Preset {
     }
 
     /// The input spec at a given network size.
-    pub fn input_spec(&self, height: usize, width: usize) -> InputSpec {
+    pub(crate) fn input_spec(&self, height: usize, width: usize) -> InputSpec {
         InputSpec {
             height,
             width,

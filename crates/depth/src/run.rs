@@ -43,7 +43,7 @@ pub struct RunSummary {
 }
 
 /// Every frame `frames/frame_{a}'{b}.jpg` of every episode, in dataset and time order.
-pub fn list_frames(dataset: &Dataset) -> anyhow::Result<Vec<FrameRef>> {
+pub(crate) fn list_frames(dataset: &Dataset) -> anyhow::Result<Vec<FrameRef>> {
     let mut frames = Vec::new();
     for ep in &dataset.episodes {
         let dir = ep.dir.join("frames");

@@ -118,7 +118,7 @@ pub struct ScoreReport {
 }
 
 /// Metrics of one frame; `None` when no pixel is valid.
-pub fn frame_metrics(
+pub(crate) fn frame_metrics(
     est: &Array2<f32>,
     truth: &Array2<f32>,
     opts: ScoreOptions,
@@ -172,7 +172,7 @@ pub fn frame_metrics(
 }
 
 /// Least-squares `(s, t)` minimising Σ (s·x + t − y)²; a constant x gives s = 0, t = mean y.
-pub fn least_squares(points: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
+pub(crate) fn least_squares(points: impl Iterator<Item = (f64, f64)>) -> (f64, f64) {
     let (mut n, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for (x, y) in points {
         n += 1.0;

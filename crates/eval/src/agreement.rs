@@ -20,7 +20,7 @@ fn category(action: Option<&str>) -> usize {
 }
 
 /// Category names in table order.
-pub const CATEGORY_NAMES: [&str; CATEGORIES] = [
+pub(crate) const CATEGORY_NAMES: [&str; CATEGORIES] = [
     "[FORWARD]",
     "[LEFT ROTATE]",
     "[RIGHT ROTATE]",

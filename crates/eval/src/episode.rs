@@ -52,7 +52,7 @@ impl EpisodeScore {
     }
 
     /// ISR as a fraction (0 when there are no subtasks).
-    pub fn isr_fraction(&self) -> f64 {
+    pub(crate) fn isr_fraction(&self) -> f64 {
         let (d, t) = self.isr;
         if t > 0 { d as f64 / t as f64 } else { 0.0 }
     }
@@ -148,7 +148,7 @@ fn overshoot(
 }
 
 /// The evaluate.json the reference would write for this score.
-pub fn evaluate_file(
+pub(crate) fn evaluate_file(
     score: &EpisodeScore,
     exp: &str,
     ep: &Episode,

@@ -26,7 +26,7 @@ pub fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>) -> bool {
 }
 
 /// Judges every prediction in order.
-pub fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
+pub(crate) fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
     preds
         .iter()
         .map(|p| judge(labels, p.seconds(), p.action.as_deref()))
@@ -34,7 +34,7 @@ pub fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
 }
 
 /// The judge value the reference writes: `"True"` or `"False"`.
-pub fn judge_str(ok: bool) -> &'static str {
+pub(crate) fn judge_str(ok: bool) -> &'static str {
     if ok { "True" } else { "False" }
 }
 

@@ -22,7 +22,7 @@ pub fn forward_seconds(labels: &Labels, from: f64, to: f64) -> f64 {
 /// The reference's NE: `t1` = forward time between the stop and the label stop, `t2` =
 /// forward time before the label stop, `rel = t1 / t2` (0 when t2 = 0); NE = rel × length
 /// when the length is known (> 0), else t1 × speed. Returns (rel, NE), unrounded.
-pub fn navigation_error(
+pub(crate) fn navigation_error(
     labels: &Labels,
     stop_t: f64,
     t_stop: f64,
@@ -41,7 +41,12 @@ pub fn navigation_error(
 
 /// Metres per second of label forward motion: length / forward time when both are known,
 /// else the nominal speed. Used to turn overshoot steps into metres (strict protocol).
-pub fn effective_speed(labels: &Labels, t_stop: f64, length: Option<f64>, params: &Params) -> f64 {
+pub(crate) fn effective_speed(
+    labels: &Labels,
+    t_stop: f64,
+    length: Option<f64>,
+    params: &Params,
+) -> f64 {
     let t2 = forward_seconds(labels, 0.0, t_stop);
     match length {
         Some(l) if l > 0.0 && t2 > 0.0 => l / t2,
@@ -51,7 +56,7 @@ pub fn effective_speed(labels: &Labels, t_stop: f64, length: Option<f64>, params
 
 /// The done count of the last log entry at or before `stop_t` (the first of equal times),
 /// or 0 when there is none.
-pub fn done_at(log: &[LogEntry], stop_t: f64) -> usize {
+pub(crate) fn done_at(log: &[LogEntry], stop_t: f64) -> usize {
     let mut best: Option<(f64, &LogEntry)> = None;
     for e in log {
         let Some(t) = agrivln_core::episode::timekey::reference_seconds(&e.time) else {

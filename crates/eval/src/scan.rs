@@ -144,7 +144,7 @@ pub fn scan_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
 /// deviation check runs over the same span as the reference (`τ/2 ≤ t ≤ T_stop`). A
 /// `no_stop` settles at the last prediction at or before the label stop (0 when none), so
 /// the forward path still ahead of the robot becomes its NE.
-pub fn scan_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
+pub(crate) fn scan_strict(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
     let last = last_time(steps);
     let end = f64::max(t_stop, last.unwrap_or(f64::NEG_INFINITY));
     let mut t = 0.0;

@@ -19,9 +19,9 @@ use agrivln_depth::MatrixSize;
 use agrivln_eval::Params;
 
 /// Steps in one animation at most (a long episode is cut there, and said).
-pub const MAX_FRAMES: usize = 3000;
+pub(crate) const MAX_FRAMES: usize = 3000;
 /// The animation's picture panels' width in user units.
-pub const PANEL_W: f32 = 320.0;
+pub(crate) const PANEL_W: f32 = 320.0;
 
 /// How an animation looks and plays.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,7 +72,7 @@ pub fn palette() -> Vec<u8> {
 }
 
 /// The palette index nearest to a colour (per channel, which on a cube is the nearest).
-pub fn index_of(r: u8, g: u8, b: u8) -> u8 {
+pub(crate) fn index_of(r: u8, g: u8, b: u8) -> u8 {
     let q = |v: u8, levels: u32| (v as u32 * (levels - 1) + 127) / 255;
     (q(r, 6) * 42 + q(g, 7) * 6 + q(b, 6)) as u8
 }
@@ -175,7 +175,7 @@ pub fn frame_figure(data: &EpisodeData, inp: &StepInputs, opts: &AnimateOptions)
 
 /// Encodes every step of the episode as a looping GIF; `progress(done, total)` is called as
 /// frames are drawn. Returns the GIF bytes and the number of frames.
-pub fn gif_bytes(
+pub(crate) fn gif_bytes(
     data: &EpisodeData,
     opts: &AnimateOptions,
     progress: &mut dyn FnMut(usize, usize),

@@ -16,7 +16,7 @@ use super::wrap::Mark;
 
 /// A verdict's colour in figures: distinct in lightness as well as hue, so the marks read
 /// in greyscale too.
-pub fn verdict_rgb(v: Verdict) -> Rgb {
+pub(crate) fn verdict_rgb(v: Verdict) -> Rgb {
     match v {
         Verdict::Consistent => Rgb(0, 120, 60),
         Verdict::RegionMismatch => Rgb(214, 110, 0),

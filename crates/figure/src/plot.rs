@@ -28,7 +28,7 @@ const FILLS: [Rgb; 6] = [
 
 /// What the plot is of (for its title).
 #[derive(Debug, Clone)]
-pub struct PlotContext {
+pub(crate) struct PlotContext {
     /// The dataset as given.
     pub dataset: String,
     /// The protocol.
@@ -352,7 +352,7 @@ fn bar_of(
 
 /// Draws the evaluation of `runs` (with the evaluator's intervals when `uncertainty` holds
 /// them and shows them).
-pub fn plot_figure(
+pub(crate) fn plot_figure(
     runs: &[RunEvaluation],
     uncertainty: Option<&Uncertainty>,
     ctx: &PlotContext,

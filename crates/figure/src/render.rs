@@ -7,7 +7,7 @@ use resvg::usvg;
 use super::font;
 
 /// The largest PNG side drawn (a figure is a page, not a poster; this bounds memory).
-pub const MAX_SIDE: u32 = 8192;
+pub(crate) const MAX_SIDE: u32 = 8192;
 
 /// Why an SVG could not be rendered.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -74,7 +74,7 @@ pub fn encode(img: &image::RgbImage) -> Vec<u8> {
 }
 
 /// The pixmap's pixels as RGB, over white where not opaque.
-pub fn to_rgb(pm: &tiny_skia::Pixmap) -> image::RgbImage {
+pub(crate) fn to_rgb(pm: &tiny_skia::Pixmap) -> image::RgbImage {
     let mut out = Vec::with_capacity((pm.width() * pm.height() * 3) as usize);
     for p in pm.pixels() {
         let c = p.demultiply();

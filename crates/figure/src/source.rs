@@ -212,7 +212,7 @@ impl EpisodeData {
     }
 
     /// Checks that `key` is one of the episode's steps.
-    pub fn check_key(&self, key: TimeKey) -> anyhow::Result<()> {
+    pub(crate) fn check_key(&self, key: TimeKey) -> anyhow::Result<()> {
         let keys = self.episode.step_keys();
         if !keys.contains(&key) {
             bail!(

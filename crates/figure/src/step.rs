@@ -16,11 +16,11 @@ use agrivln_core::episode::TimeKey;
 use agrivln_depth::{MatrixSize, Units};
 
 /// Margin around the page.
-pub const MARGIN: f32 = 24.0;
+pub(crate) const MARGIN: f32 = 24.0;
 /// Space between panels.
-pub const GAP: f32 = 28.0;
+pub(crate) const GAP: f32 = 28.0;
 /// A picture panel's natural width (the depth map's width in pixels).
-pub const PICTURE_W: f32 = 640.0;
+pub(crate) const PICTURE_W: f32 = 640.0;
 
 /// The panels a step figure can hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -16,9 +16,9 @@ use super::wrap::wrap;
 use agrivln_core::episode::TimeKey;
 
 /// A strip picture's width in user units (half a depth map).
-pub const THUMB_W: f32 = 320.0;
+pub(crate) const THUMB_W: f32 = 320.0;
 /// Steps in one strip at most (wider is no longer a figure).
-pub const MAX_STEPS: usize = 24;
+pub(crate) const MAX_STEPS: usize = 24;
 
 /// How a strip looks.
 #[derive(Debug, Clone, Copy, PartialEq)]

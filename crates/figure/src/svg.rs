@@ -19,12 +19,12 @@ impl Rgb {
     }
 
     /// From a byte triple.
-    pub fn from_bytes(b: [u8; 3]) -> Rgb {
+    pub(crate) fn from_bytes(b: [u8; 3]) -> Rgb {
         Rgb(b[0], b[1], b[2])
     }
 
     /// Relative luminance (0 dark … 1 light), to pick readable text over a fill.
-    pub fn luminance(self) -> f32 {
+    pub(crate) fn luminance(self) -> f32 {
         (0.299 * self.0 as f32 + 0.587 * self.1 as f32 + 0.114 * self.2 as f32) / 255.0
     }
 }
@@ -117,7 +117,7 @@ impl Svg {
     }
 
     /// Changes the height (layouts that learn it while drawing).
-    pub fn set_height(&mut self, h: f32) {
+    pub(crate) fn set_height(&mut self, h: f32) {
         self.height = h;
     }
 
@@ -128,12 +128,12 @@ impl Svg {
     }
 
     /// Opens a group with an id (the panels; tests and editors find them by it).
-    pub fn open_group(&mut self, id: &str) {
+    pub(crate) fn open_group(&mut self, id: &str) {
         let _ = writeln!(self.body, "<g id=\"{}\">", escape(id));
     }
 
     /// Closes the last group.
-    pub fn close_group(&mut self) {
+    pub(crate) fn close_group(&mut self) {
         self.body.push_str("</g>\n");
     }
 
@@ -174,7 +174,7 @@ impl Svg {
     }
 
     /// A polygon outline or fill.
-    pub fn polygon(&mut self, points: &[(f32, f32)], fill: &str) {
+    pub(crate) fn polygon(&mut self, points: &[(f32, f32)], fill: &str) {
         let pts: Vec<String> = points
             .iter()
             .map(|(x, y)| format!("{},{}", num(*x), num(*y)))

@@ -65,7 +65,7 @@ impl Look {
 
 /// The fill of an action in timelines: five lightness steps (greyscale-safe), `None` for a
 /// missing or unknown action.
-pub fn action_colour(a: Option<Action>) -> Rgb {
+pub(crate) fn action_colour(a: Option<Action>) -> Rgb {
     match a {
         Some(Action::Forward) => Rgb(120, 190, 240),
         Some(Action::LeftRotate) => Rgb(240, 200, 60),

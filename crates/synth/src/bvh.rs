@@ -53,7 +53,7 @@ struct Wide {
 
 /// The hierarchy; `order` lists shape indices leaf by leaf.
 #[derive(Debug, Clone, Default)]
-pub struct Bvh {
+pub(crate) struct Bvh {
     /// Build-time nodes (children adjacent in depth-first order).
     nodes: Vec<Node>,
     /// The traversal form of the inner nodes.
@@ -261,7 +261,7 @@ impl Bvh {
     /// are box-tested before they are pushed, nearer first, and a popped node whose entry
     /// lies beyond the current `tmax` is skipped.
     #[inline]
-    pub fn traverse(
+    pub(crate) fn traverse(
         &self,
         r: &Ray,
         mut tmax: f32,

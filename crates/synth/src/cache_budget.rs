@@ -85,7 +85,7 @@ pub fn budget() -> Result<u64, String> {
 
 /// Marks a cached file as just used (its modification time, see the module docs). A file
 /// gone meanwhile is no error.
-pub fn touch(path: &Path) {
+pub(crate) fn touch(path: &Path) {
     if let Ok(f) = fs::OpenOptions::new().write(true).open(path) {
         let _ = f.set_modified(SystemTime::now());
     }
@@ -178,7 +178,7 @@ static HELD: Mutex<Option<HashMap<PathBuf, u64>>> = Mutex::new(None);
 
 /// Accounts for `added` bytes just written below `dir` and evicts down to the low-water
 /// mark once the budget is passed.
-pub fn after_write(dir: &Path, added: u64, budget: u64) {
+pub(crate) fn after_write(dir: &Path, added: u64, budget: u64) {
     let mut held = HELD.lock().unwrap_or_else(|e| e.into_inner());
     let map = held.get_or_insert_with(HashMap::new);
     let total = match map.get_mut(dir) {

@@ -14,7 +14,7 @@ pub const CAMERA_HEIGHT: f32 = 0.38;
 pub const HFOV_DEGREES: f32 = 100.0;
 
 /// Downward tilt of the camera in degrees: the A2A camera looks slightly at the ground.
-pub const PITCH_DEGREES: f32 = -6.0;
+pub(crate) const PITCH_DEGREES: f32 = -6.0;
 
 /// A pinhole camera.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -31,7 +31,7 @@ pub struct Camera {
 
 /// The camera's unit basis vectors.
 #[derive(Debug, Clone, Copy)]
-pub struct Basis {
+pub(crate) struct Basis {
     /// Optical axis.
     pub forward: Vec3,
     /// Image right.
@@ -52,7 +52,7 @@ impl Camera {
     }
 
     /// Optical axis, right and up.
-    pub fn basis(&self) -> Basis {
+    pub(crate) fn basis(&self) -> Basis {
         let (sy, cy) = self.yaw.sin_cos();
         let (sp, cp) = self.pitch.sin_cos();
         let forward = Vec3::new(sy * cp, sp, cy * cp);
@@ -62,7 +62,7 @@ impl Camera {
     }
 
     /// Focal length in pixels for an image `width` pixels wide.
-    pub fn focal_px(&self, width: usize) -> f32 {
+    pub(crate) fn focal_px(&self, width: usize) -> f32 {
         width as f32 * 0.5 / (self.hfov * 0.5).tan()
     }
 

@@ -102,7 +102,7 @@ fn crate_half(d: &Distractor) -> f32 {
 
 /// Adds the distractors to a finished scene (its tree is built again; object order, and
 /// so every other pixel, is unchanged).
-pub fn add_to(scene: Scene, ds: &[Distractor]) -> Scene {
+pub(crate) fn add_to(scene: Scene, ds: &[Distractor]) -> Scene {
     let Scene {
         mut objects,
         mut materials,

@@ -7,7 +7,7 @@
 use super::math::Vec3;
 
 /// Rays closer than this to their origin are ignored (self-intersection guard).
-pub const T_MIN: f32 = 1e-4;
+pub(crate) const T_MIN: f32 = 1e-4;
 
 /// A ray with unit direction and its precomputed reciprocal (for slab tests).
 #[derive(Debug, Clone, Copy)]
@@ -49,13 +49,13 @@ pub struct Aabb {
 
 impl Aabb {
     /// The empty box (union identity).
-    pub const EMPTY: Aabb = Aabb {
+    pub(crate) const EMPTY: Aabb = Aabb {
         lo: Vec3::splat(f32::INFINITY),
         hi: Vec3::splat(f32::NEG_INFINITY),
     };
 
     /// Smallest box holding both.
-    pub fn union(self, o: Aabb) -> Aabb {
+    pub(crate) fn union(self, o: Aabb) -> Aabb {
         Aabb {
             lo: self.lo.min(o.lo),
             hi: self.hi.max(o.hi),
@@ -126,7 +126,7 @@ impl Yaw {
 
     /// World offset → local frame.
     #[inline]
-    pub fn to_local(self, v: Vec3) -> Vec3 {
+    pub(crate) fn to_local(self, v: Vec3) -> Vec3 {
         Vec3::new(
             self.c * v.x - self.s * v.z,
             v.y,
@@ -136,7 +136,7 @@ impl Yaw {
 
     /// Local frame → world offset.
     #[inline]
-    pub fn to_world(self, v: Vec3) -> Vec3 {
+    pub(crate) fn to_world(self, v: Vec3) -> Vec3 {
         Vec3::new(
             self.c * v.x + self.s * v.z,
             v.y,
@@ -153,7 +153,7 @@ impl Yaw {
 
 /// One bounding plane of a hull, in the hull's frame: points with `n·p ≤ d` are inside.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Plane {
+pub(crate) struct Plane {
     /// Unit outward normal.
     pub n: Vec3,
     /// Offset.
@@ -169,7 +169,7 @@ impl Plane {
 }
 
 /// Most planes a hull may have.
-pub const MAX_PLANES: usize = 6;
+pub(crate) const MAX_PLANES: usize = 6;
 
 /// Plane slots in [`HullPlanes`]: two 4-wide groups.
 const PLANE_SLOTS: usize = 8;
@@ -283,7 +283,7 @@ pub struct ShapeHit {
 impl Shape {
     /// A hull from planes in its own frame (at most [`MAX_PLANES`]), inside the local box
     /// `lo`..`hi`. Tight bounds matter: big loose boxes make every ray test the hull.
-    pub fn hull(c: Vec3, yaw: Yaw, planes: &[Plane], lo: Vec3, hi: Vec3) -> Shape {
+    pub(crate) fn hull(c: Vec3, yaw: Yaw, planes: &[Plane], lo: Vec3, hi: Vec3) -> Shape {
         assert!(
             planes.len() <= MAX_PLANES,
             "a hull has at most {MAX_PLANES} planes"
@@ -298,7 +298,7 @@ impl Shape {
     }
 
     /// An ellipsoid with centre `c`, radii `r` and turn `yaw`.
-    pub fn ellipsoid(c: Vec3, r: Vec3, yaw: Yaw) -> Shape {
+    pub(crate) fn ellipsoid(c: Vec3, r: Vec3, yaw: Yaw) -> Shape {
         Shape::Ellipsoid {
             c,
             r,

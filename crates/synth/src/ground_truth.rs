@@ -20,7 +20,7 @@ use agrivln_core::fsio::FileError;
 use agrivln_depth::npz::{read_depth, write_depth};
 
 /// The estimator name later issues use for this depth.
-pub const ESTIMATOR: &str = "ground-truth";
+pub(crate) const ESTIMATOR: &str = "ground-truth";
 
 /// The agrivln cache root (see the module docs).
 pub fn cache_root() -> PathBuf {

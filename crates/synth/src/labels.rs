@@ -17,7 +17,12 @@ use agrivln_core::episode::TimeKey;
 use agrivln_core::fsio::{self, FileError};
 
 /// Renders the label map seen by `cam` (`height × width`).
-pub fn render_labels(scene: &Scene, cam: &Camera, width: usize, height: usize) -> Array2<u8> {
+pub(crate) fn render_labels(
+    scene: &Scene,
+    cam: &Camera,
+    width: usize,
+    height: usize,
+) -> Array2<u8> {
     let rays = cam.rays(width, height);
     let mut buf = vec![0u8; width * height];
     buf.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
@@ -47,7 +52,7 @@ pub fn render_labels(scene: &Scene, cam: &Camera, width: usize, height: usize) -
 }
 
 /// Path of the label map for `key` in an episode's depth folder.
-pub fn labels_path(dir: &Path, key: TimeKey) -> PathBuf {
+pub(crate) fn labels_path(dir: &Path, key: TimeKey) -> PathBuf {
     dir.join(format!("frame_{key}.labels.png"))
 }
 

@@ -26,7 +26,7 @@ impl Leg {
     }
 
     /// Heading angle (radians, 0 along +z, positive towards +x).
-    pub fn yaw(&self) -> f32 {
+    pub(crate) fn yaw(&self) -> f32 {
         self.dir.0.atan2(self.dir.1)
     }
 }
@@ -110,7 +110,7 @@ impl Layout {
 
     /// True when a turned rectangle (half sizes `hx` across, `hz` along its yaw) stays
     /// clear; sampled on a grid at most 0.5 m apart, finer than the corridor's width.
-    pub fn clear_rect(&self, x: f32, z: f32, yaw: f32, hx: f32, hz: f32) -> bool {
+    pub(crate) fn clear_rect(&self, x: f32, z: f32, yaw: f32, hx: f32, hz: f32) -> bool {
         let (s, c) = yaw.sin_cos();
         let nx = ((2.0 * hx / 0.5).ceil() as usize).max(2);
         let nz = ((2.0 * hz / 0.5).ceil() as usize).max(2);
@@ -125,7 +125,7 @@ impl Layout {
     }
 
     /// The first leg (every route has one; a zero-length route gets a nominal +z leg).
-    pub fn first_leg(&self) -> Leg {
+    pub(crate) fn first_leg(&self) -> Leg {
         self.legs.first().copied().unwrap_or(Leg {
             start: (0.0, 0.0),
             dir: (0.0, 1.0),
@@ -134,7 +134,7 @@ impl Layout {
     }
 
     /// A leg from the stop position on to the target and `beyond` metres past it.
-    pub fn final_leg(&self, beyond: f32) -> Leg {
+    pub(crate) fn final_leg(&self, beyond: f32) -> Leg {
         let start = *self.corridor_line.last().expect("corridor has points");
         let dir = (self.end_yaw.sin(), self.end_yaw.cos());
         let (tx, tz) = self.target;

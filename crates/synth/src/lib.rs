@@ -13,7 +13,7 @@
 //! Everything is a pure function of an episode's [`SynthSpec`] (stored in info.json under
 //! `"synth"`): the same seed gives the same bytes on any machine and thread count.
 
-pub mod bvh;
+pub(crate) mod bvh;
 pub mod cache_budget;
 pub mod camera;
 pub mod class;
@@ -23,15 +23,15 @@ pub mod ground_truth;
 pub mod instruction;
 pub mod labels;
 pub mod layout;
-pub mod material;
+pub(crate) mod material;
 pub mod math;
-pub mod props;
+pub(crate) mod props;
 pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod scenes;
 pub mod spec;
-pub mod synthetic_depth;
+pub(crate) mod synthetic_depth;
 pub mod trajectory;
 pub mod writer;
 

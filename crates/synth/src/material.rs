@@ -6,7 +6,7 @@ use super::rng::hash3_unit;
 
 /// A colour given in display (sRGB-like) terms, converted to the linear light the shader
 /// works in. Gamma 2 (square here, square root on output) is close to sRGB and cheap.
-pub fn srgb(r: f32, g: f32, b: f32) -> Vec3 {
+pub(crate) fn srgb(r: f32, g: f32, b: f32) -> Vec3 {
     Vec3::new(r * r, g * g, b * b)
 }
 
@@ -55,7 +55,7 @@ impl Material {
     }
 
     /// The colour at world point `p` with normal `n`, seen from `dist` metres away.
-    pub fn albedo(&self, p: Vec3, n: Vec3, dist: f32) -> Vec3 {
+    pub(crate) fn albedo(&self, p: Vec3, n: Vec3, dist: f32) -> Vec3 {
         // Fine detail fades with distance: it would only alias into grain there.
         let fine = 1.0 - smoothstep(4.0, 14.0, dist);
         let c = self.color;
@@ -139,7 +139,7 @@ fn floor(x: f32) -> f32 {
 
 /// Smooth value noise in `[0, 1]`: hashed lattice values, trilinear with a smoothstep fade.
 #[inline]
-pub fn vnoise(p: Vec3) -> f32 {
+pub(crate) fn vnoise(p: Vec3) -> f32 {
     let (fx, fy, fz) = (floor(p.x), floor(p.y), floor(p.z));
     let (ix, iy, iz) = (fx as i32 as u32, fy as i32 as u32, fz as i32 as u32);
     let (tx, ty, tz) = (p.x - fx, p.y - fy, p.z - fz);
@@ -168,7 +168,7 @@ pub fn vnoise(p: Vec3) -> f32 {
 /// bit, from four lattice hashes instead of eight. At y = 0 the y fade weight is exactly
 /// zero, so the upper lattice layer never contributes.
 #[inline]
-pub fn vnoise_flat(x: f32, z: f32) -> f32 {
+pub(crate) fn vnoise_flat(x: f32, z: f32) -> f32 {
     let (fx, fz) = (floor(x), floor(z));
     let (ix, iz) = (fx as i32 as u32, fz as i32 as u32);
     let (tx, tz) = (x - fx, z - fz);

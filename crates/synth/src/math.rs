@@ -23,7 +23,7 @@ impl Vec3 {
 
     /// The same value in every component.
     #[inline]
-    pub const fn splat(v: f32) -> Self {
+    pub(crate) const fn splat(v: f32) -> Self {
         Vec3 { x: v, y: v, z: v }
     }
 
@@ -35,7 +35,7 @@ impl Vec3 {
 
     /// Cross product.
     #[inline]
-    pub fn cross(self, o: Vec3) -> Vec3 {
+    pub(crate) fn cross(self, o: Vec3) -> Vec3 {
         Vec3::new(
             self.y * o.z - self.z * o.y,
             self.z * o.x - self.x * o.z,
@@ -51,14 +51,14 @@ impl Vec3 {
 
     /// The unit vector in the same direction (zero stays zero).
     #[inline]
-    pub fn normalized(self) -> Vec3 {
+    pub(crate) fn normalized(self) -> Vec3 {
         let l = self.length();
         if l > 0.0 { self * (1.0 / l) } else { self }
     }
 
     /// Component-wise product (colour × light).
     #[inline]
-    pub fn mul_elem(self, o: Vec3) -> Vec3 {
+    pub(crate) fn mul_elem(self, o: Vec3) -> Vec3 {
         Vec3::new(self.x * o.x, self.y * o.y, self.z * o.z)
     }
 
@@ -132,7 +132,7 @@ impl Neg for Vec3 {
 
 /// Hermite smoothstep between `a` and `b`.
 #[inline]
-pub fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
+pub(crate) fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
     let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }

@@ -10,7 +10,7 @@ use super::scene::SceneBuilder;
 
 /// Materials most scenes share, registered once per scene.
 #[derive(Debug, Clone, Copy)]
-pub struct Common {
+pub(crate) struct Common {
     /// Tree bark.
     pub bark: u16,
     /// Broadleaf foliage, three shades.
@@ -191,7 +191,7 @@ pub fn fence(bld: &mut SceneBuilder, m: u16, a: (f32, f32), b: (f32, f32), heigh
 
 /// Materials of a house.
 #[derive(Debug, Clone, Copy)]
-pub struct HouseMats {
+pub(crate) struct HouseMats {
     /// Walls.
     pub wall: u16,
     /// Roof.
@@ -238,7 +238,7 @@ pub fn house(b: &mut SceneBuilder, m: HouseMats, x: f32, z: f32, yaw: f32, w: f3
 
 /// A gable-roof prism: base at `c` (height `c.y`), `half_w` to the eaves either side of the
 /// ridge (local x), `rise` high, `half_d` long either way (local z).
-pub fn gable(c: Vec3, yaw: Yaw, half_w: f32, rise: f32, half_d: f32) -> Shape {
+pub(crate) fn gable(c: Vec3, yaw: Yaw, half_w: f32, rise: f32, half_d: f32) -> Shape {
     let planes = [
         Plane::through(Vec3::new(0.0, -1.0, 0.0), Vec3::splat(0.0)),
         Plane::through(Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.0, 0.0, half_d)),
@@ -288,7 +288,7 @@ pub fn person(b: &mut SceneBuilder, c: &Common, shirt: u16, x: f32, z: f32, yaw:
 
 /// The greenhouse's blue plastic box, with soil and optionally plants on it.
 #[allow(clippy::too_many_arguments)]
-pub fn blue_box(
+pub(crate) fn blue_box(
     b: &mut SceneBuilder,
     c: &Common,
     blue: u16,

@@ -48,7 +48,7 @@ impl Rng {
 }
 
 /// The SplitMix64 finaliser: a bijective 64-bit mix.
-pub fn mix64(mut z: u64) -> u64 {
+pub(crate) fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
@@ -56,7 +56,7 @@ pub fn mix64(mut z: u64) -> u64 {
 
 /// A 32-bit hash of three integers (lattice noise, per-pixel grain).
 #[inline]
-pub fn hash3(a: u32, b: u32, c: u32) -> u32 {
+pub(crate) fn hash3(a: u32, b: u32, c: u32) -> u32 {
     let mut h =
         a.wrapping_mul(0x8DA6_B343) ^ b.wrapping_mul(0xD816_3841) ^ c.wrapping_mul(0xCB1A_B31F);
     h ^= h >> 15;
@@ -68,7 +68,7 @@ pub fn hash3(a: u32, b: u32, c: u32) -> u32 {
 
 /// `hash3` mapped to `[0, 1)`.
 #[inline]
-pub fn hash3_unit(a: u32, b: u32, c: u32) -> f32 {
+pub(crate) fn hash3_unit(a: u32, b: u32, c: u32) -> f32 {
     (hash3(a, b, c) >> 8) as f32 / (1u32 << 24) as f32
 }
 

@@ -9,7 +9,7 @@ use super::material::{Material, srgb};
 use super::math::{Vec3, smoothstep};
 
 /// Rays stop here: beyond it everything is sky (and fog has long hidden it).
-pub const FAR: f32 = 400.0;
+pub(crate) const FAR: f32 = 400.0;
 
 /// Thickness of the slabs a hull is cut into for the acceleration structure (metres).
 const PIECE: f32 = 2.0;
@@ -60,7 +60,7 @@ impl Ground {
     }
 
     /// Distance from (x, z) to the path's centre line.
-    pub fn path_distance(&self, x: f32, z: f32) -> f32 {
+    pub(crate) fn path_distance(&self, x: f32, z: f32) -> f32 {
         // Squared distances, one square root at the end: sqrt is monotonic and correctly
         // rounded, so the minimum is the same.
         let mut best = f32::INFINITY;
@@ -85,7 +85,7 @@ impl Ground {
     }
 
     /// Ground colour at (x, z) seen from `dist` metres.
-    pub fn albedo(&self, x: f32, z: f32, dist: f32) -> Vec3 {
+    pub(crate) fn albedo(&self, x: f32, z: f32, dist: f32) -> Vec3 {
         let fine = 1.0 - smoothstep(3.0, 12.0, dist);
         let k = 1.0 / self.patch_size;
         let m = smoothstep(0.35, 0.65, vnoise_flat(x * k, z * k));
@@ -334,7 +334,7 @@ fn just_above(t: f32) -> f32 {
 
 /// Collects materials and objects while a scene generator runs.
 #[derive(Debug, Default)]
-pub struct SceneBuilder {
+pub(crate) struct SceneBuilder {
     /// Objects so far.
     pub objects: Vec<Object>,
     /// Materials so far.
@@ -346,7 +346,7 @@ pub struct SceneBuilder {
 
 impl SceneBuilder {
     /// Registers a material and returns its index.
-    pub fn material(&mut self, m: Material) -> u16 {
+    pub(crate) fn material(&mut self, m: Material) -> u16 {
         self.materials.push(m);
         (self.materials.len() - 1) as u16
     }
@@ -363,14 +363,14 @@ impl SceneBuilder {
     }
 
     /// Classes the objects added since `start`.
-    pub fn class_from(&mut self, start: usize, class: ObjectClass) {
+    pub(crate) fn class_from(&mut self, start: usize, class: ObjectClass) {
         for t in self.tags.iter_mut().skip(start) {
             t.class = class;
         }
     }
 
     /// Marks the objects added since `start` as the instruction's target.
-    pub fn target_from(&mut self, start: usize) {
+    pub(crate) fn target_from(&mut self, start: usize) {
         for t in self.tags.iter_mut().skip(start) {
             t.target = true;
         }

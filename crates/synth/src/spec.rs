@@ -120,7 +120,7 @@ impl SynthSpec {
 
     /// A short name for cache folders, e.g. `farm-low-s123-v2` (`-d` after it with
     /// distractors, whose frames differ).
-    pub fn cache_key(&self) -> String {
+    pub(crate) fn cache_key(&self) -> String {
         format!(
             "{}-{}-s{}-v{}{}",
             self.scene,

@@ -23,7 +23,7 @@ pub struct Move {
 
 /// The robot's position on the ground and heading.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
+pub(crate) struct Pose {
     /// Metres, right.
     pub x: f64,
     /// Metres, forward at yaw 0.
@@ -94,7 +94,7 @@ impl Trajectory {
     }
 
     /// The pose at `t` seconds (held after the last move).
-    pub fn pose_at(&self, t: f64) -> Pose {
+    pub(crate) fn pose_at(&self, t: f64) -> Pose {
         let mut pose = Pose {
             x: 0.0,
             z: 0.0,
@@ -144,7 +144,7 @@ impl Trajectory {
     }
 
     /// The final pose (at the stop).
-    pub fn end_pose(&self) -> Pose {
+    pub(crate) fn end_pose(&self) -> Pose {
         self.pose_at(self.stop_time())
     }
 }
@@ -164,12 +164,12 @@ fn advance(pose: &mut Pose, action: Action, dt: f64) {
 }
 
 /// Milliseconds to walk `metres`.
-pub fn walk_ms(metres: f64) -> u32 {
+pub(crate) fn walk_ms(metres: f64) -> u32 {
     (metres / SPEED * 1000.0).round() as u32
 }
 
 /// Milliseconds to turn `degrees`.
-pub fn turn_ms(degrees: f64) -> u32 {
+pub(crate) fn turn_ms(degrees: f64) -> u32 {
     (degrees / ROTATION_DEGREES_PER_SECOND * 1000.0).round() as u32
 }
 

@@ -96,7 +96,7 @@ pub fn write_episode(
 }
 
 /// Path of the depth file for `key` in an episode's depth folder.
-pub fn depth_path(dir: &Path, key: TimeKey) -> std::path::PathBuf {
+pub(crate) fn depth_path(dir: &Path, key: TimeKey) -> std::path::PathBuf {
     dir.join(format!("frame_{key}.npz"))
 }
 

@@ -20,7 +20,7 @@ use agrivln_depth::matrix::DepthMatrix;
 const SCRIPT: &str = include_str!("extract.py");
 
 /// The reference's sizes and representations that have prompts of their own.
-pub const SYSTEM_KEYS: [&str; 5] = [
+pub(crate) const SYSTEM_KEYS: [&str; 5] = [
     "matrix_16x9",
     "matrix_32x18",
     "matrix_64x36",

@@ -116,7 +116,7 @@ impl Endpoint {
     }
 
     /// The URL chat requests go to.
-    pub fn chat_url(&self) -> String {
+    pub(crate) fn chat_url(&self) -> String {
         match self.api {
             Api::Ollama => format!("{}/api/chat", self.base),
             Api::Openai => format!("{}/chat/completions", self.base),

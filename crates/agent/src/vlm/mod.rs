@@ -5,7 +5,7 @@ pub mod endpoint;
 pub mod ollama;
 pub mod openai;
 pub mod probe;
-pub mod redact;
+pub(crate) mod redact;
 pub mod retry;
 pub mod stream;
 
@@ -24,7 +24,7 @@ use stream::{Emit, Lines, WireParser};
 
 /// The most of an error reply's body that is read: 64 KiB (a proxy's HTML page or a
 /// stack trace fits; a 200 MB body is cut off there and the connection dropped).
-pub const MAX_ERROR_BODY: usize = 64 << 10;
+pub(crate) const MAX_ERROR_BODY: usize = 64 << 10;
 
 /// Who speaks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -344,7 +344,7 @@ impl ChatClient {
 
     /// Server text with this endpoint's secrets taken out: every string that came from the
     /// server passes through here before the program keeps it.
-    pub fn server_text(&self, s: &str) -> String {
+    pub(crate) fn server_text(&self, s: &str) -> String {
         self.redactor.clean(s).into_owned()
     }
 

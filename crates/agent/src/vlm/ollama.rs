@@ -126,7 +126,7 @@ impl WireParser for Parser {
 }
 
 /// The message of an `error` field (a string, or an object with `message`).
-pub fn error_text(e: &Value) -> String {
+pub(crate) fn error_text(e: &Value) -> String {
     match e {
         Value::String(s) => s.clone(),
         Value::Object(m) => m
@@ -143,7 +143,7 @@ pub fn clip(s: &str) -> String {
 }
 
 /// The first `n` characters of a text, with `…` when there was more.
-pub fn clip_to(s: &str, n: usize) -> String {
+pub(crate) fn clip_to(s: &str, n: usize) -> String {
     let mut c: String = s.chars().take(n).collect();
     if c.len() < s.len() {
         c.push('…');

@@ -8,11 +8,11 @@
 use std::borrow::Cow;
 
 /// What replaces a secret.
-pub const REDACTED: &str = "<redacted>";
+pub(crate) const REDACTED: &str = "<redacted>";
 
 /// The secrets of one endpoint.
 #[derive(Clone, Default)]
-pub struct Redactor {
+pub(crate) struct Redactor {
     key: Option<String>,
 }
 
@@ -48,7 +48,7 @@ impl Redactor {
     }
 
     /// Cleans a string in place.
-    pub fn clean_in_place(&self, s: &mut String) {
+    pub(crate) fn clean_in_place(&self, s: &mut String) {
         if let Cow::Owned(c) = self.clean(s) {
             *s = c;
         }
@@ -59,7 +59,7 @@ impl Redactor {
 /// is held back until it is whole (and then replaced) or turns out not to be the key, so
 /// no piece handed on ever holds part of it.
 #[derive(Debug, Default)]
-pub struct Pieces {
+pub(crate) struct Pieces {
     pending: String,
 }
 
@@ -95,7 +95,7 @@ impl Pieces {
 /// `scheme://user:pass@host` → `scheme://<redacted>@host` for every URL in `s`; `None` when
 /// there is none. The userinfo is what lies between `://` and the first `@` before the
 /// next `/`, whitespace or quote.
-pub fn userinfo_free(s: &str) -> Option<String> {
+pub(crate) fn userinfo_free(s: &str) -> Option<String> {
     if !s.contains("://") || !s.contains('@') {
         return None;
     }

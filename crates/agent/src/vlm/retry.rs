@@ -59,7 +59,7 @@ fn jitter() -> f64 {
 }
 
 /// Parses `Retry-After` given in seconds (the HTTP-date form is ignored: backoff applies).
-pub fn parse_retry_after(v: Option<&str>) -> Option<Duration> {
+pub(crate) fn parse_retry_after(v: Option<&str>) -> Option<Duration> {
     let s = v?.trim();
     s.parse::<f64>()
         .ok()

@@ -22,10 +22,10 @@ pub type TokenSink = mpsc::UnboundedSender<Token>;
 /// The longest line of a reply stream: one NDJSON object or SSE field. A token is a few
 /// bytes and a final line a few hundred, so 1 MiB only stops a server that never sends a
 /// newline (docs/run.md, "Limits on what a server sends").
-pub const MAX_LINE: usize = 1 << 20;
+pub(crate) const MAX_LINE: usize = 1 << 20;
 
 /// The most a reply stream may carry in all: 16 MiB, far above any reply a step can use.
-pub const MAX_STREAM: usize = 16 << 20;
+pub(crate) const MAX_STREAM: usize = 16 << 20;
 
 /// Splits a byte stream into lines (`\n`, with an optional `\r` before it), in time linear
 /// in the bytes: each byte is looked at once, however the stream is cut into chunks.
@@ -103,7 +103,7 @@ impl Lines {
 /// Where a parser hands the pieces of a reply: to the viewer's channel, with the
 /// endpoint's secrets taken out first, also when a key is cut across pieces (see
 /// `redact.rs`).
-pub struct Emit<'a> {
+pub(crate) struct Emit<'a> {
     sink: Option<&'a TokenSink>,
     redactor: &'a Redactor,
     content: RefCell<Pieces>,
@@ -153,7 +153,7 @@ impl<'a> Emit<'a> {
 }
 
 /// What a wire parser makes of the streamed lines.
-pub trait WireParser: Send {
+pub(crate) trait WireParser: Send {
     /// One line; `Ok(true)` when the reply is complete.
     fn line(&mut self, line: &str, emit: &Emit<'_>) -> Result<bool, super::Fault>;
     /// The stream ended; `complete` says whether the parser saw its end marker.

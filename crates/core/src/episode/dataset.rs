@@ -46,7 +46,7 @@ impl Dataset {
     /// Finds the episodes under `root` and lists what stands in the way as problems:
     /// folders that look like something else are warnings, entries named like an episode
     /// that cannot be opened are errors. A folder with no episodes at all is an error.
-    pub fn survey(root: &Path) -> Result<(Dataset, Vec<Problem>), FileError> {
+    pub(crate) fn survey(root: &Path) -> Result<(Dataset, Vec<Problem>), FileError> {
         let meta = match fs::metadata(root) {
             Ok(m) => m,
             Err(e) if e.kind() == ErrorKind::NotFound && fs::symlink_metadata(root).is_err() => {

@@ -24,7 +24,7 @@ pub enum Complexity {
 
 impl Complexity {
     /// The split for a subtask count.
-    pub fn from_count(n: usize) -> Self {
+    pub(crate) fn from_count(n: usize) -> Self {
         if n >= 3 {
             Complexity::High
         } else {
@@ -115,7 +115,7 @@ impl Episode {
 /// file (a FIFO would block its reader for ever, a link to `/dev/zero` would fill memory) or
 /// is over the frame size limit. It only looks at the directory entries (`stat`), never
 /// opens a frame: absent frames are for `check` to list and for whoever reads them to report.
-pub fn check_frame_files(dir: &Path, keys: &[TimeKey]) -> Result<(), FileError> {
+pub(crate) fn check_frame_files(dir: &Path, keys: &[TimeKey]) -> Result<(), FileError> {
     if !dir.join("frames").is_dir() {
         return Ok(());
     }

@@ -169,7 +169,7 @@ fn length_warning(l: f64) -> Option<String> {
 }
 
 /// A word for the JSON type of a value, for error messages.
-pub fn json_kind(v: &Value) -> &'static str {
+pub(crate) fn json_kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
         Value::Bool(_) => "a boolean",

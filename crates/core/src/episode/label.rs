@@ -185,7 +185,7 @@ impl Labels {
 
     /// [`Labels::load`], with the warnings of usable labels (what the reference tolerates
     /// but is likely a mistake).
-    pub fn load_with_warnings(path: &Path) -> Result<(Labels, Vec<Problem>), FileError> {
+    pub(crate) fn load_with_warnings(path: &Path) -> Result<(Labels, Vec<Problem>), FileError> {
         let raw: Vec<RawSegment> = fsio::read_json(path)?;
         let (labels, problems) = Labels::validate(path, &raw);
         match labels {

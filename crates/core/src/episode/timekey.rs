@@ -27,7 +27,7 @@ impl TimeKey {
     }
 
     /// The key of step `i` (steps are 0.2 s apart), or `None` past the largest key.
-    pub fn checked_from_step(i: usize) -> Option<Self> {
+    pub(crate) fn checked_from_step(i: usize) -> Option<Self> {
         let tenths = u32::try_from(i).ok()?.checked_mul(2)?;
         Some(TimeKey { tenths })
     }
@@ -49,12 +49,12 @@ impl TimeKey {
     }
 
     /// Whole seconds `a`.
-    pub fn secs_part(self) -> u32 {
+    pub(crate) fn secs_part(self) -> u32 {
         self.tenths / 10
     }
 
     /// Tenths digit `b`.
-    pub fn tenths_part(self) -> u32 {
+    pub(crate) fn tenths_part(self) -> u32 {
         self.tenths % 10
     }
 
@@ -65,7 +65,7 @@ impl TimeKey {
     }
 
     /// The key after this one on the step grid, or `None` past the largest key.
-    pub fn checked_next_step(self) -> Option<Self> {
+    pub(crate) fn checked_next_step(self) -> Option<Self> {
         Some(TimeKey {
             tenths: self.tenths.checked_add(2)?,
         })

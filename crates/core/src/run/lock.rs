@@ -20,17 +20,17 @@ use serde::{Deserialize, Serialize};
 use crate::fsio::{self, FileError};
 
 /// The lock's file name inside the episode folder.
-pub const LOCK_FILE: &str = ".agrivln.lock";
+pub(crate) const LOCK_FILE: &str = ".agrivln.lock";
 
 /// How often a holder refreshes its locks.
 pub const HEARTBEAT: Duration = Duration::from_secs(60);
 
 /// How long a lock of another host may go unrefreshed before it is taken over.
-pub const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
+pub(crate) const STALE_AFTER: Duration = Duration::from_secs(10 * 60);
 
 /// The lock file's contents.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct LockInfo {
+pub(crate) struct LockInfo {
     /// The holder's process id.
     pub pid: u32,
     /// The holder's host name.

@@ -12,10 +12,10 @@ use super::dir::read_optional;
 use crate::fsio::{self, FileError};
 
 /// The file name at the run root.
-pub const MANIFEST: &str = "run.json";
+pub(crate) const MANIFEST: &str = "run.json";
 
 /// The layout version written into `format`.
-pub const FORMAT: u32 = 1;
+pub(crate) const FORMAT: u32 = 1;
 
 /// One model a run talks to. The endpoint is kept for the record only (shards of one run
 /// may use different servers); it never holds a key, which comes from the environment.
@@ -351,7 +351,7 @@ pub fn public_endpoint(url: &str) -> String {
 }
 
 /// Now as `YYYY-MM-DDTHH:MM:SSZ`.
-pub fn utc_now() -> String {
+pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
@@ -359,7 +359,7 @@ pub fn utc_now() -> String {
 }
 
 /// Seconds since 1970 as `YYYY-MM-DDTHH:MM:SSZ` (proleptic Gregorian calendar).
-pub fn utc(secs: u64) -> String {
+pub(crate) fn utc(secs: u64) -> String {
     let days = (secs / 86_400) as i64;
     let rem = secs % 86_400;
     // Howard Hinnant's civil_from_days.

@@ -6,7 +6,7 @@ use crate::episode::Action;
 use crate::episode::timekey::{TimeKey, reference_seconds};
 
 /// The judge value the reference writes before evaluation.
-pub const JUDGE_UNSET: &str = "null";
+pub(crate) const JUDGE_UNSET: &str = "null";
 
 super::record::record! {
     /// One prediction. Fields the reference does not know (e.g. `raw_reply`) stay in `extra`.

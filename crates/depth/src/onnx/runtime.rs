@@ -62,11 +62,11 @@ pub struct Runtime {
 static RUNTIME: Mutex<Option<&'static Runtime>> = Mutex::new(None);
 
 /// Environment variable naming `libonnxruntime.so` (the name ort itself uses).
-pub const ORT_DYLIB_ENV: &str = "ORT_DYLIB_PATH";
+pub(crate) const ORT_DYLIB_ENV: &str = "ORT_DYLIB_PATH";
 
 /// Selects the backend for this process (first call) or returns the one already selected;
 /// an error when a different backend was selected before.
-pub fn init(backend: Backend, ort_lib: Option<&Path>) -> anyhow::Result<&'static Runtime> {
+pub(crate) fn init(backend: Backend, ort_lib: Option<&Path>) -> anyhow::Result<&'static Runtime> {
     let mut slot = RUNTIME.lock().unwrap_or_else(|p| p.into_inner());
     if let Some(rt) = *slot {
         if rt.backend != backend {
@@ -106,7 +106,7 @@ pub fn current() -> Option<&'static Runtime> {
 
 /// Where `libonnxruntime.so` is: `--ort-lib`, else `ORT_DYLIB_PATH`. A folder is searched
 /// for `libonnxruntime.so*` (the PyPI wheel ships `onnxruntime/capi/libonnxruntime.so.1.x`).
-pub fn resolve_library(ort_lib: Option<&Path>) -> anyhow::Result<PathBuf> {
+pub(crate) fn resolve_library(ort_lib: Option<&Path>) -> anyhow::Result<PathBuf> {
     let given = match ort_lib {
         Some(p) => p.to_path_buf(),
         None => match std::env::var_os(ORT_DYLIB_ENV) {

@@ -315,7 +315,7 @@ fn footer(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
 
 /// The text table: the comparison table, then SR/NE per scene, the outcomes behind each
 /// run's numbers and, with a baseline, the paired comparisons.
-pub fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
+pub(crate) fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     let n = names(runs);
     let mut out = String::new();
     for line in super::provenance(runs, ctx) {
@@ -340,7 +340,7 @@ pub fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
 }
 
 /// The same tables in Markdown.
-pub fn render_markdown(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
+pub(crate) fn render_markdown(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     let n = names(runs);
     let mut out = String::new();
     for line in super::provenance(runs, ctx) {

@@ -251,7 +251,7 @@ pub fn clip(s: &str, w: f32, f: f32) -> String {
 }
 
 /// The protocol as `--protocol` spells it.
-pub fn protocol_name(p: agrivln_eval::Protocol) -> &'static str {
+pub(crate) fn protocol_name(p: agrivln_eval::Protocol) -> &'static str {
     match p {
         agrivln_eval::Protocol::A2a => "a2a",
         agrivln_eval::Protocol::Strict => "strict",

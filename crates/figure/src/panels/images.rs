@@ -45,7 +45,7 @@ impl DepthPicture {
 }
 
 /// The colour a value gets in a map spanning `lo..hi`, by the map's own index rule.
-pub fn colour_of(v: f64, range: Option<(f32, f32)>) -> Rgb {
+pub(crate) fn colour_of(v: f64, range: Option<(f32, f32)>) -> Rgb {
     let table = Colormap::TURBO_R.table();
     let Some((lo, hi)) = range else {
         return Rgb(255, 255, 255);
@@ -77,7 +77,7 @@ pub fn frame(svg: &mut Svg, st: &Style, x: f32, y: f32, w: f32, h: f32, jpeg: &[
 }
 
 /// The width a depth panel needs beside its `w`-wide map (the colour bar and its labels).
-pub fn depth_extra(st: &Style, pic: Option<&DepthPicture>) -> f32 {
+pub(crate) fn depth_extra(st: &Style, pic: Option<&DepthPicture>) -> f32 {
     let labels = pic
         .and_then(|p| p.range.map(|r| (r, p.units)))
         .map(|(r, u)| {
@@ -119,7 +119,7 @@ fn ticks((lo, hi): (f32, f32), units: Units) -> Vec<(f32, String)> {
 /// The depth map panel: map `w × h` at `(x, y)` below its title, colour bar to its right.
 /// `Err` draws the reason in place of the map.
 #[allow(clippy::too_many_arguments)]
-pub fn depth_map(
+pub(crate) fn depth_map(
     svg: &mut Svg,
     st: &Style,
     x: f32,

@@ -24,12 +24,12 @@ impl Style {
     }
 
     /// The height a panel title takes above its content.
-    pub fn title_band(&self) -> f32 {
+    pub(crate) fn title_band(&self) -> f32 {
         (self.title() * 1.6).round()
     }
 
     /// Text colour readable over `fill`.
-    pub fn ink_over(&self, fill: Rgb) -> Rgb {
+    pub(crate) fn ink_over(&self, fill: Rgb) -> Rgb {
         if fill.luminance() > 0.55 {
             Rgb(0, 0, 0)
         } else {

@@ -8,7 +8,7 @@ use crate::wrap::{Mark, wrap};
 use agrivln_core::episode::TimeKey;
 
 /// Lines of one run's thought at most (a figure is not a transcript).
-pub const MAX_LINES: usize = 14;
+pub(crate) const MAX_LINES: usize = 14;
 
 /// Draws the thoughts of every run at `(x, y)`, `w` wide; `marks[i]` are the claim spans of
 /// run `i`'s thought (byte ranges into it). Returns the height used.

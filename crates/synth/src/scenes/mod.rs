@@ -52,7 +52,7 @@ pub fn generate(place: Place, rng: &mut Rng, layout: &Layout) -> Generated {
 
 /// The turn angles a scene's routes use, in degrees (greenhouse aisles and village lanes
 /// meet at right angles; open scenes turn by anything from 40° to 90°).
-pub fn turn_range(place: Place) -> (f64, f64) {
+pub(crate) fn turn_range(place: Place) -> (f64, f64) {
     match place {
         Place::Greenhouse | Place::Village => (90.0, 90.0),
         _ => (40.0, 90.0),
@@ -60,7 +60,7 @@ pub fn turn_range(place: Place) -> (f64, f64) {
 }
 
 /// Metres from the stop position to the target's centre.
-pub fn target_ahead(place: Place) -> f32 {
+pub(crate) fn target_ahead(place: Place) -> f32 {
     match place {
         Place::Greenhouse => 0.9,
         Place::Village | Place::Farm => 1.3,
