@@ -124,7 +124,6 @@ impl Policy for Fixed {
 /// the episode and the step, so resumed, sharded and parallel runs pick the same actions.
 #[derive(Debug, Clone, Copy)]
 pub struct Random {
-    /// The seed.
     pub seed: u64,
 }
 

@@ -39,7 +39,6 @@ pub struct Finding {
     pub regions: Vec<Region>,
     /// What the label map says (synthetic episodes).
     pub truth: Option<TruthCheck>,
-    /// The verdict.
     pub verdict: Verdict,
 }
 

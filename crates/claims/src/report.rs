@@ -25,13 +25,11 @@ pub enum Format {
 /// Counts over a set of episodes.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub(crate) struct Summary {
-    /// Episodes.
     pub episodes: usize,
     /// Steps with predictions.
     pub steps: usize,
     /// Steps with at least one claim.
     pub steps_with_claims: usize,
-    /// Claims.
     pub claims: usize,
     /// Claims that cite cells (not unresolved).
     pub resolved: usize,
@@ -97,11 +95,8 @@ impl Summary {
 /// One case: a claim that is not simply consistent, with its step.
 #[derive(Debug, Clone)]
 pub struct Case<'a> {
-    /// The run.
     pub run: &'a str,
-    /// The episode.
     pub episode: String,
-    /// The step.
     pub step: &'a StepFindings,
     /// The claim.
     pub finding: &'a Finding,

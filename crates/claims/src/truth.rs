@@ -21,7 +21,6 @@ pub struct TrueObject {
 pub struct FrameTruth {
     /// The object at each matrix cell's sampled pixel: an index into `objects`.
     pub cells: Vec<Vec<u32>>,
-    /// The objects.
     pub objects: Vec<TrueObject>,
 }
 

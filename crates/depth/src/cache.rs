@@ -198,7 +198,6 @@ pub struct DepthMeta {
     pub estimator: String,
     /// The model file.
     pub model: Option<PathBuf>,
-    /// The preset.
     pub preset: Option<String>,
     /// `tract` or `onnxruntime`.
     pub backend: Option<String>,
@@ -306,7 +305,6 @@ pub(crate) struct InvalidValues {
     pub negative: usize,
     /// ±inf.
     pub infinite: usize,
-    /// NaN.
     pub nan: usize,
     /// The first one, `(row, column)`.
     pub first: Option<(usize, usize)>,

@@ -71,7 +71,6 @@ pub struct DepthFrame {
 /// One frame of one episode, as the batch job and the runner address it.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct FrameRef {
-    /// The episode.
     pub episode: EpisodeId,
     /// The time key of the frame.
     pub key: TimeKey,

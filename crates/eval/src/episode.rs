@@ -28,7 +28,6 @@ pub struct EpisodeScore {
     pub ne: f64,
     /// `(done, total)`.
     pub isr: (usize, usize),
-    /// The label stop time.
     pub label_stop_time: f64,
     /// Number of predictions.
     pub steps: usize,

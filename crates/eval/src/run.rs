@@ -19,7 +19,6 @@ use agrivln_core::run::{EvalRun, RunDir, dir as rundir};
 /// How to evaluate.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct EvalOptions {
-    /// The protocol.
     pub protocol: Protocol,
     /// Write evaluate.json and fill `judge` in predict.json.
     pub write_evaluate: bool,

@@ -31,7 +31,6 @@ const FILLS: [Rgb; 6] = [
 pub(crate) struct PlotContext {
     /// The dataset as given.
     pub dataset: String,
-    /// The protocol.
     pub protocol: Protocol,
 }
 

@@ -122,11 +122,9 @@ impl DepthChoice {
 /// One episode with its runs and depth: everything a step figure, strip or animation needs.
 #[derive(Debug, Clone)]
 pub struct EpisodeData {
-    /// The episode.
     pub episode: Episode,
     /// The runs, in the order given.
     pub runs: Vec<FigureRun>,
-    /// Its depth.
     pub depth: DepthChoice,
     /// The evaluation protocol the verdicts follow (named in captions).
     pub protocol: Protocol,

@@ -33,7 +33,6 @@ pub struct Panels {
     pub matrix: bool,
     /// The action against the label, the timeline and the verdicts.
     pub actions: bool,
-    /// The thoughts.
     pub thought: bool,
 }
 

@@ -53,7 +53,6 @@ impl Anchor {
 /// A run of text within a line, optionally marked (coloured and underlined).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Span {
-    /// The text.
     pub text: String,
     /// The mark colour, if marked.
     pub mark: Option<Rgb>,

@@ -36,7 +36,6 @@ pub struct Palette {
 }
 
 impl Look {
-    /// The palette.
     pub fn palette(self) -> Palette {
         match self {
             Look::Light => Palette {

@@ -23,21 +23,17 @@ pub enum ObjectClass {
     Fence = 7,
     /// A house, barn, hut or wall.
     Building = 8,
-    /// A person.
     Person = 9,
-    /// A box.
     Box = 10,
     /// A water tank.
     Tank = 11,
     /// A post or pole.
     Post = 12,
-    /// A sign.
     Sign = 13,
     /// A hill, slope or mountain.
     Hill = 14,
     /// A single plant.
     Plant = 15,
-    /// A crate.
     Crate = 16,
     /// A raised bed or planter.
     Planter = 17,
@@ -47,9 +43,7 @@ pub enum ObjectClass {
     Stump = 19,
     /// The greenhouse's film, posts and ribs.
     GreenhouseFrame = 20,
-    /// A bench.
     Bench = 21,
-    /// A mailbox.
     Mailbox = 22,
     /// A stone cairn.
     Cairn = 23,
@@ -132,7 +126,6 @@ impl ObjectClass {
 /// What a scene knows about one of its objects.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Tag {
-    /// Its class.
     pub class: ObjectClass,
     /// Part of the instruction's destination.
     pub target: bool,

@@ -21,7 +21,6 @@ pub(crate) struct Common {
     pub rock: u16,
     /// Weathered wood.
     pub wood: u16,
-    /// Skin.
     pub skin: u16,
     /// Dark trousers.
     pub trousers: u16,
@@ -192,13 +191,9 @@ pub fn fence(bld: &mut SceneBuilder, m: u16, a: (f32, f32), b: (f32, f32), heigh
 /// Materials of a house.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct HouseMats {
-    /// Walls.
     pub wall: u16,
-    /// Roof.
     pub roof: u16,
-    /// Door.
     pub door: u16,
-    /// Windows.
     pub window: u16,
 }
 

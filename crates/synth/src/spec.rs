@@ -139,9 +139,7 @@ pub struct SynthEpisode {
     pub spec: SynthSpec,
     /// The route.
     pub trajectory: Trajectory,
-    /// The scene.
     pub scene: Scene,
-    /// The instruction.
     pub instruction: String,
     /// What the scene generator said about itself.
     pub text: SceneText,

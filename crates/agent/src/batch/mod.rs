@@ -64,7 +64,6 @@ pub struct Lane {
     pub concurrency: usize,
 }
 
-/// A batch.
 #[derive(Clone)]
 pub struct BatchConfig {
     /// The run folder.

@@ -16,9 +16,7 @@ pub struct Totals {
     pub episodes: usize,
     /// Steps written.
     pub steps: u64,
-    /// Prompt tokens.
     pub prompt_tokens: u64,
-    /// Completion tokens.
     pub completion_tokens: u64,
     /// Requests re-sent.
     pub retries: u64,
@@ -33,7 +31,6 @@ pub struct Progress {
     bar: Option<ProgressBar>,
     total: usize,
     started: Instant,
-    /// The totals.
     pub totals: Totals,
 }
 

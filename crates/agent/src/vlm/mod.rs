@@ -59,7 +59,6 @@ pub struct Image {
 pub struct Message {
     /// System or user.
     pub role: Role,
-    /// The text.
     pub text: String,
     /// Images (user messages only).
     pub images: Vec<Image>,
@@ -180,7 +179,6 @@ pub enum ChatError {
         message: String,
         /// `asked (Retry-After) for a wait of` or `the next retry would wait`.
         wait_from: &'static str,
-        /// The wait.
         wait: f64,
         /// The limit.
         secs: f64,
@@ -192,7 +190,6 @@ pub enum ChatError {
     Refused {
         /// The chat URL.
         url: String,
-        /// The status.
         status: u16,
         /// The server's message.
         message: String,

@@ -50,7 +50,6 @@ pub struct EvaluateFile {
     pub kind: StopType,
     /// The path length from info.json, as written there.
     pub path_length: Value,
-    /// The label stop time.
     pub label_stop_time: Value,
     /// Fields added by other tools, preserved on rewrite.
     #[serde(flatten)]

@@ -7,9 +7,7 @@ super::record::record! {
         place: String = "place", default String::new();
         /// The time key.
         time: String = "time", required;
-        /// Prompt tokens.
         token_prompt: Option<u64> = "token_prompt", default None;
-        /// Completion tokens.
         token_completion: Option<u64> = "token_completion", default None;
     }
 }

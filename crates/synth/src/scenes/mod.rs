@@ -32,7 +32,6 @@ pub struct SceneText {
 /// A generated scene and its words.
 #[derive(Debug, Clone)]
 pub struct Generated {
-    /// The scene.
     pub scene: Scene,
     /// Its description.
     pub text: SceneText,
