@@ -30,7 +30,7 @@ pub struct Prepared {
     /// Images to send, in order (frame, then depth map).
     pub images: Vec<Image>,
     /// The depth matrix as prompt text.
-    pub matrix_text: Option<String>,
+    pub(crate) matrix_text: Option<String>,
     /// The raw depth matrix (depth-rule).
     pub matrix: Option<Vec<Vec<f32>>>,
     /// A replayed decision.

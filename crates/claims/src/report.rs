@@ -29,20 +29,20 @@ pub(crate) struct Summary {
     /// Steps with predictions.
     pub steps: usize,
     /// Steps with at least one claim.
-    pub steps_with_claims: usize,
+    pub(crate) steps_with_claims: usize,
     pub claims: usize,
     /// Claims that cite cells (not unresolved).
     pub resolved: usize,
     /// Claims per verdict.
     pub verdicts: std::collections::BTreeMap<Verdict, usize>,
     /// Steps whose action was wrong and which hold a mismatch.
-    pub wrong_after_mismatch: usize,
+    pub(crate) wrong_after_mismatch: usize,
     /// Premature `[STOP]`s in steps that hold a mismatch.
     pub premature_stops_after_mismatch: usize,
     /// Mean |claimed − true distance to the named object| (synthetic episodes), metres.
     pub mean_distance_error: Option<f64>,
     /// Claims that entered the mean.
-    pub distance_errors: usize,
+    pub(crate) distance_errors: usize,
 }
 
 impl Summary {

@@ -36,9 +36,9 @@ pub(crate) const NO_VALUE: [u8; 3] = [255, 255, 255];
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MapRange {
     /// `np.percentile(depth, 1)`.
-    pub p_low: f32,
+    pub(crate) p_low: f32,
     /// `np.percentile(depth, 99)`.
-    pub p_high: f32,
+    pub(crate) p_high: f32,
     /// Minimum after clipping.
     pub min: f32,
     /// Maximum after clipping.

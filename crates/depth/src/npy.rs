@@ -81,7 +81,7 @@ pub struct Header {
     /// The dimensions.
     pub shape: Vec<u64>,
     /// Bytes before the data: magic, version, length field and the header text.
-    pub data_offset: usize,
+    pub(crate) data_offset: usize,
 }
 
 impl Header {

@@ -39,7 +39,7 @@ pub struct RunSummary {
     /// The meta.json written.
     pub meta: DepthMeta,
     /// Maps rendered for frames whose npz was cached but whose PNG was missing.
-    pub maps_backfilled: usize,
+    pub(crate) maps_backfilled: usize,
 }
 
 /// Every frame `frames/frame_{a}'{b}.jpg` of every episode, in dataset and time order.

@@ -110,7 +110,7 @@ pub struct ScoreReport {
     /// Sky cap used.
     pub max_depth: f32,
     /// Frames in the estimate folder without ground truth (skipped).
-    pub frames_without_truth: usize,
+    pub(crate) frames_without_truth: usize,
     /// Per scene, in scene order.
     pub scenes: Vec<ScoreRow>,
     /// All frames.

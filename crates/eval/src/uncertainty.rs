@@ -130,7 +130,7 @@ pub struct PairedSplit {
     #[serde(rename = "SR")]
     pub sr: Difference,
     /// The discordant pairs behind the SR test.
-    pub mcnemar: McNemarCounts,
+    pub(crate) mcnemar: McNemarCounts,
     /// NE difference (negative: the run is nearer the goal).
     #[serde(rename = "NE")]
     pub ne: Difference,
@@ -143,9 +143,9 @@ pub struct PairedSplit {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct McNemarCounts {
     /// Solved by the baseline only.
-    pub baseline_only: u64,
+    pub(crate) baseline_only: u64,
     /// Solved by the run only.
-    pub run_only: u64,
+    pub(crate) run_only: u64,
 }
 
 impl From<McNemar> for McNemarCounts {

@@ -22,7 +22,7 @@ pub struct Palette {
     /// Main text.
     pub text: Rgb,
     /// Secondary text (captions, axes).
-    pub muted: Rgb,
+    pub(crate) muted: Rgb,
     /// Panel frames and grid lines.
     pub rule: Rgb,
     /// A correct judge.

@@ -22,11 +22,11 @@ pub struct Camera {
     /// Optical centre.
     pub pos: Vec3,
     /// Heading in radians: 0 looks along +z, positive turns towards +x (right).
-    pub yaw: f32,
+    pub(crate) yaw: f32,
     /// Tilt in radians, positive up.
-    pub pitch: f32,
+    pub(crate) pitch: f32,
     /// Horizontal field of view in radians.
-    pub hfov: f32,
+    pub(crate) hfov: f32,
 }
 
 /// The camera's unit basis vectors.

@@ -28,7 +28,7 @@ pub struct Distractor {
     /// Metres ahead of the stop pose, along the final heading.
     pub forward: f32,
     /// Metres to the right of the final heading (negative: left).
-    pub lateral: f32,
+    pub(crate) lateral: f32,
     /// Height of its top above the ground.
     pub height: f32,
     /// World position (x, z).

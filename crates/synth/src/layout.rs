@@ -35,15 +35,15 @@ impl Leg {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Layout {
     /// The walked legs, in order (zero-length legs dropped).
-    pub legs: Vec<Leg>,
+    pub(crate) legs: Vec<Leg>,
     /// Centre line of the free corridor: the route, extended to just before the target.
-    pub corridor_line: Vec<(f32, f32)>,
+    pub(crate) corridor_line: Vec<(f32, f32)>,
     /// Half width of the free corridor.
-    pub corridor: f32,
+    pub(crate) corridor: f32,
     /// Where the target stands.
     pub target: (f32, f32),
     /// Heading at the stop.
-    pub end_yaw: f32,
+    pub(crate) end_yaw: f32,
 }
 
 impl Layout {

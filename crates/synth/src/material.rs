@@ -41,7 +41,7 @@ pub struct Material {
     /// Pattern.
     pub tex: Tex,
     /// False for the greenhouse film: it diffuses light rather than casting a shadow.
-    pub casts_shadow: bool,
+    pub(crate) casts_shadow: bool,
 }
 
 impl Material {

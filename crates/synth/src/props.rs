@@ -12,18 +12,18 @@ use super::scene::SceneBuilder;
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Common {
     /// Tree bark.
-    pub bark: u16,
+    pub(crate) bark: u16,
     /// Broadleaf foliage, three shades.
     pub leaves: [u16; 3],
     /// Conifer needles.
-    pub needles: u16,
+    pub(crate) needles: u16,
     /// Grey stone.
     pub rock: u16,
     /// Weathered wood.
-    pub wood: u16,
-    pub skin: u16,
+    pub(crate) wood: u16,
+    pub(crate) skin: u16,
     /// Dark trousers.
-    pub trousers: u16,
+    pub(crate) trousers: u16,
     /// Dark soil (planter tops).
     pub soil: u16,
 }
@@ -192,7 +192,7 @@ pub fn fence(bld: &mut SceneBuilder, m: u16, a: (f32, f32), b: (f32, f32), heigh
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct HouseMats {
     pub wall: u16,
-    pub roof: u16,
+    pub(crate) roof: u16,
     pub door: u16,
     pub window: u16,
 }

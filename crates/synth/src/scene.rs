@@ -20,7 +20,7 @@ pub struct Object {
     /// Geometry.
     pub shape: Shape,
     /// Material index.
-    pub material: u16,
+    pub(crate) material: u16,
 }
 
 /// The ground plane `y = 0`: two blended surface colours and a worn path along the route.
@@ -31,17 +31,17 @@ pub struct Ground {
     /// Second colour, blended in large patches.
     pub patches: Vec3,
     /// Size of the patches in metres.
-    pub patch_size: f32,
+    pub(crate) patch_size: f32,
     /// Colour of the path.
     pub path: Vec3,
     /// Half width of the path in metres (0: no path).
-    pub path_half: f32,
+    pub(crate) path_half: f32,
     /// The path's centre line (x, z), in order.
-    pub path_line: Vec<(f32, f32)>,
+    pub(crate) path_line: Vec<(f32, f32)>,
     /// Gravel or clod speckle strength, 0 to 1.
-    pub grain: f32,
+    pub(crate) grain: f32,
     /// Spacing of soil furrows parallel to the first path leg (0: none).
-    pub furrows: f32,
+    pub(crate) furrows: f32,
 }
 
 impl Ground {
@@ -126,19 +126,19 @@ impl Ground {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sky {
     /// Colour overhead (linear).
-    pub zenith: Vec3,
+    pub(crate) zenith: Vec3,
     /// Colour at the horizon; also the fog colour.
     pub horizon: Vec3,
     /// Unit vector towards the sun.
     pub sun: Vec3,
     /// Sunlight colour and strength.
-    pub sun_color: Vec3,
+    pub(crate) sun_color: Vec3,
     /// Skylight (ambient) colour and strength.
-    pub ambient: Vec3,
+    pub(crate) ambient: Vec3,
     /// Cloud cover 0 to 1.
-    pub clouds: f32,
+    pub(crate) clouds: f32,
     /// Fog density per metre (fraction of light lost ≈ 1 − exp(−density·distance)).
-    pub fog: f32,
+    pub(crate) fog: f32,
 }
 
 impl Default for Sky {
@@ -184,7 +184,7 @@ pub struct Scene {
     /// Objects, indexed by the BVH.
     pub objects: Vec<Object>,
     /// Materials, indexed by `Object::material`.
-    pub materials: Vec<Material>,
+    pub(crate) materials: Vec<Material>,
     /// Ground plane.
     pub ground: Ground,
     /// Sky and lighting.
@@ -338,7 +338,7 @@ pub(crate) struct SceneBuilder {
     /// Objects so far.
     pub objects: Vec<Object>,
     /// Materials so far.
-    pub materials: Vec<Material>,
+    pub(crate) materials: Vec<Material>,
     /// Tags of the objects so far (classed after they are added, so classing never
     /// touches geometry, materials or the random draws: frames stay byte for byte).
     pub tags: Vec<Tag>,

@@ -29,7 +29,7 @@ pub(crate) struct Pose {
     /// Metres, forward at yaw 0.
     pub z: f64,
     /// Radians; positive turns right.
-    pub yaw: f64,
+    pub(crate) yaw: f64,
 }
 
 impl Pose {

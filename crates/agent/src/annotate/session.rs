@@ -23,7 +23,7 @@ pub struct StepRecord {
     /// The annotator's note, if any.
     pub thought: Option<String>,
     /// Seconds from showing the frame to the action.
-    pub wall_time_s: f64,
+    pub(crate) wall_time_s: f64,
 }
 
 /// What an input did.

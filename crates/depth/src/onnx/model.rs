@@ -75,7 +75,7 @@ pub struct PreparedModel {
     pub outputs: Vec<String>,
     /// Weights live in files beside the model (ONNX external data, e.g. `model.onnx_data`),
     /// so the backend must load from a file in the model's folder, not from memory.
-    pub external_data: bool,
+    pub(crate) external_data: bool,
 }
 
 /// Reads, recognises, checks and rewrites a model for `preset`.

@@ -30,7 +30,7 @@ pub(crate) struct Cell {
     /// The run differs from the baseline on this metric and split (p below 1 − level).
     pub significant: bool,
     /// NE that includes no-stop episodes scored 0 m (reference protocol).
-    pub no_stop_zeros: bool,
+    pub(crate) no_stop_zeros: bool,
 }
 
 impl Cell {

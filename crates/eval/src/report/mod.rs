@@ -47,7 +47,7 @@ pub struct ReportContext {
 pub(crate) struct Outcomes {
     pub stops: usize,
     pub deviations: usize,
-    pub no_stops: usize,
+    pub(crate) no_stops: usize,
     pub missing: usize,
 }
 

@@ -5,9 +5,9 @@
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct McNemar {
     /// Episodes the baseline solved and the other run did not.
-    pub baseline_only: u64,
+    pub(crate) baseline_only: u64,
     /// Episodes the other run solved and the baseline did not.
-    pub other_only: u64,
+    pub(crate) other_only: u64,
     /// `min(1, 2·P(X ≤ min(b, c)))` for `X ~ Binomial(b + c, ½)`; 1 with no discordant pair.
     pub p: f64,
 }

@@ -18,13 +18,13 @@ use agrivln_core::episode::Place;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SceneText {
     /// Where the robot stands, e.g. "on the ground of a greenhouse".
-    pub setting: String,
+    pub(crate) setting: String,
     /// What it sees, e.g. "There are lots of blue boxes in your view".
     pub view: String,
     /// The destination, e.g. "the blue box with plants planted on it".
     pub target: String,
     /// Where turns happen, e.g. "at the end of the aisle".
-    pub turn_at: String,
+    pub(crate) turn_at: String,
     /// What the robot walks along, e.g. "the aisle".
     pub way: String,
 }
