@@ -8,6 +8,7 @@ use ratatui::layout::Rect;
 use ratatui::style::{Color, Modifier, Style};
 use ratatui::text::Span;
 
+use super::format::value_text;
 use super::{outline_cells, patch_cells};
 use crate::action::Command;
 use crate::app::App;
@@ -30,7 +31,7 @@ pub fn cited_on_screen(app: &App) -> HashMap<(usize, usize), Verdict> {
 /// the panel's background, so it reads apart from the depth colours around it.
 pub fn cited_cell(app: &App, v: f32, cw: usize, verdict: Verdict) -> Span<'static> {
     let t = &app.theme;
-    let s = format!("◆{}", super::matrix::value_text(v, cw.saturating_sub(1)));
+    let s = format!("◆{}", value_text(v, cw.saturating_sub(1)));
     Span::styled(
         s,
         Style::default()

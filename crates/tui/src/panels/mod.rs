@@ -6,6 +6,7 @@ pub mod browser;
 pub mod claims;
 pub mod dashboard;
 pub mod depthmap;
+pub mod format;
 pub mod frame;
 pub mod help;
 pub mod matrix;
