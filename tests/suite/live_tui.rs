@@ -79,13 +79,14 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     let ds = tmp.path().join("dataset");
     let out = tmp.path().join("runs/live-run");
     let server = Server::start();
-    // Each step takes 60 ms of "model time", so pauses and stops land mid-episode.
+    // Each step takes 120 ms of "model time", so pauses and stops land mid-episode even
+    // while the other tests of the binary load both cores.
     server.set_default(|r| {
         if r.text().contains("<instruction>") {
             Answer::ok(STL_REPLY)
         } else {
             Answer {
-                delay: Duration::from_millis(60),
+                delay: Duration::from_millis(120),
                 ..Answer::ok(FORWARD)
             }
         }
