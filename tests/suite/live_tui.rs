@@ -9,7 +9,7 @@ use std::path::Path;
 use std::sync::mpsc::RecvTimeoutError;
 use std::time::{Duration, Instant};
 
-use agrivln::cli::run::{Plan, live_view, plan};
+use agrivln::cli::run::RunPlan;
 use agrivln::cli::view::build;
 use agrivln::cli::{Cli, Command};
 use agrivln_core::episode::Dataset;
@@ -22,7 +22,7 @@ use ratatui_image::picker::ProtocolType;
 use support::vlm_server::{Answer, FORWARD, STL_REPLY, Server};
 use tui_support::{Harness, args, write_fixture};
 
-fn run_plan(dataset: &Path, out: &Path, vlm: &str) -> Plan {
+fn run_plan(dataset: &Path, out: &Path, vlm: &str) -> RunPlan {
     let cli = Cli::try_parse_from([
         "agrivln",
         "run",
@@ -40,7 +40,7 @@ fn run_plan(dataset: &Path, out: &Path, vlm: &str) -> Plan {
     let Some(Command::Run(a)) = cli.command else {
         panic!("not a run command")
     };
-    plan(&a).unwrap()
+    RunPlan::resolve(&a).unwrap()
 }
 
 /// Handles events until `done` holds (checked before each event), or 20 s pass.
@@ -90,7 +90,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
             }
         }
     });
-    let Plan { cfg, .. } = run_plan(&ds, &out, &server.ollama("qwen"));
+    let RunPlan { batch: cfg, .. } = run_plan(&ds, &out, &server.ollama("qwen"));
     let view = args(&ds, &[], None);
     let mut h = Harness::try_with(120, 36, |images, events| {
         let mut app = build(&view.resolve()?, ProtocolType::Halfblocks, images)?;
@@ -236,7 +236,7 @@ fn the_live_viewer_shows_the_matrix_the_model_is_sent() {
     let Some(Command::Run(a)) = cli.command else {
         panic!("not a run command")
     };
-    let view = live_view(&a, None).unwrap();
+    let view = RunPlan::resolve(&a).unwrap().view().unwrap();
     assert_eq!((view.matrix.cols, view.matrix.rows), (32, 18));
     let h = Harness::try_with(120, 36, |images, _| {
         build(&view, ProtocolType::Halfblocks, images)

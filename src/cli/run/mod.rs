@@ -1,0 +1,402 @@
+//! `agrivln run`: run a method over a dataset and write a run folder.
+
+mod depth;
+mod plan;
+
+pub use plan::RunPlan;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+
+use crate::cli::numbers;
+use agrivln_agent::Cancel;
+use agrivln_agent::batch::{Shard, run_batch};
+use agrivln_agent::prompt::Representation;
+use agrivln_agent::vlm::Api;
+use agrivln_core::episode::Episode;
+use agrivln_core::run::RunDir;
+use agrivln_eval::report::{Format, ReportContext, render};
+use agrivln_eval::{EvalOptions, evaluate_run};
+
+/// Which method to run (the rows of the paper's table, plus offline baselines).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Method {
+    /// AgriVLN: the VLM sees the frame only.
+    Agrivln,
+    /// MDE-AgriVLN with the depth matrix in the prompt.
+    MdeMatrix,
+    /// MDE-AgriVLN with the depth map as a second image.
+    MdeMap,
+    /// MDE-AgriVLN with both.
+    MdeHybrid,
+    /// A uniformly random move each step (seeded).
+    Random,
+    /// Always [FORWARD].
+    Fixed,
+    /// A heuristic on the depth matrix (no model).
+    DepthRule,
+    /// Replays the predictions of an earlier run (--replay RUN).
+    Replay,
+}
+
+impl Method {
+    fn representation(self) -> Option<Representation> {
+        match self {
+            Method::Agrivln => Some(Representation::None),
+            Method::MdeMatrix => Some(Representation::Matrix),
+            Method::MdeMap => Some(Representation::Map),
+            Method::MdeHybrid => Some(Representation::Hybrid),
+            _ => None,
+        }
+    }
+    fn needs_depth(self) -> bool {
+        matches!(
+            self,
+            Method::MdeMatrix | Method::MdeMap | Method::MdeHybrid | Method::DepthRule
+        )
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Method::Agrivln => "agrivln",
+            Method::MdeMatrix => "mde-matrix",
+            Method::MdeMap => "mde-map",
+            Method::MdeHybrid => "mde-hybrid",
+            Method::Random => "random",
+            Method::Fixed => "fixed",
+            Method::DepthRule => "depth-rule",
+            Method::Replay => "replay",
+        }
+    }
+}
+
+/// Arguments of `agrivln run`.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+Examples:
+  agrivln run episodes --method random --seed 1 --out runs/random --headless
+  agrivln run A2A --method mde-matrix --estimator depth-anything-v2 --vlm ollama://gpu1:11434/qwen2.5vl:32b --out runs/mde-matrix
+  agrivln run A2A --method agrivln --vlm openai://127.0.0.1:8000/v1/Qwen/Qwen2.5-VL-32B-Instruct --vlm openai://127.0.0.1:8001/v1/Qwen/Qwen2.5-VL-32B-Instruct --concurrency 4 --out runs/agrivln
+
+The API key (hosted servers) is read from AGRIVLN_API_KEY or OPENAI_API_KEY and only ever sent
+in the Authorization header. Finished episodes are skipped; --resume continues partial ones.
+Whether an episode is finished is read from its files: one whose predict.json, log.json or
+token.json is missing, empty or out of step is run again from its last good step (--resume).
+RUN/run.json records the method, models, prompts and depth; a folder whose run.json differs
+is refused. Each running episode holds RUN/EPISODE/.agrivln.lock, so several processes (or
+--shard jobs on machines sharing RUN) can write one run folder without running an episode twice.
+Exit status: 0 when every episode ended, 1 when some failed, 130 after Ctrl-C.")]
+pub struct RunArgs {
+    /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
+    pub dataset: PathBuf,
+    /// The method (default: depth-rule when depth is available; see the error otherwise).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Where depth comes from: ground-truth (synthetic episodes; the default for them),
+    /// cache (npz from `agrivln depth run`, with --depth-dir), or an ONNX preset with
+    /// --model (depth-anything-v2, depth-pro, pixel-perfect-depth, custom, …): estimated
+    /// ahead for the chosen episodes and cached, then read like cache.
+    #[arg(long, value_name = "NAME")]
+    pub estimator: Option<String>,
+    /// The npz folder for --estimator cache (or ground truth written by `synth --depth`).
+    /// With an ONNX model, where its depth is estimated ahead (default: a folder named
+    /// after the model in the agrivln cache, ~/.cache/agrivln or $AGRIVLN_CACHE).
+    #[arg(long, value_name = "DIR")]
+    pub depth_dir: Option<PathBuf>,
+    /// --estimator cache: what the npz values are, metres or relative, for a folder without a
+    /// meta.json (the reference layout has none); a meta.json that says otherwise wins.
+    #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
+    pub units: Option<agrivln_depth::Units>,
+    /// The ONNX model for --estimator PRESET (see `agrivln depth run --help`).
+    #[arg(long, value_name = "PATH")]
+    pub model: Option<PathBuf>,
+    /// ONNX backend: tract (built in) or onnxruntime (needs --ort-lib or ORT_DYLIB_PATH).
+    #[arg(long, default_value = "tract")]
+    pub backend: agrivln_depth::onnx::Backend,
+    /// Path of libonnxruntime.so (or its folder) for --backend onnxruntime.
+    #[arg(long, value_name = "PATH")]
+    pub ort_lib: Option<PathBuf>,
+    /// ONNX Runtime execution provider (repeatable): cuda or tensorrt; an error if missing.
+    #[arg(long = "ep", value_name = "PROVIDER")]
+    pub providers: Vec<agrivln_depth::onnx::Provider>,
+    /// --estimator custom: the preset as a TOML file.
+    #[arg(long, value_name = "FILE")]
+    pub preset_file: Option<PathBuf>,
+    /// The run folder to write.
+    #[arg(long, value_name = "RUN")]
+    pub out: PathBuf,
+    /// No viewer: progress on stderr, the eval table at the end. Without it (in a
+    /// terminal) the run is shown live in the viewer: R runs the open episode, p pauses,
+    /// x stops.
+    #[arg(long)]
+    pub headless: bool,
+    /// A VLM endpoint (repeat to spread episodes over several servers).
+    #[arg(long = "vlm", value_name = "URL")]
+    pub vlm: Vec<String>,
+    /// The protocol for http(s):// addresses.
+    #[arg(long, value_enum)]
+    pub api: Option<Api>,
+    /// The LLM for subtask lists (default: the first VLM endpoint).
+    #[arg(long, value_name = "URL")]
+    pub llm: Option<String>,
+    /// Reuse the subtask lists (STL.json) of an earlier run instead of asking the LLM.
+    #[arg(long, value_name = "RUN")]
+    pub stl_from: Option<PathBuf>,
+    /// The run whose predictions --method replay repeats.
+    #[arg(long, value_name = "RUN")]
+    pub replay: Option<PathBuf>,
+    /// Episodes in flight per endpoint (1 to 256).
+    #[arg(long, default_value_t = 1, value_name = "N", value_parser = numbers::concurrency)]
+    pub concurrency: usize,
+    /// Run only part K of N of the dataset (K from 1), e.g. 2/4.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Only episodes whose {place}_{id} matches (repeatable), e.g. 'farm_*'.
+    #[arg(long = "episodes", value_name = "GLOB")]
+    pub episodes: Vec<String>,
+    /// Continue partial episode folders from their last step (the last step that
+    /// predict.json, log.json and token.json agree on).
+    #[arg(long)]
+    pub resume: bool,
+    /// Continue a run folder that holds episodes but no run.json (made by the reference
+    /// tools or an earlier agrivln): this run's settings are recorded as its run.json.
+    #[arg(long)]
+    pub adopt: bool,
+    /// Take over every episode lock, even one that looks alive (a job on another host
+    /// that died without removing its locks). Never while that job may still run.
+    #[arg(long)]
+    pub steal_locks: bool,
+    /// End an episode once its A2A verdict is fixed (same SR/NE/ISR, fewer calls).
+    #[arg(long)]
+    pub early_exit: bool,
+    /// Seed for --method random.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// A folder of prompt templates replacing the built-in ones file by file.
+    #[arg(long, value_name = "DIR")]
+    pub prompts: Option<PathBuf>,
+    /// Depth matrix size: 16x9, 32x18 or 64x36 (the live viewer shows the same).
+    #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = crate::cli::view::parse_run_matrix)]
+    pub matrix: agrivln_depth::MatrixSize,
+    /// Shrink frames so their longer side is at most N pixels before sending (32 to 16384).
+    #[arg(long, value_name = "N", value_parser = numbers::image_side)]
+    pub max_image_side: Option<u32>,
+    /// Sampling temperature (0 to 2).
+    #[arg(long, default_value_t = 1e-4, value_name = "T", value_parser = numbers::temperature)]
+    pub temperature: f64,
+    /// Sampling temperature of the subtask-list LLM (0 to 2). Without it the LLM request
+    /// carries no sampling options and the server uses its own, as the reference does.
+    #[arg(long, value_name = "T", value_parser = numbers::temperature)]
+    pub llm_temperature: Option<f64>,
+    /// Ollama context length (options.num_ctx), 1 to 16777216.
+    #[arg(long, value_name = "TOKENS", value_parser = numbers::context_tokens)]
+    pub num_ctx: Option<u32>,
+    /// Ollama keep_alive, e.g. 30m.
+    #[arg(long, value_name = "DURATION")]
+    pub keep_alive: Option<String>,
+    /// Seconds to connect (greater than 0, at most 604800); also bounds the check of each
+    /// endpoint before the first episode.
+    #[arg(long, default_value_t = 10.0, value_name = "S", value_parser = numbers::seconds)]
+    pub timeout_connect: f64,
+    /// Seconds to the first byte of a reply (greater than 0, at most 604800).
+    #[arg(long, default_value_t = 300.0, value_name = "S", value_parser = numbers::seconds)]
+    pub timeout_first_token: f64,
+    /// Seconds for a whole reply, retries and their waits included (greater than 0, at most
+    /// 604800).
+    #[arg(long, default_value_t = 900.0, value_name = "S", value_parser = numbers::seconds)]
+    pub timeout_reply: f64,
+    /// Retries on connect errors, 429 and 5xx (before the first byte only), 0 to 100.
+    #[arg(long, default_value_t = 4, value_name = "N", value_parser = numbers::retries)]
+    pub retries: u32,
+    /// No progress output.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// The live viewer's look (without --headless).
+    #[command(flatten)]
+    pub display: crate::cli::view::DisplayArgs,
+}
+
+/// Runs the command.
+pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    let plan = RunPlan::resolve(&a)?;
+    // Temporary files a killed run left in the folder this one resumes (docs/limits.md, "Temporary files").
+    let swept = agrivln_core::fsio::sweep_stale_temps_below(&plan.out);
+    if !swept.is_empty() && !plan.quiet {
+        agrivln_core::say!(
+            "{}: removed {} left by interrupted agrivln processes",
+            plan.out.display(),
+            swept.describe()
+        );
+    }
+    if !plan.headless {
+        use std::io::IsTerminal;
+        if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
+            return live(&plan);
+        }
+        if !plan.quiet {
+            agrivln_core::say!("note: not a terminal, so running headless (--headless says so)");
+        }
+    }
+    headless(&plan)
+}
+
+fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let shared: Vec<Arc<Episode>> = plan.episodes.iter().cloned().map(Arc::new).collect();
+    let cfg = plan.batch.clone();
+    let summary = rt.block_on(async {
+        let (tx, cancel) = Cancel::new();
+        tokio::spawn(async move {
+            if tokio::signal::ctrl_c().await.is_ok() {
+                agrivln_core::say!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
+                let _ = tx.send(true);
+                if tokio::signal::ctrl_c().await.is_ok() {
+                    std::process::exit(130);
+                }
+            }
+        });
+        run_batch(shared, cfg, cancel, None).await
+    })?;
+    rt.shutdown_timeout(Duration::from_secs(1));
+    for (_, why) in &summary.repaired {
+        agrivln_core::say!("note: {why}");
+    }
+    for (_, why) in &summary.busy {
+        agrivln_core::say!("note: {why}");
+    }
+    for (id, why) in &summary.failed {
+        agrivln_core::say!("error: {id}: {why}");
+    }
+    if let Some(f) = &summary.fatal {
+        bail!("stopped: {f}");
+    }
+    let t = &summary.totals;
+    agrivln_core::say!(
+        "{} episode{} run{}, {} skipped (already finished){}, {} failed; {} steps, tokens {}/{}, {} retries{} in {:.1} s",
+        summary.finished,
+        if summary.finished == 1 { "" } else { "s" },
+        if summary.repaired.is_empty() {
+            String::new()
+        } else {
+            format!(" ({} from their last good step)", summary.repaired.len())
+        },
+        summary.skipped,
+        if summary.busy.is_empty() {
+            String::new()
+        } else {
+            format!(", {} left to other processes", summary.busy.len())
+        },
+        summary.failed.len(),
+        t.steps,
+        t.prompt_tokens,
+        t.completion_tokens,
+        t.retries,
+        if plan.early_exit {
+            format!(", early exit saved up to {} model calls", t.calls_saved)
+        } else {
+            String::new()
+        },
+        summary.elapsed.as_secs_f64()
+    );
+    if summary.interrupted {
+        agrivln_core::say!("interrupted: run again with --resume to continue");
+        return Ok(ExitCode::from(130));
+    }
+    if !plan.quiet {
+        let failed: Vec<_> = summary.failed.iter().map(|(id, _)| *id).collect();
+        print_table(plan, &failed);
+    }
+    if !summary.failed.is_empty() {
+        let n = summary.failed.len();
+        agrivln_core::say!(
+            "{n} episode{} failed and {} left out of the table (run again with --resume to finish {}):",
+            if n == 1 { "" } else { "s" },
+            if n == 1 { "is" } else { "are" },
+            if n == 1 { "it" } else { "them" },
+        );
+        for (count, why) in summary.failure_causes() {
+            agrivln_core::say!("  {count} × {why}");
+        }
+    }
+    Ok(if summary.failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// The eval table of the episodes that did not fail: a failed episode stopped because of
+/// its server, not its navigation, and scoring its partial predictions would count the
+/// failure as a deviation.
+/// Returns how many were left out.
+fn print_table(plan: &RunPlan, failed: &[agrivln_core::episode::EpisodeId]) -> usize {
+    let episodes = &plan.episodes;
+    let run = RunDir::new(&plan.out);
+    // Failed in this batch (including those refused before running, such as a finished
+    // episode whose files are gone) or marked failed on disk by an earlier one.
+    let scored: Vec<Episode> = episodes
+        .iter()
+        .filter(|e| {
+            !failed.contains(&e.id)
+                && !agrivln_core::run::RunStatus::load(&run.episode_dir(e.id))
+                    .ok()
+                    .flatten()
+                    .is_some_and(|s| s.status == agrivln_core::run::status::Status::Failed)
+        })
+        .cloned()
+        .collect();
+    let ev = evaluate_run(&scored, &run, &EvalOptions::default());
+    let ctx = ReportContext {
+        dataset: plan.dataset.display().to_string(),
+        protocol: Default::default(),
+        uncertainty: None,
+        manifests: Vec::new(),
+    };
+    agrivln_core::out!("{}", render(Format::Table, &[ev], &ctx));
+    episodes.len() - scored.len()
+}
+
+/// Without `--headless`: the run in the viewer. One episode opens at once and is followed
+/// step by step; several start as a batch shown in the browser (R reruns the selected one,
+/// p pauses, x stops). The eval table follows when the viewer is closed.
+fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
+    use crate::cli::view::{build_with_status, interactive};
+    use agrivln_tui::live::LiveRunner;
+    let view = plan.view()?;
+    let shared: Vec<Arc<Episode>> = plan.episodes.iter().cloned().map(Arc::new).collect();
+    let code = interactive(
+        "agrivln run",
+        plan.protocol(),
+        |protocol, status, images, events| {
+            let mut app = build_with_status(&view, protocol, status, images)?;
+            let mut runner = LiveRunner::new(plan.batch.clone(), events)?;
+            runner
+                .start(shared.clone())
+                .map_err(|e| anyhow::anyhow!(e))?;
+            app.attach_runner(runner);
+            if let [one] = shared.as_slice()
+                && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
+            {
+                app.open(i);
+                app.view.follow = true;
+            }
+            Ok(app)
+        },
+    )?;
+    if !plan.quiet {
+        let failed = print_table(plan, &[]);
+        if failed > 0 {
+            agrivln_core::say!(
+                "{failed} failed episode{} left out of the table (their run_status.json says why; --resume finishes them)",
+                if failed == 1 { " is" } else { "s are" }
+            );
+        }
+    }
+    Ok(code)
+}
