@@ -164,18 +164,62 @@ fn on_ctrl_c(f: fn()) {
     });
 }
 
-/// Runs the command.
-pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
-    if let Some(pair) = &a.agreement {
-        return agreement(&pair[0], &pair[1], a.format);
+/// What `agrivln eval` scores, resolved once from the arguments: the dataset loaded, the
+/// runs checked, the baseline found.
+struct EvalPlan {
+    /// The dataset folder, as given.
+    dataset_root: PathBuf,
+    /// Its episodes, loaded.
+    episodes: Vec<Episode>,
+    /// The index of `--baseline` among the runs.
+    baseline: Option<usize>,
+    /// How each run is scored.
+    opts: EvalOptions,
+}
+
+impl EvalPlan {
+    fn resolve(a: &EvalArgs) -> anyhow::Result<EvalPlan> {
+        // A bad picture name is refused before the runs are read.
+        if let Some(p) = &a.plot {
+            agrivln_figure::Format::of(p, "--plot")?;
+            agrivln_figure::output::check_target(p)?;
+        }
+        let dataset_root = a.dataset.clone().unwrap_or_default();
+        let episodes = load_episodes(&dataset_root)?;
+        // The same folder twice would be scored and compared with itself as if it were two runs.
+        for (i, r) in a.runs.iter().enumerate() {
+            if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
+                bail!(
+                    "--run {} is given twice (as {} and {}): pass each run once",
+                    r.display(),
+                    a.runs[j].display(),
+                    r.display()
+                );
+            }
+        }
+        let baseline = match &a.baseline {
+            Some(b) => Some(baseline_index(b, &a.runs)?),
+            None => None,
+        };
+        if baseline.is_some() && a.runs.len() < 2 {
+            bail!("--baseline needs at least one other --run to compare with it");
+        }
+        Ok(EvalPlan {
+            dataset_root,
+            episodes,
+            baseline,
+            opts: EvalOptions {
+                protocol: a.protocol,
+                write_evaluate: a.write_evaluate,
+                params: Params::default(),
+            },
+        })
     }
-    // A bad picture name is refused before the runs are read.
-    if let Some(p) = &a.plot {
-        agrivln_figure::Format::of(p, "--plot")?;
-        agrivln_figure::output::check_target(p)?;
-    }
-    let dataset_root = a.dataset.clone().unwrap_or_default();
-    let (dataset, notes) = Dataset::discover(&dataset_root)?;
+}
+
+/// Every episode of the dataset, or an error naming each that cannot be read.
+fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<Vec<Episode>> {
+    let (dataset, notes) = Dataset::discover(dataset_root)?;
     for n in notes {
         agrivln_core::say!("{n}");
     }
@@ -207,124 +251,25 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             dataset_root.display()
         );
     }
-    // The same folder twice would be scored and compared with itself as if it were two runs.
-    for (i, r) in a.runs.iter().enumerate() {
-        if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
-            bail!(
-                "--run {} is given twice (as {} and {}): pass each run once",
-                r.display(),
-                a.runs[j].display(),
-                r.display()
-            );
-        }
+    Ok(episodes)
+}
+
+/// Runs the command.
+pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
+    if let Some(pair) = &a.agreement {
+        return agreement(&pair[0], &pair[1], a.format);
     }
-    let baseline = match &a.baseline {
-        Some(b) => Some(baseline_index(b, &a.runs)?),
-        None => None,
-    };
-    if baseline.is_some() && a.runs.len() < 2 {
-        bail!("--baseline needs at least one other --run to compare with it");
-    }
-    let opts = EvalOptions {
-        protocol: a.protocol,
-        write_evaluate: a.write_evaluate,
-        params: Params::default(),
-    };
+    let plan = EvalPlan::resolve(&a)?;
     if a.write_evaluate {
         on_ctrl_c(agrivln_eval::interrupt);
     }
     let mut evaluations = Vec::new();
     let mut failed = false;
     for root in &a.runs {
-        let run = RunDir::open(root)?;
-        if let Some(why) = agrivln_eval::run::dataset_passed_as_run(&run, &dataset_root) {
-            bail!(
-                "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
-                root.display()
-            );
-        }
-        let ev = evaluate_run(&episodes, &run, &opts);
-        if ev.interrupted {
-            agrivln_core::say!(
-                "interrupted: {} was left as it was (no evaluate.json or judge written)",
-                root.display()
-            );
+        let Some(ev) = score_run(&plan, root)? else {
             return Ok(ExitCode::from(130));
-        }
-        for w in &ev.warnings {
-            agrivln_core::say!("{w}");
-        }
-        if !ev.missing.is_empty() {
-            agrivln_core::say!(
-                "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
-                root.display(),
-                ev.missing.len(),
-                episodes.len(),
-                list(&ev.missing)
-            );
-        }
-        if !ev.unknown.is_empty() {
-            agrivln_core::say!(
-                "warning: {}: {} episode folder{} not in the dataset, not scored: {}",
-                root.display(),
-                ev.unknown.len(),
-                if ev.unknown.len() == 1 {
-                    " is"
-                } else {
-                    "s are"
-                },
-                list(&ev.unknown)
-            );
-        }
-        if !ev.no_predictions.is_empty() {
-            agrivln_core::say!(
-                "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
-                root.display(),
-                ev.no_predictions.len(),
-                if ev.no_predictions.len() == 1 {
-                    " holds"
-                } else {
-                    "s hold"
-                },
-                list(&ev.no_predictions)
-            );
-        }
-        if !ev.swept.is_empty() {
-            agrivln_core::say!(
-                "{}: removed {} left by interrupted agrivln processes",
-                root.display(),
-                ev.swept.describe()
-            );
-        }
-        for e in &ev.errors {
-            agrivln_core::say!("error: {e}");
-        }
-        let unread = ev.errors.len() - ev.write_failures;
-        if unread > 0 {
-            failed = true;
-            agrivln_core::say!(
-                "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
-                root.display(),
-                if unread == 1 { "" } else { "s" },
-                if unread == 1 { "its" } else { "their" },
-                if unread == 1 { " was" } else { "s were" },
-            );
-        }
-        if ev.write_failures > 0 {
-            failed = true;
-            let folders = ev.scores.len() - ev.missing.len() - unread;
-            agrivln_core::say!(
-                "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
-                root.display(),
-                folders - ev.write_failures,
-                ev.write_failures,
-                if ev.write_failures == 1 {
-                    "was"
-                } else {
-                    "were"
-                },
-            );
-        }
+        };
+        failed |= say_problems(root, &ev, plan.episodes.len());
         evaluations.push(ev);
     }
     // Two folders of one name (runs/fixed, other/fixed) are told apart by their paths.
@@ -334,43 +279,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             e.name = root.display().to_string();
         }
     }
-    let uncertainty = (a.ci.0.is_some() || baseline.is_some()).then(|| {
-        let opts = UncertaintyOptions {
-            level: a.ci.0.unwrap_or(0.95),
-            resamples: a.resamples as usize,
-            seed: a.seed,
-        };
-        let mut u = uncertainty::compute(&evaluations, baseline, &opts);
-        u.show_intervals = a.ci.0.is_some();
-        u
-    });
-    let manifests = a
-        .runs
-        .iter()
-        .map(|root| {
-            agrivln_core::run::RunManifest::load(root).unwrap_or_else(|e| {
-                agrivln_core::say!("warning: {e}; the table says nothing of what made this run");
-                None
-            })
-        })
-        .collect();
-    let ctx = ReportContext {
-        dataset: dataset_root.display().to_string(),
-        protocol: a.protocol,
-        uncertainty,
-        manifests,
-    };
-    agrivln_core::out!("{}", render(a.format, &evaluations, &ctx));
-    if let Some(p) = &a.plot {
-        agrivln_figure::plot::write_plot(
-            p,
-            &evaluations,
-            ctx.uncertainty.as_ref(),
-            &ctx.dataset,
-            a.protocol,
-        )?;
-        agrivln_core::say!("wrote {}", p.display());
-    }
+    report(&a, &plan, &evaluations)?;
     if failed {
         return Ok(ExitCode::from(1));
     }
@@ -385,6 +294,165 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Scores one run folder; `None` when Ctrl-C stopped it (the run is left as it was).
+fn score_run(
+    plan: &EvalPlan,
+    root: &std::path::Path,
+) -> anyhow::Result<Option<agrivln_eval::RunEvaluation>> {
+    let run = RunDir::open(root)?;
+    if let Some(why) = agrivln_eval::run::dataset_passed_as_run(&run, &plan.dataset_root) {
+        bail!(
+            "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
+            root.display()
+        );
+    }
+    let ev = evaluate_run(&plan.episodes, &run, &plan.opts);
+    if ev.interrupted {
+        agrivln_core::say!(
+            "interrupted: {} was left as it was (no evaluate.json or judge written)",
+            root.display()
+        );
+        return Ok(None);
+    }
+    Ok(Some(ev))
+}
+
+/// Says on stderr what of a run could not be scored as it stands; true when a file could
+/// not be read or written (the exit status is then 1).
+fn say_problems(
+    root: &std::path::Path,
+    ev: &agrivln_eval::RunEvaluation,
+    dataset_episodes: usize,
+) -> bool {
+    for w in &ev.warnings {
+        agrivln_core::say!("{w}");
+    }
+    if !ev.missing.is_empty() {
+        agrivln_core::say!(
+            "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
+            root.display(),
+            ev.missing.len(),
+            dataset_episodes,
+            list(&ev.missing)
+        );
+    }
+    if !ev.unknown.is_empty() {
+        agrivln_core::say!(
+            "warning: {}: {} episode folder{} not in the dataset, not scored: {}",
+            root.display(),
+            ev.unknown.len(),
+            if ev.unknown.len() == 1 {
+                " is"
+            } else {
+                "s are"
+            },
+            list(&ev.unknown)
+        );
+    }
+    if !ev.no_predictions.is_empty() {
+        agrivln_core::say!(
+            "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
+            root.display(),
+            ev.no_predictions.len(),
+            if ev.no_predictions.len() == 1 {
+                " holds"
+            } else {
+                "s hold"
+            },
+            list(&ev.no_predictions)
+        );
+    }
+    if !ev.swept.is_empty() {
+        agrivln_core::say!(
+            "{}: removed {} left by interrupted agrivln processes",
+            root.display(),
+            ev.swept.describe()
+        );
+    }
+    say_errors(root, ev)
+}
+
+/// The run's read and write errors, and a line for each kind; true when there were any.
+fn say_errors(root: &std::path::Path, ev: &agrivln_eval::RunEvaluation) -> bool {
+    let mut failed = false;
+    for e in &ev.errors {
+        agrivln_core::say!("error: {e}");
+    }
+    let unread = ev.errors.len() - ev.write_failures;
+    if unread > 0 {
+        failed = true;
+        agrivln_core::say!(
+            "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
+            root.display(),
+            if unread == 1 { "" } else { "s" },
+            if unread == 1 { "its" } else { "their" },
+            if unread == 1 { " was" } else { "s were" },
+        );
+    }
+    if ev.write_failures > 0 {
+        failed = true;
+        let folders = ev.scores.len() - ev.missing.len() - unread;
+        agrivln_core::say!(
+            "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
+            root.display(),
+            folders - ev.write_failures,
+            ev.write_failures,
+            if ev.write_failures == 1 {
+                "was"
+            } else {
+                "were"
+            },
+        );
+    }
+    failed
+}
+
+/// The tables (with intervals and the baseline's comparisons) on stdout, and `--plot`.
+fn report(
+    a: &EvalArgs,
+    plan: &EvalPlan,
+    evaluations: &[agrivln_eval::RunEvaluation],
+) -> anyhow::Result<()> {
+    let uncertainty = (a.ci.0.is_some() || plan.baseline.is_some()).then(|| {
+        let opts = UncertaintyOptions {
+            level: a.ci.0.unwrap_or(0.95),
+            resamples: a.resamples as usize,
+            seed: a.seed,
+        };
+        let mut u = uncertainty::compute(evaluations, plan.baseline, &opts);
+        u.show_intervals = a.ci.0.is_some();
+        u
+    });
+    let manifests = a
+        .runs
+        .iter()
+        .map(|root| {
+            agrivln_core::run::RunManifest::load(root).unwrap_or_else(|e| {
+                agrivln_core::say!("warning: {e}; the table says nothing of what made this run");
+                None
+            })
+        })
+        .collect();
+    let ctx = ReportContext {
+        dataset: plan.dataset_root.display().to_string(),
+        protocol: a.protocol,
+        uncertainty,
+        manifests,
+    };
+    agrivln_core::out!("{}", render(a.format, evaluations, &ctx));
+    if let Some(p) = &a.plot {
+        agrivln_figure::plot::write_plot(
+            p,
+            evaluations,
+            ctx.uncertainty.as_ref(),
+            &ctx.dataset,
+            a.protocol,
+        )?;
+        agrivln_core::say!("wrote {}", p.display());
+    }
+    Ok(())
 }
 
 fn list(ids: &[agrivln_core::episode::EpisodeId]) -> String {
