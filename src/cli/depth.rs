@@ -11,7 +11,7 @@ use agrivln_depth::cache::{DepthStore, NpzEstimator, ground_truth_source};
 use agrivln_depth::map::write_depth_map;
 use agrivln_depth::matrix::{DepthMatrix, MatrixSize};
 use agrivln_depth::npz::{read_depth, read_depth_array};
-use agrivln_depth::onnx::{Backend, OnnxEstimator, OnnxOptions, Provider};
+use agrivln_depth::onnx::{OnnxEstimator, OnnxOptions, Provider};
 use agrivln_depth::preset::{OutputKind, PRESET_NAMES, Preset};
 use agrivln_depth::run::{RunOptions, run_depth};
 use agrivln_depth::score::{Alignment, ScoreOptions, score};
@@ -52,12 +52,9 @@ pub struct RunArgs {
     /// The ONNX model file (ONNX estimators).
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// ONNX backend: tract (built in) or onnxruntime (needs --ort-lib or ORT_DYLIB_PATH).
-    #[arg(long, default_value = "tract")]
-    pub backend: Backend,
-    /// Path of libonnxruntime.so (or its folder) for --backend onnxruntime.
-    #[arg(long, value_name = "PATH")]
-    pub ort_lib: Option<PathBuf>,
+    /// The ONNX backend.
+    #[command(flatten)]
+    pub onnx: crate::cli::args::OnnxBackendArgs,
     /// ONNX Runtime execution provider (repeatable, in priority order): cuda or tensorrt.
     /// Loading fails if one is unavailable; there is no silent fall-back to the CPU.
     #[arg(long = "ep", value_name = "PROVIDER")]
@@ -248,8 +245,8 @@ fn make_estimator(a: &RunArgs) -> anyhow::Result<Box<dyn Estimator>> {
             Ok(Box::new(OnnxEstimator::load(OnnxOptions {
                 model,
                 preset,
-                backend: a.backend,
-                ort_lib: a.ort_lib.clone(),
+                backend: a.onnx.backend,
+                ort_lib: a.onnx.ort_lib.clone(),
                 providers: a.providers.clone(),
                 threads: a.threads,
             })?))
@@ -261,8 +258,7 @@ fn make_estimator(a: &RunArgs) -> anyhow::Result<Box<dyn Estimator>> {
 pub(crate) fn onnx_estimator(
     name: &str,
     model: PathBuf,
-    backend: Backend,
-    ort_lib: Option<PathBuf>,
+    onnx: &crate::cli::args::OnnxBackendArgs,
     providers: Vec<Provider>,
     preset_file: Option<PathBuf>,
 ) -> anyhow::Result<Box<dyn Estimator>> {
@@ -284,8 +280,8 @@ pub(crate) fn onnx_estimator(
     Ok(Box::new(OnnxEstimator::load(OnnxOptions {
         model,
         preset,
-        backend,
-        ort_lib,
+        backend: onnx.backend,
+        ort_lib: onnx.ort_lib.clone(),
         providers,
         threads: None,
     })?))

@@ -1,6 +1,7 @@
 //! The command line: clap definitions and dispatch.
 
 pub mod annotate;
+pub mod args;
 mod cache;
 mod check;
 pub mod depth;

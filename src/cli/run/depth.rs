@@ -148,7 +148,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             // What changes the output: the model (by size), a custom preset, the backend.
             let mut h = std::hash::DefaultHasher::new();
             len.hash(&mut h);
-            format!("{:?}", a.backend).hash(&mut h);
+            format!("{:?}", a.onnx.backend).hash(&mut h);
             if let Some(p) = &a.preset_file {
                 std::fs::read(p).unwrap_or_default().hash(&mut h);
             }
@@ -160,8 +160,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
     let mut est = crate::cli::depth::onnx_estimator(
         name,
         model,
-        a.backend,
-        a.ort_lib.clone(),
+        &a.onnx,
         a.providers.clone(),
         a.preset_file.clone(),
     )?;

@@ -113,12 +113,9 @@ pub struct RunArgs {
     /// The ONNX model for --estimator PRESET (see `agrivln depth run --help`).
     #[arg(long, value_name = "PATH")]
     pub model: Option<PathBuf>,
-    /// ONNX backend: tract (built in) or onnxruntime (needs --ort-lib or ORT_DYLIB_PATH).
-    #[arg(long, default_value = "tract")]
-    pub backend: agrivln_depth::onnx::Backend,
-    /// Path of libonnxruntime.so (or its folder) for --backend onnxruntime.
-    #[arg(long, value_name = "PATH")]
-    pub ort_lib: Option<PathBuf>,
+    /// The ONNX backend of --estimator PRESET.
+    #[command(flatten)]
+    pub onnx: crate::cli::args::OnnxBackendArgs,
     /// ONNX Runtime execution provider (repeatable): cuda or tensorrt; an error if missing.
     #[arg(long = "ep", value_name = "PROVIDER")]
     pub providers: Vec<agrivln_depth::onnx::Provider>,
