@@ -1,14 +1,14 @@
 //! The command line: clap definitions and dispatch.
 
 pub mod annotate;
-pub mod args;
+mod args;
 mod cache;
 mod check;
-pub mod depth;
+mod depth;
 mod eval;
 mod figure;
 mod misalign;
-pub mod numbers;
+mod numbers;
 mod prompts;
 pub mod run;
 mod synth;
