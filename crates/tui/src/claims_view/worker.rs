@@ -305,7 +305,8 @@ mod tests {
 
     #[test]
     fn an_episode_asked_for_is_analysed_first() {
-        let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+        // The shipped episodes are at the workspace root, two folders above this crate.
+        let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../episodes");
         let (ds, _) = agrivln_core::episode::Dataset::discover(&shipped).unwrap();
         let episodes = crate::data::Episodes::load(&ds).loaded;
         let last = episodes.last().unwrap().id;
