@@ -280,7 +280,7 @@ fn benches(c: &mut Criterion) {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
             for _ in 0..iters {
-                if v.app.view.step + 1 >= v.app.view.steps.len() {
+                if v.app.view().step + 1 >= v.app.view().steps.len() {
                     v.app.update(agrivln_tui::action::Command::First.into());
                     v.idle(Duration::from_millis(300));
                 }

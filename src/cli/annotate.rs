@@ -76,7 +76,7 @@ pub fn build(a: &AnnotateArgs, protocol: ProtocolType, images: ImagesFor) -> any
     let mut app = super::view::build(&c, protocol, images)?;
     let globs = shard::globs(&a.episodes)?;
     let chosen: Vec<_> = app
-        .episodes
+        .episodes()
         .loaded
         .iter()
         .filter(|e| globs.as_ref().is_none_or(|g| g.is_match(e.id.to_string())))

@@ -878,10 +878,10 @@ fn live(
                 .map_err(|e| anyhow::anyhow!(e))?;
             app.attach_runner(runner);
             if let [one] = shared.as_slice()
-                && let Some(i) = app.episodes.loaded.iter().position(|e| e.id == one.id)
+                && let Some(i) = app.episodes().loaded.iter().position(|e| e.id == one.id)
             {
                 app.open(i);
-                app.view.follow = true;
+                app.follow_live();
             }
             Ok(app)
         },

@@ -475,7 +475,7 @@ pub fn interactive(
     let r = run_loop(&mut term, &mut app, &rx, true);
     drop(term);
     drop(guard);
-    if let Some(runner) = app.runner.take() {
+    if let Some(runner) = app.take_runner() {
         if runner.state() != agrivln_tui::live::LiveState::Idle {
             agrivln_core::say!("stopping the live run: letting the writes in flight finish");
         }

@@ -66,7 +66,7 @@ fn annotate_undo_quit_resume_and_evaluate_as_the_human_row() {
     assert!(h.screen().contains("4'0"));
     // Quit half-way: everything is already on disk.
     h.keys("q");
-    assert!(h.app.quit);
+    assert!(h.app.quit_requested());
     drop(h);
     let saved = EpisodeRun::load(&farm).unwrap();
     assert_eq!(actions(&saved), vec!["[FORWARD]"; 20]);
@@ -247,7 +247,7 @@ fn annotation_keys_are_remappable() {
         KeyCode::Char('c'),
         ratatui::crossterm::event::KeyModifiers::CONTROL,
     );
-    assert!(h.app.quit);
+    assert!(h.app.quit_requested());
 }
 
 #[test]

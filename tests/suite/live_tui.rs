@@ -58,12 +58,9 @@ fn wait(h: &mut Harness, what: &str, mut done: impl FnMut(&mut Harness) -> bool)
 }
 
 fn idle(h: &mut Harness) -> bool {
-    h.app.runner.as_ref().unwrap().state() == LiveState::Idle
-        && h.app
-            .status
-            .as_deref()
-            .is_some_and(|s| s.starts_with("live-run:"))
-        && h.app.live.is_empty()
+    h.app.runner().unwrap().state() == LiveState::Idle
+        && h.app.status().is_some_and(|s| s.starts_with("live-run:"))
+        && h.app.live_steps().is_empty()
 }
 
 fn steps_on_disk(dir: &Path) -> usize {
@@ -120,11 +117,8 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
         h.screen()
     );
     wait(&mut h, "the queued start", |h| {
-        h.app
-            .status
-            .as_deref()
-            .is_some_and(|s| s.contains("running farm_1"))
-            && h.app.runner.as_ref().unwrap().state() != LiveState::Idle
+        h.app.status().is_some_and(|s| s.contains("running farm_1"))
+            && h.app.runner().unwrap().state() != LiveState::Idle
     });
     h.keys("x");
     wait(&mut h, "the first stop", idle);
@@ -134,7 +128,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     h.keys("R");
     let farm = out.join("farm_1");
     wait(&mut h, "a streamed thought on screen", |h| {
-        let streaming = h.app.live.values().any(|l| !l.text.is_empty());
+        let streaming = h.app.live_steps().values().any(|l| !l.text.is_empty());
         streaming && {
             let s = h.screen();
             s.contains("● live") && s.contains("The path ahead is clear")
@@ -180,7 +174,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     // Start again: it continues where it stopped and finishes.
     h.keys("R");
     wait(&mut h, "the end of the episode", |h| {
-        idle(h) && h.app.status.as_deref().unwrap_or("").contains("finished")
+        idle(h) && h.app.status().unwrap_or("").contains("finished")
     });
     let run = EpisodeRun::load(&out.join("farm_1")).unwrap();
     assert_eq!(run.predictions().len(), 27);
@@ -204,7 +198,7 @@ fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     assert_eq!(ev.scores[0].kind, score.kind);
     assert_eq!(ev.scores[0].isr, score.isr, "subtasks and log as on disk");
     assert_eq!(ev.scores[0].sr, 0);
-    h.app.runner.take().unwrap().shutdown();
+    h.app.take_runner().unwrap().shutdown();
 }
 
 #[test]
@@ -242,7 +236,7 @@ fn the_live_viewer_shows_the_matrix_the_model_is_sent() {
         build(&view, ProtocolType::Halfblocks, images)
     })
     .unwrap();
-    assert_eq!(h.app.matrix, (32, 18));
+    assert_eq!(h.app.matrix(), (32, 18));
     // One parser: a size the reference grid does not give is refused, not read as 16x9.
     let e = Cli::try_parse_from(["agrivln", "run", "x", "--matrix", "20x10", "--out", "o"])
         .unwrap_err()

@@ -119,7 +119,7 @@ fn the_browser_counts_mismatches_and_filters_on_them() {
     assert!(s.contains("filter claim mismatches in good-run"), "{s}");
     let rows = h.app.browser_rows();
     assert_eq!(rows.len(), 1, "{s}");
-    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "farm_1");
+    assert_eq!(h.app.episodes().loaded[rows[0]].id.to_string(), "farm_1");
     h.keys("a");
     assert_eq!(h.app.browser_rows().len(), 2);
 }
@@ -129,7 +129,7 @@ fn claims_are_marked_in_the_thought_matrix_and_frame_in_their_verdicts_colour() 
     let mut h = harness(160, 48);
     h.key(KeyCode::Enter);
     assert_eq!(h.app.screen(), Screen::Episode);
-    let theme = h.app.theme.clone();
+    let theme = h.app.theme().clone();
     // 0'0: a consistent claim.
     let buf = h.buffer();
     let s = snap(&mut h);
@@ -241,7 +241,7 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
     insta::assert_snapshot!("dashboard_80x24", s);
     // The selected scene's label is drawn reversed in the accent colour.
     let buf = h.buffer();
-    let theme = h.app.theme.clone();
+    let theme = h.app.theme().clone();
     let (x, y) = find(&buf, "farm").expect("the farm group's label");
     assert!(
         buf[(x, y)]
@@ -255,7 +255,7 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
     assert!(h.app.mode().overlay().is_none());
     let rows = h.app.browser_rows();
     assert_eq!(rows.len(), 1);
-    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "farm_1");
+    assert_eq!(h.app.episodes().loaded[rows[0]].id.to_string(), "farm_1");
     assert!(snap(&mut h).contains("scene farm"));
     h.key(KeyCode::Esc);
     assert_eq!(h.app.browser_rows().len(), 2, "esc clears the pick");
@@ -268,7 +268,7 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
     h.key(KeyCode::Enter);
     let rows = h.app.browser_rows();
     assert_eq!(rows.len(), 1);
-    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "garden_2");
+    assert_eq!(h.app.episodes().loaded[rows[0]].id.to_string(), "garden_2");
     h.key(KeyCode::Esc);
     // drifting-run has no folder for garden_2: its missing bar picks it.
     h.keys("D");
@@ -279,7 +279,7 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
     h.key(KeyCode::Enter);
     let rows = h.app.browser_rows();
     assert_eq!(rows.len(), 1);
-    assert_eq!(h.app.episodes.loaded[rows[0]].id.to_string(), "garden_2");
+    assert_eq!(h.app.episodes().loaded[rows[0]].id.to_string(), "garden_2");
     assert!(snap(&mut h).contains("missing in drifting-run"));
     // D closes the dashboard without a pick.
     h.key(KeyCode::Esc);
@@ -292,7 +292,7 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
 fn the_export_key_writes_the_step_figure() {
     let mut h = harness(160, 48);
     let out = tempfile::tempdir().unwrap();
-    h.app.figures = out.path().join("figs");
+    h.app.write_figures_to(out.path().join("figs"));
     h.key(KeyCode::Enter);
     h.keys("a");
     assert_eq!(h.app.key().to_string(), "1'0");
@@ -308,7 +308,7 @@ fn the_export_key_writes_the_step_figure() {
     // A folder that cannot be made is said in place, and the viewer goes on.
     let file = out.path().join("a-file");
     std::fs::write(&file, b"x").unwrap();
-    h.app.figures = file.join("sub");
+    h.app.write_figures_to(file.join("sub"));
     h.keys("e");
     assert!(snap(&mut h).contains("figure not written"));
     h.keys("l");

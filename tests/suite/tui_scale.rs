@@ -52,7 +52,7 @@ fn scores_fill_in_after_the_browser_is_up() {
     assert!(s.contains(" …  "), "pending cells: {s}");
     go.send(()).unwrap();
     let deadline = Instant::now() + Duration::from_secs(20);
-    while h.app.runs.iter().map(|r| r.pending()).sum::<usize>() > 0 {
+    while h.app.runs().iter().map(|r| r.pending()).sum::<usize>() > 0 {
         assert!(Instant::now() < deadline, "scores never came");
         if let Ok(ev) = h.rx.recv_timeout(Duration::from_millis(50)) {
             h.app.handle_event(ev);
@@ -71,11 +71,11 @@ fn only_the_episode_in_view_keeps_its_run_files() {
         120,
         34,
     );
-    let farm = h.app.episodes.loaded[0].id;
-    let garden = h.app.episodes.loaded[1].id;
+    let farm = h.app.episodes().loaded[0].id;
+    let garden = h.app.episodes().loaded[1].id;
     let loaded = |h: &Harness, id| {
         matches!(
-            h.app.runs[0].episodes.get(&id),
+            h.app.runs()[0].episodes.get(&id),
             Some(RunEpisode::Loaded { .. })
         )
     };
@@ -83,7 +83,7 @@ fn only_the_episode_in_view_keeps_its_run_files() {
         !loaded(&h, farm) && !loaded(&h, garden),
         "the browser reads scores only"
     );
-    assert!(h.app.runs[0].score(farm).is_some());
+    assert!(h.app.runs()[0].score(farm).is_some());
     h.key(KeyCode::Enter);
     assert!(loaded(&h, farm), "opened: files read");
     assert!(h.screen().contains("At 0'0 the red post is ahead"));
@@ -94,5 +94,5 @@ fn only_the_episode_in_view_keeps_its_run_files() {
         loaded(&h, garden) && !loaded(&h, farm),
         "farm_1's files are dropped"
     );
-    assert!(h.app.runs[0].score(farm).is_some(), "its score stays");
+    assert!(h.app.runs()[0].score(farm).is_some(), "its score stays");
 }

@@ -82,7 +82,7 @@ fn browser_filters_sort_and_search() {
     assert_eq!(h.app.browser_rows().len(), 2);
     h.keys("s");
     assert_eq!(
-        h.app.browser.scene,
+        h.app.browser().scene,
         Some(agrivln_core::episode::Place::Farm)
     );
     assert_eq!(h.app.browser_rows().len(), 1);
@@ -300,14 +300,14 @@ fn raw_reply_and_scrolling() {
     // A thought that fits its panel does not scroll away: J leaves it in view.
     h.keys("J");
     let s = snap(&mut h);
-    assert_eq!(h.app.view.scroll, 0, "nothing to scroll at 160×48");
+    assert_eq!(h.app.view().scroll, 0, "nothing to scroll at 160×48");
     assert!(s.contains("At 0'0 the red post is ahead"), "{s}");
     // In a short panel J scrolls by lines, and K back.
     let mut h = full(80, 24);
     h.key(KeyCode::Enter);
     h.keys("J");
     assert!(
-        h.app.view.scroll > 0,
+        h.app.view().scroll > 0,
         "the thought is longer than its panel at 80×24"
     );
     let s = snap(&mut h);
@@ -316,7 +316,7 @@ fn raw_reply_and_scrolling() {
         "the first line scrolled away: {s}"
     );
     h.keys("K");
-    assert_eq!(h.app.view.scroll, 0);
+    assert_eq!(h.app.view().scroll, 0);
     assert!(snap(&mut h).contains("[FORWARD] ✓ right"));
 }
 

@@ -54,7 +54,7 @@ impl App {
     /// Asks for what the overlays of the coming frame need: the open episode's claims
     /// first, and the label map of the current step of a synthetic episode while the cursor
     /// is on.
-    pub fn prepare_claims(&mut self) {
+    pub(crate) fn prepare_claims(&mut self) {
         let Some(ep) = self.episode() else { return };
         let id = ep.id;
         if self.screen() == crate::mode::Screen::Episode {
@@ -77,7 +77,7 @@ impl App {
 
     /// The focused run's claims at the current step, when they can be drawn on the
     /// matrix on screen (the grid the run's prompts printed is the one shown).
-    pub fn step_claims(&self) -> Option<&StepFindings> {
+    pub(crate) fn step_claims(&self) -> Option<&StepFindings> {
         let id = self.episode()?.id;
         self.claims.step(self.view.run, id, self.key())
     }
@@ -85,7 +85,7 @@ impl App {
     /// The cited cells of the focused run's claims at step `key` of episode `id`, as
     /// outlines for graphics-protocol images (halfblocks draw them as text instead):
     /// severe verdicts last, so they end up on top.
-    pub fn claim_marks(&self, id: EpisodeId, key: TimeKey) -> Vec<Mark> {
+    pub(crate) fn claim_marks(&self, id: EpisodeId, key: TimeKey) -> Vec<Mark> {
         if self.claims_grid_note().is_some() {
             return Vec::new();
         }
@@ -118,7 +118,7 @@ impl App {
 
     /// Whether the focused run's claims cite cells of the grid on screen; else the
     /// sentence saying how to see them.
-    pub fn claims_grid_note(&self) -> Option<String> {
+    pub(crate) fn claims_grid_note(&self) -> Option<String> {
         let size = self.claims.runs.get(self.view.run)?.size?;
         let (cols, rows) = self.matrix_shape();
         (size.cols != cols || size.rows != rows).then(|| {
@@ -130,7 +130,7 @@ impl App {
     }
 
     /// The label map of the current step, once read.
-    pub fn step_truth(&self) -> Option<&Truth> {
+    pub(crate) fn step_truth(&self) -> Option<&Truth> {
         let id = self.episode()?.id;
         self.claims.truth(id, self.key())
     }
@@ -149,7 +149,7 @@ impl App {
 
     /// One line on the state of the focused run's claims at this step, for the thought
     /// panel's title: counts by verdict, or why there are none.
-    pub fn claims_summary(&self) -> Option<String> {
+    pub(crate) fn claims_summary(&self) -> Option<String> {
         let id = self.episode()?.id;
         let run = self.claims.runs.get(self.view.run)?;
         if let Some(e) = &run.error {

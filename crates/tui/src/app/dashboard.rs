@@ -7,14 +7,14 @@ use crate::dashboard::Dashboard;
 impl App {
     /// Before a frame: the numbers made again when scores arrived while the dashboard is
     /// open (never while drawing).
-    pub fn prepare_dashboard(&mut self) {
+    pub(crate) fn prepare_dashboard(&mut self) {
         if self.dashboard.stale && self.mode().has_overlay(crate::mode::Overlay::Dashboard) {
             self.open_dashboard();
         }
     }
 
     /// Opens the dashboard on the runs' numbers as they are now.
-    pub fn open_dashboard(&mut self) {
+    pub(crate) fn open_dashboard(&mut self) {
         let keep = (self.dashboard.chart, self.dashboard.bar);
         self.dashboard = Dashboard::of(&self.runs, &self.episodes.loaded);
         (self.dashboard.chart, self.dashboard.bar) = keep;
@@ -22,7 +22,7 @@ impl App {
 
     /// A command on the dashboard; `true` when it picked a bar (the browser now shows its
     /// episodes, and the dashboard closes).
-    pub fn dashboard_command(&mut self, c: crate::action::Command) -> bool {
+    pub(crate) fn dashboard_command(&mut self, c: crate::action::Command) -> bool {
         use crate::action::Command;
         match c {
             Command::Up => self.dashboard.step(-1, 0),

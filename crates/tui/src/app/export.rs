@@ -25,7 +25,7 @@ fn rgb(c: Color) -> Rgb {
 impl App {
     /// Writes the step figure of the current step; the path, or why not, goes to the
     /// status line.
-    pub fn export_figure(&mut self) {
+    pub(crate) fn export_figure(&mut self) {
         self.status = Some(match self.write_figure() {
             Ok(p) => format!("wrote {}", p.display()),
             Err(e) => format!("figure not written: {e:#}"),

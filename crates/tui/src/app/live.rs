@@ -34,7 +34,7 @@ impl App {
     }
 
     /// `● live farm_1 (paused)` while a live run is in progress.
-    pub fn live_badge(&self) -> Option<String> {
+    pub(crate) fn live_badge(&self) -> Option<String> {
         let r = self.runner.as_ref()?;
         match r.state() {
             LiveState::Idle => None,

@@ -164,43 +164,43 @@ pub enum Shown<'a> {
 /// Everything the viewer knows.
 pub struct App {
     /// Colours.
-    pub theme: Theme,
+    pub(crate) theme: Theme,
     /// Key bindings.
-    pub keys: KeyMap,
+    pub(crate) keys: KeyMap,
     /// The dataset folder.
-    pub root: PathBuf,
+    pub(crate) root: PathBuf,
     /// Its episodes.
-    pub episodes: Episodes,
+    pub(crate) episodes: Episodes,
     /// The runs given.
-    pub runs: Vec<RunData>,
+    pub(crate) runs: Vec<RunData>,
     /// Where depth comes from (and its units).
-    pub depth: DepthSource,
+    depth: DepthSource,
     /// Depth matrix shape `(cols, rows)`.
-    pub matrix: (usize, usize),
+    pub(crate) matrix: (usize, usize),
     /// The image protocol in use.
-    pub protocol: ProtocolType,
+    pub(crate) protocol: ProtocolType,
     /// The font size images are encoded for.
-    pub font: FontSize,
+    font: FontSize,
     /// Browser state.
-    pub browser: BrowserState,
+    pub(crate) browser: BrowserState,
     /// The episode in view.
-    pub view: ViewState,
+    pub(crate) view: ViewState,
     /// One line shown in the footer until the next key.
-    pub status: Option<String>,
+    pub(crate) status: Option<String>,
     /// Live steps per (run, episode).
-    pub live: HashMap<(String, EpisodeId), LiveStep>,
+    pub(crate) live: HashMap<(String, EpisodeId), LiveStep>,
     /// The live runner (`agrivln run` without `--headless`).
-    pub runner: Option<LiveRunner>,
+    pub(crate) runner: Option<LiveRunner>,
     /// Where the export key writes step figures (`tui::export`).
-    pub figures: PathBuf,
+    figures: PathBuf,
     /// The dashboard's numbers and selection (`tui::dashboard`).
-    pub dashboard: super::dashboard::Dashboard,
+    pub(crate) dashboard: super::dashboard::Dashboard,
     /// The runs' depth claims and the label maps under the cursor (`tui::claims_view`).
-    pub claims: super::claims_view::ClaimsState,
+    pub(crate) claims: super::claims_view::ClaimsState,
     /// Something changed since the last draw.
-    pub dirty: bool,
+    pub(crate) dirty: bool,
     /// Quit requested.
-    pub quit: bool,
+    pub(crate) quit: bool,
     mode: Mode,
     geometry: Geometry,
     area: Rect,
@@ -278,6 +278,74 @@ impl App {
         }
     }
 
+    // ----- the state, read by the commands that open the viewer and by tests -----
+
+    /// Colours.
+    pub fn theme(&self) -> &Theme {
+        &self.theme
+    }
+
+    /// The dataset's episodes.
+    pub fn episodes(&self) -> &Episodes {
+        &self.episodes
+    }
+
+    /// The runs shown, in column order.
+    pub fn runs(&self) -> &[RunData] {
+        &self.runs
+    }
+
+    /// The depth matrix shape asked for, `(cols, rows)` (the one on screen is the depth
+    /// file's once it is read).
+    pub fn matrix(&self) -> (usize, usize) {
+        self.matrix
+    }
+
+    /// The browser's filters, sort, search and selection.
+    pub fn browser(&self) -> &BrowserState {
+        &self.browser
+    }
+
+    /// The episode in view and how it plays.
+    pub fn view(&self) -> &ViewState {
+        &self.view
+    }
+
+    /// The line shown in the footer, if any.
+    pub fn status(&self) -> Option<&str> {
+        self.status.as_deref()
+    }
+
+    /// Whether the user asked to quit.
+    pub fn quit_requested(&self) -> bool {
+        self.quit
+    }
+
+    /// The live steps in progress, per (run, episode).
+    pub fn live_steps(&self) -> &HashMap<(String, EpisodeId), LiveStep> {
+        &self.live
+    }
+
+    /// The live runner, when one is attached.
+    pub fn runner(&self) -> Option<&LiveRunner> {
+        self.runner.as_ref()
+    }
+
+    /// Follows the live run: each new step is shown as it starts.
+    pub fn follow_live(&mut self) {
+        self.view.follow = true;
+    }
+
+    /// The live runner, handed over (to be shut down once the viewer is closed).
+    pub fn take_runner(&mut self) -> Option<LiveRunner> {
+        self.runner.take()
+    }
+
+    /// The export key writes its figures into `dir` from now on.
+    pub fn write_figures_to(&mut self, dir: PathBuf) {
+        self.figures = dir;
+    }
+
     // ----- the mode and the layout -----
 
     /// What the viewer is doing.
@@ -301,7 +369,7 @@ impl App {
     }
 
     /// Units of depth values.
-    pub fn units(&self) -> Units {
+    pub(crate) fn units(&self) -> Units {
         self.depth.units
     }
 
@@ -313,7 +381,7 @@ impl App {
     }
 
     /// The episode the browser's selection is on.
-    pub fn selected_episode(&self) -> Option<&Episode> {
+    pub(crate) fn selected_episode(&self) -> Option<&Episode> {
         let i = *self.browser_rows().get(self.browser.selected)?;
         self.episodes.loaded.get(i)
     }
@@ -328,7 +396,7 @@ impl App {
     }
 
     /// The focused run's name.
-    pub fn focused_run(&self) -> Option<&str> {
+    pub(crate) fn focused_run(&self) -> Option<&str> {
         self.runs.get(self.view.run).map(|r| r.name.as_str())
     }
 
@@ -339,7 +407,7 @@ impl App {
     }
 
     /// Why run `i` has nothing for the open episode, if it has nothing.
-    pub fn run_problem(&self, i: usize) -> Option<String> {
+    pub(crate) fn run_problem(&self, i: usize) -> Option<String> {
         let id = self.episode()?.id;
         let run = self.runs.get(i)?;
         match run.episodes.get(&id) {
@@ -350,7 +418,7 @@ impl App {
     }
 
     /// The prediction of run `i` at the current step, with its judge.
-    pub fn prediction(&self, i: usize) -> Option<(&Prediction, Option<bool>)> {
+    pub(crate) fn prediction(&self, i: usize) -> Option<(&Prediction, Option<bool>)> {
         let (run, score) = self.run_episode(i)?;
         let key = self.key();
         let idx = run
@@ -362,7 +430,7 @@ impl App {
 
     /// Whether the open episode has depth to show (a depth folder, or the exact depth of a
     /// synthetic episode).
-    pub fn has_depth(&self) -> bool {
+    pub(crate) fn has_depth(&self) -> bool {
         self.episode()
             .is_some_and(|e| self.depth.locate(e, self.key()).is_some())
     }
@@ -374,7 +442,7 @@ impl App {
     }
 
     /// The sample points of the matrix: from the depth file when read, else A2A's geometry.
-    pub fn sample_points(&self) -> (depth_adapter::SamplePoints, (usize, usize), usize) {
+    pub(crate) fn sample_points(&self) -> (depth_adapter::SamplePoints, (usize, usize), usize) {
         if let Some(Ok(d)) = self.current_depth() {
             return (d.points.clone(), (d.width, d.height), d.step);
         }
@@ -388,7 +456,7 @@ impl App {
     }
 
     /// The matrix shape on screen: the depth file's when read, else the asked one.
-    pub fn matrix_shape(&self) -> (usize, usize) {
+    pub(crate) fn matrix_shape(&self) -> (usize, usize) {
         match self.current_depth() {
             Some(Ok(d)) => (d.matrix.first().map_or(0, Vec::len), d.matrix.len()),
             _ => self.matrix,
@@ -396,13 +464,13 @@ impl App {
     }
 
     /// The cursor's patch in depth-array pixels: `(x0, y0, x1, y1)` and the array size.
-    pub fn cursor_patch(&self) -> Option<(Patch, (usize, usize))> {
+    pub(crate) fn cursor_patch(&self) -> Option<(Patch, (usize, usize))> {
         let (c, r) = self.cursor()?;
         self.cell_patch(c, r)
     }
 
     /// The patch of matrix cell `(c, r)` in depth-array pixels, and the array size.
-    pub fn cell_patch(&self, c: usize, r: usize) -> Option<(Patch, (usize, usize))> {
+    pub(crate) fn cell_patch(&self, c: usize, r: usize) -> Option<(Patch, (usize, usize))> {
         let (points, dims, step) = self.sample_points();
         let &(x, y) = points.get(r)?.get(c)?;
         let half = step / 2;
@@ -478,7 +546,7 @@ impl App {
 
     /// Lines of notices under the browser's table: runs with episodes the dataset lacks,
     /// unloadable episodes.
-    pub fn notices(&self) -> Vec<String> {
+    pub(crate) fn notices(&self) -> Vec<String> {
         let mut out = Vec::new();
         for r in &self.runs {
             if !r.unknown.is_empty() {
@@ -500,7 +568,7 @@ impl App {
 
     /// The text of the thought panel below its header lines: the thought or the raw reply
     /// of the focused run at this step (`None` when it has no prediction here).
-    pub fn thought_text(&self) -> Option<String> {
+    pub(crate) fn thought_text(&self) -> Option<String> {
         let (p, _) = self.prediction(self.view.run)?;
         Some(if self.view.raw {
             RAW_FIELDS
@@ -518,7 +586,7 @@ impl App {
 
     /// The furthest the thought can scroll: its wrapped lines past the panel's height, so
     /// that `J` never scrolls a short thought away to a blank panel.
-    pub fn thought_scroll_max(&self) -> u16 {
+    pub(crate) fn thought_scroll_max(&self) -> u16 {
         let Some(r) = self
             .geometry
             .episode
@@ -540,13 +608,13 @@ impl App {
 
     /// How long to wait for input before the next playback tick (`None`: no timer, so an
     /// idle viewer uses no CPU).
-    pub fn tick_timeout(&self) -> Option<Duration> {
+    pub(crate) fn tick_timeout(&self) -> Option<Duration> {
         (self.screen() == Screen::Episode && self.view.playing)
             .then(|| Duration::from_secs_f64(0.2 / SPEEDS[self.view.speed]))
     }
 
     /// Times of the focused run's predictions the judge marked wrong.
-    pub fn disagreements(&self) -> Vec<f64> {
+    pub(crate) fn disagreements(&self) -> Vec<f64> {
         let Some((run, score)) = self.run_episode(self.view.run) else {
             return Vec::new();
         };
@@ -568,7 +636,7 @@ impl App {
 
     /// What the panel of an image shows: the current image, or the last one shown for this
     /// episode while the current one is being made (with the step it is of).
-    pub fn image_shown(&self, p: Panel) -> Shown<'_> {
+    pub(crate) fn image_shown(&self, p: Panel) -> Shown<'_> {
         let Some(ep) = self.episode() else {
             return Shown::Loading;
         };

@@ -11,7 +11,7 @@ use crate::mode::Mode;
 
 impl App {
     /// The sizes the layout depends on, read from the state.
-    pub fn layout_input(&self, area: Rect) -> LayoutInput {
+    pub(crate) fn layout_input(&self, area: Rect) -> LayoutInput {
         let screen = match self.mode.base() {
             Mode::Browser { .. } => LayoutScreen::Browser {
                 selected: self.browser.selected,
