@@ -3,6 +3,8 @@
 
 pub mod model;
 pub mod runtime;
+// The tiny model writer is for tests only: the root package's tests turn the feature on.
+#[cfg(any(test, feature = "test-support"))]
 pub mod tiny;
 
 use std::fmt;

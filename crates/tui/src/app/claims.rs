@@ -41,6 +41,7 @@ impl App {
     }
 
     /// Analyses the runs' claims now, in this thread (deterministic: for tests).
+    #[cfg(any(test, feature = "test-support"))]
     pub fn start_claims_inline(&mut self) {
         let mut events = Vec::new();
         let client = worker::inline(self.claims_job(), |e| events.push(e));

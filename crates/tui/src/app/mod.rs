@@ -694,6 +694,7 @@ impl App {
     }
 
     /// Whether the encoded image for `key` is cached (benchmarks wait for it).
+    #[cfg(any(test, feature = "test-support"))]
     pub fn has_image(&self, key: &ImageKey) -> bool {
         self.rendered.peek(key).is_some()
     }

@@ -101,6 +101,7 @@ pub enum Client {
     /// The worker thread.
     Thread(Sender<Request>),
     /// Requests answered in the caller's thread.
+    #[cfg(any(test, feature = "test-support"))]
     Inline(Box<TruthReader>),
 }
 
@@ -112,6 +113,7 @@ impl Client {
                 let _ = tx.send(req);
                 None
             }
+            #[cfg(any(test, feature = "test-support"))]
             Client::Inline(r) => r.answer(req),
         }
     }
@@ -130,6 +132,7 @@ pub fn spawn(job: Job, sink: impl Fn(ClaimsEvent) -> bool + Send + 'static) -> C
 
 /// Does the whole analysis now, handing each answer to `sink`; the returned client answers
 /// label-map requests at once.
+#[cfg(any(test, feature = "test-support"))]
 pub fn inline(job: Job, mut sink: impl FnMut(ClaimsEvent)) -> Client {
     let (_tx, rx) = channel::<Request>();
     analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {

@@ -24,6 +24,7 @@ pub enum ImageClient {
         depth: Sender<Job>,
     },
     /// Jobs run in the caller's thread when submitted.
+    #[cfg(any(test, feature = "test-support"))]
     Inline(Box<Worker>, Sink),
 }
 
@@ -48,6 +49,7 @@ impl ImageClient {
     }
 
     /// A client that works synchronously (deterministic: for tests).
+    #[cfg(any(test, feature = "test-support"))]
     pub fn inline(picker: Picker, outline: [u8; 3], sink: Sink) -> ImageClient {
         ImageClient::Inline(Box::new(Worker::new(picker, outline)), sink)
     }
@@ -62,6 +64,7 @@ impl ImageClient {
                 };
                 let _ = to.send(job);
             }
+            #[cfg(any(test, feature = "test-support"))]
             ImageClient::Inline(w, sink) => {
                 sink(w.run(job));
             }

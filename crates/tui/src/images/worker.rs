@@ -44,6 +44,7 @@ pub struct Worker {
 impl Worker {
     /// A worker encoding for `picker`'s protocol, drawing outlines in `outline` (the
     /// theme's cursor colour).
+    #[cfg(any(test, feature = "test-support"))]
     pub fn new(picker: Picker, outline: [u8; 3]) -> Self {
         Worker::with_truth(picker, outline, Arc::default())
     }
