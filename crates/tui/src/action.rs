@@ -26,7 +26,7 @@ macro_rules! actions {
             }
 
             /// The command a key map name stands for.
-            pub fn from_name(s: &str) -> Option<Command> {
+            pub(crate) fn from_name(s: &str) -> Option<Command> {
                 match s { $($name => Some(Command::$variant),)* _ => None }
             }
         }

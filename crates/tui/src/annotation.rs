@@ -14,7 +14,7 @@ pub struct Annotation {
     /// Show the ground truth (timeline against the labels, metrics).
     pub reveal: bool,
     /// A note being typed (`t`), `None` otherwise.
-    pub typing: Option<String>,
+    pub(crate) typing: Option<String>,
 }
 
 impl Annotation {

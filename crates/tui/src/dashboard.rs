@@ -10,7 +10,7 @@ use agrivln_core::run::StopType;
 use agrivln_eval::{Aggregate, EpisodeScore, Params, Protocol, Splits, score_episode};
 
 /// Edges of the NE histogram's bins, metres (the last bin is open).
-pub const NE_BINS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 5.0, f64::INFINITY];
+pub(crate) const NE_BINS: [f64; 7] = [0.0, 0.5, 1.0, 2.0, 3.0, 5.0, f64::INFINITY];
 
 /// The dashboard's charts, in the order the selection moves through them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,7 +36,7 @@ impl Chart {
 }
 
 /// The outcome bars of [`Chart::Outcomes`].
-pub const OUTCOMES: [Outcome; 5] = [
+pub(crate) const OUTCOMES: [Outcome; 5] = [
     Outcome::Kind(StopType::ValidStop),
     Outcome::Kind(StopType::Deviation),
     Outcome::Kind(StopType::NoStop),
@@ -110,7 +110,7 @@ impl Pick {
 }
 
 /// `0.5–1 m`, `5+ m`.
-pub fn bin_label(lo: f64, hi: f64) -> String {
+pub(crate) fn bin_label(lo: f64, hi: f64) -> String {
     if hi.is_finite() {
         format!("{lo}–{hi} m")
     } else {
@@ -211,7 +211,7 @@ impl Dashboard {
     }
 
     /// The selected chart.
-    pub fn selected_chart(&self) -> Chart {
+    pub(crate) fn selected_chart(&self) -> Chart {
         Chart::ALL[self.chart.min(Chart::ALL.len() - 1)]
     }
 
@@ -245,7 +245,7 @@ impl Dashboard {
 }
 
 /// Whether episode `ep` is one of the picked bar's, for the focused run `runs[run]`.
-pub fn admits(runs: &[RunData], pick: Pick, ep: &Episode, run: usize) -> bool {
+pub(crate) fn admits(runs: &[RunData], pick: Pick, ep: &Episode, run: usize) -> bool {
     match pick {
         Pick::Scene(p) => ep.place() == p,
         Pick::Ne(lo, hi) => runs

@@ -83,7 +83,7 @@ impl RunData {
     }
 
     /// Keeps a score from the scorer (an entry read in full meanwhile is left alone).
-    pub fn set_score(&mut self, id: EpisodeId, s: Result<EpisodeScore, String>) {
+    pub(crate) fn set_score(&mut self, id: EpisodeId, s: Result<EpisodeScore, String>) {
         if let Some(e) = self.episodes.get_mut(&id)
             && matches!(e, RunEpisode::Pending)
         {
@@ -95,7 +95,7 @@ impl RunData {
     }
 
     /// Reads the files of `ep` in full (the episode being opened) and scores them.
-    pub fn read_episode(&mut self, ep: &Episode) {
+    pub(crate) fn read_episode(&mut self, ep: &Episode) {
         let Some(e) = self.episodes.get_mut(&ep.id) else {
             return;
         };
@@ -115,7 +115,7 @@ impl RunData {
     }
 
     /// Drops the files of an episode read in full, keeping its score.
-    pub fn forget_files(&mut self, id: EpisodeId) {
+    pub(crate) fn forget_files(&mut self, id: EpisodeId) {
         if let Some(e) = self.episodes.get_mut(&id)
             && let RunEpisode::Loaded { score, .. } = e
         {
@@ -149,7 +149,7 @@ impl RunData {
 }
 
 /// Scores an episode's run folder from what evaluation reads (no thoughts).
-pub fn score_folder(ep: &Episode, dir: &Path) -> Result<EpisodeScore, String> {
+pub(crate) fn score_folder(ep: &Episode, dir: &Path) -> Result<EpisodeScore, String> {
     let run = EvalRun::load(dir).map_err(|e| e.to_string())?;
     Ok(score_episode(
         ep,
@@ -244,7 +244,7 @@ pub enum DepthRef {
 impl DepthRef {
     /// A path naming this depth uniquely (the npz itself, or a name beside the frame), for
     /// caches and messages.
-    pub fn cache_path(&self) -> PathBuf {
+    pub(crate) fn cache_path(&self) -> PathBuf {
         match self {
             DepthRef::Npz(p) => p.clone(),
             DepthRef::Synthetic { dir, key } => {
@@ -311,7 +311,7 @@ impl DepthSource {
 
     /// The depth of a step of `ep`: from the folder, or the ground truth of a synthetic
     /// episode; `None` when neither applies.
-    pub fn locate(&self, ep: &Episode, key: TimeKey) -> Option<DepthRef> {
+    pub(crate) fn locate(&self, ep: &Episode, key: TimeKey) -> Option<DepthRef> {
         if let Some(p) = self.path(ep.id, key) {
             return Some(DepthRef::Npz(p));
         }

@@ -12,12 +12,12 @@ use agrivln_depth::Colormap;
 
 /// Pixel coordinates `(x, y)` in the depth array of each matrix cell, row-major like the
 /// matrix.
-pub type SamplePoints = Vec<Vec<(usize, usize)>>;
+pub(crate) type SamplePoints = Vec<Vec<(usize, usize)>>;
 
 /// The depth matrix the model sees: `rows × cols` values rounded to 2 decimals, sampled with
 /// the float `s = W / cols`, start `int(s/2)`, step `int(s)` on both axes (docs/a2a-format.md, "From a depth array to the prompt"), and
 /// where each value was taken.
-pub fn sample_matrix(
+pub(crate) fn sample_matrix(
     depth: &Array2<f32>,
     cols: usize,
     rows: usize,
@@ -43,7 +43,7 @@ pub fn sample_matrix(
 /// Where the matrix samples a `width × height` array (the geometry alone, so the cursor can
 /// be placed on a frame even without depth): the depth module's own grid
 /// (`depth::matrix::sample_positions`), cut to `rows` rows.
-pub fn sample_points(width: usize, height: usize, cols: usize, rows: usize) -> SamplePoints {
+pub(crate) fn sample_points(width: usize, height: usize, cols: usize, rows: usize) -> SamplePoints {
     use agrivln_depth::matrix::sample_positions;
     if cols == 0 || width == 0 || height == 0 {
         return Vec::new();

@@ -87,7 +87,7 @@ pub fn markers(ep: &Episode, run: Option<(&EpisodeRun, &EpisodeScore)>) -> Vec<M
 }
 
 /// The matrix cell whose sample point is nearest to `(px, py)` (depth-array pixels).
-pub fn nearest_cell(
+pub(crate) fn nearest_cell(
     points: &crate::depth_adapter::SamplePoints,
     px: f64,
     py: f64,

@@ -91,7 +91,7 @@ const BACKSPACE: u8 = END + 1;
 
 impl Key {
     /// The key of a terminal key event (`None` for keys the viewer never binds).
-    pub fn from_event(ev: &KeyEvent) -> Option<Key> {
+    pub(crate) fn from_event(ev: &KeyEvent) -> Option<Key> {
         let code = match ev.code {
             KeyCode::Char(c) => KeyCodeOrd::Char(c),
             KeyCode::F(n) => KeyCodeOrd::F(n),
@@ -224,7 +224,7 @@ impl KeyMap {
     }
 
     /// The defaults with a user file applied on top (actions listed there replace theirs).
-    pub fn with_overrides(text: &str) -> Result<KeyMap, String> {
+    pub(crate) fn with_overrides(text: &str) -> Result<KeyMap, String> {
         let mut m = KeyMap::defaults();
         m.apply(text)?;
         Ok(m)
@@ -315,7 +315,7 @@ impl KeyMap {
     }
 
     /// Every binding of a context, in help order.
-    pub fn bindings(&self, ctx: Context) -> Vec<(Command, String)> {
+    pub(crate) fn bindings(&self, ctx: Context) -> Vec<(Command, String)> {
         Command::ALL
             .iter()
             .filter(|a| !self.keys(ctx, **a).is_empty())

@@ -29,7 +29,7 @@ pub enum Panel {
 
 impl Panel {
     /// The zoom cycle: `z` steps through these, then back to all panels.
-    pub const ZOOM_ORDER: [Panel; 7] = [
+    pub(crate) const ZOOM_ORDER: [Panel; 7] = [
         Panel::Frame,
         Panel::DepthMap,
         Panel::Matrix,
@@ -51,7 +51,7 @@ pub struct EpisodeLayout {
     /// Each visible panel.
     pub panels: Vec<(Panel, Rect)>,
     /// The metrics panel is not shown: the header carries them.
-    pub compact_metrics: bool,
+    pub(crate) compact_metrics: bool,
 }
 
 impl EpisodeLayout {
@@ -223,12 +223,12 @@ pub fn annotate(area: Rect, zoom: bool, show_depth: bool, reveal: bool) -> Episo
 }
 
 /// The smallest terminal the episode view is laid out for (a zoomed panel works below).
-pub const MIN_EPISODE: (u16, u16) = (80, 24);
+pub(crate) const MIN_EPISODE: (u16, u16) = (80, 24);
 /// Columns of one matrix value: a separator and four characters (`1.54`, `12.3`), so every
 /// value keeps at least one decimal; what does not fit scrolls.
-pub const MATRIX_CELL: u16 = 5;
+pub(crate) const MATRIX_CELL: u16 = 5;
 /// Columns of one matrix value when there is room (`12.34`).
-pub const MATRIX_CELL_WIDE: u16 = 6;
+pub(crate) const MATRIX_CELL_WIDE: u16 = 6;
 /// A matrix panel that shows 16 values of [`MATRIX_CELL`] columns, borders included.
 const MATRIX_FULL: u16 = 16 * MATRIX_CELL + 2;
 
@@ -242,17 +242,17 @@ pub struct LayoutInput {
     /// The font images are encoded for.
     pub font: FontSize,
     /// Pixel size of the frame picture.
-    pub frame_px: (u32, u32),
+    pub(crate) frame_px: (u32, u32),
     /// Pixel size of the depth map picture.
-    pub depth_px: (u32, u32),
+    pub(crate) depth_px: (u32, u32),
     /// The matrix shown: `(cols, rows)`.
     pub matrix: (usize, usize),
     /// The matrix scroll asked for: first `(col, row)`.
-    pub matrix_scroll: (usize, usize),
+    pub(crate) matrix_scroll: (usize, usize),
     /// The cursor cell, kept in view.
     pub cursor: Option<(usize, usize)>,
     /// Seconds the timeline spans.
-    pub span_seconds: f64,
+    pub(crate) span_seconds: f64,
     /// Runs on the timeline.
     pub runs: usize,
 }
@@ -297,7 +297,7 @@ pub struct Geometry {
     /// The episode or annotation screen's panels, when drawn.
     pub episode: Option<EpisodeGeometry>,
     /// The terminal is smaller than the screen needs: `(needed w, needed h)`.
-    pub too_small: Option<(u16, u16)>,
+    pub(crate) too_small: Option<(u16, u16)>,
 }
 
 /// The browser's table.
@@ -315,7 +315,7 @@ pub struct BrowserGeometry {
 
 impl BrowserGeometry {
     /// The row index (into the filtered rows) drawn at terminal line `y`.
-    pub fn row_at(&self, x: u16, y: u16) -> Option<usize> {
+    pub(crate) fn row_at(&self, x: u16, y: u16) -> Option<usize> {
         let r = self.rows;
         (x >= r.x && x < r.right() && y >= r.y && y < r.bottom())
             .then(|| self.top + (y - r.y) as usize)
@@ -328,9 +328,9 @@ pub struct EpisodeGeometry {
     /// Header, footer and panels.
     pub layout: EpisodeLayout,
     /// Where the frame picture is drawn.
-    pub frame_img: Option<Rect>,
+    pub(crate) frame_img: Option<Rect>,
     /// Where the depth map picture is drawn (its colour bar under it).
-    pub depth_img: Option<Rect>,
+    pub(crate) depth_img: Option<Rect>,
     /// The matrix grid.
     pub matrix: Option<MatrixGeometry>,
     /// The timeline's time axis.
@@ -371,7 +371,7 @@ pub struct MatrixGeometry {
 
 impl MatrixGeometry {
     /// The matrix cell drawn at terminal cell `(x, y)`.
-    pub fn cell_at(&self, x: u16, y: u16) -> Option<(usize, usize)> {
+    pub(crate) fn cell_at(&self, x: u16, y: u16) -> Option<(usize, usize)> {
         let b = self.body;
         if x < b.x || y < b.y || x >= b.right() || y >= b.bottom() || self.cell_w == 0 {
             return None;
@@ -401,7 +401,7 @@ pub struct TimelineGeometry {
 
 impl TimelineGeometry {
     /// Columns of the time axis.
-    pub fn axis_w(&self) -> u16 {
+    pub(crate) fn axis_w(&self) -> u16 {
         self.body.width.saturating_sub(self.name_w)
     }
 
@@ -417,7 +417,7 @@ impl TimelineGeometry {
     }
 
     /// The time at terminal column `x`, if it is on the axis.
-    pub fn time_at(&self, x: u16, y: u16) -> Option<f64> {
+    pub(crate) fn time_at(&self, x: u16, y: u16) -> Option<f64> {
         let b = self.body;
         let x0 = b.x + self.name_w;
         if self.axis_w() == 0 || x < x0 || x >= b.right() || y < b.y || y >= b.bottom() {
@@ -562,7 +562,7 @@ pub fn inner(r: Rect) -> Rect {
 
 /// The cells an image of `img_w × img_h` pixels takes inside `area` at `font`, as large as
 /// fits with its aspect ratio kept, centred horizontally.
-pub fn image_rect(area: Rect, font: FontSize, img_w: u32, img_h: u32) -> Rect {
+pub(crate) fn image_rect(area: Rect, font: FontSize, img_w: u32, img_h: u32) -> Rect {
     if area.width == 0 || area.height == 0 || img_w == 0 || img_h == 0 {
         return Rect::new(area.x, area.y, 0, 0);
     }

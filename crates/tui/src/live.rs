@@ -181,7 +181,7 @@ impl LiveRunner {
 
     /// The run ended (its `Idle` event reached the viewer): starts what
     /// [`LiveRunner::start`] queued while it was stopping, and returns their ids.
-    pub fn on_idle(&mut self) -> Option<Vec<EpisodeId>> {
+    pub(crate) fn on_idle(&mut self) -> Option<Vec<EpisodeId>> {
         self.stopping = false;
         let episodes = self.queued.take()?;
         // The ended task sends `Idle` last; it may not have returned yet, and is done.
@@ -231,7 +231,7 @@ impl LiveRunner {
     }
 
     /// Pauses or resumes (between steps); returns whether it is now paused.
-    pub fn toggle_pause(&mut self) -> bool {
+    pub(crate) fn toggle_pause(&mut self) -> bool {
         let now = !self.paused();
         let _ = self.paused.send(now);
         now

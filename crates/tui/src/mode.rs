@@ -72,7 +72,7 @@ impl Mode {
     }
 
     /// Whether `o` is open, on top or under another overlay.
-    pub fn has_overlay(&self, o: Overlay) -> bool {
+    pub(crate) fn has_overlay(&self, o: Overlay) -> bool {
         match self {
             Mode::Overlay(p, m) => *p == o || m.has_overlay(o),
             _ => false,
@@ -114,7 +114,7 @@ impl Mode {
     }
 
     /// True while keys are text (the search line, a note), not commands.
-    pub fn typing(&self) -> bool {
+    pub(crate) fn typing(&self) -> bool {
         match self {
             Mode::Browser { typing } => *typing,
             Mode::Annotate(a) => a.typing.is_some(),
@@ -123,7 +123,7 @@ impl Mode {
     }
 
     /// The key map contexts a key is looked up in, most specific first.
-    pub fn contexts(&self) -> Vec<Context> {
+    pub(crate) fn contexts(&self) -> Vec<Context> {
         if self.has_overlay(Overlay::Dashboard) {
             return vec![Context::Dashboard, Context::Global];
         }

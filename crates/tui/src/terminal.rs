@@ -13,7 +13,7 @@ use ratatui::crossterm::terminal::{
 use ratatui::crossterm::{cursor, execute};
 
 /// The terminal type the viewer draws on.
-pub type Tui = Terminal<CrosstermBackend<Stdout>>;
+pub(crate) type Tui = Terminal<CrosstermBackend<Stdout>>;
 
 /// Restores the terminal when dropped, so every exit path (errors included) cleans up.
 pub struct Guard;
@@ -57,11 +57,11 @@ pub fn restore() {
 }
 
 /// Starts a synchronized update: the terminal shows nothing of the frame until [`end_sync`].
-pub fn begin_sync() {
+pub(crate) fn begin_sync() {
     let _ = execute!(io::stdout(), BeginSynchronizedUpdate);
 }
 
 /// Ends a synchronized update.
-pub fn end_sync() {
+pub(crate) fn end_sync() {
     let _ = execute!(io::stdout(), EndSynchronizedUpdate);
 }

@@ -8,7 +8,7 @@ use ratatui::style::{Color, Modifier, Style};
 use agrivln_core::fsio::{self, FileError};
 
 /// The themes shipped in `themes/`, embedded so the binary needs no files.
-pub const BUILTIN: [(&str, &str); 3] = [
+pub(crate) const BUILTIN: [(&str, &str); 3] = [
     ("dark", include_str!("../../../themes/dark.toml")),
     ("light", include_str!("../../../themes/light.toml")),
     (
@@ -113,7 +113,7 @@ fn color(t: &toml::Table, key: &str) -> Result<Color, String> {
 }
 
 /// Parses `#rrggbb` or `reset`.
-pub fn parse_color(s: &str) -> Option<Color> {
+pub(crate) fn parse_color(s: &str) -> Option<Color> {
     if s.eq_ignore_ascii_case("reset") {
         return Some(Color::Reset);
     }
@@ -174,7 +174,7 @@ impl Theme {
     }
 
     /// Secondary text.
-    pub fn dimmed(&self) -> Style {
+    pub(crate) fn dimmed(&self) -> Style {
         Style::default().fg(self.dim).bg(self.bg)
     }
 
@@ -220,7 +220,7 @@ impl Theme {
 
 /// A terminal colour as RGB for drawing into images: RGB as is, the named ones as xterm
 /// shows them, `fallback` for `reset` and indexed colours.
-pub fn rgb_of(c: Color, fallback: [u8; 3]) -> [u8; 3] {
+pub(crate) fn rgb_of(c: Color, fallback: [u8; 3]) -> [u8; 3] {
     match c {
         Color::Rgb(r, g, b) => [r, g, b],
         Color::Black => [0, 0, 0],

@@ -15,7 +15,7 @@ use agrivln_figure::{DepthChoice, EpisodeData, FigureRun, Mark, StepOptions, ste
 use agrivln_synth::SyntheticTruth;
 
 /// Where figures go unless the app is told otherwise: `figures/` in the working folder.
-pub const DEFAULT_DIR: &str = "figures";
+pub(crate) const DEFAULT_DIR: &str = "figures";
 
 fn rgb(c: Color) -> Rgb {
     let [r, g, b] = crate::theme::rgb_of(c, [200, 40, 40]);

@@ -38,13 +38,13 @@ pub use agrivln_depth::estimator::{DEPTH_HEIGHT, DEPTH_WIDTH};
 pub use agrivln_synth::FRAME_SIZE;
 
 /// A rectangle `(x0, y0, x1, y1)` in depth-array pixels, end exclusive.
-pub type Patch = (u32, u32, u32, u32);
+pub(crate) type Patch = (u32, u32, u32, u32);
 
 /// Field names a raw model reply may be stored under in predict.json.
-pub const RAW_FIELDS: [&str; 3] = ["raw_reply", "raw", "reply"];
+pub(crate) const RAW_FIELDS: [&str; 3] = ["raw_reply", "raw", "reply"];
 
 /// Playback speeds, in multiples of real time (one frame per 0.2 s at 1×).
-pub const SPEEDS: [f64; 6] = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
+pub(crate) const SPEEDS: [f64; 6] = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
 
 /// Browser sort orders.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -81,7 +81,7 @@ impl Sort {
     }
 
     /// Whether the order depends on a run's scores.
-    pub fn by_run(self) -> bool {
+    pub(crate) fn by_run(self) -> bool {
         self == Sort::NeDesc
     }
 }
@@ -90,11 +90,11 @@ impl Sort {
 #[derive(Debug, Clone, Default)]
 pub struct BrowserState {
     /// Only episodes the focused run failed (SR 0, or no folder for it).
-    pub failed_only: bool,
+    pub(crate) failed_only: bool,
     /// Only episodes the focused run ended by deviation.
-    pub deviation_only: bool,
+    pub(crate) deviation_only: bool,
     /// Only episodes where the focused run's thoughts hold a claim mismatch.
-    pub mismatch_only: bool,
+    pub(crate) mismatch_only: bool,
     /// Only this scene.
     pub scene: Option<Place>,
     /// Only the episodes of the bar picked on the dashboard.
@@ -117,7 +117,7 @@ pub struct ViewState {
     /// Index into `steps`.
     pub step: usize,
     /// Playing.
-    pub playing: bool,
+    pub(crate) playing: bool,
     /// Index into [`SPEEDS`].
     pub speed: usize,
     /// The focused run: the thought panel, the jumps, and the browser's filters and sort
@@ -130,7 +130,7 @@ pub struct ViewState {
     /// The zoomed panel.
     pub zoom: Option<Panel>,
     /// The matrix scroll: first `(col, row)` asked for (the cursor keeps itself in view).
-    pub matrix_scroll: (usize, usize),
+    pub(crate) matrix_scroll: (usize, usize),
     /// Follow the live run: each new step is shown as it starts.
     pub follow: bool,
 }
@@ -150,7 +150,7 @@ type ShownImage = (EpisodeId, TimeKey, (u16, u16), Arc<Rendered>);
 
 /// What the panel of an image shows now.
 #[derive(Debug)]
-pub enum Shown<'a> {
+pub(crate) enum Shown<'a> {
     /// The image of the current step.
     Current(&'a Rendered),
     /// An earlier step's image, while the current one is being made.

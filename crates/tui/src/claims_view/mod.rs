@@ -8,7 +8,7 @@
 //! `app/claims.rs` and the drawing in `panels/claims.rs`, as docs/inspector.md ("Which
 //! module may import which") lays the layers out.
 
-pub mod highlight;
+pub(crate) mod highlight;
 pub mod worker;
 
 use std::collections::{BTreeMap, HashMap, HashSet};
@@ -26,7 +26,7 @@ pub use worker::{ClaimsEvent, Request};
 
 /// What the worker found for one run.
 #[derive(Debug, Clone, Default)]
-pub struct RunClaims {
+pub(crate) struct RunClaims {
     /// The matrix size its prompts printed (claims cite cells of that grid), once known.
     pub size: Option<MatrixSize>,
     /// Why its claims cannot be checked at all (no depth source for its matrices).
@@ -39,7 +39,7 @@ pub struct RunClaims {
 
 /// One episode's claimed steps, by time key.
 #[derive(Debug, Clone, Default)]
-pub struct EpisodeClaims {
+pub(crate) struct EpisodeClaims {
     /// Steps with at least one claim.
     pub steps: BTreeMap<TimeKey, StepFindings>,
     /// Steps with a mismatch of either kind.
@@ -67,7 +67,7 @@ pub type Truth = Result<Arc<FrameTruth>, String>;
 
 /// The overlays' state: what the worker sent, and where to ask for more.
 #[derive(Default)]
-pub struct ClaimsState {
+pub(crate) struct ClaimsState {
     /// Per run, in the order of `App::runs`.
     pub runs: Vec<RunClaims>,
     /// Label maps of steps asked for; only the open episode's are kept.
@@ -102,7 +102,7 @@ impl ClaimsState {
     }
 
     /// Keeps one answer of the worker.
-    pub fn receive(&mut self, ev: ClaimsEvent) {
+    pub(crate) fn receive(&mut self, ev: ClaimsEvent) {
         match ev {
             ClaimsEvent::Source { run, size } => {
                 if let Some(r) = self.runs.get_mut(run) {
@@ -144,7 +144,7 @@ impl ClaimsState {
 
     /// Asks for the label map of `(id, key)` on a `cols × rows` grid unless it is known
     /// or asked for already.
-    pub fn want_truth(&mut self, req: Request) {
+    pub(crate) fn want_truth(&mut self, req: Request) {
         let Request::Truth { id, key, .. } = &req else {
             return;
         };
@@ -162,7 +162,7 @@ impl ClaimsState {
 
     /// Asks for episode `id` to be analysed next, once per episode, unless every run has
     /// it (or is done).
-    pub fn hurry(&mut self, id: EpisodeId) {
+    pub(crate) fn hurry(&mut self, id: EpisodeId) {
         let known = self
             .runs
             .iter()
@@ -202,7 +202,7 @@ impl ClaimsState {
     }
 
     /// Times (seconds) of run `run`'s steps of episode `id` that hold a mismatch.
-    pub fn mismatch_times(&self, run: usize, id: EpisodeId) -> Vec<f64> {
+    pub(crate) fn mismatch_times(&self, run: usize, id: EpisodeId) -> Vec<f64> {
         match self.episode(run, id) {
             Some(Ok(e)) => e
                 .steps
@@ -217,7 +217,7 @@ impl ClaimsState {
 
 /// The verdict shown on each cell a step's claims cite, `(col, row) → verdict`; where
 /// claims disagree about a cell, the most severe verdict (mismatches first) wins.
-pub fn cell_verdicts(step: &StepFindings) -> HashMap<(usize, usize), Verdict> {
+pub(crate) fn cell_verdicts(step: &StepFindings) -> HashMap<(usize, usize), Verdict> {
     let mut out: HashMap<(usize, usize), Verdict> = HashMap::new();
     for f in &step.findings {
         for c in &f.cells {
@@ -231,7 +231,7 @@ pub fn cell_verdicts(step: &StepFindings) -> HashMap<(usize, usize), Verdict> {
 
 /// The colour a verdict is drawn in: mismatches in the failure colours, ambiguity as a
 /// warning, consistent claims as success, unresolved ones dimmed.
-pub fn verdict_colour(t: &Theme, v: Verdict) -> Color {
+pub(crate) fn verdict_colour(t: &Theme, v: Verdict) -> Color {
     match v {
         Verdict::ObjectMismatch => t.error,
         Verdict::RegionMismatch => t.bad,
@@ -242,7 +242,7 @@ pub fn verdict_colour(t: &Theme, v: Verdict) -> Color {
 }
 
 /// `crop row · 0.44 m`: the object at a matrix cell by the label map, and the cell's value.
-pub fn name_at(
+pub(crate) fn name_at(
     truth: &FrameTruth,
     col: usize,
     row: usize,

@@ -55,7 +55,7 @@ impl ImageClient {
     }
 
     /// Hands over a job.
-    pub fn submit(&mut self, job: Job) {
+    pub(crate) fn submit(&mut self, job: Job) {
         match self {
             ImageClient::Thread { frames, depth } => {
                 let to = match &job {

@@ -50,7 +50,7 @@ pub fn short_path(path: &Path) -> String {
 }
 
 /// Reads and decodes a frame; the error is the sentence its panel shows.
-pub fn load_frame(path: &Path) -> Result<RgbImage, String> {
+pub(crate) fn load_frame(path: &Path) -> Result<RgbImage, String> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -69,7 +69,7 @@ pub fn load_frame(path: &Path) -> Result<RgbImage, String> {
 }
 
 /// Reads a depth array, samples its matrix and colours its map.
-pub fn load_depth(
+pub(crate) fn load_depth(
     depth: &DepthRef,
     truth: &SyntheticTruth,
     cols: usize,

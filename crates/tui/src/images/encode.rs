@@ -32,12 +32,12 @@ impl std::fmt::Debug for Rendered {
 
 /// The pixel size an image of `cells` gets at `font`, shrunk (aspect kept) so that a sixel
 /// never exceeds the terminal's graphics limit ([`super::graphics_limit::limit`]).
-pub fn pixel_size(protocol: ProtocolType, font: FontSize, cells: (u16, u16)) -> (u32, u32) {
+pub(crate) fn pixel_size(protocol: ProtocolType, font: FontSize, cells: (u16, u16)) -> (u32, u32) {
     pixel_size_within(protocol, font, cells, super::graphics_limit::limit())
 }
 
 /// [`pixel_size`] under an explicit sixel limit (width, height).
-pub fn pixel_size_within(
+pub(crate) fn pixel_size_within(
     protocol: ProtocolType,
     font: FontSize,
     cells: (u16, u16),

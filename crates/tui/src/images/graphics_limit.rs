@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 
 /// xterm's default `maxGraphicSize`.
-pub const DEFAULT_LIMIT: (u32, u32) = (1000, 1000);
+pub(crate) const DEFAULT_LIMIT: (u32, u32) = (1000, 1000);
 
 /// Sides beyond this are treated as "no practical limit" (some terminals answer with huge
 /// values); the cap then is the panel itself.

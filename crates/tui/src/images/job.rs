@@ -26,9 +26,9 @@ pub struct Outline {
     /// Bottom edge (exclusive).
     pub y1: u32,
     /// Width of the depth array the rectangle refers to.
-    pub of_w: u32,
+    pub(crate) of_w: u32,
     /// Height of the depth array.
-    pub of_h: u32,
+    pub(crate) of_h: u32,
 }
 
 /// A cited cell's patch outlined in its verdict's colour (graphics protocols draw it into
@@ -114,7 +114,7 @@ impl Job {
     }
 
     /// Whether the current frame waits for it.
-    pub fn urgent(&self) -> bool {
+    pub(crate) fn urgent(&self) -> bool {
         match self {
             Job::Depth { urgent, .. } | Job::Image { urgent, .. } => *urgent,
         }

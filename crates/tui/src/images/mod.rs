@@ -10,7 +10,7 @@ pub mod decode;
 pub mod encode;
 pub mod graphics_limit;
 pub mod job;
-pub mod lru;
+pub(crate) mod lru;
 pub mod worker;
 
 pub use client::{ImageClient, Sink};
@@ -26,4 +26,4 @@ pub const SOURCE_CACHE_BYTES: usize = 48 << 20;
 /// Bytes of encoded images the UI keeps (see [`Rendered::bytes`] for the estimate).
 pub const RENDERED_CACHE_BYTES: usize = 48 << 20;
 /// Frames prefetched on each side of the current one.
-pub const PREFETCH: usize = 3;
+pub(crate) const PREFETCH: usize = 3;

@@ -50,7 +50,7 @@ impl Worker {
     }
 
     /// A worker sharing `truth` with others.
-    pub fn with_truth(picker: Picker, outline: [u8; 3], truth: Arc<SyntheticTruth>) -> Self {
+    pub(crate) fn with_truth(picker: Picker, outline: [u8; 3], truth: Arc<SyntheticTruth>) -> Self {
         Worker {
             picker,
             outline,
@@ -160,7 +160,7 @@ impl Worker {
 
 /// A worker thread's loop: newest generation first, and within it what is on screen before
 /// prefetches; ends when the job channel closes or `sink` refuses a result.
-pub fn worker_loop(mut worker: Worker, rx: Receiver<Job>, sink: super::Sink) {
+pub(crate) fn worker_loop(mut worker: Worker, rx: Receiver<Job>, sink: super::Sink) {
     let mut queue: Vec<Job> = Vec::new();
     loop {
         if queue.is_empty() {

@@ -225,7 +225,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 }
 
 /// A footer of `key action` hints from the live bindings.
-pub fn hints(app: &App, actions: &[Command]) -> Line<'static> {
+pub(crate) fn hints(app: &App, actions: &[Command]) -> Line<'static> {
     let t = &app.theme;
     let mut spans = Vec::new();
     if let Some(s) = &app.status {

@@ -18,7 +18,7 @@ use agrivln_core::episode::EpisodeId;
 
 /// The verdict of each cell the focused run's claims cite at this step, when they cite
 /// cells of the grid on screen (empty otherwise).
-pub fn cited_on_screen(app: &App) -> HashMap<(usize, usize), Verdict> {
+pub(crate) fn cited_on_screen(app: &App) -> HashMap<(usize, usize), Verdict> {
     if app.claims_grid_note().is_some() {
         return HashMap::new();
     }
@@ -29,7 +29,7 @@ pub fn cited_on_screen(app: &App) -> HashMap<(usize, usize), Verdict> {
 
 /// A cited matrix cell: `◆` and the value in the verdict's colour, bold and underlined on
 /// the panel's background, so it reads apart from the depth colours around it.
-pub fn cited_cell(app: &App, v: f32, cw: usize, verdict: Verdict) -> Span<'static> {
+pub(crate) fn cited_cell(app: &App, v: f32, cw: usize, verdict: Verdict) -> Span<'static> {
     let t = &app.theme;
     let s = format!("◆{}", value_text(v, cw.saturating_sub(1)));
     Span::styled(
@@ -43,7 +43,7 @@ pub fn cited_cell(app: &App, v: f32, cw: usize, verdict: Verdict) -> Span<'stati
 
 /// Outlines the patch of every cited cell on an image drawn at `rect` (halfblocks: the
 /// outline is drawn over the picture's cells); mismatches last, so they stay on top.
-pub fn outline_patches(f: &mut Frame, app: &App, rect: Rect) {
+pub(crate) fn outline_patches(f: &mut Frame, app: &App, rect: Rect) {
     let mut cells: Vec<((usize, usize), Verdict)> = cited_on_screen(app).into_iter().collect();
     // Severe verdicts sort first; draw them last.
     cells.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
@@ -60,7 +60,7 @@ pub fn outline_patches(f: &mut Frame, app: &App, rect: Rect) {
 
 /// `commands` with `c` inserted after `after` when the claims are analysed, so footers
 /// offer the mismatch keys only where they do something.
-pub fn with_hint(app: &App, commands: &[Command], after: Command, c: Command) -> Vec<Command> {
+pub(crate) fn with_hint(app: &App, commands: &[Command], after: Command, c: Command) -> Vec<Command> {
     let mut out = commands.to_vec();
     if app.claims.started() {
         let at = out
@@ -75,7 +75,7 @@ pub fn with_hint(app: &App, commands: &[Command], after: Command, c: Command) ->
 /// The browser's cell for episode `id`: steps with a mismatch in the focused run (`…` while
 /// analysing, `!` when the episode or the run could not be analysed, `–` when the run has
 /// no folder for it), and its colour.
-pub fn count_cell(app: &App, id: EpisodeId) -> (String, Color) {
+pub(crate) fn count_cell(app: &App, id: EpisodeId) -> (String, Color) {
     let t = &app.theme;
     let run = app.view.run;
     let failed = app.claims.runs.get(run).is_some_and(|r| r.error.is_some())
@@ -94,4 +94,4 @@ pub fn count_cell(app: &App, id: EpisodeId) -> (String, Color) {
 }
 
 /// The browser's header of the focused run's mismatch column.
-pub const COLUMN: &str = "mism";
+pub(crate) const COLUMN: &str = "mism";

@@ -27,7 +27,7 @@ fn short(p: Place, w: usize) -> String {
 }
 
 /// The dashboard's four chart areas, header and footer for `area`.
-pub fn areas(area: Rect) -> (Rect, [Rect; 4], Rect) {
+pub(crate) fn areas(area: Rect) -> (Rect, [Rect; 4], Rect) {
     let [header, body, footer] = Layout::vertical([
         Constraint::Length(1),
         Constraint::Min(0),

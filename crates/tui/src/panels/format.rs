@@ -4,7 +4,7 @@
 /// A value in `w` characters with at least one decimal where any fits: `12.34`/`1.54` in 5,
 /// `1.54`/`12.3` in 4, and `.54`/`1.5` in 3 (whole metres only from 10 m up, far beyond any
 /// threshold).
-pub fn value_text(v: f32, w: usize) -> String {
+pub(crate) fn value_text(v: f32, w: usize) -> String {
     if !v.is_finite() {
         return format!("{:>w$}", "nan");
     }

@@ -105,7 +105,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 }
 
 /// What a command does in a context: the browser's keys move the selection, not frames.
-pub fn help_in(ctx: Context, c: Command) -> &'static str {
+pub(crate) fn help_in(ctx: Context, c: Command) -> &'static str {
     match (ctx, c) {
         (Context::Browser, Command::Up) => "selection up",
         (Context::Browser, Command::Down) => "selection down",

@@ -5,7 +5,7 @@ pub mod annotate;
 pub mod browser;
 pub mod claims;
 pub mod dashboard;
-pub mod depthmap;
+pub(crate) mod depthmap;
 pub mod format;
 pub mod frame;
 pub mod help;
@@ -26,10 +26,10 @@ use super::images::Rendered;
 use super::theme::Theme;
 
 /// What a run panel says without `--run`.
-pub const NO_RUN: &str = "no run: start with --run RUN";
+pub(crate) const NO_RUN: &str = "no run: start with --run RUN";
 
 /// ` · {run}` for the focused run in a panel title, nothing without runs.
-pub fn run_suffix(app: &App) -> String {
+pub(crate) fn run_suffix(app: &App) -> String {
     app.runs
         .get(app.view.run)
         .map(|r| format!(" · {}", r.name))
@@ -83,7 +83,7 @@ pub fn picture(f: &mut Frame, rect: Rect, img: &Rendered) {
 
 /// Outlines a cell rectangle with box characters in colour `c`, keeping each cell's
 /// background (so on halfblocks the picture shows through beside the lines).
-pub fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
+pub(crate) fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
     if r.width == 0 || r.height == 0 {
         return;
     }
@@ -121,7 +121,7 @@ pub fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
 }
 
 /// The cells of `img` covering depth pixels `(x0, y0, x1, y1)` of a `w × h` array.
-pub fn patch_cells(img: Rect, patch: (u32, u32, u32, u32), dims: (usize, usize)) -> Rect {
+pub(crate) fn patch_cells(img: Rect, patch: (u32, u32, u32, u32), dims: (usize, usize)) -> Rect {
     let (w, h) = (dims.0.max(1) as f64, dims.1.max(1) as f64);
     let cx0 = (patch.0 as f64 / w * img.width as f64).floor() as u16;
     let cy0 = (patch.1 as f64 / h * img.height as f64).floor() as u16;
@@ -139,7 +139,7 @@ pub fn patch_cells(img: Rect, patch: (u32, u32, u32, u32), dims: (usize, usize))
 
 /// ` · loading 1'6` in an image panel's title while the current step's picture is being
 /// made (the picture shown is then an earlier step's, named too).
-pub fn loading_note(app: &App, p: super::layout::Panel) -> Option<String> {
+pub(crate) fn loading_note(app: &App, p: super::layout::Panel) -> Option<String> {
     match app.image_shown(p) {
         Shown::Stale(_, k) => Some(format!("⟳ loading {} (showing {k}) ", app.key())),
         Shown::Loading => Some(format!("⟳ loading {} ", app.key())),
@@ -149,7 +149,7 @@ pub fn loading_note(app: &App, p: super::layout::Panel) -> Option<String> {
 
 /// Draws an image panel's picture (the current one, or the last one while it loads), or
 /// its error or loading line.
-pub fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body: Rect) {
+pub(crate) fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body: Rect) {
     let t = &app.theme;
     let rect = app
         .geometry()

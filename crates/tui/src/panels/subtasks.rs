@@ -12,7 +12,7 @@ use agrivln_core::episode::TimeKey;
 use agrivln_core::run::{LogEntry, SubtaskState};
 
 /// The log entry in force at `key`: the one with the largest time not after it.
-pub fn state_at(log: &[LogEntry], key: TimeKey) -> Option<&LogEntry> {
+pub(crate) fn state_at(log: &[LogEntry], key: TimeKey) -> Option<&LogEntry> {
     log.iter()
         .filter_map(|e| e.time.parse::<TimeKey>().ok().map(|k| (k, e)))
         .filter(|(k, _)| *k <= key)
