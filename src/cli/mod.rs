@@ -31,7 +31,6 @@ pub struct Cli {
     pub cache_max: Option<u64>,
 }
 
-/// Subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Validate an A2A dataset (and run folders): every problem with file and entry.

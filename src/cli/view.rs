@@ -195,9 +195,7 @@ pub struct ViewConfig {
     pub runs: Vec<PathBuf>,
     /// Depth, its layout and units found.
     pub depth: DepthSource,
-    /// Colours.
     pub theme: Theme,
-    /// Keys.
     pub keys: KeyMap,
     /// `--protocol`.
     pub protocol: ProtocolArg,

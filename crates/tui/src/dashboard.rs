@@ -210,7 +210,6 @@ impl Dashboard {
         }
     }
 
-    /// The selected chart.
     pub(crate) fn selected_chart(&self) -> Chart {
         Chart::ALL[self.chart.min(Chart::ALL.len() - 1)]
     }

@@ -41,7 +41,6 @@ pub enum LiveEvent {
     StepStarted {
         /// The run's folder name.
         run: String,
-        /// The episode.
         episode: EpisodeId,
         /// The step.
         key: TimeKey,
@@ -50,7 +49,6 @@ pub enum LiveEvent {
     Token {
         /// The run's folder name.
         run: String,
-        /// The episode.
         episode: EpisodeId,
         /// The text to append.
         text: String,
@@ -59,7 +57,6 @@ pub enum LiveEvent {
     StepFinished {
         /// The run's folder name.
         run: String,
-        /// The episode.
         episode: EpisodeId,
         /// The parsed prediction, as written to predict.json.
         prediction: Box<Prediction>,

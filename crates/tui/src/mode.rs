@@ -36,10 +36,7 @@ pub enum Mode {
         typing: bool,
     },
     /// One episode; the misalignment cursor on a matrix cell `(col, row)` when on.
-    Episode {
-        /// The cursor.
-        cursor: Option<(usize, usize)>,
-    },
+    Episode { cursor: Option<(usize, usize)> },
     /// Annotation (`agrivln annotate`): the session, and a note while one is typed.
     Annotate(Box<Annotation>),
     /// An overlay over a mode.

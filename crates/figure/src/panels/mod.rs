@@ -11,7 +11,6 @@ use super::theme::Palette;
 /// What every panel draws with.
 #[derive(Debug, Clone, Copy)]
 pub struct Style {
-    /// Colours.
     pub palette: Palette,
     /// Body font size in user units; titles and captions scale from it.
     pub font: f32,

@@ -116,7 +116,6 @@ pub struct ViewState {
     pub steps: Vec<TimeKey>,
     /// Index into `steps`.
     pub step: usize,
-    /// Playing.
     pub(crate) playing: bool,
     /// Index into [`SPEEDS`].
     pub speed: usize,
@@ -163,13 +162,11 @@ pub(crate) enum Shown<'a> {
 
 /// Everything the viewer knows.
 pub struct App {
-    /// Colours.
     pub(crate) theme: Theme,
     /// Key bindings.
     pub(crate) keys: KeyMap,
     /// The dataset folder.
     pub(crate) root: PathBuf,
-    /// Its episodes.
     pub(crate) episodes: Episodes,
     /// The runs given.
     pub(crate) runs: Vec<RunData>,
@@ -218,19 +215,13 @@ pub struct App {
 pub struct AppConfig {
     /// The dataset folder.
     pub root: PathBuf,
-    /// Its episodes.
     pub episodes: Episodes,
-    /// Runs.
     pub runs: Vec<RunData>,
-    /// Depth.
     pub depth: DepthSource,
     /// Matrix shape `(cols, rows)`.
     pub matrix: (usize, usize),
-    /// Colours.
     pub theme: Theme,
-    /// Keys.
     pub keys: KeyMap,
-    /// Protocol.
     pub protocol: ProtocolType,
     /// Font size images are encoded for.
     pub font: FontSize,
@@ -280,7 +271,6 @@ impl App {
 
     // ----- the state, read by the commands that open the viewer and by tests -----
 
-    /// Colours.
     pub fn theme(&self) -> &Theme {
         &self.theme
     }

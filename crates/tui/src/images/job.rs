@@ -44,7 +44,6 @@ pub struct Mark {
 /// One encoded image, identified by everything that changes its pixels.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct ImageKey {
-    /// The episode.
     pub episode: EpisodeId,
     /// The step.
     pub key: TimeKey,
@@ -73,7 +72,6 @@ pub enum ImageFrom {
 pub enum Job {
     /// Read a depth array, sample its matrix and colour its map.
     Depth {
-        /// The episode.
         episode: EpisodeId,
         /// The step.
         key: TimeKey,

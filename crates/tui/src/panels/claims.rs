@@ -60,7 +60,12 @@ pub(crate) fn outline_patches(f: &mut Frame, app: &App, rect: Rect) {
 
 /// `commands` with `c` inserted after `after` when the claims are analysed, so footers
 /// offer the mismatch keys only where they do something.
-pub(crate) fn with_hint(app: &App, commands: &[Command], after: Command, c: Command) -> Vec<Command> {
+pub(crate) fn with_hint(
+    app: &App,
+    commands: &[Command],
+    after: Command,
+    c: Command,
+) -> Vec<Command> {
     let mut out = commands.to_vec();
     if app.claims.started() {
         let at = out
