@@ -31,6 +31,7 @@ macro_rules! out {
 }
 
 pub mod check;
+pub mod csv;
 pub mod episode;
 pub mod fsio;
 pub mod jpeg;
@@ -39,3 +40,4 @@ pub mod numeric;
 pub mod problem;
 pub mod pyfloat;
 pub mod run;
+pub mod text;
