@@ -17,9 +17,9 @@ fn hidden(c: char) -> bool {
 /// become `\u{9b}`-style escapes. Text without them is borrowed unchanged, so ordinary
 /// output stays byte for byte what it was.
 ///
-/// The JSON outputs do not need this (serde escapes control characters) and stay exact;
-/// so do the CSV outputs (see [`crate::csv::field`]). A caller printing several lines
-/// applies this per line.
+/// The JSON outputs stay exact (serde escapes the C0 controls, ESC included, though not
+/// DEL, C1 or the bidirectional marks), and so do the CSV outputs (see
+/// [`crate::csv::field`]). A caller printing several lines uses [`visible_lines`].
 pub fn visible(s: &str) -> Cow<'_, str> {
     if !s.chars().any(hidden) {
         return Cow::Borrowed(s);
@@ -42,12 +42,7 @@ pub fn visible_lines(s: &str) -> Cow<'_, str> {
     if !s.chars().any(|c| c != '\n' && hidden(c)) {
         return Cow::Borrowed(s);
     }
-    Cow::Owned(
-        s.split('\n')
-            .map(visible)
-            .collect::<Vec<_>>()
-            .join("\n"),
-    )
+    Cow::Owned(s.split('\n').map(visible).collect::<Vec<_>>().join("\n"))
 }
 
 #[cfg(test)]
@@ -79,6 +74,9 @@ mod tests {
 
     #[test]
     fn lines_keep_their_newlines() {
-        assert_eq!(visible_lines("one\u{1b}[2J\ntwo\tthree"), "one␛[2J\ntwo␉three");
+        assert_eq!(
+            visible_lines("one\u{1b}[2J\ntwo\tthree"),
+            "one␛[2J\ntwo␉three"
+        );
     }
 }
