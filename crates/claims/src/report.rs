@@ -1,12 +1,15 @@
 //! What `agrivln misalign` prints: per run and scene, how the claims fared and which
 //! failures followed a mismatch; then the cases, worst first.
 
+use std::borrow::Cow;
 use std::fmt::Write as _;
 
 use super::finder::{EpisodeFindings, RunFindings, StepFindings, StopWhen};
 use super::region::describe_regions;
 use super::{Finding, Verdict};
+use agrivln_core::csv::field;
 use agrivln_core::episode::Place;
+use agrivln_core::text::visible;
 
 /// Output format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -317,10 +320,16 @@ fn case_cells(i: usize, c: &Case<'_>) -> Vec<String> {
     ]
 }
 
+/// Aligned text or Markdown. Cells hold model and dataset text, so control characters are
+/// made visible ([`visible`]) before the widths are measured.
 fn table(head: &[&str], rows: &[Vec<String>], markdown: bool) -> String {
+    let rows: Vec<Vec<Cow<'_, str>>> = rows
+        .iter()
+        .map(|r| r.iter().map(|c| visible(c)).collect())
+        .collect();
     let n = head.len();
     let mut w: Vec<usize> = head.iter().map(|h| h.chars().count()).collect();
-    for r in rows {
+    for r in &rows {
         for (i, c) in r.iter().enumerate().take(n) {
             w[i] = w[i].max(c.chars().count());
         }
@@ -346,18 +355,10 @@ fn table(head: &[&str], rows: &[Vec<String>], markdown: bool) -> String {
         let dashes: Vec<String> = w.iter().map(|&k| "─".repeat(k)).collect();
         let _ = writeln!(s, "{}", dashes.join("  "));
     }
-    for r in rows {
-        let _ = writeln!(s, "{}", line(r.iter().map(String::as_str).collect()));
+    for r in &rows {
+        let _ = writeln!(s, "{}", line(r.iter().map(|c| c.as_ref()).collect()));
     }
     s
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
 }
 
 /// Renders the report. `limit`: how many cases (0: all).
@@ -376,7 +377,12 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
             let md = format == Format::Markdown;
             let mut s = String::new();
             for r in runs {
-                let _ = writeln!(s, "{}: matrices from {}", r.name, r.source);
+                let _ = writeln!(
+                    s,
+                    "{}: matrices from {}",
+                    visible(&r.name),
+                    visible(&r.source)
+                );
             }
             s.push('\n');
             let rows: Vec<Vec<String>> = summaries
@@ -413,22 +419,14 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
             let _ = writeln!(
                 s,
                 "{}",
-                shead
-                    .iter()
-                    .map(|h| csv_field(h))
-                    .collect::<Vec<_>>()
-                    .join(",")
+                shead.iter().map(|h| field(h)).collect::<Vec<_>>().join(",")
             );
             for (r, sc, su) in &summaries {
                 let cells = summary_cells(r, sc, su);
                 let _ = writeln!(
                     s,
                     "{}",
-                    cells
-                        .iter()
-                        .map(|c| csv_field(c))
-                        .collect::<Vec<_>>()
-                        .join(",")
+                    cells.iter().map(|c| field(c)).collect::<Vec<_>>().join(",")
                 );
             }
             s.push('\n');
@@ -438,10 +436,7 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
             let _ = writeln!(
                 s,
                 "{}",
-                head.iter()
-                    .map(|h| csv_field(h))
-                    .collect::<Vec<_>>()
-                    .join(",")
+                head.iter().map(|h| field(h)).collect::<Vec<_>>().join(",")
             );
             for (i, c) in shown.iter().enumerate() {
                 let mut cells = case_cells(i, c);
@@ -451,11 +446,7 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                 let _ = writeln!(
                     s,
                     "{}",
-                    cells
-                        .iter()
-                        .map(|c| csv_field(c))
-                        .collect::<Vec<_>>()
-                        .join(",")
+                    cells.iter().map(|c| field(c)).collect::<Vec<_>>().join(",")
                 );
             }
             s

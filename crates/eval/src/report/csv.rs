@@ -5,14 +5,7 @@ use crate::aggregate::Aggregate;
 use crate::run::RunEvaluation;
 use crate::stats::Interval;
 use crate::uncertainty::{Difference, Split};
-
-fn field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
-    }
-}
+use agrivln_core::csv::field;
 
 fn num(v: Option<f64>) -> String {
     v.map(|x| format!("{x:.4}")).unwrap_or_default()
