@@ -4,11 +4,16 @@
 /// `eprintln!` that never panics: a line for stderr is dropped when stderr is gone (a
 /// closed pipe, `agrivln run … 2>&1 | head`), so a long run is never cut short by its
 /// progress output.
+///
+/// Every stderr line quotes someone's text (a model's error body, a dataset's file names and
+/// JSON), and stderr is a terminal, so control characters are made visible here, once for
+/// all commands ([`text::visible_lines`]); agrivln itself writes none there but newlines.
 #[macro_export]
 macro_rules! say {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        let _ = writeln!(std::io::stderr(), $($arg)*);
+        let line = format!($($arg)*);
+        let _ = writeln!(std::io::stderr(), "{}", $crate::text::visible_lines(&line));
     }};
 }
 

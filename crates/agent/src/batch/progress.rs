@@ -113,7 +113,9 @@ impl Progress {
                         b.inc(1);
                         b.set_message(self.message());
                         if status.status == Status::Failed {
-                            b.println(format!("{id}: {what}"));
+                            // The reason quotes the model's error text; the bar
+                            // bypasses `say!`, which would make it visible.
+                            b.println(agrivln_core::text::visible(&format!("{id}: {what}")));
                         }
                     }
                     None if !quiet => agrivln_core::say!(
