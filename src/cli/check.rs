@@ -42,7 +42,8 @@ pub fn run(a: CheckArgs) -> anyhow::Result<ExitCode> {
     )?;
     for p in &report.problems.items {
         if !(a.quiet && p.severity == Severity::Warning) {
-            agrivln_core::outln!("{p}");
+            // Problems quote file content; stdout may be a terminal.
+            agrivln_core::outln!("{}", agrivln_core::text::visible_lines(&p.to_string()));
         }
     }
     let errors = report.problems.errors();

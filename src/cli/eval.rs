@@ -500,7 +500,10 @@ fn agreement(a: &std::path::Path, b: &std::path::Path, format: Format) -> anyhow
             String::from_utf8_lossy(&agrivln_core::fsio::to_json_bytes(&doc, 2))
         );
     } else {
-        agrivln_core::out!("{}", render(&result, &ra.name, &rb.name));
+        agrivln_core::out!(
+            "{}",
+            agrivln_core::text::visible_lines(&render(&result, &ra.name, &rb.name))
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -11,6 +11,7 @@ use super::params::Protocol;
 use super::run::RunEvaluation;
 use super::uncertainty::{Split, Uncertainty};
 use agrivln_core::run::RunManifest;
+use agrivln_core::text::visible_lines;
 
 /// Output format of `agrivln eval`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
@@ -89,8 +90,10 @@ pub(crate) fn provenance(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<Str
 /// Renders the evaluations in `format`.
 pub fn render(format: Format, runs: &[RunEvaluation], ctx: &ReportContext) -> String {
     match format {
-        Format::Table => table::render_text(runs, ctx),
-        Format::Markdown => table::render_markdown(runs, ctx),
+        // Run names, episode ids and the dataset path are someone's text and these two are
+        // read on a terminal; the tables themselves hold no control characters but newlines.
+        Format::Table => visible_lines(&table::render_text(runs, ctx)).into_owned(),
+        Format::Markdown => visible_lines(&table::render_markdown(runs, ctx)).into_owned(),
         Format::Latex => latex::render(runs, ctx),
         Format::Csv => csv::render(runs, ctx),
         Format::Json => json::render(runs, ctx),

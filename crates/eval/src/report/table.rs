@@ -289,8 +289,11 @@ fn markdown_grid(label: &str, names: &[String], groups: &[Group]) -> String {
     out
 }
 
+/// Made visible before the columns are measured (see `render` in mod.rs).
 fn names(runs: &[RunEvaluation]) -> Vec<String> {
-    runs.iter().map(|r| r.name.clone()).collect()
+    runs.iter()
+        .map(|r| agrivln_core::text::visible(&r.name).into_owned())
+        .collect()
 }
 
 fn footer(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
