@@ -681,3 +681,46 @@ fn a_folder_as_the_output_is_named_as_one() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("is a folder"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_thought_with_characters_xml_forbids_still_gives_a_document_that_parses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = write_run(tmp.path(), "r\u{fffe}");
+    let depth = write_depth(tmp.path());
+    let preds = run.join("farm_1/predict.json");
+    let text = std::fs::read_to_string(&preds).unwrap().replace(
+        "Step 2: the farmer",
+        "Step 2: \u{fffe}\\u0001\u{ffff} the farmer",
+    );
+    std::fs::write(&preds, text).unwrap();
+    for ext in ["svg", "png"] {
+        let out = tmp.path().join(format!("step.{ext}"));
+        let o = agrivln(&[
+            "figure",
+            s(&episodes()),
+            "--run",
+            s(&run),
+            "--episode",
+            "farm_1",
+            "--at",
+            "0'4",
+            "--depth",
+            s(&depth),
+            "--out",
+            s(&out),
+        ]);
+        assert!(o.status.success(), "{ext}: {}", stderr(&o));
+        if ext == "svg" {
+            let svg = std::fs::read_to_string(&out).unwrap();
+            let doc = roxmltree::Document::parse(&svg).unwrap_or_else(|e| panic!("{e}"));
+            let texts: String = doc.descendants().filter_map(|n| n.text()).collect();
+            assert!(
+                texts.contains("Step 2: \u{fffd} \u{fffd} the farmer"),
+                "{texts}"
+            );
+            assert!(texts.contains("Thought — r\u{fffd}"), "{texts}");
+        } else {
+            image::open(&out).unwrap();
+        }
+    }
+}

@@ -72,8 +72,11 @@ pub fn num(v: f32) -> String {
     s
 }
 
-/// Escapes text for XML content and attribute values; control characters (which XML 1.0
-/// cannot hold) become spaces.
+/// Escapes text for XML content and attribute values, so the document parses whatever a
+/// model or a dataset wrote: C0 controls (which XML 1.0 cannot hold; tab, newline and
+/// carriage return would be normalised away in attributes) become spaces, and U+FFFE and
+/// U+FFFF (not XML 1.0 characters either) become U+FFFD. Rust strings hold no lone
+/// surrogates, so every other character is allowed.
 pub fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
@@ -82,8 +85,8 @@ pub fn escape(s: &str) -> String {
             '<' => out.push_str("&lt;"),
             '>' => out.push_str("&gt;"),
             '"' => out.push_str("&quot;"),
-
             c if (c as u32) < 0x20 => out.push(' '),
+            '\u{fffe}' | '\u{ffff}' => out.push(char::REPLACEMENT_CHARACTER),
             c => out.push(c),
         }
     }
@@ -292,6 +295,7 @@ mod tests {
         assert_eq!(num(1.256), "1.26");
         assert_eq!(num(-0.001), "0");
         assert_eq!(escape("a<b & \"c\"\u{1}"), "a&lt;b &amp; &quot;c&quot; ");
+        assert_eq!(escape("\u{fffe}\u{ffff}\u{1}x"), "\u{fffd}\u{fffd} x");
         let mut s = Svg::new(10.0, 20.0);
         s.text(1.0, 2.0, 3.0, Rgb(0, 0, 0), Anchor::Start, "x<y");
         let doc = s.finish(10.0, 20.0, "pt");
