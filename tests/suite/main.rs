@@ -31,6 +31,7 @@ mod hostile_depth;
 mod hostile_eval;
 mod hostile_run;
 mod hostile_server;
+mod hostile_text;
 mod layers;
 mod live_consistency;
 mod live_tui;
