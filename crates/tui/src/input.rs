@@ -23,11 +23,12 @@ pub fn map(ev: &Event, mode: &Mode, geometry: &Geometry, keys: &KeyMap) -> Optio
 }
 
 fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
+    // Ctrl-C quits from anywhere, before the key map: no key map can leave the viewer with
+    // no way out. What was typed is not kept; a pending STOP is not entered.
+    if k.modifiers.contains(KeyModifiers::CONTROL) && k.code == KeyCode::Char('c') {
+        return Some(Action::Command(Command::Quit));
+    }
     if mode.typing() {
-        if k.modifiers.contains(KeyModifiers::CONTROL) && k.code == KeyCode::Char('c') {
-            // Ctrl-C quits from anywhere; what was typed is not kept.
-            return Some(Action::Command(Command::Quit));
-        }
         return match k.code {
             KeyCode::Char(c) => Some(Action::Type(c)),
             KeyCode::Backspace => Some(Action::Erase),
@@ -165,6 +166,27 @@ mod tests {
             map(&press('l'), &cur, &g, &keys),
             Some(Action::Command(Command::CursorRight))
         );
+    }
+
+    #[test]
+    fn ctrl_c_quits_whatever_the_key_map_binds_it_to() {
+        let keys = KeyMap::with_overrides(
+            "[global]\nquit = [\"q\"]\n[episode]\nzoom = [\"ctrl+c\"]\n[browser]\nsearch = [\"ctrl+c\"]\n",
+        )
+        .unwrap();
+        let g = Geometry::default();
+        let ctrl_c = Event::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
+        for mode in [
+            Mode::Episode { cursor: None },
+            Mode::Browser { typing: false },
+            Mode::Browser { typing: true },
+        ] {
+            assert_eq!(
+                map(&ctrl_c, &mode, &g, &keys),
+                Some(Action::Command(Command::Quit)),
+                "{mode:?}"
+            );
+        }
     }
 
     #[test]

@@ -42,6 +42,19 @@ impl Context {
         Context::Dashboard,
     ];
 
+    /// The contexts a key is looked up in when `self` is the innermost, most specific
+    /// first (what `Mode::contexts` gives in crates/tui/src/mode.rs).
+    pub(crate) const fn stack(self) -> &'static [Context] {
+        match self {
+            Context::Global => &[Context::Global],
+            Context::Browser => &[Context::Browser, Context::Global],
+            Context::Episode => &[Context::Episode, Context::Global],
+            Context::Cursor => &[Context::Cursor, Context::Episode, Context::Global],
+            Context::Annotate => &[Context::Annotate, Context::Global],
+            Context::Dashboard => &[Context::Dashboard, Context::Global],
+        }
+    }
+
     /// The section name in key map files.
     pub fn name(self) -> &'static str {
         match self {
@@ -90,6 +103,14 @@ const END: u8 = NAMED.len() as u8;
 const BACKSPACE: u8 = END + 1;
 
 impl Key {
+    /// Ctrl-C, which quits whatever the key map binds it to (crates/tui/src/input.rs).
+    pub(crate) const CTRL_C: Key = Key {
+        code: KeyCodeOrd::Char('c'),
+        ctrl: true,
+        alt: false,
+        shift: false,
+    };
+
     /// The key of a terminal key event (`None` for keys the viewer never binds).
     pub(crate) fn from_event(ev: &KeyEvent) -> Option<Key> {
         let code = match ev.code {
@@ -224,10 +245,106 @@ impl KeyMap {
     }
 
     /// The defaults with a user file applied on top (actions listed there replace theirs).
+    /// A map the viewer could not be left with, or that is ambiguous, is refused (see
+    /// [`KeyMap::validate`]).
     pub(crate) fn with_overrides(text: &str) -> Result<KeyMap, String> {
         let mut m = KeyMap::defaults();
         m.apply(text)?;
+        m.validate()?;
         Ok(m)
+    }
+
+    /// Refuses a key bound to two actions in one section (only one of them could ever
+    /// happen, and which one would depend on the order of the actions), and a map that
+    /// leaves some screen with no key that quits.
+    fn validate(&self) -> Result<(), String> {
+        for (ctx, actions) in &self.sections {
+            let mut seen: BTreeMap<Key, Command> = BTreeMap::new();
+            for (&action, keys) in actions {
+                for &k in keys {
+                    match seen.get(&k) {
+                        Some(&other) if other != action => {
+                            let s = ctx.name();
+                            return Err(format!(
+                                "{s}.{} and {s}.{} both bind \"{k}\": a key does one thing in a section, so remove it from one of them",
+                                other.name(),
+                                action.name()
+                            ));
+                        }
+                        _ => {
+                            seen.insert(k, action);
+                        }
+                    }
+                }
+            }
+        }
+        for ctx in Context::ALL {
+            let stack = ctx.stack();
+            if !self.quit_keys(stack).is_empty() {
+                continue;
+            }
+            let bound: Vec<(Context, Key)> = stack
+                .iter()
+                .flat_map(|&c| self.keys(c, Command::Quit).iter().map(move |&k| (c, k)))
+                .collect();
+            let Some(&(qc, k)) = bound.first() else {
+                return Err(format!(
+                    "{}.quit lists no key, so nothing would quit the viewer: give it at least one, e.g. quit = [\"q\", \"ctrl+c\"]",
+                    Context::Global.name()
+                ));
+            };
+            // Every key of quit is taken by another action in a section looked up first.
+            let (sc, other) = stack
+                .iter()
+                .find_map(|&c| {
+                    let (a, _) = self.sections.get(&c)?.iter().find(|(_, ks)| ks.contains(&k))?;
+                    Some((c, *a))
+                })
+                .unwrap_or((qc, Command::Quit));
+            return Err(format!(
+                "{}.{} takes \"{k}\" from {}.quit, so no key would quit in [{}]: bind quit to a key [{}] leaves free, or {} to another key",
+                sc.name(),
+                other.name(),
+                qc.name(),
+                ctx.name(),
+                sc.name(),
+                other.name()
+            ));
+        }
+        Ok(())
+    }
+
+    /// The keys that do `action` when looked up in `contexts`: those bound to it that no
+    /// earlier context takes for something else. Ctrl-C always quits, and does nothing else.
+    pub(crate) fn live_keys(&self, contexts: &[Context], action: Command) -> Vec<Key> {
+        let mut out: Vec<Key> = Vec::new();
+        for &c in contexts {
+            for &k in self.keys(c, action) {
+                let acts = if k == Key::CTRL_C {
+                    action == Command::Quit
+                } else {
+                    self.lookup(contexts, k) == Some(action)
+                };
+                if acts && !out.contains(&k) {
+                    out.push(k);
+                }
+            }
+        }
+        out
+    }
+
+    fn quit_keys(&self, contexts: &[Context]) -> Vec<Key> {
+        self.live_keys(contexts, Command::Quit)
+    }
+
+    /// The keys that do `action` in `contexts` as text, e.g. `q/ctrl+c`.
+    pub(crate) fn describe_live(&self, contexts: &[Context], action: Command) -> String {
+        let keys: Vec<String> = self
+            .live_keys(contexts, action)
+            .iter()
+            .map(ToString::to_string)
+            .collect();
+        keys.join("/")
     }
 
     /// Loads `--keys PATH`, else `~/.config/agrivln/keys.toml` when it exists, else the
@@ -272,7 +389,24 @@ impl KeyMap {
                 })?;
                 let list: Vec<&str> = match keys {
                     toml::Value::String(s) => vec![s.as_str()],
-                    toml::Value::Array(a) => a.iter().filter_map(|k| k.as_str()).collect(),
+                    toml::Value::Array(a) => {
+                        if let Some(bad) = a.iter().find(|k| !k.is_str()) {
+                            // Dropping it silently could leave the action with no key.
+                            let quoted: Vec<String> = a
+                                .iter()
+                                .map(|k| match k.as_str() {
+                                    Some(s) => format!("{s:?}"),
+                                    None => format!("\"{}\"", toml_text(k)),
+                                })
+                                .collect();
+                            return Err(format!(
+                                "{section}.{name}: {} is not a key: keys are quoted strings, so write {name} = [{}]",
+                                toml_text(bad),
+                                quoted.join(", ")
+                            ));
+                        }
+                        a.iter().filter_map(|k| k.as_str()).collect()
+                    }
                     _ => return Err(format!("{section}.{name} must be a key or a list of keys")),
                 };
                 let parsed = list
@@ -321,6 +455,19 @@ impl KeyMap {
             .filter(|a| !self.keys(ctx, **a).is_empty())
             .map(|a| (*a, self.describe(ctx, *a)))
             .collect()
+    }
+}
+
+/// A TOML value that is not a string, as it was written (near enough to recognise).
+fn toml_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        toml::Value::Integer(i) => i.to_string(),
+        toml::Value::Float(x) => x.to_string(),
+        toml::Value::Boolean(b) => b.to_string(),
+        toml::Value::Datetime(d) => d.to_string(),
+        toml::Value::Array(_) => "a list".into(),
+        toml::Value::Table(_) => "a table".into(),
     }
 }
 
@@ -424,5 +571,81 @@ mod tests {
                 .unwrap_err()
                 .contains("hyper+x")
         );
+    }
+
+    #[test]
+    fn the_shipped_map_loads_and_quits_everywhere() {
+        let m = KeyMap::defaults();
+        m.validate().unwrap();
+        for ctx in Context::ALL {
+            let quit = m.live_keys(ctx.stack(), Command::Quit);
+            assert!(quit.contains(&Key::CTRL_C), "{}: {quit:?}", ctx.name());
+        }
+        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "q/ctrl+c");
+    }
+
+    #[test]
+    fn a_map_with_no_way_to_quit_is_refused() {
+        let e = KeyMap::with_overrides("[global]\nquit = []\n").unwrap_err();
+        assert_eq!(
+            e,
+            "global.quit lists no key, so nothing would quit the viewer: give it at least one, e.g. quit = [\"q\", \"ctrl+c\"]"
+        );
+        // Every quit key taken by an action of a section looked up first.
+        let e = KeyMap::with_overrides("[global]\nquit = [\"q\"]\n[annotate]\nstop = [\"q\"]\n")
+            .unwrap_err();
+        assert_eq!(
+            e,
+            "annotate.stop takes \"q\" from global.quit, so no key would quit in [annotate]: bind quit to a key [annotate] leaves free, or stop to another key"
+        );
+        // Taking one of them leaves the other, and Ctrl-C quits whatever it is bound to.
+        let m = KeyMap::with_overrides("[annotate]\nstop = [\"q\"]\n").unwrap();
+        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "ctrl+c");
+        assert_eq!(m.describe_live(Context::Browser.stack(), Command::Quit), "q/ctrl+c");
+        let m = KeyMap::with_overrides("[global]\nquit = [\"ctrl+c\"]\n[annotate]\nzoom = [\"ctrl+c\"]\n")
+            .unwrap();
+        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "ctrl+c");
+        assert!(m.live_keys(Context::Annotate.stack(), Command::Zoom).is_empty());
+    }
+
+    #[test]
+    fn keys_that_are_not_strings_are_refused() {
+        let e = KeyMap::with_overrides("[global]\nquit = [1, 2]\n").unwrap_err();
+        assert_eq!(
+            e,
+            "global.quit: 1 is not a key: keys are quoted strings, so write quit = [\"1\", \"2\"]"
+        );
+        let e = KeyMap::with_overrides("[annotate]\nforward = [\"w\", true]\n").unwrap_err();
+        assert!(e.starts_with("annotate.forward: true is not a key"), "{e}");
+        assert!(e.ends_with("forward = [\"w\", \"true\"]"), "{e}");
+    }
+
+    #[test]
+    fn one_key_for_two_actions_in_a_section_is_refused() {
+        let e = KeyMap::with_overrides("[global]\nhelp = [\"q\"]\n").unwrap_err();
+        assert_eq!(
+            e,
+            "global.quit and global.help both bind \"q\": a key does one thing in a section, so remove it from one of them"
+        );
+        let e = KeyMap::with_overrides("[episode]\nzoom = [\"l\"]\n").unwrap_err();
+        assert!(e.contains("episode.step_forward") && e.contains("episode.zoom"), "{e}");
+        // The same key in two sections is what sections are for.
+        KeyMap::with_overrides("[annotate]\nzoom = [\"l\"]\n").unwrap();
+    }
+
+    #[test]
+    fn a_refused_file_is_one_sentence_naming_it() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("keys.toml");
+        std::fs::write(&p, "[global]\nquit = [1, 2]\n").unwrap();
+        let e = KeyMap::load(Some(&p)).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "{}: bad key map: global.quit: 1 is not a key: keys are quoted strings, so write quit = [\"1\", \"2\"]",
+                p.display()
+            )
+        );
+        assert_eq!(e.lines().count(), 1);
     }
 }

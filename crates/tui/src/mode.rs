@@ -121,17 +121,17 @@ impl Mode {
 
     /// The key map contexts a key is looked up in, most specific first.
     pub(crate) fn contexts(&self) -> Vec<Context> {
-        if self.has_overlay(Overlay::Dashboard) {
-            return vec![Context::Dashboard, Context::Global];
-        }
-        match self.base() {
-            Mode::Browser { .. } => vec![Context::Browser, Context::Global],
-            Mode::Episode { cursor: Some(_) } => {
-                vec![Context::Cursor, Context::Episode, Context::Global]
+        let innermost = if self.has_overlay(Overlay::Dashboard) {
+            Context::Dashboard
+        } else {
+            match self.base() {
+                Mode::Browser { .. } => Context::Browser,
+                Mode::Episode { cursor: Some(_) } => Context::Cursor,
+                Mode::Episode { cursor: None } => Context::Episode,
+                Mode::Annotate(_) => Context::Annotate,
+                Mode::Overlay(..) => unreachable!("base() peels overlays"),
             }
-            Mode::Episode { cursor: None } => vec![Context::Episode, Context::Global],
-            Mode::Annotate(_) => vec![Context::Annotate, Context::Global],
-            Mode::Overlay(..) => unreachable!("base() peels overlays"),
-        }
+        };
+        innermost.stack().to_vec()
     }
 }

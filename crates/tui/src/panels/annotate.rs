@@ -147,7 +147,8 @@ pub fn finished(f: &mut Frame, area: Rect, app: &App) {
         app.root.display(),
         s.out().display(),
         app.keys.describe(Context::Annotate, Command::Undo),
-        app.keys.describe(Context::Global, Command::Quit),
+        app.keys
+            .describe_live(Context::Annotate.stack(), Command::Quit),
     );
     message(f, inner(area), t, &text, false);
 }

@@ -232,11 +232,9 @@ pub(crate) fn hints(app: &App, actions: &[Command]) -> Line<'static> {
         spans.push(Span::styled(format!(" {s} "), t.strong(t.warn)));
     }
     for &a in actions {
-        let key = app
-            .mode()
-            .contexts()
-            .iter()
-            .find_map(|c| app.keys.keys(*c, a).first().copied());
+        // Only a key that does the action here: `q` bound to STOP in [annotate] is not
+        // offered as quit.
+        let key = app.keys.live_keys(&app.mode().contexts(), a).first().copied();
         let Some(key) = key else { continue };
         let short = key.to_string();
         spans.push(Span::styled(format!(" {short}"), t.strong(t.accent)));
