@@ -251,6 +251,72 @@ fn annotation_keys_are_remappable() {
 }
 
 #[test]
+fn ctrl_c_quits_and_the_footer_names_the_keys_that_really_quit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let keys = tmp.path().join("keys.toml");
+    // q is STOP here and Ctrl-C is zoom: neither may be offered as what it no longer does.
+    std::fs::write(
+        &keys,
+        "[annotate]\nstop = [\"q\"]\nzoom = [\"ctrl+c\"]\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("human");
+    let mut a = args(&out, "ana");
+    a.display.keys = Some(keys);
+    let mut h = Harness::annotate(&a, 100, 30).unwrap();
+    let s = h.screen();
+    let footer = s.lines().rev().find(|l| !l.trim().is_empty()).unwrap();
+    assert!(footer.contains("ctrl+c quit"), "{footer}");
+    assert!(!footer.contains("q quit"), "{footer}");
+    assert!(footer.contains("q STOP"), "{footer}");
+    assert!(!footer.contains("zoom"), "{footer}");
+    h.keys("q");
+    assert!(!h.app.quit_requested());
+    assert!(h.app.mode().annotation().unwrap().session.confirming_stop());
+    // Even a pending STOP does not hold Ctrl-C back, nor does its binding to zoom.
+    h.key_mod(
+        KeyCode::Char('c'),
+        ratatui::crossterm::event::KeyModifiers::CONTROL,
+    );
+    assert!(h.app.quit_requested());
+    assert!(
+        EpisodeRun::load(&out.join("farm_1"))
+            .map(|r| r.predictions().is_empty())
+            .unwrap_or(true),
+        "the STOP was never confirmed"
+    );
+}
+
+#[test]
+fn a_key_map_with_no_way_to_quit_is_refused_naming_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    for (text, entry) in [
+        ("[global]\nquit = []\n", "global.quit lists no key"),
+        ("[global]\nquit = [1, 2]\n", "global.quit: 1 is not a key"),
+        (
+            "[global]\nquit = [\"q\"]\n[annotate]\nstop = [\"q\"]\n",
+            "annotate.stop takes \"q\" from global.quit",
+        ),
+        ("[global]\nhelp = [\"q\"]\n", "both bind \"q\""),
+    ] {
+        let keys = tmp.path().join("keys.toml");
+        std::fs::write(&keys, text).unwrap();
+        let mut a = args(&out, "ana");
+        a.display.keys = Some(keys.clone());
+        let Err(e) = Harness::annotate(&a, 100, 30) else {
+            panic!("{text:?} was accepted")
+        };
+        let e = format!("{e:#}");
+        assert!(
+            e.contains(&keys.display().to_string()) && e.contains(entry),
+            "{text:?}: {e}"
+        );
+        assert_eq!(e.lines().count(), 1, "{e}");
+    }
+}
+
+#[test]
 fn snapshot_of_the_annotation_screen() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("human");
