@@ -349,3 +349,56 @@ fn bad_input_gets_one_sentence() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("run folder not found"));
 }
+
+#[test]
+fn a_run_without_claims_says_so() {
+    let d = tempfile::tempdir().unwrap();
+    let cache = d.path().join("cache");
+    let fixture = common::fixture();
+    let depth = d.path().join("depth");
+    // Episode folders without a frame: no claim ever asks for one.
+    std::fs::create_dir_all(depth.join("farm_1")).unwrap();
+    std::fs::create_dir_all(depth.join("forest_2")).unwrap();
+    std::fs::write(depth.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
+    let quiet = d.path().join("quiet");
+    for id in ["farm_1", "forest_2"] {
+        std::fs::create_dir_all(quiet.join(id)).unwrap();
+        std::fs::write(
+            quiet.join(id).join("predict.json"),
+            r#"[{"time": "0'0", "action": "[FORWARD]", "thought": "The road goes on.", "judge": "null"},
+                {"time": "0'2", "action": "[FORWARD]", "judge": "null"}]"#,
+        )
+        .unwrap();
+    }
+    let dataset = fixture.join("dataset");
+    let base = [
+        "--dataset",
+        s(&dataset),
+        "--run",
+        s(&quiet),
+        "--depth-dir",
+        s(&depth),
+        "--episodes",
+        "farm_1",
+        "--episodes",
+        "forest_2",
+    ];
+    for format in ["table", "markdown"] {
+        let mut args = vec!["misalign", "--quiet", "--format", format];
+        args.extend(base);
+        let o = agrivln(&args, &cache);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            out.contains("no depth claims found in 4 steps of 2 episodes"),
+            "{format}: {out}"
+        );
+        assert!(!out.contains("consistent with"), "{format}: {out}");
+    }
+    // JSON keeps its shape: the counts, and no cases.
+    let (v, o) = misalign(&base, &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let all = &v["summaries"][0]["summary"];
+    assert_eq!((all["claims"].as_u64(), all["steps"].as_u64()), (Some(0), Some(4)), "{v:#}");
+    assert_eq!(v["cases"], serde_json::json!([]), "{v:#}");
+}

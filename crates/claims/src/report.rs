@@ -352,6 +352,10 @@ fn table(head: &[&str], rows: &[Vec<String>], markdown: bool) -> String {
     s
 }
 
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
 fn csv_field(s: &str) -> String {
     if s.contains([',', '"', '\n']) {
         format!("\"{}\"", s.replace('"', "\"\""))
@@ -386,10 +390,24 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
             s.push_str(&table(&shead, &rows, md));
             s.push('\n');
             if all.is_empty() {
-                let _ = writeln!(
-                    s,
-                    "no cases: every claim is consistent with the matrix its model was sent"
-                );
+                let total = Summary::of(runs.iter().flat_map(|r| &r.episodes));
+                if total.claims == 0 {
+                    // "Every claim is consistent" would be true of no claims at all, and
+                    // read as a clean bill of health.
+                    let _ = writeln!(
+                        s,
+                        "no depth claims found in {} step{} of {} episode{}",
+                        total.steps,
+                        plural(total.steps),
+                        total.episodes,
+                        plural(total.episodes)
+                    );
+                } else {
+                    let _ = writeln!(
+                        s,
+                        "no cases: every claim is consistent with the matrix its model was sent"
+                    );
+                }
                 return s;
             }
             let _ = writeln!(
