@@ -6,6 +6,7 @@ use std::process::ExitCode;
 use anyhow::bail;
 
 use agrivln_core::episode::{Dataset, Episode};
+use agrivln_core::problem::Severity;
 use agrivln_core::run::RunDir;
 use agrivln_eval::report::{Format, ReportContext, render};
 use agrivln_eval::uncertainty::{self, UncertaintyOptions};
@@ -30,8 +31,9 @@ With --write-evaluate every file is staged under a temporary name and renamed in
 end; Ctrl-C before then leaves the run exactly as it was. Per episode, predict.json's judges
 land before evaluate.json, and neither when either cannot be written (a full disk): an error
 names what of each episode was written, and evaluating again finishes it. Temporary files left
-in the run by a killed agrivln are removed. Exit status: 0, 1 when a file could not be read or
-written, 130 after Ctrl-C.")]
+in the run by a killed agrivln are removed. Exit status: 0 (warnings included), 1 when a file
+could not be read or written or the dataset holds errors `agrivln check` reports (the episodes
+are still scored and the table printed), 130 after Ctrl-C.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -171,6 +173,10 @@ struct EvalPlan {
     dataset_root: PathBuf,
     /// Its episodes, loaded.
     episodes: Vec<Episode>,
+    /// Errors `agrivln check` reports in files the episodes were still scored from (a gap
+    /// between label segments, an empty instruction): said as they were found, and the
+    /// exit status is then 1.
+    dataset_errors: usize,
     /// The index of `--baseline` among the runs.
     baseline: Option<usize>,
     /// How each run is scored.
@@ -185,7 +191,7 @@ impl EvalPlan {
             agrivln_figure::output::check_target(p)?;
         }
         let dataset_root = a.dataset.clone().unwrap_or_default();
-        let episodes = load_episodes(&dataset_root)?;
+        let (episodes, dataset_errors) = load_episodes(&dataset_root)?;
         // The same folder twice would be scored and compared with itself as if it were two runs.
         for (i, r) in a.runs.iter().enumerate() {
             if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
@@ -207,6 +213,7 @@ impl EvalPlan {
         Ok(EvalPlan {
             dataset_root,
             episodes,
+            dataset_errors,
             baseline,
             opts: EvalOptions {
                 protocol: a.protocol,
@@ -217,14 +224,16 @@ impl EvalPlan {
     }
 }
 
-/// Every episode of the dataset, or an error naming each that cannot be read.
-fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<Vec<Episode>> {
+/// Every episode of the dataset with the number of errors found in files that could still
+/// be scored, or an error naming each episode that cannot be read.
+fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<(Vec<Episode>, usize)> {
     let (dataset, notes) = Dataset::discover(dataset_root)?;
     for n in notes {
         agrivln_core::say!("{n}");
     }
     let mut episodes: Vec<Episode> = Vec::with_capacity(dataset.episodes.len());
     let mut bad = Vec::new();
+    let mut errors = 0;
     for r in dataset.load_all() {
         match r {
             Ok((ep, problems)) => {
@@ -233,6 +242,7 @@ fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<Vec<Episode>>
                 // said.
                 for p in &problems {
                     agrivln_core::say!("{p}");
+                    errors += usize::from(p.severity == Severity::Error);
                 }
                 episodes.push(ep)
             }
@@ -251,7 +261,7 @@ fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<Vec<Episode>>
             dataset_root.display()
         );
     }
-    Ok(episodes)
+    Ok((episodes, errors))
 }
 
 /// Runs the command.
@@ -292,6 +302,16 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             "wrote evaluate.json and judges for {n} episode folder{}",
             if n == 1 { "" } else { "s" }
         );
+    }
+    if plan.dataset_errors > 0 {
+        agrivln_core::say!(
+            "error: {}: {} error{} in the dataset (listed above), scored as the reference scores them; fix the files (`agrivln check {}` lists every problem)",
+            plan.dataset_root.display(),
+            plan.dataset_errors,
+            if plan.dataset_errors == 1 { "" } else { "s" },
+            plan.dataset_root.display()
+        );
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -290,3 +290,84 @@ fn info_subtask_count_and_numeric_complexity_override_the_labels() {
         "the high split is scored: {agg}"
     );
 }
+
+/// Sets `time_range` of label entry `i` of an episode.
+fn set_range(ds: &Path, id: &str, i: usize, range: [f64; 2]) {
+    let p = ds.join(id).join("label.json");
+    let mut labels = read(&p);
+    labels[i]["time_range"] = json!(range);
+    write(&p, &labels);
+}
+
+#[test]
+fn errors_check_reports_in_a_scored_dataset_fail_eval_and_warnings_do_not() {
+    let d = fixture_copy();
+    let ds = d.path().join("dataset");
+    let run = d.path().join("runs/demo-run");
+    // Overlapping segments and an empty instruction: `check` refuses both, yet the episodes
+    // can be scored as the reference scores them.
+    set_range(&ds, "farm_1", 1, [5.8, 7.0]);
+    let info = ds.join("forest_2/info.json");
+    let mut v = read(&info);
+    v["instruction"] = json!("");
+    write(&info, &v);
+    let o = agrivln(&["check", s(&ds)]);
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+
+    let o = agrivln(&["eval", "-d", s(&ds), "-r", s(&run), "--ci", "none"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("error: ") && l.contains("farm_1") && l.contains("overlaps")),
+        "{e}"
+    );
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("error: ") && l.contains("forest_2") && l.contains("empty")),
+        "{e}"
+    );
+    let last = e.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!("error: {}: 2 errors in the dataset", s(&ds)))
+            && last.contains("agrivln check"),
+        "{e}"
+    );
+    // The table is still printed, and so are the files --write-evaluate asks for.
+    assert!(stdout(&o).contains("demo-run │"), "{}", stdout(&o));
+    let o = agrivln(&[
+        "eval",
+        "-d",
+        s(&ds),
+        "-r",
+        s(&run),
+        "--ci",
+        "none",
+        "--write-evaluate",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(run.join("farm_1/evaluate.json").is_file());
+    assert!(stderr(&o).contains("wrote evaluate.json"), "{}", stderr(&o));
+
+    // A warning alone (labels that start after 0 s) keeps the exit status 0.
+    let d = fixture_copy();
+    let ds = d.path().join("dataset");
+    set_range(&ds, "farm_1", 0, [0.2, 6.0]);
+    let o = agrivln(&[
+        "eval",
+        "-d",
+        s(&ds),
+        "-r",
+        s(&d.path().join("runs/demo-run")),
+        "--ci",
+        "none",
+    ]);
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("warning: ") && l.contains("not 0")),
+        "{e}"
+    );
+    assert!(!e.contains("error"), "{e}");
+}
