@@ -255,11 +255,7 @@ fn ctrl_c_quits_and_the_footer_names_the_keys_that_really_quit() {
     let tmp = tempfile::tempdir().unwrap();
     let keys = tmp.path().join("keys.toml");
     // q is STOP here and Ctrl-C is zoom: neither may be offered as what it no longer does.
-    std::fs::write(
-        &keys,
-        "[annotate]\nstop = [\"q\"]\nzoom = [\"ctrl+c\"]\n",
-    )
-    .unwrap();
+    std::fs::write(&keys, "[annotate]\nstop = [\"q\"]\nzoom = [\"ctrl+c\"]\n").unwrap();
     let out = tmp.path().join("human");
     let mut a = args(&out, "ana");
     a.display.keys = Some(keys);

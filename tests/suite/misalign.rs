@@ -399,6 +399,10 @@ fn a_run_without_claims_says_so() {
     let (v, o) = misalign(&base, &cache);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let all = &v["summaries"][0]["summary"];
-    assert_eq!((all["claims"].as_u64(), all["steps"].as_u64()), (Some(0), Some(4)), "{v:#}");
+    assert_eq!(
+        (all["claims"].as_u64(), all["steps"].as_u64()),
+        (Some(0), Some(4)),
+        "{v:#}"
+    );
     assert_eq!(v["cases"], serde_json::json!([]), "{v:#}");
 }

@@ -297,7 +297,11 @@ impl KeyMap {
             let (sc, other) = stack
                 .iter()
                 .find_map(|&c| {
-                    let (a, _) = self.sections.get(&c)?.iter().find(|(_, ks)| ks.contains(&k))?;
+                    let (a, _) = self
+                        .sections
+                        .get(&c)?
+                        .iter()
+                        .find(|(_, ks)| ks.contains(&k))?;
                     Some((c, *a))
                 })
                 .unwrap_or((qc, Command::Quit));
@@ -581,7 +585,10 @@ mod tests {
             let quit = m.live_keys(ctx.stack(), Command::Quit);
             assert!(quit.contains(&Key::CTRL_C), "{}: {quit:?}", ctx.name());
         }
-        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "q/ctrl+c");
+        assert_eq!(
+            m.describe_live(Context::Annotate.stack(), Command::Quit),
+            "q/ctrl+c"
+        );
     }
 
     #[test]
@@ -600,12 +607,26 @@ mod tests {
         );
         // Taking one of them leaves the other, and Ctrl-C quits whatever it is bound to.
         let m = KeyMap::with_overrides("[annotate]\nstop = [\"q\"]\n").unwrap();
-        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "ctrl+c");
-        assert_eq!(m.describe_live(Context::Browser.stack(), Command::Quit), "q/ctrl+c");
-        let m = KeyMap::with_overrides("[global]\nquit = [\"ctrl+c\"]\n[annotate]\nzoom = [\"ctrl+c\"]\n")
-            .unwrap();
-        assert_eq!(m.describe_live(Context::Annotate.stack(), Command::Quit), "ctrl+c");
-        assert!(m.live_keys(Context::Annotate.stack(), Command::Zoom).is_empty());
+        assert_eq!(
+            m.describe_live(Context::Annotate.stack(), Command::Quit),
+            "ctrl+c"
+        );
+        assert_eq!(
+            m.describe_live(Context::Browser.stack(), Command::Quit),
+            "q/ctrl+c"
+        );
+        let m = KeyMap::with_overrides(
+            "[global]\nquit = [\"ctrl+c\"]\n[annotate]\nzoom = [\"ctrl+c\"]\n",
+        )
+        .unwrap();
+        assert_eq!(
+            m.describe_live(Context::Annotate.stack(), Command::Quit),
+            "ctrl+c"
+        );
+        assert!(
+            m.live_keys(Context::Annotate.stack(), Command::Zoom)
+                .is_empty()
+        );
     }
 
     #[test]
@@ -628,7 +649,10 @@ mod tests {
             "global.quit and global.help both bind \"q\": a key does one thing in a section, so remove it from one of them"
         );
         let e = KeyMap::with_overrides("[episode]\nzoom = [\"l\"]\n").unwrap_err();
-        assert!(e.contains("episode.step_forward") && e.contains("episode.zoom"), "{e}");
+        assert!(
+            e.contains("episode.step_forward") && e.contains("episode.zoom"),
+            "{e}"
+        );
         // The same key in two sections is what sections are for.
         KeyMap::with_overrides("[annotate]\nzoom = [\"l\"]\n").unwrap();
     }

@@ -234,7 +234,11 @@ pub(crate) fn hints(app: &App, actions: &[Command]) -> Line<'static> {
     for &a in actions {
         // Only a key that does the action here: `q` bound to STOP in [annotate] is not
         // offered as quit.
-        let key = app.keys.live_keys(&app.mode().contexts(), a).first().copied();
+        let key = app
+            .keys
+            .live_keys(&app.mode().contexts(), a)
+            .first()
+            .copied();
         let Some(key) = key else { continue };
         let short = key.to_string();
         spans.push(Span::styled(format!(" {short}"), t.strong(t.accent)));
