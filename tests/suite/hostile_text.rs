@@ -6,7 +6,6 @@
 use crate::common;
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use agrivln_core::episode::Place;
 use agrivln_synth::writer::{WriteOptions, write_episode};
@@ -17,12 +16,7 @@ use serde_json::json;
 const OSC52: &str = "\u{1b}]52;c;ZWNobyBoaQ==\u{7}";
 const ESC: u8 = 0x1b;
 
-fn agrivln(args: &[&str], cache: &Path) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
-    common::isolate(&mut c);
-    c.args(args).env("AGRIVLN_CACHE", cache);
-    c.output().expect("run agrivln")
-}
+use crate::common::agrivln_in_cache as agrivln;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -8,7 +8,7 @@ use crate::support;
 
 use std::collections::HashMap;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::Arc;
 
 use agrivln_claims::FrameTruth;
@@ -20,12 +20,7 @@ use agrivln_synth::writer::{WriteOptions, write_episode};
 use agrivln_synth::{GroundTruth, SynthEpisode, SynthSpec};
 use support::vlm_server::{Answer, STL_REPLY, Server};
 
-fn agrivln(args: &[&str], cache: &Path) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
-    common::isolate(&mut c);
-    c.args(args).env("AGRIVLN_CACHE", cache);
-    c.output().expect("run agrivln")
-}
+use crate::common::agrivln_in_cache as agrivln;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

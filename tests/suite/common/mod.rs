@@ -55,6 +55,14 @@ pub fn isolated_env_prefix() -> String {
     )
 }
 
+/// Runs the binary with its own ground-truth cache folder.
+pub fn agrivln_in_cache(args: &[&str], cache: &Path) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
+    isolate(&mut c);
+    c.args(args).env("AGRIVLN_CACHE", cache);
+    c.output().expect("run agrivln")
+}
+
 /// Runs the binary.
 pub fn agrivln(args: &[&str]) -> Output {
     isolate(&mut Command::new(env!("CARGO_BIN_EXE_agrivln")))
