@@ -734,3 +734,33 @@ fn a_subtask_list_that_failed_after_retrying_counts_its_retries() {
             .unwrap();
     assert_eq!(status["retries"], 2);
 }
+
+#[test]
+fn a_key_in_the_address_query_is_refused_before_anything_is_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let episodes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+    let o = crate::common::agrivln(&[
+        "run",
+        episodes.to_str().unwrap(),
+        "--headless",
+        "--method",
+        "mde-matrix",
+        "--vlm",
+        "openai://127.0.0.1:9/v1/qwen?api_key=sk-leak-4711",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(!o.status.success(), "{stderr}");
+    assert!(
+        !stdout.contains("sk-leak-4711") && !stderr.contains("sk-leak-4711"),
+        "{stdout}{stderr}"
+    );
+    assert!(stderr.contains("AGRIVLN_API_KEY"), "{stderr}");
+    assert_eq!(stderr.trim().lines().count(), 1, "one sentence: {stderr}");
+    assert!(!out.join("run.json").exists(), "nothing is written");
+}

@@ -47,8 +47,13 @@ const FORMS: &str = "use ollama://HOST:PORT/MODEL, openai://HOST:PORT/v1/MODEL, 
 impl Endpoint {
     /// Parses an address; `api` is required for `http(s)://` addresses.
     pub fn parse(url: &str, api: Option<Api>, key: Option<String>) -> anyhow::Result<Endpoint> {
-        // The address is quoted back in every message, so a password in it must not be.
+        // The address is quoted back in every message, so a password in it must not be, nor
+        // a key in its query (`?api_key=sk-…`): everything from `?` or `#` on is left out.
         let shown = super::redact::userinfo_free(url).unwrap_or_else(|| url.to_string());
+        let shown = match shown.find(['?', '#']) {
+            Some(i) => format!("{}?…", &shown[..i]),
+            None => shown,
+        };
         let bad = |why: &str| {
             anyhow::anyhow!("--vlm/--llm {shown:?} is not a model address ({why}); {FORMS}")
         };
@@ -64,6 +69,13 @@ impl Endpoint {
             }
             _ => return Err(bad("unknown scheme")),
         };
+        if rest.contains(['?', '#']) {
+            // A key there would become part of the model name, and so of run.json and of
+            // every table that names the model.
+            return Err(bad(
+                "a query or fragment in the address is not sent: put the key in AGRIVLN_API_KEY (or OPENAI_API_KEY) and drop the ?… part",
+            ));
+        }
         let (host, path) = rest.split_once('/').unwrap_or((rest, ""));
         if host.contains('@') {
             return Err(bad(
@@ -135,6 +147,20 @@ impl Endpoint {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_key_in_the_query_is_refused_and_never_quoted() {
+        for url in [
+            "openai://127.0.0.1:8000/v1/qwen?api_key=sk-secret123",
+            "ollama://127.0.0.1:11434/qwen2.5vl:32b?key=sk-secret123",
+            "openai://h:1/v1/m#sk-secret123",
+            "openai://h:1?api_key=sk-secret123",
+        ] {
+            let e = Endpoint::parse(url, None, None).unwrap_err().to_string();
+            assert!(!e.contains("sk-secret123"), "{e}");
+            assert!(e.contains("AGRIVLN_API_KEY") && e.contains("?…"), "{e}");
+        }
+    }
 
     #[test]
     fn parses_the_address_forms() {
