@@ -138,5 +138,26 @@ fn bench_misalign(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_misalign);
+/// One thought that repeats a claim until it is 0.12 MB, then 1.2 MB: the second must take
+/// about ten times the first (linear; docs/limits.md asks at most 1 s per MB). Each
+/// number once lower-cased the rest of the thought and looked its sentence up by a scan,
+/// which made 1.2 MB take a minute.
+fn bench_long_thought(c: &mut Criterion) {
+    let mut g = c.benchmark_group("extract one long thought");
+    g.sample_size(10);
+    for repeats in [5_000usize, 50_000] {
+        let thought = "The post is 0.97 m ahead, so I keep going. ".repeat(repeats);
+        let mb = thought.len() as f64 / 1e6;
+        g.bench_function(format!("{mb:.2} MB"), |b| {
+            b.iter(|| {
+                let claims = agrivln_claims::extract(&thought, &[]);
+                assert_eq!(claims.len(), repeats);
+                claims.len()
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_misalign, bench_long_thought);
 criterion_main!(benches);

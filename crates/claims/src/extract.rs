@@ -175,11 +175,16 @@ fn rejected(text: &str, start: usize, end: usize) -> bool {
     after.starts_with('/')
         || after.starts_with('²')
         || after.starts_with('^')
-        || after
-            .trim_start()
-            .to_ascii_lowercase()
-            .starts_with("per second")
+        || starts_with_ignore_case(after.trim_start(), "per second")
         || before.is_some_and(|c| c.is_alphanumeric() || c == '.' || c == '_')
+}
+
+/// Compares only the prefix: lower-casing the whole rest of a thought at every number made
+/// a long thought quadratic.
+fn starts_with_ignore_case(text: &str, prefix: &str) -> bool {
+    text.as_bytes()
+        .get(..prefix.len())
+        .is_some_and(|head| head.eq_ignore_ascii_case(prefix.as_bytes()))
 }
 
 /// Finds every depth claim in `text`. `extra_nouns` are words that name objects besides
@@ -260,9 +265,12 @@ pub fn extract(text: &str, extra_nouns: &[String]) -> Vec<Claim> {
     let sentences = sentences(text);
     let mut claims = Vec::with_capacity(found.len());
     for (i, (span, value, unit)) in found.iter().enumerate() {
+        // Sentences are sorted and disjoint: a binary search, since a scan per claim made a
+        // thought with many claims quadratic.
+        let at = sentences.partition_point(|s| s.end <= span.start);
         let sentence = sentences
-            .iter()
-            .find(|s| s.start <= span.start && span.start < s.end)
+            .get(at)
+            .filter(|s| s.start <= span.start)
             .cloned()
             .unwrap_or(0..text.len());
         let prev_end = i
