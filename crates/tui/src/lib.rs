@@ -22,6 +22,7 @@ pub mod layout;
 pub mod live;
 pub mod mode;
 pub mod panels;
+pub(crate) mod shown;
 pub mod terminal;
 pub mod theme;
 

@@ -50,7 +50,10 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
 
     let mut lines = vec![
         Line::from(Span::styled("instruction", t.strong(t.title))),
-        Line::from(Span::styled(ep.instruction().to_string(), t.base())),
+        Line::from(Span::styled(
+            crate::shown::line(ep.instruction()).into_owned(),
+            t.base(),
+        )),
         Line::default(),
     ];
     // The question or the note being typed comes first: it is what the next key does.

@@ -18,7 +18,7 @@ pub mod timeline;
 use ratatui::Frame;
 use ratatui::layout::{Alignment, Rect};
 use ratatui::style::Color;
-use ratatui::text::{Line, Span};
+use ratatui::text::Line;
 use ratatui::widgets::{Block, BorderType, Borders, Paragraph, Wrap};
 
 use super::app::{App, Shown};
@@ -32,7 +32,7 @@ pub(crate) const NO_RUN: &str = "no run: start with --run RUN";
 pub(crate) fn run_suffix(app: &App) -> String {
     app.runs
         .get(app.view.run)
-        .map(|r| format!(" · {}", r.name))
+        .map(|r| format!(" · {}", crate::shown::line(&r.name)))
         .unwrap_or_default()
 }
 
@@ -63,7 +63,7 @@ pub fn message(f: &mut Frame, area: Rect, theme: &Theme, text: &str, error: bool
         Vec::new()
     };
     let mut lines: Vec<Line> = lines;
-    lines.push(Line::from(Span::styled(text.to_string(), style)));
+    lines.extend(crate::shown::lines(text, style));
     f.render_widget(
         Paragraph::new(lines)
             .alignment(Alignment::Center)
@@ -174,6 +174,8 @@ pub(crate) fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body
 
 /// `s` cut to `w` characters, ending in `…` when cut.
 pub fn ellipsis(s: &str, w: usize) -> String {
+    // What is cut is what is drawn: names and instructions come from the dataset.
+    let s = &*crate::shown::line(s);
     if s.chars().count() <= w {
         return s.to_string();
     }

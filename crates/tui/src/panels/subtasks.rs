@@ -61,7 +61,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         lines.push(Line::from(vec![
             Span::styled(format!("{mark} {} ", s.step), t.strong(colour)),
             Span::styled(format!("{word:<7} "), t.text(colour)),
-            Span::styled(s.subtask.clone(), t.base()),
+            Span::styled(crate::shown::line(&s.subtask).into_owned(), t.base()),
         ]));
         if !s.end_condition.is_empty() {
             lines.push(Line::from(Span::styled(

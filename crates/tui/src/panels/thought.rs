@@ -9,6 +9,7 @@ use ratatui::widgets::{Paragraph, Wrap};
 use super::{block, message};
 use crate::app::App;
 use crate::layout::{Panel, inner};
+use crate::shown;
 
 /// Draws the thought panel.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
@@ -41,11 +42,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     match (app.prediction(app.view.run), live) {
         (_, Some(l)) => {
             lines.push(Line::from(Span::styled("● live", t.strong(t.warn))));
-            lines.extend(
-                l.text
-                    .lines()
-                    .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
-            );
+            lines.extend(shown::lines(&l.text, t.base()));
         }
         (Some((p, judge)), None) => {
             let action = p.action.as_deref().unwrap_or("(no action parsed)");
@@ -59,13 +56,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 .and_then(|e| e.labels.action_at(app.key().seconds()))
                 .map_or("none".to_string(), |a| a.as_str().to_string());
             lines.push(Line::from(vec![
-                Span::styled(action.to_string(), t.strong(t.accent)),
+                Span::styled(shown::line(action).into_owned(), t.strong(t.accent)),
                 Span::raw(" "),
                 Span::styled(mark, t.strong(colour)),
                 Span::styled(format!("  label {label}"), t.dimmed()),
             ]));
             if let Some(s) = &p.state {
-                lines.push(Line::from(Span::styled(s.clone(), t.text(t.doing))));
+                lines.extend(shown::lines(s, t.text(t.doing)));
             }
             lines.push(Line::default());
             let text = app.thought_text().unwrap_or_default();
@@ -77,10 +74,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                     &crate::claims_view::highlight::marks(t, c),
                     t.base(),
                 )),
-                None => lines.extend(
-                    text.lines()
-                        .map(|s| Line::from(Span::styled(s.to_string(), t.base()))),
-                ),
+                None => lines.extend(shown::lines(&text, t.base())),
             }
         }
         (None, None) => {
