@@ -284,6 +284,30 @@ fn ctrl_c_quits_and_the_footer_names_the_keys_that_really_quit() {
 }
 
 #[test]
+fn the_help_offers_only_keys_that_do_their_action() {
+    let tmp = tempfile::tempdir().unwrap();
+    let keys = tmp.path().join("keys.toml");
+    std::fs::write(&keys, "[annotate]\nstop = [\"q\"]\n").unwrap();
+    let mut a = args(&tmp.path().join("human"), "ana");
+    a.display.keys = Some(keys);
+    let mut h = Harness::annotate(&a, 120, 50).unwrap();
+    h.keys("?");
+    let s = h.screen();
+    let quit: Vec<&str> = s
+        .lines()
+        .filter(|l| l.contains("│") && l.contains(" quit "))
+        .collect();
+    assert_eq!(quit.len(), 1, "{s}");
+    // q stops here; only Ctrl-C still quits, and the help says so.
+    assert!(quit[0].contains("ctrl+c"), "{s}");
+    assert!(!quit[0].contains("q/") && !quit[0].contains(" q "), "{s}");
+    assert!(
+        s.lines().any(|l| l.contains(" q ") && l.contains("STOP")),
+        "{s}"
+    );
+}
+
+#[test]
 fn a_key_map_with_no_way_to_quit_is_refused_naming_the_file() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("human");

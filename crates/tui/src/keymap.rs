@@ -452,12 +452,27 @@ impl KeyMap {
         keys.join("/")
     }
 
-    /// Every binding of a context, in help order.
-    pub(crate) fn bindings(&self, ctx: Context) -> Vec<(Command, String)> {
+    /// Every binding of `ctx` that does its action when keys are looked up in `contexts`,
+    /// in help order: a key an earlier context takes for something else (`q` bound to STOP
+    /// while annotating) is not offered for what it no longer does.
+    pub(crate) fn bindings(&self, ctx: Context, contexts: &[Context]) -> Vec<(Command, String)> {
         Command::ALL
             .iter()
-            .filter(|a| !self.keys(ctx, **a).is_empty())
-            .map(|a| (*a, self.describe(ctx, *a)))
+            .filter_map(|&a| {
+                let keys: Vec<String> = self
+                    .keys(ctx, a)
+                    .iter()
+                    .filter(|&&k| {
+                        if k == Key::CTRL_C {
+                            a == Command::Quit
+                        } else {
+                            self.lookup(contexts, k) == Some(a)
+                        }
+                    })
+                    .map(ToString::to_string)
+                    .collect();
+                (!keys.is_empty()).then(|| (a, keys.join("/")))
+            })
             .collect()
     }
 }

@@ -15,7 +15,9 @@ use crate::keymap::Context;
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let mut lines = Vec::new();
-    let mut contexts = app.mode().contexts();
+    // The keys as they act now; the cursor's section says what they do once it is on.
+    let now = app.mode().contexts();
+    let mut contexts = now.clone();
     if app.screen() == crate::mode::Screen::Episode && !contexts.contains(&Context::Cursor) {
         contexts.insert(0, Context::Cursor);
     }
@@ -25,7 +27,7 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         // Live keys only mean something with a live runner.
         let b: Vec<_> = app
             .keys
-            .bindings(*ctx)
+            .bindings(*ctx, if now.contains(ctx) { &now } else { &contexts })
             .into_iter()
             .filter(|(a, _)| app.runner.is_some() || !live(a))
             .collect();
