@@ -321,11 +321,19 @@ fn case_cells(i: usize, c: &Case<'_>) -> Vec<String> {
 }
 
 /// Aligned text or Markdown. Cells hold model and dataset text, so control characters are
-/// made visible ([`visible`]) before the widths are measured.
+/// made visible ([`visible`]) before the widths are measured; in Markdown a `|` in a
+/// clause would end its cell and shift the row, so it is escaped.
 fn table(head: &[&str], rows: &[Vec<String>], markdown: bool) -> String {
     let rows: Vec<Vec<Cow<'_, str>>> = rows
         .iter()
-        .map(|r| r.iter().map(|c| visible(c)).collect())
+        .map(|r| {
+            r.iter()
+                .map(|c| match visible(c) {
+                    v if markdown && v.contains('|') => Cow::Owned(v.replace('|', "\\|")),
+                    v => v,
+                })
+                .collect()
+        })
         .collect();
     let n = head.len();
     let mut w: Vec<usize> = head.iter().map(|h| h.chars().count()).collect();

@@ -7,7 +7,7 @@ use std::borrow::Cow;
 /// Whether `c` must not reach a terminal as it is: C0 controls (tab and newline included),
 /// DEL, C1 controls, and the bidirectional overrides and isolates that reorder what follows
 /// them on screen.
-fn hidden(c: char) -> bool {
+pub fn hidden(c: char) -> bool {
     c.is_control() || matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}')
 }
 

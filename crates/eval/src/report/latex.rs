@@ -16,6 +16,11 @@ fn escape(s: &str) -> String {
             '~' => out.push_str("\\textasciitilde{}"),
             '^' => out.push_str("\\textasciicircum{}"),
             '\\' => out.push_str("\\textbackslash{}"),
+            // A control character (a run folder named by a script) would stop LaTeX or
+            // vanish; it is written as its code, as the terminal outputs show it.
+            c if agrivln_core::text::hidden(c) => {
+                out.push_str(&format!("\\textbackslash{{}}u\\{{{:x}\\}}", c as u32));
+            }
             _ => out.push(c),
         }
     }
@@ -186,4 +191,19 @@ fn latex_text(s: &str) -> String {
         .replace('<', "$<$")
         .replace("`--protocol strict`", "\\texttt{-{}-protocol strict}")
         .replace('`', "")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::escape;
+
+    #[test]
+    fn specials_and_control_characters_are_written_as_text() {
+        assert_eq!(escape("mde_map 50%"), "mde\\_map 50\\%");
+        assert_eq!(
+            escape("run\u{1b}]0;t\u{7}"),
+            "run\\textbackslash{}u\\{1b\\}]0;t\\textbackslash{}u\\{7\\}"
+        );
+        assert_eq!(escape("a\u{202e}b"), "a\\textbackslash{}u\\{202e\\}b");
+    }
 }
