@@ -148,3 +148,108 @@ fn hostile_folder_names_are_shown_not_sent_by_check_and_eval() {
         assert!(out.contains("run␛]0;owned␇"), "{format}: {out}");
     }
 }
+
+/// The viewer draws a thought, its state sentence, a subtask and the instruction with
+/// their control characters visible: the drawing library would drop ESC and BEL silently,
+/// leaving `]52;c;…` as if it were the model's words.
+#[test]
+fn the_viewer_shows_control_characters_in_model_and_dataset_text() {
+    use crate::tui_support::{self, Harness};
+    use ratatui::crossterm::event::KeyCode;
+
+    let tmp = tempfile::tempdir().unwrap();
+    tui_support::write_fixture(tmp.path());
+    let ep = tmp.path().join("runs/good-run/farm_1");
+    let path = ep.join("predict.json");
+    let mut preds: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    preds[0]["thought"] = json!(format!("{OSC52}The post is ahead.\r\nSecond line."));
+    preds[0]["state"] = json!("Subtask NO.1 \u{1b}[2J keeps state of doing.");
+    std::fs::write(&path, serde_json::to_vec(&preds).unwrap()).unwrap();
+    let stl = ep.join("STL.json");
+    let text = std::fs::read_to_string(&stl)
+        .unwrap()
+        .replace("Walk forward along the crop row", "Walk\\u0007 forward");
+    std::fs::write(&stl, text).unwrap();
+
+    let mut h = Harness::new(
+        &tui_support::args(
+            &tmp.path().join("dataset"),
+            &[tmp.path().join("runs/good-run")],
+            None,
+        ),
+        160,
+        50,
+    );
+    h.key(KeyCode::Enter);
+    let s = h.screen();
+    assert!(s.contains("␛]52;c;ZWNobyBoaQ==␇The post is ahead."), "{s}");
+    assert!(s.contains("Second line."), "{s}");
+    assert!(!s.contains('␍'), "a CRLF is a line end: {s}");
+    assert!(s.contains("Subtask NO.1 ␛[2J keeps"), "{s}");
+    assert!(s.contains("Walk␇ forward"), "{s}");
+}
+
+/// A `|` in a clause would end its Markdown cell and shift the rest of the row.
+#[test]
+fn a_bar_in_a_thought_stays_inside_its_markdown_cell() {
+    let d = tempfile::tempdir().unwrap();
+    let (ds, run) = synthetic_run(d.path(), &["left | right: the post is 97 m ahead."]);
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&run),
+            "--quiet",
+            "--format",
+            "markdown",
+        ],
+        &d.path().join("cache"),
+    );
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = out.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.contains("97 m ahead"))
+        .unwrap_or_else(|| panic!("{out}"));
+    let row = lines[at];
+    // The cases table's own rule line, above its first row.
+    let head = lines[..at]
+        .iter()
+        .rev()
+        .find(|l| l.starts_with("| -"))
+        .unwrap();
+    let cells = |l: &str| l.replace("\\|", "").matches('|').count();
+    assert!(row.contains("left \\| right"), "{row}");
+    assert_eq!(cells(row), cells(head), "{head}\n{row}");
+}
+
+/// A thought of 1.2 MB repeating one claim: every claim is read (the time is the
+/// `extract one long thought` bench's, benches/misalign.rs).
+#[test]
+fn a_megabyte_thought_is_read_whole() {
+    let d = tempfile::tempdir().unwrap();
+    let thought = "The post is 97 m ahead. ".repeat(50_000);
+    let (ds, run) = synthetic_run(d.path(), &[&thought]);
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&run),
+            "--quiet",
+            "--format",
+            "json",
+            "--limit",
+            "0",
+        ],
+        &d.path().join("cache"),
+    );
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["cases"].as_array().unwrap().len(), 50_000);
+}
