@@ -105,13 +105,25 @@ pub fn read_optional_bytes(path: &Path, kind: FileKind) -> Result<Option<Vec<u8>
 /// nothing) may be there. A FIFO or a device would be replaced by a plain file, and a link
 /// would be replaced itself rather than the file it points to.
 fn check_replaceable(path: &Path) -> Result<(), FileError> {
+    match not_a_plain_file(path) {
+        None => Ok(()),
+        Some(what) => Err(FileError::new(
+            path,
+            format!("is {what}; agrivln writes only regular files: give another output path"),
+        )),
+    }
+}
+
+/// What stands at `path` when it is neither absent nor a regular file (the link itself is
+/// looked at, not what it points to): `a folder`, `a symbolic link (…)`, … Writers whose
+/// destination the user did not name (a cache entry, a lock) say what it is with this, as
+/// the "give another output path" of [`write_atomic`] would send them to a flag they never
+/// passed.
+pub fn not_a_plain_file(path: &Path) -> Option<&'static str> {
     use std::os::unix::fs::FileTypeExt;
-    let Ok(meta) = fs::symlink_metadata(path) else {
-        return Ok(());
-    };
-    let t = meta.file_type();
-    let what = if t.is_file() {
-        return Ok(());
+    let t = fs::symlink_metadata(path).ok()?.file_type();
+    Some(if t.is_file() {
+        return None;
     } else if t.is_symlink() {
         "a symbolic link (replacing it would replace the link, not the file it points to)"
     } else if t.is_dir() {
@@ -122,11 +134,7 @@ fn check_replaceable(path: &Path) -> Result<(), FileError> {
         "a device"
     } else {
         "not a plain file"
-    };
-    Err(FileError::new(
-        path,
-        format!("is {what}; agrivln writes only regular files: give another output path"),
-    ))
+    })
 }
 
 /// Refuses anything but a regular file (after following links), saying what it is.
@@ -254,6 +262,49 @@ pub fn read_json<T: DeserializeOwned>(path: &Path) -> Result<T, FileError> {
 /// so a reader (or a crash) only ever sees the old or the new content.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     stage(path, bytes)?.commit()
+}
+
+/// How many times [`write_atomic_retrying`] starts again when its folder vanishes.
+const VANISHED_TRIES: usize = 4;
+
+/// [`write_atomic`] into a folder that other processes may empty or remove meanwhile (the
+/// depth cache, pruned by `agrivln cache clear` and by eviction while runs read it): when
+/// the folder, or the temporary file in it, is gone between creating it and the rename,
+/// the folder is made again and the whole write retried, up to [`VANISHED_TRIES`] times.
+pub fn write_atomic_retrying(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    check_replaceable(path)?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let mut last = None;
+    for _ in 0..VANISHED_TRIES {
+        let tmp = temp_name(path);
+        let attempt = fs::create_dir_all(&dir)
+            .and_then(|()| {
+                let mut f = fs::File::create(&tmp)?;
+                f.write_all(bytes)?;
+                f.flush()
+            })
+            .and_then(|()| fs::rename(&tmp, path));
+        match attempt {
+            Ok(()) => return Ok(()),
+            Err(e) => {
+                let _ = fs::remove_file(&tmp);
+                if e.kind() != std::io::ErrorKind::NotFound {
+                    return Err(FileError::new(path, format!("cannot be written ({e})")));
+                }
+                last = Some(e);
+            }
+        }
+    }
+    Err(FileError::new(
+        path,
+        format!(
+            "cannot be written ({}): its folder was removed {VANISHED_TRIES} times while it was being written",
+            last.map(|e| e.to_string()).unwrap_or_default()
+        ),
+    ))
 }
 
 /// A file written under a temporary name beside its destination, waiting for
@@ -768,6 +819,29 @@ mod tests {
         assert!(e.what.contains("a device"), "{e}");
         write_atomic(&target, b"new").unwrap();
         assert_eq!(fs::read(&target).unwrap(), b"new");
+    }
+
+    #[test]
+    fn a_retried_write_makes_its_folder_again_and_says_what_is_in_the_way() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("gone/again/frame_0'0.npz");
+        write_atomic_retrying(&p, b"one").unwrap();
+        fs::remove_dir_all(d.path().join("gone")).unwrap();
+        write_atomic_retrying(&p, b"two").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"two");
+        assert!(stale_temps(p.parent().unwrap()).is_empty());
+        fs::remove_file(&p).unwrap();
+        fs::create_dir(&p).unwrap();
+        assert_eq!(not_a_plain_file(&p), Some("a folder"));
+        assert!(write_atomic_retrying(&p, b"x").is_err());
+        // A file where a folder should be is no vanished folder: one try, one error.
+        let blocked = d.path().join("file");
+        fs::write(&blocked, b"mine").unwrap();
+        let e = write_atomic_retrying(&blocked.join("x.npz"), b"x").unwrap_err();
+        assert!(e.what.starts_with("cannot be written ("), "{e}");
+        assert!(!e.what.contains("removed"), "{e}");
+        assert_eq!(not_a_plain_file(&blocked), None);
+        assert_eq!(not_a_plain_file(&d.path().join("absent")), None);
     }
 
     #[test]

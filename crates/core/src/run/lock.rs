@@ -79,6 +79,16 @@ impl EpisodeLock {
         fs::create_dir_all(dir)
             .map_err(|e| FileError::new(dir, format!("cannot create folder ({e})")))?;
         let path = dir.join(LOCK_FILE);
+        if let Some(what) = fsio::not_a_plain_file(&path) {
+            // agrivln made nothing here but plain lock files: someone else put this in
+            // the way, and only removing it lets the episode run.
+            return Err(FileError::new(
+                &path,
+                format!(
+                    "is {what}, not an episode lock (agrivln keeps the lock of a running episode here as a plain file): remove it and run again"
+                ),
+            ));
+        }
         // Two tries: a stale lock is moved aside once, then created anew.
         for _ in 0..2 {
             let info = LockInfo::mine();
@@ -256,5 +266,32 @@ mod tests {
         drop(c);
         let leftovers: Vec<_> = fs::read_dir(d.path()).unwrap().flatten().collect();
         assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+
+    #[test]
+    fn a_folder_or_link_where_the_lock_goes_is_named_for_what_it_is() {
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join(LOCK_FILE);
+        fs::create_dir(&path).unwrap();
+        let e = EpisodeLock::claim(d.path(), false).unwrap_err().to_string();
+        assert!(
+            e.contains("is a folder, not an episode lock") && e.contains("remove it"),
+            "{e}"
+        );
+        assert!(!e.contains("output path"), "{e}");
+        fs::remove_dir(&path).unwrap();
+        let target = d.path().join("elsewhere.json");
+        fs::write(&target, b"{}").unwrap();
+        std::os::unix::fs::symlink(&target, &path).unwrap();
+        let e = EpisodeLock::claim(d.path(), true).unwrap_err().to_string();
+        assert!(
+            e.contains("is a symbolic link") && e.contains("not an episode lock"),
+            "{e}"
+        );
+        assert_eq!(
+            fs::read(&target).unwrap(),
+            b"{}",
+            "what it points to is untouched"
+        );
     }
 }
