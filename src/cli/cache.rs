@@ -8,9 +8,7 @@ use anyhow::bail;
 use agrivln_core::fsio::{self, human_bytes};
 use agrivln_synth::cache_budget::{self, DEFAULT_BUDGET, ENV, GROUND_TRUTH_DIR};
 use agrivln_synth::cache_root;
-
-/// Where ONNX estimates made ahead by `run --estimator PRESET` land below the cache root.
-const ESTIMATES_DIR: &str = "depth";
+use agrivln_synth::cache_tag::{self, ESTIMATES_DIR, MARKER, Standing};
 
 /// Arguments of `agrivln cache`.
 #[derive(Debug, clap::Args)]
@@ -20,7 +18,12 @@ The cache is $AGRIVLN_CACHE, else $XDG_CACHE_HOME/agrivln, else ~/.cache/agrivln
                  demand in about 50 ms: capped by a budget (AGRIVLN_CACHE_MAX or --cache-max,
                  like 4G or 500M; default 4G), least recently used files removed first.
   depth/         ONNX depth estimated ahead by `run --estimator PRESET`: minutes to hours to
-                 recompute, so never evicted; `cache clear --all` removes it.")]
+                 recompute, so never evicted; `cache clear --all` removes it.
+The cache marks its root with CACHEDIR.TAG (https://bford.info/cachedir/; backup tools skip
+it). `clear` and `trim` remove only files the cache writes, never follow links (a link is
+removed itself, not what it points to), and refuse a folder without the mark unless it holds
+only the cache's own layout (an earlier version's cache, then marked) or --adopt is given.
+A cache that cannot be written (a full disk) is one warning; commands go on without it.")]
 pub struct CacheArgs {
     /// What to do.
     #[command(subcommand)]
@@ -37,12 +40,19 @@ pub enum CacheCommand {
         /// Also remove ONNX estimates (expensive to recompute) and everything else.
         #[arg(long)]
         all: bool,
+        /// Treat the folder as agrivln's cache although it has no CACHEDIR.TAG and holds
+        /// other files (writes the tag first); still only the cache's own files go.
+        #[arg(long)]
+        adopt: bool,
     },
     /// Evict least recently used ground-truth files now, down to the budget.
     Trim {
         /// The size to trim to (like 2G, 500M); default: the budget.
         #[arg(long, value_name = "SIZE", value_parser = parse_size)]
         max: Option<u64>,
+        /// As for `clear`: treat an unmarked folder as the cache.
+        #[arg(long)]
+        adopt: bool,
     },
 }
 
@@ -61,12 +71,13 @@ pub fn run(a: CacheArgs) -> anyhow::Result<ExitCode> {
     }
     match a.command {
         CacheCommand::Info => info(&root),
-        CacheCommand::Clear { all } => clear(&root, all),
-        CacheCommand::Trim { max } => {
+        CacheCommand::Clear { all, adopt } => clear(&root, all, adopt),
+        CacheCommand::Trim { max, adopt } => {
             let target = match max {
                 Some(m) => m,
                 None => cache_budget::budget().map_err(anyhow::Error::msg)?,
             };
+            guard(&root, adopt)?;
             let t = cache_budget::trim(&root.join(GROUND_TRUTH_DIR), target);
             agrivln_core::outln!(
                 "removed {} file{} ({}) of ground-truth depth from {}; {} left (target {})",
@@ -96,7 +107,24 @@ fn budget_source() -> &'static str {
     }
 }
 
-/// Leftovers of killed processes anywhere below `dir`.
+/// Whether `p` is a folder itself, not a link to one.
+fn real_dir(p: &Path) -> bool {
+    std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir())
+}
+
+/// Leftovers of killed processes in the cache: at its root and below its two folders
+/// (a root that is some other folder by mistake is not searched through).
+fn leftovers_of(root: &Path) -> fsio::Leftovers {
+    let mut found = fsio::stale_temps(root);
+    for d in [GROUND_TRUTH_DIR, ESTIMATES_DIR] {
+        if real_dir(&root.join(d)) {
+            found.extend(leftovers_below(&root.join(d)));
+        }
+    }
+    found
+}
+
+/// Leftovers of killed processes anywhere below `dir` (links not followed).
 fn leftovers_below(dir: &Path) -> fsio::Leftovers {
     let mut found = fsio::stale_temps(dir);
     if let Ok(list) = std::fs::read_dir(dir) {
@@ -117,8 +145,26 @@ fn leftovers_below(dir: &Path) -> fsio::Leftovers {
 fn info(root: &Path) -> anyhow::Result<ExitCode> {
     let budget = cache_budget::budget().map_err(anyhow::Error::msg)?;
     agrivln_core::outln!("cache: {}", root.display());
-    if !root.is_dir() {
-        agrivln_core::outln!("  empty (the folder is made on first use)");
+    match cache_tag::standing(root) {
+        Standing::Absent => {
+            agrivln_core::outln!("  empty (the folder is made on first use)")
+        }
+        Standing::Marked => {}
+        Standing::Adoptable => agrivln_core::outln!(
+            "  no {MARKER} yet (an earlier version's cache, holding only the cache's own files): the next write or `agrivln cache clear` marks it"
+        ),
+        Standing::Foreign(what) => agrivln_core::outln!(
+            "  not marked as agrivln's cache: no {MARKER} of agrivln's, and it {what}; `cache clear` and `cache trim` refuse it (pass --adopt if it really is the cache)"
+        ),
+    }
+    for d in [GROUND_TRUTH_DIR, ESTIMATES_DIR] {
+        let p = root.join(d);
+        if let Ok(target) = std::fs::read_link(&p) {
+            agrivln_core::outln!(
+                "  {d}/ is a link to {}: the cache never follows links, so nothing there is counted, trimmed or cleared (`cache clear` removes the link itself)",
+                target.display()
+            );
+        }
     }
     let (gt, gt_files) = cache_budget::usage(&root.join(GROUND_TRUTH_DIR));
     agrivln_core::outln!(
@@ -134,8 +180,10 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
         }
     );
     let estimates = root.join(ESTIMATES_DIR);
-    let mut folders: Vec<_> = std::fs::read_dir(&estimates)
+    let listed = real_dir(&estimates).then(|| std::fs::read_dir(&estimates));
+    let mut folders: Vec<_> = listed
         .into_iter()
+        .flatten()
         .flatten()
         .flatten()
         .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
@@ -157,7 +205,7 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
             plural(*n)
         );
     }
-    let left = leftovers_below(root);
+    let left = leftovers_of(root);
     if !left.is_empty() {
         agrivln_core::outln!(
             "{} left by interrupted agrivln processes: `agrivln cache clear` removes them",
@@ -167,67 +215,142 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Files agrivln writes into its cache folders: depth arrays, maps, meta.json and
-/// temporary files. `clear` removes only these, so a cache root pointed at the wrong folder
-/// (a dataset, a home) loses nothing else.
+/// Files agrivln writes into its cache folders: depth arrays, maps and meta.json. `clear`
+/// removes only these (and temporary files of dead writers), so a cache root pointed at
+/// the wrong folder (a dataset, a home) loses nothing else.
 fn is_cache_file(name: &str) -> bool {
-    name.ends_with(".npz")
-        || name.ends_with(".png")
-        || name == "meta.json"
-        || name.ends_with(".tmp-agrivln")
+    name.ends_with(".npz") || name.ends_with(".png") || name == "meta.json"
 }
 
-/// Removes the cache files below `dir` (links are not followed) and then the folders left
-/// empty; returns bytes and files removed and how many other files were left.
-fn remove_cache_files(dir: &Path) -> anyhow::Result<(u64, usize, usize)> {
-    let mut out = (0u64, 0usize, 0usize);
+/// What [`remove_cache_files`] did.
+#[derive(Debug, Default, Clone, Copy)]
+struct Removed {
+    bytes: u64,
+    files: usize,
+    /// Links removed themselves (what they point to is left alone).
+    links: usize,
+    /// Files left because agrivln did not write them.
+    others: usize,
+}
+
+impl Removed {
+    fn add(&mut self, o: Removed) {
+        self.bytes += o.bytes;
+        self.files += o.files;
+        self.links += o.links;
+        self.others += o.others;
+    }
+}
+
+fn remove(p: &Path) -> anyhow::Result<()> {
+    match std::fs::remove_file(p) {
+        // Evicted or cleared by another process meanwhile: gone all the same.
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            bail!("{}: cannot be removed ({e})", p.display())
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Removes the cache files below `dir` and then the folders left empty. Links are never
+/// followed, `dir` itself included: a link is removed, never what it points to (a user's
+/// pictures behind a linked `ground-truth/`). Temporary files of running writers stay,
+/// or their rename would fail.
+fn remove_cache_files(dir: &Path) -> anyhow::Result<Removed> {
+    let mut out = Removed::default();
+    let Ok(meta) = std::fs::symlink_metadata(dir) else {
+        return Ok(out);
+    };
+    if meta.file_type().is_symlink() {
+        remove(dir)?;
+        out.links += 1;
+        return Ok(out);
+    }
+    if !meta.is_dir() {
+        return Ok(out);
+    }
     let Ok(entries) = std::fs::read_dir(dir) else {
         return Ok(out);
     };
+    let stale: Vec<_> = fsio::stale_temps(dir)
+        .items
+        .into_iter()
+        .map(|(p, _)| p)
+        .collect();
     for ent in entries.flatten() {
         let p = ent.path();
+        let name = ent.file_name().to_string_lossy().into_owned();
         let Ok(t) = ent.file_type() else { continue };
-        if t.is_dir() {
-            let (b, n, f) = remove_cache_files(&p)?;
-            out = (out.0 + b, out.1 + n, out.2 + f);
+        if t.is_symlink() {
+            remove(&p)?;
+            out.links += 1;
+        } else if fsio::temp_owner(&name).is_some() {
+            if stale.contains(&p) {
+                let len = ent.metadata().map_or(0, |m| m.len());
+                let _ = std::fs::remove_dir_all(&p).or_else(|_| std::fs::remove_file(&p));
+                out.bytes += len;
+                out.files += 1;
+            }
+        } else if t.is_dir() {
+            out.add(remove_cache_files(&p)?);
             // Only succeeds when nothing is left in it.
             let _ = std::fs::remove_dir(&p);
-        } else if is_cache_file(&ent.file_name().to_string_lossy()) {
+        } else if t.is_file() && is_cache_file(&name) {
             let len = ent.metadata().map_or(0, |m| m.len());
-            std::fs::remove_file(&p)
-                .map_err(|e| anyhow::anyhow!("{}: cannot be removed ({e})", p.display()))?;
-            out = (out.0 + len, out.1 + 1, out.2);
+            remove(&p)?;
+            out.bytes += len;
+            out.files += 1;
         } else {
-            out.2 += 1;
+            out.others += 1;
         }
     }
     Ok(out)
 }
 
-fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
+/// Refuses to remove anything below a root that is not known to be the cache (see
+/// `agrivln_synth::cache_tag`); marks an earlier version's cache, or any folder with
+/// `--adopt`.
+fn guard(root: &Path, adopt: bool) -> anyhow::Result<()> {
+    match cache_tag::standing(root) {
+        Standing::Absent | Standing::Marked => return Ok(()),
+        Standing::Adoptable => {}
+        Standing::Foreign(_) if adopt => {}
+        Standing::Foreign(what) => bail!(
+            "{}: not known to be agrivln's cache, so nothing was removed: it has no {MARKER} of agrivln's and it {what}; if AGRIVLN_CACHE (or XDG_CACHE_HOME) points here by mistake, point it at the cache, and if this really is an earlier agrivln's cache, pass --adopt (or write agrivln's {MARKER} into it, see `agrivln cache --help`)",
+            root.display()
+        ),
+    }
+    cache_tag::mark(root).map_err(|e| {
+        anyhow::anyhow!("{e}; the cache is marked with this file before anything is removed")
+    })?;
+    agrivln_core::say!("{}: marked as agrivln's cache ({MARKER})", root.display());
+    Ok(())
+}
+
+fn clear(root: &Path, all: bool, adopt: bool) -> anyhow::Result<ExitCode> {
     if !root.is_dir() {
         agrivln_core::outln!("{}: the cache is empty", root.display());
         return Ok(ExitCode::SUCCESS);
     }
+    guard(root, adopt)?;
     let mut dirs = vec![root.join(GROUND_TRUTH_DIR)];
     if all {
         dirs.push(root.join(ESTIMATES_DIR));
     }
-    let mut freed = (0u64, 0usize, 0usize);
+    let mut freed = Removed::default();
     for d in &dirs {
-        let (b, n, f) = remove_cache_files(d)?;
+        freed.add(remove_cache_files(d)?);
         let _ = std::fs::remove_dir(d);
-        freed = (freed.0 + b, freed.1 + n, freed.2 + f);
     }
-    let left = leftovers_below(root);
+    let left = leftovers_of(root);
     for (p, _) in &left.items {
         let _ = std::fs::remove_dir_all(p).or_else(|_| std::fs::remove_file(p));
     }
     agrivln_core::outln!(
-        "removed {} in {} file{} of {} from {}{}",
-        human_bytes(freed.0),
-        freed.1,
-        plural(freed.1),
+        "removed {} in {} file{} of {} from {}{}{}",
+        human_bytes(freed.bytes),
+        freed.files,
+        plural(freed.files),
         if all {
             "ground-truth depth and ONNX estimates"
         } else {
@@ -238,13 +361,22 @@ fn clear(root: &Path, all: bool) -> anyhow::Result<ExitCode> {
             String::new()
         } else {
             format!(" and {} of interrupted processes", left.describe())
+        },
+        if freed.links == 0 {
+            String::new()
+        } else {
+            format!(
+                ", and {} link{} (the links themselves; what they point to was not touched)",
+                freed.links,
+                plural(freed.links)
+            )
         }
     );
-    if freed.2 > 0 {
+    if freed.others > 0 {
         agrivln_core::outln!(
             "left {} file{} that agrivln did not write (only .npz, .png and meta.json files are removed)",
-            freed.2,
-            plural(freed.2)
+            freed.others,
+            plural(freed.others)
         );
     }
     if !all {

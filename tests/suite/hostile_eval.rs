@@ -475,7 +475,7 @@ fn the_ground_truth_cache_keeps_to_its_budget() {
     assert!(o.status.success(), "{}", err(&o));
     let cache = home.path().join("cache");
     // ONNX estimates made ahead are expensive: never evicted, kept by `clear`.
-    let estimate = cache.join("depth/depth-pro-x/garden_1/frame_0'0.npz");
+    let estimate = cache.join("depth/depth-pro-x-0123456789abcdef/garden_1/frame_0'0.npz");
     std::fs::create_dir_all(estimate.parent().unwrap()).unwrap();
     std::fs::write(&estimate, vec![0u8; 3 << 20]).unwrap();
     let gt_out = home.path().join("gt");
@@ -525,7 +525,10 @@ fn the_ground_truth_cache_keeps_to_its_budget() {
         info.contains("of 2.0 MiB budget (AGRIVLN_CACHE_MAX)"),
         "{info}"
     );
-    assert!(info.contains("depth-pro-x: 3.0 MiB in 1 file"), "{info}");
+    assert!(
+        info.contains("depth-pro-x-0123456789abcdef: 3.0 MiB in 1 file"),
+        "{info}"
+    );
     assert!(info.contains("never evicted"), "{info}");
     // What was evicted is rendered again, exactly.
     let again = home.path().join("gt-again");
@@ -576,12 +579,14 @@ fn clearing_a_cache_pointed_at_another_folder_removes_nothing_of_it() {
     support::dataset::tiny(&data);
     std::fs::write(data.join("keep.txt"), b"mine").unwrap();
     let before = common::files(&data);
+    // Not marked as the cache and holding a dataset: refused, and nothing goes (more in
+    // tests/suite/hostile_cache.rs).
     let o = agrivln_in(
         home.path(),
         &["cache", "clear", "--all"],
         &[("AGRIVLN_CACHE", data.to_str().unwrap())],
     );
-    assert!(o.status.success(), "{}", err(&o));
+    assert_refused(&o, "not known to be agrivln's cache");
     assert!(
         common::files(&data) == before,
         "clear removed files of a dataset"

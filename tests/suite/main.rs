@@ -26,6 +26,7 @@ mod eval_fixture;
 mod eval_interrupt;
 mod eval_uncertainty;
 mod figure;
+mod hostile_cache;
 mod hostile_dataset;
 mod hostile_depth;
 mod hostile_eval;

@@ -9,7 +9,11 @@
 //! Recency is the file's modification time, set again on every read ([`touch`]): access
 //! times are not kept on most mounts (relatime, noatime). A reader that loses a file to
 //! eviction renders it again (see `GroundTruth::depth`), and a file open for reading stays
-//! readable after it is removed, so evicting under another process is safe.
+//! readable after it is removed, so evicting under another process is safe; a writer whose
+//! folder is removed meanwhile makes it again (`fsio::write_atomic_retrying`).
+//!
+//! Eviction removes only the cache's own files (`.npz`, `.png`), never follows a link, and
+//! runs only below a root marked as the cache (`cache_tag`).
 
 use std::collections::HashMap;
 use std::fs;
@@ -99,9 +103,19 @@ struct Entry {
     used: SystemTime,
 }
 
+/// Whether a file below `ground-truth/` is one the cache writes there (depth arrays and
+/// label maps): eviction removes nothing else, whoever put it there.
+fn is_cached_file(name: &str) -> bool {
+    !name.starts_with('.') && (name.ends_with(".npz") || name.ends_with(".png"))
+}
+
 /// The depth files below `dir` (temporary files of writers in progress are not counted).
+/// Links are never followed, `dir` itself included: what one points to is not the cache's.
 fn entries(dir: &Path) -> Vec<Entry> {
     let mut out = Vec::new();
+    if !fs::symlink_metadata(dir).is_ok_and(|m| m.is_dir()) {
+        return out;
+    }
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         let Ok(list) = fs::read_dir(&d) else { continue };
@@ -110,7 +124,7 @@ fn entries(dir: &Path) -> Vec<Entry> {
             if t.is_dir() {
                 stack.push(ent.path());
             } else if t.is_file()
-                && !ent.file_name().to_string_lossy().starts_with('.')
+                && is_cached_file(&ent.file_name().to_string_lossy())
                 && let Ok(m) = ent.metadata()
             {
                 out.push(Entry {
@@ -136,6 +150,8 @@ pub struct Trimmed {
 }
 
 /// Removes the least recently used files below `dir` until at most `target` bytes remain.
+/// Only the cache's own files go (see [`entries`]); callers check that the cache root is
+/// marked (`cache_tag`) before trimming.
 pub fn trim(dir: &Path, target: u64) -> Trimmed {
     let mut all = entries(dir);
     let mut total: u64 = all.iter().map(|e| e.size).sum();
@@ -166,7 +182,7 @@ pub fn trim(dir: &Path, target: u64) -> Trimmed {
     done
 }
 
-/// Bytes and files below `dir`.
+/// Bytes and files of the cache below `dir` (links not followed).
 pub fn usage(dir: &Path) -> (u64, usize) {
     let all = entries(dir);
     (all.iter().map(|e| e.size).sum(), all.len())
@@ -234,6 +250,15 @@ mod tests {
                 .unwrap();
         }
         fs::write(d.path().join("b/.4.npz.1.0.tmp-agrivln"), [0u8; 500]).unwrap();
+        // Neither a file the cache did not write nor what a link points to is counted or
+        // evicted.
+        fs::write(d.path().join("b/notes.txt"), [0u8; 900]).unwrap();
+        let elsewhere = tempfile::tempdir().unwrap();
+        fs::write(elsewhere.path().join("photo.png"), [0u8; 900]).unwrap();
+        std::os::unix::fs::symlink(elsewhere.path(), d.path().join("pictures")).unwrap();
+        std::os::unix::fs::symlink(elsewhere.path().join("photo.png"), d.path().join("a/0.npz"))
+            .unwrap();
+        assert_eq!(usage(&d.path().join("pictures")), (0, 0));
         // Reading 1 makes it the most recent: 2 and 3 go.
         touch(&d.path().join("a/1.npz"));
         let t = trim(d.path(), 250);
@@ -243,6 +268,11 @@ mod tests {
         assert_eq!(usage(d.path()), (200, 2));
         // Within the budget nothing goes.
         assert_eq!(trim(d.path(), 200).files, 0);
+        assert_eq!(trim(d.path(), 0).files, 2);
+        assert!(d.path().join("b/notes.txt").exists());
+        assert!(elsewhere.path().join("photo.png").exists());
+        assert_eq!(trim(&d.path().join("pictures"), 0).files, 0);
+        assert!(elsewhere.path().join("photo.png").exists());
         touch(&d.path().join("gone.npz"));
     }
 }

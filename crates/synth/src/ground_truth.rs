@@ -5,19 +5,23 @@
 //! Cache root: `$AGRIVLN_CACHE`, else `$XDG_CACHE_HOME/agrivln`, else `~/.cache/agrivln`.
 //! Layout: `{root}/ground-truth/{scene}-{complexity}-s{seed}-v{version}/{place}_{id}/frame_{a}'{b}.npz`
 //! (the reference depth-cache layout below the recipe's folder). The folder has a size
-//! budget, least recently used files going first (see `cache_budget`).
+//! budget, least recently used files going first (see `cache_budget`). The first write
+//! makes the root with its marker (`cache_tag`). A cache that cannot be written (a full
+//! disk) is a warning, once per process, never a failure: the depth is in memory already.
 
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use ndarray::Array2;
 
-use super::cache_budget;
 use super::spec::{SynthEpisode, SynthSpec};
 use super::writer::depth_path;
+use super::{cache_budget, cache_tag};
 use agrivln_core::episode::dataset::dir_name;
 use agrivln_core::episode::{EpisodeId, Info, TimeKey};
-use agrivln_core::fsio::FileError;
-use agrivln_depth::npz::{read_depth, write_depth};
+use agrivln_core::fsio::{self, FileError};
+use agrivln_depth::npz::{encode_depth, read_depth};
 
 /// The estimator name later issues use for this depth.
 pub(crate) const ESTIMATOR: &str = "ground-truth";
@@ -57,6 +61,9 @@ pub fn read_spec(episode_dir: &Path) -> Result<SynthSpec, FileError> {
 #[derive(Debug)]
 pub struct GroundTruth {
     episode: SynthEpisode,
+    /// The cache root, and whether it is marked as the cache (made on the first write).
+    root: PathBuf,
+    marked: OnceLock<bool>,
     cache_dir: PathBuf,
     /// The budgeted folder (`{root}/ground-truth`) and its budget in bytes.
     budgeted: PathBuf,
@@ -84,6 +91,8 @@ impl GroundTruth {
         // What a killed render left in the folder this one writes into.
         agrivln_core::fsio::sweep_stale_temps(&cache_dir);
         Ok(GroundTruth {
+            root: root.to_path_buf(),
+            marked: OnceLock::new(),
             cache_dir,
             budgeted,
             // A bad AGRIVLN_CACHE_MAX is refused when the command starts; here, where
@@ -118,10 +127,38 @@ impl GroundTruth {
         // Missing (never rendered, or evicted, even between the check and the read) or
         // unreadable (e.g. a partial copy): render again and replace it.
         let d = self.episode.depth(key);
-        write_depth(&path, &d)?;
-        let size = std::fs::metadata(&path).map_or(0, |m| m.len());
-        cache_budget::after_write(&self.budgeted, size, self.budget);
+        self.store(&path, &encode_depth(&d));
         Ok(d)
+    }
+
+    /// Writes one cache entry. The value is in memory already, so a cache that cannot take
+    /// it (a full disk, a file or folder in the way) costs a render next time, not the
+    /// caller's work: the failure is a warning, once per process.
+    fn store(&self, path: &Path, bytes: &[u8]) {
+        let marked = *self.marked.get_or_init(|| {
+            let marked = cache_tag::prepare(&self.root);
+            // A root that is no folder at all fails every write: that warning says it.
+            if !marked
+                && self.root.is_dir()
+                && !WARNED_UNMARKED.swap(true, Ordering::Relaxed)
+                && let cache_tag::Standing::Foreign(what) = cache_tag::standing(&self.root)
+            {
+                agrivln_core::notice::warn(format!(
+                    "warning: {} is not marked as agrivln's cache (no {} of agrivln's, and it {what}), so its ground-truth depth is not trimmed to the budget; see `agrivln cache info`",
+                    self.root.display(),
+                    cache_tag::MARKER
+                ));
+            }
+            marked
+        });
+        match write_entry(path, bytes) {
+            Ok(()) if marked => {
+                let size = std::fs::metadata(path).map_or(0, |m| m.len());
+                cache_budget::after_write(&self.budgeted, size, self.budget);
+            }
+            Ok(()) => {}
+            Err(e) => warn_unwritable(&self.root, &e),
+        }
     }
 
     /// The label map at `key` (what each depth pixel shows, see `synth::labels`), 360×640:
@@ -136,9 +173,7 @@ impl GroundTruth {
             return Ok(l);
         }
         let l = self.episode.labels(key);
-        super::labels::write(&path, &l)?;
-        let size = std::fs::metadata(&path).map_or(0, |m| m.len());
-        cache_budget::after_write(&self.budgeted, size, self.budget);
+        self.store(&path, &super::labels::encode(&l));
         Ok(l)
     }
 
@@ -146,6 +181,36 @@ impl GroundTruth {
     pub fn episode(&self) -> &SynthEpisode {
         &self.episode
     }
+}
+
+/// Writes a cache entry, replacing it whole; its folder may be removed meanwhile by
+/// `agrivln cache clear` or another process's eviction, and is then made again.
+fn write_entry(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    if let Some(what) = fsio::not_a_plain_file(path) {
+        return Err(FileError::new(
+            path,
+            format!(
+                "is {what} where the cache keeps a file of its own (a cache entry): `agrivln cache clear` removes it"
+            ),
+        ));
+    }
+    fsio::write_atomic_retrying(path, bytes)
+}
+
+/// Whether this process has said that its cache root is not marked.
+static WARNED_UNMARKED: AtomicBool = AtomicBool::new(false);
+
+/// Whether this process has said that its cache cannot be written.
+static WARNED_UNWRITABLE: AtomicBool = AtomicBool::new(false);
+
+fn warn_unwritable(root: &Path, e: &FileError) {
+    if WARNED_UNWRITABLE.swap(true, Ordering::Relaxed) {
+        return;
+    }
+    agrivln_core::notice::warn(format!(
+        "warning: the depth cache {} cannot be written ({e}); going on without caching (the results are the same; depth is rendered again where it is needed)",
+        root.display()
+    ));
 }
 
 /// One-shot form of [`GroundTruth::depth`]: opens the episode and returns the depth at

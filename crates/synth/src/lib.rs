@@ -15,6 +15,7 @@
 
 pub(crate) mod bvh;
 pub mod cache_budget;
+pub mod cache_tag;
 pub mod camera;
 pub mod class;
 pub mod distractors;

@@ -152,8 +152,10 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             if let Some(p) = &a.preset_file {
                 std::fs::read(p).unwrap_or_default().hash(&mut h);
             }
-            agrivln_synth::cache_root()
-                .join("depth")
+            let root = agrivln_synth::cache_root();
+            // Made (and marked) as the cache, so `cache clear --all` may remove it later.
+            agrivln_synth::cache_tag::prepare(&root);
+            root.join(agrivln_synth::cache_tag::ESTIMATES_DIR)
                 .join(format!("{name}-{stem}-{:016x}", h.finish()))
         }
     };
