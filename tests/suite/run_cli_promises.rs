@@ -551,6 +551,130 @@ fn mde_map_and_mde_matrix_send_the_depth_of_each_frame() {
     }
 }
 
+/// The rows of the depth matrix in a prompt: lines that are a bracketed list of numbers.
+fn prompt_matrix(content: &str) -> Vec<Vec<f64>> {
+    content
+        .lines()
+        .map(|l| l.trim().trim_end_matches(','))
+        .filter(|l| l.starts_with('[') && l.ends_with(']') && l.len() > 2)
+        .filter_map(|l| {
+            l[1..l.len() - 1]
+                .split(',')
+                .map(|v| v.trim().parse::<f64>().ok())
+                .collect::<Option<Vec<f64>>>()
+        })
+        .collect()
+}
+
+/// Depth written at another size than 360×640 (720×1280 as Depth Pro writes at the frames'
+/// size, 518×924 as a ViT at patch 14 does) reaches every step's prompt as the reference
+/// reads it: the matrix sampled from the file itself (its grid: `interval = W / 16`,
+/// positions `range(int(interval / 2), size, int(interval))`, values Python's `round(v, 2)`)
+/// and the map drawn at the file's size, pixel for pixel what `agrivln depth render` draws.
+#[test]
+fn depth_at_its_own_size_reaches_every_prompt_as_the_reference_reads_it() {
+    for (h, w) in [(720usize, 1280usize), (518, 924)] {
+        let d = tempfile::tempdir().unwrap();
+        let ds = d.path().join("ds");
+        support::dataset::tiny(&ds);
+        let depth = d.path().join("depth");
+        // Fine detail, so that resizing first would give other values at the sampled pixels.
+        let frame = |i: usize| {
+            ndarray::Array2::from_shape_fn((h, w), |(y, x)| {
+                2.0 + ((x * 7 + y * 13 + i * 3) % 17) as f32 * 0.37 + (y as f32) * 0.003
+            })
+        };
+        let (set, _) = agrivln_core::episode::Dataset::discover(&ds).unwrap();
+        let ep = set
+            .load_all()
+            .into_iter()
+            .map(|r| r.unwrap().0)
+            .find(|e| e.id.to_string() == "garden_1")
+            .unwrap();
+        let keys = ep.step_keys();
+        for (i, k) in keys.iter().enumerate() {
+            let p = depth.join(format!("garden_1/frame_{k}.npz"));
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            agrivln_depth::npz::write_depth(&p, &frame(i)).unwrap();
+        }
+        let srv = Server::start();
+        let out = d.path().join("run");
+        let o = agrivln(&[
+            "run",
+            s(&ds),
+            "--method",
+            "mde-hybrid",
+            "--estimator",
+            "cache",
+            "--depth-dir",
+            s(&depth),
+            "--units",
+            "metres",
+            "--vlm",
+            &srv.ollama("m"),
+            "--episodes",
+            "garden_1",
+            "--out",
+            s(&out),
+            "--headless",
+            "-q",
+        ]);
+        assert!(o.status.success(), "{h}×{w}: {}", text(&o.stderr));
+        let reqs = srv.requests.lock().unwrap().clone();
+        let step_reqs: Vec<&Value> = reqs
+            .iter()
+            .map(|r| &r.body)
+            .filter(|b| !b.to_string().contains("<instruction>"))
+            .collect();
+        assert_eq!(step_reqs.len(), steps(&out.join("garden_1/predict.json")));
+        let interval = w as f64 / 16.0;
+        let (first, step) = ((interval / 2.0) as usize, interval as usize);
+        for (i, body) in step_reqs.iter().enumerate() {
+            let f = frame(i);
+            let want: Vec<Vec<f64>> = (first..h)
+                .step_by(step)
+                .map(|y| {
+                    (first..w)
+                        .step_by(step)
+                        .map(|x| agrivln_core::pyfloat::round(f[(y, x)] as f64, 2))
+                        .collect()
+                })
+                .collect();
+            assert_eq!((want.len(), want[0].len()), (9, 16), "{h}×{w}");
+            let got = prompt_matrix(&content(body));
+            assert_eq!(got.len(), 9, "{h}×{w} step {i}: {}", content(body));
+            for (r, (g, e)) in got.iter().zip(&want).enumerate() {
+                assert_eq!(g.len(), 16);
+                for (c, (a, b)) in g.iter().zip(e).enumerate() {
+                    assert!(
+                        (a - b).abs() < 1e-9,
+                        "{h}×{w} step {i} ({r},{c}): sent {a}, the file gives {b}"
+                    );
+                }
+            }
+            let imgs = images(body);
+            assert_eq!(imgs.len(), 2, "frame and map");
+            let map = image::load_from_memory(&imgs[1]).unwrap();
+            assert_eq!(
+                (map.height() as usize, map.width() as usize),
+                (h, w),
+                "the map at the file's size"
+            );
+            if i == 0 || i + 1 == step_reqs.len() {
+                let png = d.path().join("map.png");
+                let npz = depth.join(format!("garden_1/frame_{}.npz", keys[i]));
+                let r = agrivln(&["depth", "render", s(&npz), s(&png)]);
+                assert!(r.status.success(), "{}", text(&r.stderr));
+                let drawn = image::open(&png).unwrap().to_rgb8();
+                assert!(
+                    map.to_rgb8() == drawn,
+                    "{h}×{w} step {i}: the map differs from `depth render`"
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn early_exit_from_the_cli_stops_at_the_verdict_and_reports_the_calls_saved() {
     let d = tempfile::tempdir().unwrap();

@@ -14,7 +14,6 @@ use super::estimator::{
     Units,
 };
 use super::npz::{self, DepthArray};
-use super::preprocess::resize_depth;
 use agrivln_core::episode::{EpisodeId, TimeKey};
 use agrivln_core::fsio::{self, FileError};
 
@@ -385,15 +384,17 @@ impl Prepare for NpzPreparer {
         let path = self.store.npz_path(frame.episode, frame.key);
         let d = npz::read_depth_array(&path)?;
         check_prompt_shape(&path, d.dim())?;
-        let frame_size = d.dim() == (DEPTH_HEIGHT, DEPTH_WIDTH);
-        // float64 at the frame size goes on as stored, for the matrix.
+        // The file's own size goes on, as the reference's `read_depth` and `render` take
+        // it: its grid samples a 720×1280 array at every 80th pixel, and its map is drawn
+        // at 1280×720. Resizing to 360×640 first gave other values and another map.
+        // float64 goes on as stored, for the matrix.
         let (data, float64) = match d {
-            DepthArray::F64(a) if frame_size => (a.mapv(|v| v as f32), Some(Arc::new(a))),
+            DepthArray::F64(a) => (a.mapv(|v| v as f32), Some(Arc::new(a))),
             d => (d.into_f32(), None),
         };
         self.warn_invalid(frame.episode, &path, &data);
         Ok(Prepared::Depth(DepthFrame {
-            data: resize_depth(data.view(), DEPTH_HEIGHT, DEPTH_WIDTH),
+            data,
             float64,
             units: self.units,
         }))

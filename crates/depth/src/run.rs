@@ -17,6 +17,7 @@ use super::cache::{DepthMeta, DepthStore, META_FILE};
 use super::colormap::Colormap;
 use super::estimator::{DEPTH_HEIGHT, DEPTH_WIDTH, DepthFrame, Estimator, EstimatorInfo, FrameRef};
 use super::map::write_depth_map;
+use super::preprocess::resize_depth;
 use agrivln_core::episode::{Dataset, TimeKey};
 use agrivln_core::fsio;
 
@@ -146,9 +147,17 @@ pub fn run_depth(
                 // A frame's cost is its preparation (decoding and resizing, or rendering the
                 // exact depth for ground-truth) plus the estimate itself.
                 infer_time += prep_time + t0.elapsed();
-                if depth.data.dim() != (DEPTH_HEIGHT, DEPTH_WIDTH) {
-                    bail!("estimator gave {:?}, not 360×640", depth.data.dim());
-                }
+                // `depth run` writes 360×640 whatever it read (an npz folder at its own size
+                // is normalised here); prompts read a folder at its own size.
+                let depth = if depth.data.dim() == (DEPTH_HEIGHT, DEPTH_WIDTH) {
+                    depth
+                } else {
+                    DepthFrame {
+                        data: resize_depth(depth.data.view(), DEPTH_HEIGHT, DEPTH_WIDTH),
+                        float64: None,
+                        units: depth.units,
+                    }
+                };
                 if write_tx.send((f.clone(), depth)).is_err() {
                     break;
                 }
