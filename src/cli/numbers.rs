@@ -26,6 +26,21 @@ pub fn temperature(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--vlm-temperature`: a temperature, or none (`Sampling(None)`: the request carries no
+/// sampling options).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sampling(pub Option<f64>);
+
+/// `--vlm-temperature`: [`temperature`] or `none`.
+pub fn vlm_temperature(s: &str) -> Result<Sampling, String> {
+    if s.eq_ignore_ascii_case("none") {
+        return Ok(Sampling(None));
+    }
+    temperature(s)
+        .map(|t| Sampling(Some(t)))
+        .map_err(|e| format!("{e}, or none (the server's own sampling)"))
+}
+
 /// `--max-image-side`: 32 to 16384 pixels (below 32 a frame shows nothing; above, no
 /// frame of the benchmark is that large).
 pub fn image_side(s: &str) -> Result<u32, String> {
@@ -92,6 +107,9 @@ mod tests {
             assert!(temperature(bad).unwrap_err().contains("0 to 2"), "{bad}");
         }
         assert_eq!(temperature("0"), Ok(0.0));
+        assert_eq!(vlm_temperature("none"), Ok(Sampling(None)));
+        assert_eq!(vlm_temperature("1e-4"), Ok(Sampling(Some(1e-4))));
+        assert!(vlm_temperature("3").unwrap_err().contains("or none"));
         assert!(image_side("0").unwrap_err().contains("32 to 16384"));
         assert_eq!(image_side("640"), Ok(640));
         assert!(concurrency("0").is_err() && concurrency("257").is_err());

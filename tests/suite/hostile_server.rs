@@ -91,8 +91,8 @@ fn numeric_flags_out_of_range_are_refused_with_the_range() {
             "greater than 0",
         ),
         (&["--timeout-reply", "nan"], "--timeout-reply", "604800"),
-        (&["--temperature", "nan"], "--temperature", "0 to 2"),
-        (&["--temperature=-1"], "--temperature", "0 to 2"),
+        (&["--temperature", "nan"], "--vlm-temperature", "0 to 2"),
+        (&["--vlm-temperature=-1"], "--vlm-temperature", "or none"),
         (
             &["--max-image-side", "0"],
             "--max-image-side",

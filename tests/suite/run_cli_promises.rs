@@ -675,6 +675,92 @@ fn depth_at_its_own_size_reaches_every_prompt_as_the_reference_reads_it() {
     }
 }
 
+/// `--vlm-temperature none` sends the VLM no sampling options, as the reference code does,
+/// over both protocols; run.json records null and eval's manifest line says whose sampling
+/// it was. The default stays the paper's 1e-4.
+#[test]
+fn vlm_temperature_none_sends_no_sampling_options() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let depth = d.path().join("depth");
+    write_depth(&ds, &depth);
+    for (api, flag) in [
+        ("ollama", Some("none")),
+        ("openai", Some("none")),
+        ("ollama", None),
+        ("openai", Some("0.3")),
+    ] {
+        let srv = Server::start();
+        let url = if api == "ollama" {
+            srv.ollama("m")
+        } else {
+            srv.openai("m")
+        };
+        let out = d
+            .path()
+            .join(format!("{api}-{}", flag.unwrap_or("default")));
+        let mut args = vec![
+            "run",
+            s(&ds),
+            "--method",
+            "mde-matrix",
+            "--estimator",
+            "cache",
+            "--depth-dir",
+            s(&depth),
+            "--units",
+            "metres",
+            "--vlm",
+            &url,
+            "--episodes",
+            "garden_1",
+            "--out",
+            s(&out),
+            "--headless",
+            "-q",
+        ];
+        if let Some(f) = flag {
+            args.extend(["--vlm-temperature", f]);
+        }
+        let o = agrivln(&args);
+        assert!(o.status.success(), "{api} {flag:?}: {}", text(&o.stderr));
+        let reqs = srv.requests.lock().unwrap().clone();
+        let steps: Vec<&Value> = reqs
+            .iter()
+            .map(|r| &r.body)
+            .filter(|b| !b.to_string().contains("<instruction>"))
+            .collect();
+        assert!(!steps.is_empty());
+        let want = match flag {
+            Some("none") => None,
+            Some(t) => Some(t.parse::<f64>().unwrap()),
+            None => Some(1e-4),
+        };
+        for b in &steps {
+            let sent = if api == "ollama" {
+                b.get("options").map(|o| o["temperature"].as_f64())
+            } else {
+                Some(b.get("temperature").and_then(Value::as_f64))
+            };
+            match want {
+                None => assert!(
+                    b.get("options").is_none() && b.get("temperature").is_none(),
+                    "{api}: {b}"
+                ),
+                Some(t) => assert_eq!(sent, Some(Some(t)), "{api}: {b}"),
+            }
+        }
+        let manifest = read(&out.join("run.json"));
+        assert_eq!(manifest["temperature"].as_f64(), want, "{manifest}");
+        let e = agrivln(&["eval", "-d", s(&ds), "-r", s(&out), "--ci", "none"]);
+        let said = text(&e.stdout) + &text(&e.stderr);
+        if want.is_none() {
+            assert!(said.contains("the VLM server's own sampling"), "{said}");
+        }
+    }
+}
+
 #[test]
 fn early_exit_from_the_cli_stops_at_the_verdict_and_reports_the_calls_saved() {
     let d = tempfile::tempdir().unwrap();

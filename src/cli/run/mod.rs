@@ -181,9 +181,11 @@ pub struct RunArgs {
     /// Shrink frames so their longer side is at most N pixels before sending (32 to 16384).
     #[arg(long, value_name = "N", value_parser = numbers::image_side)]
     pub max_image_side: Option<u32>,
-    /// Sampling temperature (0 to 2).
-    #[arg(long, default_value_t = 1e-4, value_name = "T", value_parser = numbers::temperature)]
-    pub temperature: f64,
+    /// Sampling temperature of the VLM, 0 to 2, or `none`: no sampling options at all, so
+    /// the server uses its own, as the reference code sends its VLM requests (the paper
+    /// states 1e-4, the default here). `--temperature` is the same flag.
+    #[arg(long = "vlm-temperature", visible_alias = "temperature", default_value = "1e-4", value_name = "T|none", value_parser = numbers::vlm_temperature)]
+    pub temperature: numbers::Sampling,
     /// Sampling temperature of the subtask-list LLM (0 to 2). Without it the LLM request
     /// carries no sampling options and the server uses its own, as the reference does.
     #[arg(long, value_name = "T", value_parser = numbers::temperature)]

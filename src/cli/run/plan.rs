@@ -234,7 +234,7 @@ impl Chat {
             api: a.api,
             key: Endpoint::key_from_env(),
             options: ChatOptions {
-                temperature: Some(a.temperature),
+                temperature: a.temperature.0,
                 num_ctx: a.num_ctx,
                 keep_alive: a.keep_alive.clone(),
                 max_tokens: None,
@@ -398,7 +398,7 @@ fn manifest(
         m.llm = Some(model(url)?);
     }
     if rep.is_some() {
-        m.temperature = Some(a.temperature);
+        m.temperature = a.temperature.0;
     }
     if usage.stl {
         m.llm_temperature = a.llm_temperature;

@@ -162,8 +162,14 @@ impl RunManifest {
         if let Some(m) = &self.matrix {
             parts.push(format!("matrix {m}"));
         }
-        if let Some(t) = self.temperature {
-            parts.push(format!("temperature {t}"));
+        match self.temperature {
+            Some(t) => parts.push(format!("temperature {t}")),
+            // A method that sends a representation asks a VLM: no temperature is the
+            // server's own sampling (`--vlm-temperature none`).
+            None if self.representation.is_some() => {
+                parts.push("the VLM server's own sampling".into())
+            }
+            None => {}
         }
         if let Some(t) = self.llm_temperature {
             parts.push(format!("LLM temperature {t}"));
