@@ -761,6 +761,84 @@ fn vlm_temperature_none_sends_no_sampling_options() {
     }
 }
 
+/// The LLM's subtask list is kept as written (key order, a missing key, a step written
+/// `"1"`): STL.json and the prompt's list carry it unchanged, and, as in the reference, whose
+/// state update compares steps with numbers, the string step never changes state although
+/// the model says it does; the run warns why.
+#[test]
+fn the_subtask_list_is_kept_as_the_llm_wrote_it() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let depth = d.path().join("depth");
+    write_depth(&ds, &depth);
+    let srv = Server::start();
+    let list = r#"[{"subtask": "Walk to the gate", "step": "1", "end_condition": "at the gate"}, {"step": 2, "subtask": "Stop", "start_condition": "at the gate", "end_condition": "stopped"}]"#;
+    let reply = format!("<subtask_list>\n{list}\n</subtask_list>");
+    srv.set_default(move |r| {
+        if r.text().contains("<instruction>") {
+            Answer::ok(&reply)
+        } else {
+            Answer::ok(support::vlm_server::FORWARD)
+        }
+    });
+    let out = d.path().join("run");
+    let o = agrivln(&[
+        "run",
+        s(&ds),
+        "--method",
+        "mde-matrix",
+        "--estimator",
+        "cache",
+        "--depth-dir",
+        s(&depth),
+        "--units",
+        "metres",
+        "--vlm",
+        &srv.ollama("m"),
+        "--episodes",
+        "garden_1",
+        "--out",
+        s(&out),
+        "--headless",
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let stderr = text(&o.stderr);
+    assert!(
+        stderr.contains("garden_1: the subtask list's steps \"1\" are not numbers"),
+        "{stderr}"
+    );
+    let stl: Value = read(&out.join("garden_1/STL.json"));
+    let want: Value = serde_json::from_str(list).unwrap();
+    assert_eq!(stl, want);
+    let keys: Vec<&String> = stl[0].as_object().unwrap().keys().collect();
+    assert_eq!(
+        keys,
+        ["subtask", "step", "end_condition"],
+        "the LLM's order, nothing added"
+    );
+    // The prompt shows the same object, with its state last.
+    let reqs = srv.requests.lock().unwrap().clone();
+    let first = reqs
+        .iter()
+        .map(|r| content(&r.body))
+        .find(|c| !c.contains("<instruction>"))
+        .unwrap();
+    let at = first.find("\"subtask\": \"Walk to the gate\"").unwrap();
+    let obj = &first[at..first[at..].find('}').unwrap() + at];
+    assert!(
+        obj.contains("\"step\": \"1\"") && !obj.contains("start_condition"),
+        "{obj}"
+    );
+    // Every state sentence says NO.1 changes from pending to doing; none applies.
+    let log = read(&out.join("garden_1/log.json"));
+    for entry in log.as_array().unwrap() {
+        assert_eq!(entry["subtask_list"][0]["state"], "pending", "{log}");
+        assert_eq!(entry["subtask_list"][0]["step"], "1", "{log}");
+    }
+}
+
 #[test]
 fn early_exit_from_the_cli_stops_at_the_verdict_and_reports_the_calls_saved() {
     let d = tempfile::tempdir().unwrap();

@@ -5,7 +5,6 @@
 use std::sync::LazyLock;
 
 use regex::Regex;
-use serde_json::Value;
 
 use super::prompt::Templates;
 use super::vlm::{ChatClient, Message, Role};
@@ -18,22 +17,18 @@ static LIST: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?s)<subtask_list>\s*(\[.*?\])\s*</subtask_list>").expect("static pattern")
 });
 
-/// Parses a reply into a subtask list. Step numbers written as strings (`"2"`) become
-/// numbers, because the state machine matches numbers only (as the reference's `==` does).
+/// Parses a reply into a subtask list, kept as the LLM wrote it (crates/core/src/run/stl.rs
+/// says why): a step written `"2"` stays a string, and its subtask never changes state, as
+/// in the reference.
 pub(crate) fn parse_stl(reply: &str) -> Result<Vec<Subtask>, String> {
     let m = LIST
         .captures(reply)
         .and_then(|c| c.get(1))
         .ok_or("the reply has no <subtask_list>[…]</subtask_list>")?;
-    let mut list: Vec<Subtask> = serde_json::from_str(m.as_str())
+    let list: Vec<Subtask> = serde_json::from_str(m.as_str())
         .map_err(|e| format!("the subtask list is not valid JSON ({e})"))?;
     if list.is_empty() {
         return Err("the subtask list is empty".into());
-    }
-    for s in &mut list {
-        if let Some(n) = agrivln_core::run::stl::step_number(&s.step) {
-            s.step = Value::from(n);
-        }
     }
     Ok(list)
 }
@@ -76,10 +71,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn parses_lists_and_normalises_steps() {
+    fn parses_lists_and_keeps_them_as_written() {
         let l = parse_stl("<thought>x</thought><subtask_list>\n[{\"step\": \"1\", \"subtask\": \"Go\", \"start_condition\": \"always\", \"end_condition\": \"at gate\"}, {\"step\": 2, \"subtask\": \"Stop when at gate\", \"start_condition\": \"at gate\", \"end_condition\": \"stopped\"}]\n</subtask_list>").unwrap();
         assert_eq!(l.len(), 2);
-        assert_eq!(l[0].step, 1);
+        assert_eq!(l[0].step, "1");
+        assert!(
+            serde_json::to_string(&l[0])
+                .unwrap()
+                .starts_with(r#"{"step":"1","subtask":"Go""#)
+        );
         assert!(
             parse_stl("<subtask_list>[oops]</subtask_list>")
                 .unwrap_err()

@@ -59,6 +59,19 @@ fn step_equals(v: &Value, k: u64) -> bool {
     }
 }
 
+/// Python's `a == b` for two JSON values used as dict keys.
+fn py_key_eq(a: &Value, b: &Value) -> bool {
+    let num = |v: &Value| match v {
+        Value::Number(n) => n.as_f64(),
+        Value::Bool(b) => Some(f64::from(u8::from(*b))),
+        _ => None,
+    };
+    match (num(a), num(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
 impl SubtaskStates {
     /// Every subtask of `stl` pending (the initial state).
     pub(crate) fn initial(stl: &[Subtask]) -> Self {
@@ -133,11 +146,14 @@ impl SubtaskStates {
     pub fn merged(&self, stl: &[Subtask]) -> Vec<Value> {
         stl.iter()
             .map(|s| {
-                let mut v = serde_json::to_value(s).unwrap_or(Value::Null);
+                let mut v = Value::Object(s.object());
+                // A Python dict keyed by step: the last entry of a repeated step wins, and
+                // 1 and 1.0 are one key while "1" is another.
                 let state = self
                     .items
                     .iter()
-                    .find(|(step, _)| *step == s.step)
+                    .rev()
+                    .find(|(step, _)| py_key_eq(step, &s.step))
                     .map_or_else(|| Value::from("unknown"), |(_, st)| st.clone());
                 if let Value::Object(m) = &mut v {
                     m.insert("state".into(), state);

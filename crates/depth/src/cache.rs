@@ -542,6 +542,7 @@ mod tests {
                 image: PathBuf::new(),
             })
             .unwrap();
-        assert_eq!((f.data.dim(), f.units), ((360, 640), Units::Relative));
+        // The file's own size: the prompt samples and renders it as the reference does.
+        assert_eq!((f.data.dim(), f.units), ((36, 64), Units::Relative));
     }
 }

@@ -281,17 +281,7 @@ mod tests {
             &[(Action::Forward, 0.0, 10.0), (Action::Stop, 10.0, 11.0)],
         );
         let mut run = run_with(&[vec![F; 15], vec![S]].concat()); // stop at 3.0: NE 9.1
-        run.stl = Some(
-            (1..=3)
-                .map(|i| Subtask {
-                    step: json!(i),
-                    subtask: String::new(),
-                    start_condition: String::new(),
-                    end_condition: String::new(),
-                    extra: Default::default(),
-                })
-                .collect(),
-        );
+        run.stl = Some((1..=3).map(|i| Subtask::new(i, "", "", "")).collect());
         run.log = Some(vec![LogEntry {
             time: "2'0".into(),
             subtask_list: vec![

@@ -260,13 +260,7 @@ fn run_episode(dir: &Path, place: &str, steps: &[TimeKey], actions: &[&str]) {
 }
 
 fn subtask(step: u64, what: &str, start: &str, end: &str) -> Subtask {
-    Subtask {
-        step: json!(step),
-        subtask: what.into(),
-        start_condition: start.into(),
-        end_condition: end.into(),
-        extra: Default::default(),
-    }
+    Subtask::new(step, what, start, end)
 }
 
 /// The viewer on a test terminal, fed through its event API.

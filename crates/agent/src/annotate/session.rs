@@ -316,14 +316,12 @@ impl Session {
             })
             .collect();
         // One subtask, the instruction itself: doing from the first step, done at STOP.
-        let stl = vec![Subtask {
-            step: json!(1),
-            subtask: ep.instruction().to_string(),
-            start_condition: "always".into(),
-            end_condition: "Stop when the destination described in the instruction is reached"
-                .into(),
-            extra: Default::default(),
-        }];
+        let stl = vec![Subtask::new(
+            1,
+            ep.instruction(),
+            "always",
+            "Stop when the destination described in the instruction is reached",
+        )];
         let mut log = vec![LogEntry {
             time: TimeKey::ZERO.to_string(),
             subtask_list: vec![StepState::new(1, SubtaskState::Pending)],

@@ -40,6 +40,14 @@ pub enum StlSource {
 
 impl StlSource {
     async fn get(&self, ep: &Episode) -> anyhow::Result<Vec<Subtask>> {
+        let list = self.read(ep).await?;
+        if let Some(q) = agrivln_core::run::stl::reference_quirks(&list) {
+            agrivln_core::notice::warn(format!("warning: {}: the subtask list's {q}", ep.id));
+        }
+        Ok(list)
+    }
+
+    async fn read(&self, ep: &Episode) -> anyhow::Result<Vec<Subtask>> {
         match self {
             StlSource::Empty => Ok(Vec::new()),
             StlSource::From(run) => {
