@@ -15,12 +15,21 @@ enum PromptsCommand {
     /// Read the prompts of your own MDE-AgriVLN checkout and write them as a --prompts folder,
     /// so `agrivln run` sends the reference's texts byte for byte.
     #[command(after_help = "\
-REF_DIR is a local checkout of the reference implementation (the folder holding mde_agrivln/). \
-Its own functions build the texts: get_system_prompt for each representation and matrix size, \
-get_user_prompt, and STL, whose request to ollama.chat is recorded instead of sent. They run \
-in your Python (--python, default python3) with `ollama` and any module that is not installed \
-(numpy, matplotlib, ...) stood in for, in a private temporary folder. agrivln ships none of \
-these texts.
+This runs REF_DIR's own Python code. REF_DIR is a local checkout of the reference \
+implementation (the folder holding mde_agrivln/); agrivln starts your Python (--python, default \
+python3) on a short script of its own that imports mde_agrivln.decide and mde_agrivln.STL from \
+REF_DIR and calls get_system_prompt for each representation and matrix size, get_user_prompt, \
+and STL. Whatever those modules do when imported or called, they do with your permissions, \
+like any program you start: read the code first if it is not yours. agrivln says so on \
+standard error each time.
+
+What agrivln changes for that code: `ollama` is replaced by a recorder, so STL's request is \
+recorded instead of sent, and modules that are not installed (numpy, matplotlib, ...) by inert \
+stand-ins; the script and the episode files STL reads are written to a temporary folder; the \
+code gets an empty standard input; it and every process it starts are stopped after \
+--time-limit seconds (60 unless told), or as soon as it is done. Its own printing is passed on \
+to standard error; when it fails, the last line it printed there is quoted. agrivln ships none \
+of these texts.
 
 Written: system_matrix_16x9.txt, system_matrix_32x18.txt, system_matrix_64x36.txt, \
 system_map.txt, system_hybrid.txt, user_matrix.txt, user_map.txt, user_hybrid.txt, \
@@ -37,12 +46,16 @@ docs/reproducing.md).")]
         /// The folder to write the templates into.
         #[arg(long, value_name = "DIR")]
         out: PathBuf,
-        /// The Python that runs the checkout's code.
+        /// The Python that runs the checkout's code (with your permissions).
         #[arg(long, value_name = "PATH", default_value = "python3")]
         python: PathBuf,
         /// Replace template files already in DIR.
         #[arg(long)]
         force: bool,
+        /// Seconds the checkout's code may run, every process it starts included (greater
+        /// than 0, at most 604800).
+        #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = crate::cli::numbers::seconds)]
+        time_limit: f64,
     },
 }
 
@@ -54,8 +67,15 @@ pub fn run(a: PromptsArgs) -> anyhow::Result<ExitCode> {
             out,
             python,
             force,
+            time_limit,
         } => {
-            let imported = agrivln_agent::prompt_import::import(&reference, &python)?;
+            let runner = agrivln_agent::prompt_import::Runner {
+                python: &python,
+                time_limit: std::time::Duration::from_secs_f64(time_limit),
+            };
+            let imported = agrivln_agent::prompt_import::import(&reference, &runner, |s| {
+                agrivln_core::say!("{s}")
+            })?;
             agrivln_agent::prompt_import::write(&imported, &out, force)?;
             agrivln_core::say!(
                 "wrote {} templates from {} to {}{}",

@@ -439,3 +439,260 @@ fn a_checkout_that_misbehaves_is_named_in_one_sentence() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(!out.exists() || std::fs::read_dir(&out).unwrap().count() == 10);
 }
+
+/// Runs the binary, killing it (and failing) if it has not ended within `secs`: a hang is a
+/// test failure, not a test that never ends.
+fn agrivln_within(dir: &Path, args: &[&str], secs: u64) -> (Output, std::time::Duration) {
+    let start = std::time::Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .args(args)
+        .env("AGRIVLN_CACHE", dir.join("cache"))
+        .env("HOME", dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() >= secs {
+            let _ = child.kill();
+            let o = child.wait_with_output().unwrap();
+            panic!(
+                "agrivln {args:?} still running after {secs} s: {}",
+                text(&o.stderr)
+            );
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    (child.wait_with_output().unwrap(), start.elapsed())
+}
+
+/// Whether process `pid` has ended (gone, or a zombie nobody has reaped yet).
+fn ended(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        // "PID (comm) STATE …": the state follows the last ')'.
+        Ok(s) => s
+            .rsplit_once(')')
+            .is_some_and(|(_, rest)| rest.trim_start().starts_with(['Z', 'X'])),
+    }
+}
+
+/// A checkout whose decide.py first starts `sleep` (recording its id in `pids`), then runs
+/// `then`: the helper inherits the checkout's standard output and error.
+fn with_helper(dir: &Path, name: &str, pids: &Path, then: &str) -> PathBuf {
+    let pids = pids.display().to_string();
+    let then = then.to_string();
+    variant(dir, name, "decide.py", move |t| {
+        format!(
+            "import subprocess as _sp, time as _time\n\
+             _p = _sp.Popen(['sleep', '120'])\n\
+             open({pids:?}, 'a').write('%d\\n' % _p.pid)\n\
+             {then}\n{t}"
+        )
+    })
+}
+
+fn helper_pids(pids: &Path) -> Vec<u32> {
+    let ids: Vec<u32> = std::fs::read_to_string(pids)
+        .unwrap()
+        .lines()
+        .map(|l| l.parse().unwrap())
+        .collect();
+    assert!(!ids.is_empty());
+    ids
+}
+
+#[test]
+fn a_checkout_whose_helper_keeps_its_output_open_neither_hangs_nor_leaves_it_running() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    // The checkout's code is done at once, but a process it started lives on holding the
+    // pipes: the import ends with its Python, and the helper with it.
+    let pids = dir.path().join("pids-done");
+    let root = with_helper(dir.path(), "lingers", &pids, "");
+    let (o, took) = agrivln_within(
+        dir.path(),
+        &[
+            "prompts",
+            "import",
+            root.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        40,
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(took.as_secs() < 30, "took {took:?}");
+    for pid in helper_pids(&pids) {
+        assert!(ended(pid), "the checkout's helper {pid} is still running");
+    }
+
+    // The checkout's code itself never ends: stopped at the deadline, helper included, with
+    // a sentence naming the checkout and the limit.
+    let pids = dir.path().join("pids-stuck");
+    let root = with_helper(dir.path(), "stuck", &pids, "_time.sleep(600)");
+    let (o, took) = agrivln_within(
+        dir.path(),
+        &[
+            "prompts",
+            "import",
+            root.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--force",
+            "--time-limit",
+            "2",
+        ],
+        40,
+    );
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(took.as_secs() < 30, "took {took:?}");
+    let last = e.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!("error: {}", root.display()))
+            && last.contains("still running after 2 s")
+            && last.contains("every process it started were stopped")
+            && last.contains("--time-limit"),
+        "{e}"
+    );
+    for pid in helper_pids(&pids) {
+        assert!(ended(pid), "the checkout's helper {pid} is still running");
+    }
+}
+
+#[test]
+fn output_past_the_limit_stops_the_checkout_at_once() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A Python that floods its standard output and then waits: it is stopped when the limit
+    // is passed, not drained until the deadline.
+    let python = dir.path().join("python-flood");
+    std::fs::write(
+        &python,
+        "#!/bin/sh\nexec python3 -c 'import sys, time\nsys.stdout.write(\"x\" * (20 << 20))\nsys.stdout.flush()\ntime.sleep(600)'\n",
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&python, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = dir.path().join("p");
+    let (o, took) = agrivln_within(
+        dir.path(),
+        &[
+            "prompts",
+            "import",
+            fixture().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--python",
+            python.to_str().unwrap(),
+        ],
+        40,
+    );
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(took.as_secs() < 30, "took {took:?}");
+    assert!(
+        e.contains("printed more than 16 MiB on standard output") && e.contains("stopped"),
+        "{e}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn every_import_says_whose_code_it_runs() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let o = agrivln(
+        dir.path(),
+        &[
+            "prompts",
+            "import",
+            fixture().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
+    let e = text(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    let first = e.lines().next().unwrap();
+    assert_eq!(
+        first,
+        format!(
+            "agrivln: running {}'s own Python code (python3, importing mde_agrivln.decide and mde_agrivln.STL and calling their functions) to read its prompts; it runs with your permissions, for at most 60 s",
+            fixture().display()
+        )
+    );
+    // Before any code runs, the help says the same, without words that suggest a sandbox.
+    let o = agrivln(dir.path(), &["prompts", "import", "--help"]);
+    let help = text(&o.stdout);
+    assert!(
+        help.contains("This runs REF_DIR's own Python code")
+            && help.contains("with your permissions")
+            && help.contains("--time-limit"),
+        "{help}"
+    );
+    assert!(!help.contains("private temporary folder"), "{help}");
+}
+
+#[test]
+fn a_checkout_that_reads_input_or_breaks_is_quoted_not_called_not_the_prompts() {
+    if !have_python() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("p");
+    let import = |root: &Path| {
+        let o = agrivln(
+            dir.path(),
+            &[
+                "prompts",
+                "import",
+                root.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert_eq!(o.status.code(), Some(1));
+        let e = text(&o.stderr);
+        assert!(!e.contains("something other than the prompts"), "{e}");
+        e.lines().last().unwrap().to_string()
+    };
+    // input() prints its prompt on standard output and then meets the empty input.
+    let asks = variant(dir.path(), "asks", "decide.py", |t| {
+        format!("_model = input('Which model? ')\n{t}")
+    });
+    let e = import(&asks);
+    assert!(
+        e.contains("EOFError") && e.contains("reads its standard input"),
+        "{e}"
+    );
+    // Writing on descriptor 1 directly, then dying: the last line of standard error, its
+    // escape sequences shown rather than sent.
+    let dies = variant(dir.path(), "dies", "decide.py", |t| {
+        format!(
+            "import os as _os, sys as _sys\n_os.write(1, b'{{not json')\n\
+             _sys.stderr.write('first\\nRuntimeError: no GPU \\x1b[31mfound\\n\\n')\n\
+             _sys.stderr.flush()\n_os._exit(3)\n{t}"
+        )
+    });
+    let e = import(&dies);
+    assert!(
+        e.contains(&format!(
+            "python3 failed on {}",
+            dir.path().join("dies").display()
+        )) && e.contains("exit status: 3")
+            && e.ends_with("RuntimeError: no GPU ␛[31mfound"),
+        "{e}"
+    );
+    assert!(!e.contains('\x1b'), "{e:?}");
+    assert!(!out.exists());
+}

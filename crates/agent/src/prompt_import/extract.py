@@ -12,6 +12,13 @@ import types
 parent, work = sys.argv[1], sys.argv[2]
 sys.path.insert(0, parent)
 
+# The JSON goes to a private copy of standard output; descriptor 1 becomes standard error,
+# so whatever the checkout writes there (print, input()'s prompt, os.write(1, ...), a
+# program it starts) cannot mix with it. The copy is not inherited by programs it starts.
+sys.stdout.flush()
+RESULT = os.fdopen(os.dup(1), "w", encoding="utf-8")
+os.dup2(2, 1)
+
 LIST = "@@AGRIVLN_SUBTASK_LIST@@"
 ROW = "@@AGRIVLN_MATRIX_ROW@@"
 INSTRUCTION = "@@AGRIVLN_INSTRUCTION@@"
@@ -80,9 +87,8 @@ def load(name):
 
 
 def emit(obj):
-    # The real stdout: the checkout's own printing is sent to stderr meanwhile.
-    sys.__stdout__.write(json.dumps(obj, ensure_ascii=False) + "\n")
-    sys.__stdout__.flush()
+    RESULT.write(json.dumps(obj, ensure_ascii=False) + "\n")
+    RESULT.flush()
 
 
 def fail(msg):
@@ -94,6 +100,9 @@ def fail(msg):
 def why(e):
     if isinstance(e, SystemExit):
         return "the code exited (SystemExit %s)" % (e.code,)
+    if isinstance(e, EOFError):
+        return "%s: %s (the code reads its standard input, which agrivln leaves empty)" % (
+            type(e).__name__, e)
     return "%s: %s" % (type(e).__name__, e)
 
 
@@ -146,10 +155,8 @@ def subtask_list_request(instruction):
 
 
 try:
-    import contextlib
-    with contextlib.redirect_stdout(sys.stderr):
-        marked = subtask_list_request(INSTRUCTION)
-        example = subtask_list_request(EXAMPLE_INSTRUCTION)
+    marked = subtask_list_request(INSTRUCTION)
+    example = subtask_list_request(EXAMPLE_INSTRUCTION)
 except BaseException as e:  # noqa: BLE001
     fail("building the subtask-list prompt failed: %s" % why(e))
 for call in (marked, example):

@@ -6,7 +6,7 @@
 
 use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow, bail};
@@ -29,10 +29,10 @@ pub(crate) const SYSTEM_KEYS: [&str; 5] = [
 ];
 const USER_KEYS: [&str; 3] = ["matrix", "map", "hybrid"];
 
-/// How long the reference's code may take to build its strings.
-const TIME_LIMIT: Duration = Duration::from_secs(60);
-/// The most the script may print (the prompts are a few kB each).
+/// The most the script may print (the prompts are a few kB each): reading stops there.
 const OUTPUT_LIMIT: u64 = 16 << 20;
+/// How much of the end of the checkout's standard error is kept, for its last line.
+const STDERR_TAIL: usize = 64 << 10;
 
 const LIST_MARK: &str = "\"@@AGRIVLN_SUBTASK_LIST@@\"";
 const MATRIX_MARK: &str = "[\n  [\"@@AGRIVLN_MATRIX_ROW@@\"],\n]";
@@ -97,19 +97,91 @@ fn package_parent(reference: &Path) -> anyhow::Result<PathBuf> {
     )
 }
 
+/// The checkout's Python, started as the leader of a process group of its own so that
+/// whatever it starts (a server, a helper that inherits its output) is ended with it: on
+/// every return from [`run_script`], early or not, the whole group is killed.
+struct Group {
+    child: Child,
+    pgid: rustix::process::Pid,
+}
+
+impl Group {
+    fn kill(&mut self) {
+        let _ = rustix::process::kill_process_group(self.pgid, rustix::process::Signal::Kill);
+        let _ = self.child.kill();
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        self.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// What one of the child's streams gave.
+enum Stream {
+    /// Standard output, whole, or `None` when it passed [`OUTPUT_LIMIT`].
+    Out(Option<Vec<u8>>),
+    /// The last [`STDERR_TAIL`] bytes of standard error.
+    Err(Vec<u8>),
+}
+
+/// Reads standard output up to [`OUTPUT_LIMIT`] and no further: past it the child is killed
+/// rather than drained, so neither memory nor time is spent on output that is refused anyway.
+fn read_out(r: impl Read) -> Stream {
+    let mut kept = Vec::new();
+    match r.take(OUTPUT_LIMIT + 1).read_to_end(&mut kept) {
+        Ok(_) if kept.len() as u64 > OUTPUT_LIMIT => Stream::Out(None),
+        _ => Stream::Out(Some(kept)),
+    }
+}
+
+/// Reads standard error to its end (a child whose pipe is left full would block), keeping
+/// only its tail.
+fn read_err(mut r: impl Read) -> Stream {
+    let mut tail = Vec::new();
+    let mut buf = [0u8; 16 << 10];
+    while let Ok(n) = r.read(&mut buf) {
+        if n == 0 {
+            break;
+        }
+        tail.extend_from_slice(&buf[..n]);
+        if tail.len() > 2 * STDERR_TAIL {
+            tail.drain(..tail.len() - STDERR_TAIL);
+        }
+    }
+    Stream::Err(tail)
+}
+
+/// The last non-blank line of the checkout's standard error, its control characters made
+/// visible (it is the checkout's text, shown on the user's terminal).
+fn last_line(err: &[u8]) -> Option<String> {
+    String::from_utf8_lossy(err)
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .map(|l| agrivln_core::text::visible(l).into_owned())
+}
+
 /// Runs the script with `python` and returns what it printed.
-fn run_script(python: &Path, parent: &Path) -> anyhow::Result<Extracted> {
+fn run_script(python: &Path, parent: &Path, limit: Duration) -> anyhow::Result<Extracted> {
+    use std::os::unix::process::CommandExt;
     let work = tempfile::tempdir().context("cannot create a temporary folder")?;
     let script = work.path().join("agrivln_extract.py");
     std::fs::write(&script, SCRIPT).context("cannot write the extraction script")?;
-    let mut child = Command::new(python)
+    let child = Command::new(python)
         .arg(&script)
         .arg(parent)
         .arg(work.path())
         .env("PYTHONDONTWRITEBYTECODE", "1")
+        // A checkout that asks for input gets end-of-file at once instead of waiting for a
+        // terminal it would share with agrivln.
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
+        .process_group(0)
         .spawn()
         .map_err(|e| match e.kind() {
             std::io::ErrorKind::NotFound => anyhow!(
@@ -118,74 +190,79 @@ fn run_script(python: &Path, parent: &Path) -> anyhow::Result<Extracted> {
             ),
             _ => anyhow!("cannot start {}: {e}", python.display()),
         })?;
-    let mut stdout = child.stdout.take();
-    let mut stderr = child.stderr.take();
-    // Both streams are read to their end (a child whose pipe is left full would block, or
-    // die of a broken pipe), keeping at most OUTPUT_LIMIT of each.
-    let drain = |mut r: Box<dyn Read + Send>| {
-        std::thread::spawn(move || {
-            let mut kept = Vec::new();
-            let mut overflow = false;
-            let mut buf = [0u8; 64 * 1024];
-            while let Ok(n) = r.read(&mut buf) {
-                if n == 0 {
-                    break;
-                }
-                if kept.len() as u64 + n as u64 <= OUTPUT_LIMIT {
-                    kept.extend_from_slice(&buf[..n]);
-                } else {
-                    overflow = true;
-                }
+    let pgid = rustix::process::Pid::from_child(&child);
+    let mut group = Group { child, pgid };
+    let (tx, rx) = std::sync::mpsc::channel();
+    if let Some(out) = group.child.stdout.take() {
+        let tx = tx.clone();
+        std::thread::spawn(move || tx.send(read_out(out)));
+    }
+    if let Some(err) = group.child.stderr.take() {
+        std::thread::spawn(move || tx.send(read_err(err)));
+    }
+    let deadline = Instant::now() + limit;
+    let (mut out, mut err, mut status) = (None, None, None);
+    let (status, out, err) = loop {
+        while let Ok(s) = rx.try_recv() {
+            match s {
+                Stream::Out(None) => bail!(
+                    "{}: the checkout's code printed more than {} MiB on standard output while its prompts were read, so it was stopped; remove the printing",
+                    parent.display(),
+                    OUTPUT_LIMIT >> 20
+                ),
+                Stream::Out(Some(o)) => out = Some(o),
+                Stream::Err(e) => err = Some(e),
             }
-            (kept, overflow)
-        })
-    };
-    let reader = drain(Box::new(stdout.take().expect("piped")));
-    let err_reader = drain(Box::new(stderr.take().expect("piped")));
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait()? {
-            break s;
         }
-        if start.elapsed() > TIME_LIMIT {
-            let _ = child.kill();
-            let _ = child.wait();
+        if status.is_none()
+            && let Some(s) = group.child.try_wait()?
+        {
+            status = Some(s);
+            // Its helpers, if any, would hold the pipes open and keep the reads waiting.
+            group.kill();
+        }
+        if let (Some(s), Some(_), Some(_)) = (status, &out, &err) {
+            break (
+                s,
+                out.take().unwrap_or_default(),
+                err.take().unwrap_or_default(),
+            );
+        }
+        if Instant::now() >= deadline {
             bail!(
-                "{}: reading the prompts took over {} s; the checkout's code may be waiting for something (a server, input)",
+                "{}: the checkout's code was still running after {} s, so it and every process it started were stopped; it may be waiting for something (a server, a lock, a download): fix that, or pass a larger --time-limit if it is only slow",
                 parent.display(),
-                TIME_LIMIT.as_secs()
+                limit.as_secs_f64()
             );
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    let (out, out_overflow) = reader.join().unwrap_or_default();
-    let (err, _) = err_reader.join().unwrap_or_default();
-    if out_overflow {
-        bail!(
-            "{}: the checkout's code printed more than {} MiB on standard output while its prompts were read; remove the printing",
-            parent.display(),
-            OUTPUT_LIMIT >> 20
-        );
-    }
-    if !status.success() {
-        let tail: String = String::from_utf8_lossy(&err)
-            .lines()
-            .rev()
-            .find(|l| !l.trim().is_empty())
-            .unwrap_or("")
-            .to_string();
-        bail!(
-            "{} failed on {} ({status}): {tail}",
+    let failed = |why: &str| match last_line(&err) {
+        Some(line) => anyhow!(
+            "{} failed on {} ({why}): {line}",
             python.display(),
             parent.display()
-        );
+        ),
+        None => anyhow!(
+            "{} failed on {} ({why}) and printed nothing on standard error",
+            python.display(),
+            parent.display()
+        ),
+    };
+    if !status.success() {
+        return Err(failed(&status.to_string()));
     }
     serde_json::from_slice(&out).map_err(|e| {
-        anyhow!(
-            "{} printed something other than the prompts ({e}); is {} an MDE-AgriVLN checkout?",
-            python.display(),
-            parent.display()
-        )
+        // A traceback says more than "not the prompts": the checkout's code broke.
+        if String::from_utf8_lossy(&err).contains("Traceback (most recent call last)") {
+            failed("a Python traceback")
+        } else {
+            anyhow!(
+                "{} printed something other than the prompts ({e}); is {} an MDE-AgriVLN checkout?",
+                python.display(),
+                parent.display()
+            )
+        }
     })
 }
 
@@ -198,12 +275,36 @@ fn replace_once(text: &str, mark: &str, placeholder: &str, what: &str) -> anyhow
     }
 }
 
-/// Reads the prompts of the checkout at `reference` with `python`.
-pub fn import(reference: &Path, python: &Path) -> anyhow::Result<Imported> {
+/// How the checkout's code is run.
+#[derive(Debug, Clone)]
+pub struct Runner<'a> {
+    /// The Python that runs it.
+    pub python: &'a Path,
+    /// How long it may take, every process it starts included.
+    pub time_limit: Duration,
+}
+
+/// Reads the prompts of the checkout at `reference`. `announce` is given the sentence that
+/// tells the user whose code is about to run, once the folder is known to be a checkout.
+pub fn import(
+    reference: &Path,
+    runner: &Runner,
+    announce: impl FnOnce(&str),
+) -> anyhow::Result<Imported> {
     let parent = package_parent(reference)?;
-    let x = run_script(python, &parent)?;
+    announce(&format!(
+        "agrivln: running {}'s own Python code ({}, importing mde_agrivln.decide and mde_agrivln.STL and calling their functions) to read its prompts; it runs with your permissions, for at most {} s",
+        reference.display(),
+        runner.python.display(),
+        runner.time_limit.as_secs_f64()
+    ));
+    let x = run_script(runner.python, &parent, runner.time_limit)?;
     if let Some(e) = x.error {
-        bail!("{}: {e}", reference.display());
+        bail!(
+            "{}: {}",
+            reference.display(),
+            agrivln_core::text::visible(&e)
+        );
     }
     let mut files = Vec::new();
     for key in SYSTEM_KEYS {
