@@ -810,3 +810,111 @@ fn an_out_that_is_a_file_is_named_as_one() {
     assert!(e.contains("notes.txt: is a file, not a folder"), "{e}");
     assert_eq!(std::fs::read(&file).unwrap(), b"mine");
 }
+
+// ---- item: frames are decoded before they are sent ----
+
+/// Frames that are no picture, each put in place of one frame of garden_1.
+fn bad_frames() -> Vec<(&'static str, Vec<u8>, &'static str)> {
+    let good = crate::common::jpeg(64, 36);
+    let png = {
+        let mut out = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgb8(image::RgbImage::new(64, 36))
+            .write_to(&mut out, image::ImageFormat::Png)
+            .unwrap();
+        out.into_inner()
+    };
+    let mut giant = good.clone();
+    let sof = giant.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+    giant[sof + 5..sof + 9].copy_from_slice(&[0x4E, 0x20, 0x4E, 0x20]);
+    // Cut in half but closed with an end-of-image marker: a lenient decoder paints the rest.
+    let mut half = good[..good.len() / 2].to_vec();
+    half.extend_from_slice(&[0xFF, 0xD9]);
+    vec![
+        ("empty", Vec::new(), "it is empty"),
+        ("text", b"these are my notes\n".to_vec(), "not a JPEG file"),
+        ("png", png, "it is a PNG image"),
+        (
+            "truncated",
+            good[..good.len() - 30].to_vec(),
+            "truncated JPEG",
+        ),
+        (
+            "half",
+            half,
+            "cannot be decoded (I/O errors Not enough bytes",
+        ),
+        ("giant", giant, "20000×20000 pixels"),
+    ]
+}
+
+#[test]
+fn an_undecodable_frame_fails_its_step_unsent_and_is_counted() {
+    let srv = Server::start();
+    for (kind, bytes, what) in bad_frames() {
+        let env = Env::new();
+        let frame = env.ds().join("garden_1/frames/frame_0'4.jpg");
+        std::fs::write(&frame, &bytes).unwrap();
+        let run = env.path("r");
+        let before = srv.requests.lock().unwrap().len();
+        let mut args = vec!["--method", "agrivln", "--vlm"];
+        let vlm = srv.ollama("m1");
+        args.push(&vlm);
+        args.extend(["--out", s(&run), "--episodes", "garden_1"]);
+        // The shrinking path decodes too; a giant header must not reach it either.
+        if kind == "giant" {
+            args.extend(["--max-image-side", "32"]);
+        }
+        let o = env
+            .cmd()
+            .arg("run")
+            .arg(env.ds())
+            .arg("--headless")
+            .args(&args)
+            .output()
+            .unwrap();
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{kind}: {e}");
+        assert!(!e.contains("panicked"), "{kind}: {e}");
+        let named = format!(
+            "error: garden_1: {}: unreadable frame, not sent to the model: ",
+            frame.display()
+        );
+        assert!(
+            e.lines().any(|l| l.starts_with(&named) && l.contains(what)),
+            "{kind}: {e}"
+        );
+        assert!(
+            e.contains("0 episodes run, 0 skipped (already finished), 1 failed"),
+            "{kind}: {e}"
+        );
+        // One line per message: the decoder's own text is not split over lines.
+        assert!(e.lines().all(|l| !l.starts_with(')')), "{kind}: {e}");
+        let status = json(&run.join("garden_1/run_status.json"));
+        assert_eq!(status["status"], "failed", "{kind}");
+        assert!(
+            status["reason"].as_str().unwrap().contains("frame_0'4.jpg"),
+            "{kind}: {status}"
+        );
+        let preds = json(&run.join("garden_1/predict.json"));
+        let last = preds.as_array().unwrap().last().unwrap().clone();
+        assert_eq!(last["time"], "0'4", "{kind}: {preds}");
+        assert!(last["action"].is_null() && last["error"].as_str().unwrap().contains(what));
+        // Steps 0'0 and 0'2 were sent with their frames; the bad one never was.
+        let sent: Vec<_> = srv.requests.lock().unwrap()[before..]
+            .iter()
+            .filter(|r| {
+                r.body["messages"].as_array().is_some_and(|m| {
+                    m.iter()
+                        .any(|m| m["images"].as_array().is_some_and(|i| !i.is_empty()))
+                })
+            })
+            .cloned()
+            .collect();
+        assert_eq!(
+            sent.len(),
+            2,
+            "{kind}: {} requests with a frame",
+            sent.len()
+        );
+    }
+}

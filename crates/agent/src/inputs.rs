@@ -81,12 +81,24 @@ pub(crate) fn matrix_text(m: &[Vec<f32>]) -> String {
 }
 
 /// The camera frame as JPEG bytes, shrunk so its longer side is at most `max_side`
-/// (servers such as qwen2.5vl on 32b models crash on large images).
+/// (servers such as qwen2.5vl on 32b models crash on large images). The frame is decoded
+/// whole first: a file that is no picture (empty, text, a PNG under a .jpg name, cut short,
+/// a header claiming a giant size) fails the step here, naming the file, rather than being
+/// sent for the model to answer as if it had seen something.
 pub fn frame_jpeg(path: &Path, max_side: Option<u32>) -> anyhow::Result<Vec<u8>> {
     let bytes = agrivln_core::fsio::read_bytes(path, agrivln_core::fsio::FileKind::Jpeg)?;
+    let (w, h) = agrivln_core::jpeg::validate(&bytes).map_err(|what| {
+        anyhow::anyhow!(
+            "{}: unreadable frame, not sent to the model: {what}; replace it with the episode's frame (`agrivln check --decode DATASET` lists every unreadable frame)",
+            path.display()
+        )
+    })?;
     let Some(side) = max_side else {
         return Ok(bytes);
     };
+    if w.max(h) <= side {
+        return Ok(bytes);
+    }
     let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
         .with_context(|| format!("{}: frame is not a readable JPEG", path.display()))?;
     if img.width().max(img.height()) <= side {

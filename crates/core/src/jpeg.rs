@@ -12,6 +12,12 @@ pub struct JpegHeader {
 
 /// Reads the start-of-frame header; an error says what is wrong in a few words.
 pub fn probe(bytes: &[u8]) -> Result<JpegHeader, String> {
+    if bytes.is_empty() {
+        return Err("not a JPEG file (it is empty: 0 bytes)".into());
+    }
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        return Err("not a JPEG file (it is a PNG image; A2A frames are JPEG)".into());
+    }
     if bytes.len() < 4 || bytes[0] != 0xFF || bytes[1] != 0xD8 {
         return Err("not a JPEG file (no start-of-image marker)".into());
     }
@@ -83,6 +89,24 @@ pub(crate) fn decode_check(bytes: &[u8]) -> Result<(u32, u32), String> {
     }
 }
 
+/// What a step sends the model must be a picture: the header is read first and a size of
+/// 0 or over [`MAX_DECODE_SIDE`] a side refused before the decoder allocates anything for it,
+/// then the whole image is decoded ([`decode_check`]). Returns the size; an error says what
+/// is wrong in a few words.
+pub fn validate(bytes: &[u8]) -> Result<(u32, u32), String> {
+    let header = probe(bytes)?;
+    let (w, h) = (header.width as usize, header.height as usize);
+    if w == 0 || h == 0 {
+        return Err(format!("corrupt JPEG (its header says {w}×{h} pixels)"));
+    }
+    if w.max(h) > MAX_DECODE_SIDE {
+        return Err(format!(
+            "its header says {w}×{h} pixels, more than the {MAX_DECODE_SIDE} a side agrivln decodes (A2A frames are 1280×720)"
+        ));
+    }
+    decode_check(bytes)
+}
+
 /// 64 bytes of one bits, byte-stuffed.
 const ONES: [u8; 128] = {
     let mut b = [0u8; 128];
@@ -104,7 +128,14 @@ fn strict_decode(bytes: &[u8]) -> Result<(u32, u32, Vec<u8>), String> {
     let mut decoder = zune_jpeg::JpegDecoder::new_with_options(ZCursor::new(bytes), options);
     let pixels = decoder
         .decode()
-        .map_err(|e| format!("cannot be decoded ({e})"))?;
+        // The decoder's messages may span lines; the sentence they end up in must not.
+        .map_err(|e| {
+            let e = e.to_string();
+            format!(
+                "cannot be decoded ({})",
+                e.split_whitespace().collect::<Vec<_>>().join(" ")
+            )
+        })?;
     let (w, h) = decoder
         .dimensions()
         .ok_or_else(|| "cannot be decoded (no frame header)".to_string())?;
@@ -182,6 +213,39 @@ mod tests {
                 .unwrap();
             assert_eq!(decode_check(&out.into_inner()), Ok((w, h)), "{w}×{h} plain");
             assert_eq!(decode_check(&tiny_jpeg(w, h)), Ok((w, h)), "{w}×{h}");
+        }
+    }
+
+    #[test]
+    fn validate_names_what_each_kind_of_bad_frame_is() {
+        let good = tiny_jpeg(64, 36);
+        assert_eq!(validate(&good), Ok((64, 36)));
+        let png = {
+            let mut out = std::io::Cursor::new(Vec::new());
+            image::DynamicImage::ImageRgb8(image::RgbImage::new(4, 4))
+                .write_to(&mut out, image::ImageFormat::Png)
+                .unwrap();
+            out.into_inner()
+        };
+        let mut giant = good.clone();
+        let sof = giant.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+        // 20000×20000: within a u16, past what is decoded.
+        giant[sof + 5..sof + 9].copy_from_slice(&[0x4E, 0x20, 0x4E, 0x20]);
+        let mut zero = good.clone();
+        zero[sof + 5..sof + 7].copy_from_slice(&[0, 0]);
+        let mut cut = good[..good.len() / 2].to_vec();
+        cut.extend_from_slice(&[0xFF, 0xD9]);
+        for (bytes, want) in [
+            (&b""[..], "it is empty"),
+            (b"hello, not a frame\n", "no start-of-image marker"),
+            (&png, "it is a PNG image"),
+            (&good[..good.len() - 40], "truncated JPEG"),
+            (&cut, "cannot be decoded"),
+            (&giant, "20000×20000 pixels, more than the 8192"),
+            (&zero, "64×0 pixels"),
+        ] {
+            let e = validate(bytes).unwrap_err();
+            assert!(e.contains(want), "{want}: {e}");
         }
     }
 
