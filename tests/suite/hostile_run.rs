@@ -918,3 +918,59 @@ fn an_undecodable_frame_fails_its_step_unsent_and_is_counted() {
         );
     }
 }
+
+// ---- item: an error line never ends in exit status 0 ----
+
+#[test]
+fn errors_check_reports_in_the_dataset_make_the_run_exit_1_with_a_closing_line() {
+    let env = Env::new();
+    // An empty instruction and overlapping label segments: `check` refuses both, yet the
+    // episodes can be run.
+    std::fs::write(
+        env.ds().join("farm_1/info.json"),
+        r#"{"instruction": "", "length": 8.0}"#,
+    )
+    .unwrap();
+    std::fs::write(
+        env.ds().join("farm_2/label.json"),
+        r#"[{"action": "[FORWARD]", "time_range": [0.0, 2.5]}, {"action": "[LEFT ROTATE]", "time_range": [2.0, 2.6]}, {"action": "[FORWARD]", "time_range": [2.6, 4.0]}, {"action": "[STOP]", "time_range": [4.0, 5.0]}]"#,
+    )
+    .unwrap();
+    let o = env.cmd().args(["check"]).arg(env.ds()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let run = env.path("r");
+    let o = env
+        .cmd()
+        .arg("run")
+        .arg(env.ds())
+        .args(["--headless", "--method", "fixed", "--out", s(&run)])
+        .output()
+        .unwrap();
+    let e = err(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("error: ") && l.contains("farm_1") && l.contains("empty")),
+        "{e}"
+    );
+    assert!(e.contains("3 episodes run, 0 skipped (already finished), 0 failed"), "{e}");
+    let last = e.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!("error: {}: 2 errors in the dataset", env.ds().display()))
+            && last.contains("agrivln check"),
+        "{e}"
+    );
+    // Every episode was run all the same, and a second run skips them but still says so.
+    for ep in ["farm_1", "farm_2", "garden_1"] {
+        assert_eq!(json(&run.join(ep).join("run_status.json"))["status"], "finished");
+    }
+    let o = env
+        .cmd()
+        .arg("run")
+        .arg(env.ds())
+        .args(["--headless", "-q", "--method", "fixed", "--out", s(&run)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(err(&o).lines().last().unwrap().contains("2 errors in the dataset"));
+}

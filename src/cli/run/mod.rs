@@ -88,7 +88,9 @@ token.json is missing, empty or out of step is run again from its last good step
 RUN/run.json records the method, models, prompts and depth; a folder whose run.json differs
 is refused. Each running episode holds RUN/EPISODE/.agrivln.lock, so several processes (or
 --shard jobs on machines sharing RUN) can write one run folder without running an episode twice.
-Exit status: 0 when every episode ended, 1 when some failed, 130 after Ctrl-C.")]
+Exit status: 0 when every episode ended, 1 when some failed or the dataset holds errors
+`agrivln check` reports (the episodes are still run; every error is listed, and the last line
+says so), 130 after Ctrl-C.")]
 pub struct RunArgs {
     /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
     pub dataset: PathBuf,
@@ -321,11 +323,27 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
             agrivln_core::say!("  {count} × {why}");
         }
     }
-    Ok(if summary.failed.is_empty() {
+    let dataset_bad = say_dataset_errors(plan);
+    Ok(if summary.failed.is_empty() && !dataset_bad {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The closing line for errors found in the dataset (printed as it was read), as `eval`
+/// ends; true when there were any. An `error:` line never ends in exit status 0.
+fn say_dataset_errors(plan: &RunPlan) -> bool {
+    let n = plan.dataset_errors;
+    if n > 0 {
+        agrivln_core::say!(
+            "error: {}: {n} error{} in the dataset (listed above); its episodes were run all the same, but fix the files (`agrivln check {}` lists every problem)",
+            plan.dataset.display(),
+            if n == 1 { "" } else { "s" },
+            plan.dataset.display()
+        );
+    }
+    n > 0
 }
 
 /// The eval table of the episodes that did not fail: a failed episode stopped because of
@@ -394,6 +412,9 @@ fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
                 if failed == 1 { " is" } else { "s are" }
             );
         }
+    }
+    if say_dataset_errors(plan) && code == ExitCode::SUCCESS {
+        return Ok(ExitCode::from(1));
     }
     Ok(code)
 }

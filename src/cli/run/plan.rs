@@ -42,6 +42,9 @@ pub struct RunPlan {
     pub quiet: bool,
     /// `--early-exit` (the summary says how many calls it saved).
     pub early_exit: bool,
+    /// Errors `agrivln check` reports that were found (and printed) while the dataset was
+    /// read; the episodes still run, and the exit status says so.
+    pub dataset_errors: usize,
     /// The live viewer's settings.
     view: LiveView,
 }
@@ -68,7 +71,7 @@ impl RunPlan {
         if a.concurrency == 0 {
             bail!("--concurrency must be at least 1");
         }
-        let (chosen, episodes) = choose_episodes(a, discovered)?;
+        let (chosen, episodes, dataset_errors) = choose_episodes(a, discovered)?;
         let (templates, usage) = templates(a, method)?;
         let chat = Chat::resolve(a)?;
         if method.representation().is_some() && a.vlm.is_empty() {
@@ -110,6 +113,7 @@ impl RunPlan {
             headless: a.headless,
             quiet: a.quiet,
             early_exit: a.early_exit,
+            dataset_errors,
             view: LiveView {
                 display: a.display.clone(),
                 matrix: a.matrix,
@@ -168,17 +172,21 @@ fn choose_method(a: &RunArgs, depth: &DepthChoice) -> anyhow::Result<Method> {
 }
 
 /// The episodes `--episodes` and `--shard` choose, loaded (their problems printed), after
-/// `--out` is known to lie outside the dataset.
+/// `--out` is known to lie outside the dataset, with the number of errors among what was
+/// printed.
 fn choose_episodes(
     a: &RunArgs,
     discovered: Result<
         (Dataset, Vec<agrivln_core::problem::Problem>),
         agrivln_core::fsio::FileError,
     >,
-) -> anyhow::Result<(Vec<EpisodeDir>, Vec<Episode>)> {
+) -> anyhow::Result<(Vec<EpisodeDir>, Vec<Episode>, usize)> {
+    use agrivln_core::problem::Severity;
     let (dataset, notes) = discovered?;
+    let mut errors = 0;
     for n in notes {
         agrivln_core::say!("{n}");
+        errors += usize::from(n.severity == Severity::Error);
     }
     out_outside_dataset(&a.out, &a.dataset)?;
     let globs = shard::globs(&a.episodes)?;
@@ -199,10 +207,11 @@ fn choose_episodes(
         })?;
         for p in &problems {
             agrivln_core::say!("{p}");
+            errors += usize::from(p.severity == Severity::Error);
         }
         episodes.push(ep);
     }
-    Ok((chosen, episodes))
+    Ok((chosen, episodes, errors))
 }
 
 /// The prompt templates (built in, or `--prompts` file by file) and which of them this
