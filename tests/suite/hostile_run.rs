@@ -807,7 +807,10 @@ fn an_out_that_is_a_file_is_named_as_one() {
         .unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{e}");
-    assert!(e.contains("notes.txt: is a file, not a folder"), "{e}");
+    assert!(
+        e.contains("notes.txt: is a file where agrivln writes the run folder; move it away or pass another --out"),
+        "{e}"
+    );
     assert_eq!(std::fs::read(&file).unwrap(), b"mine");
 }
 
@@ -953,16 +956,24 @@ fn errors_check_reports_in_the_dataset_make_the_run_exit_1_with_a_closing_line()
             .any(|l| l.starts_with("error: ") && l.contains("farm_1") && l.contains("empty")),
         "{e}"
     );
-    assert!(e.contains("3 episodes run, 0 skipped (already finished), 0 failed"), "{e}");
+    assert!(
+        e.contains("3 episodes run, 0 skipped (already finished), 0 failed"),
+        "{e}"
+    );
     let last = e.lines().last().unwrap();
     assert!(
-        last.starts_with(&format!("error: {}: 2 errors in the dataset", env.ds().display()))
-            && last.contains("agrivln check"),
+        last.starts_with(&format!(
+            "error: {}: 2 errors in the dataset",
+            env.ds().display()
+        )) && last.contains("agrivln check"),
         "{e}"
     );
     // Every episode was run all the same, and a second run skips them but still says so.
     for ep in ["farm_1", "farm_2", "garden_1"] {
-        assert_eq!(json(&run.join(ep).join("run_status.json"))["status"], "finished");
+        assert_eq!(
+            json(&run.join(ep).join("run_status.json"))["status"],
+            "finished"
+        );
     }
     let o = env
         .cmd()
@@ -972,5 +983,110 @@ fn errors_check_reports_in_the_dataset_make_the_run_exit_1_with_a_closing_line()
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", err(&o));
-    assert!(err(&o).lines().last().unwrap().contains("2 errors in the dataset"));
+    assert!(
+        err(&o)
+            .lines()
+            .last()
+            .unwrap()
+            .contains("2 errors in the dataset")
+    );
+}
+
+// ---- item: something in the way of a run's files is named, with the fix ----
+
+#[test]
+fn a_file_where_an_episode_folder_goes_is_named_and_never_sent_to_resume() {
+    let env = Env::new();
+    let run = env.path("r");
+    std::fs::create_dir_all(&run).unwrap();
+    let blocker = run.join("farm_1");
+    std::fs::write(&blocker, b"my notes").unwrap();
+    let args = ["--method", "fixed", "--out", s(&run)];
+    for resume in [false, true] {
+        let mut a = args.to_vec();
+        if resume {
+            a.push("--resume");
+        }
+        let o = env.run(&a);
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(!e.contains("panicked") && !e.contains("--resume"), "{e}");
+        assert!(
+            !e.contains("Not a directory") && !e.contains("File exists"),
+            "{e}"
+        );
+        assert!(
+            e.contains(&format!(
+                "error: farm_1: {}: is a file where agrivln writes this episode's folder; move or remove it, then run again",
+                blocker.display()
+            )),
+            "{e}"
+        );
+        assert!(
+            e.contains("1 episode failed and is left out of the table:"),
+            "{e}"
+        );
+        // The other episodes ran; the user's file is as it was.
+        assert_eq!(
+            json(&run.join("farm_2/run_status.json"))["status"],
+            "finished"
+        );
+        assert_eq!(std::fs::read(&blocker).unwrap(), b"my notes");
+    }
+    // Moved away, the episode runs.
+    std::fs::rename(&blocker, env.path("notes")).unwrap();
+    succeeded(&env.run(&args));
+    assert_eq!(
+        json(&run.join("farm_1/run_status.json"))["status"],
+        "finished"
+    );
+}
+
+#[test]
+fn a_folder_where_a_run_file_goes_is_named_with_the_fix() {
+    let env = Env::new();
+    // run.json a folder: refused before anything is written.
+    let run = env.path("r1");
+    std::fs::create_dir_all(run.join("run.json")).unwrap();
+    let o = env.run(&["--method", "fixed", "--out", s(&run)]);
+    let e = refused(
+        &o,
+        &["r1/run.json: is a folder where agrivln writes the run's settings; move or remove it"],
+    );
+    assert!(!e.contains("--resume"), "{e}");
+    assert!(!run.join("farm_1").exists());
+
+    // predict.json of a finished episode replaced by a folder: with --resume or not, the
+    // same sentence, and nothing in the folder is touched.
+    let run = env.path("r2");
+    let args = [
+        "--method",
+        "fixed",
+        "--out",
+        s(&run),
+        "--episodes",
+        "farm_1",
+    ];
+    succeeded(&env.run(&args));
+    let predict = run.join("farm_1/predict.json");
+    std::fs::remove_file(&predict).unwrap();
+    std::fs::create_dir_all(predict.join("mine")).unwrap();
+    for resume in [false, true] {
+        let mut a = args.to_vec();
+        if resume {
+            a.push("--resume");
+        }
+        let o = env.run(&a);
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(!e.contains("--resume") && !e.contains("panicked"), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{}: is a folder where agrivln writes this episode's predictions; move or remove it, then run again",
+                predict.display()
+            )),
+            "{e}"
+        );
+        assert!(predict.join("mine").is_dir());
+    }
 }

@@ -313,11 +313,21 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
     }
     if !summary.failed.is_empty() {
         let n = summary.failed.len();
+        // --resume finishes an episode that stopped part-way, not one whose folder holds
+        // something in the way: that needs moving first, as its line says.
+        let resumable = n - summary.blocked.len();
+        let hint = match (resumable, n) {
+            (0, _) => String::new(),
+            (1, 1) => " (run again with --resume to finish it)".to_string(),
+            (r, n) if r == n => " (run again with --resume to finish them)".to_string(),
+            (r, _) => format!(
+                " (run again with --resume to finish the {r} that stopped part-way; the others need what is named below moved first)"
+            ),
+        };
         agrivln_core::say!(
-            "{n} episode{} failed and {} left out of the table (run again with --resume to finish {}):",
+            "{n} episode{} failed and {} left out of the table{hint}:",
             if n == 1 { "" } else { "s" },
             if n == 1 { "is" } else { "are" },
-            if n == 1 { "it" } else { "them" },
         );
         for (count, why) in summary.failure_causes() {
             agrivln_core::say!("  {count} × {why}");

@@ -102,6 +102,10 @@ pub struct BatchSummary {
     pub finished: usize,
     /// Failed episodes and why.
     pub failed: Vec<(EpisodeId, String)>,
+    /// Those of `failed` that something in their folder keeps from running (a file where
+    /// the folder goes, a folder where predict.json goes): `--resume` cannot finish them,
+    /// moving it away can.
+    pub blocked: Vec<EpisodeId>,
     /// Ctrl-C (or a fatal endpoint error) stopped the batch.
     pub interrupted: bool,
     /// The error that stopped every lane (server unreachable, unknown model, bad key).
@@ -136,11 +140,8 @@ pub async fn run_batch(
 ) -> anyhow::Result<BatchSummary> {
     let started = Instant::now();
     let run = RunDir::new(&cfg.out);
-    if cfg.out.exists() && !cfg.out.is_dir() {
-        anyhow::bail!(
-            "{}: is a file, not a folder: --out names the run folder (one {{place}}_{{id}} folder per episode)",
-            cfg.out.display()
-        );
+    if let Some(e) = run.blocked() {
+        anyhow::bail!(e);
     }
     std::fs::create_dir_all(&cfg.out).map_err(|e| {
         anyhow::anyhow!("{}: cannot create the run folder ({e})", cfg.out.display())
@@ -155,7 +156,17 @@ pub async fn run_batch(
     // Read without the lock: files are replaced whole, and an episode judged finished here
     // has its status written after its last step.
     for ep in episodes {
-        match resume::judge(&run.episode_dir(ep.id), &ep, &cfg.loop_opts, tokens) {
+        let verdict = resume::judge(&run.episode_dir(ep.id), &ep, &cfg.loop_opts, tokens);
+        // Before any other verdict: what is in the way reads as a damaged file, and the
+        // repair that would advise (--resume) meets the same thing again.
+        if verdict != resume::Verdict::Finished
+            && let Some(e) = run.episode_blocked(ep.id)
+        {
+            summary.blocked.push(ep.id);
+            early_failed.push((ep.id, e.to_string()));
+            continue;
+        }
+        match verdict {
             resume::Verdict::Finished => summary.skipped += 1,
             resume::Verdict::Repair { why, from } if !cfg.loop_opts.resume => {
                 early_failed.push((
