@@ -67,46 +67,6 @@ impl RunDir {
         self.root.join(id.to_string())
     }
 
-    /// Something in the way of what a run writes: the run folder itself, or its run.json,
-    /// not of the kind agrivln writes there. One sentence naming the path, what it is and
-    /// the fix; running again, with `--resume` or not, meets the same thing, so it never
-    /// advises that.
-    pub fn blocked(&self) -> Option<FileError> {
-        in_the_way(&self.root, true, "the run folder")
-            .map(|mut e| {
-                e.what = e.what.replace(
-                    "move or remove it, then run again",
-                    "move it away or pass another --out",
-                );
-                e
-            })
-            .or_else(|| {
-                in_the_way(
-                    &super::RunManifest::path(&self.root),
-                    false,
-                    "the run's settings",
-                )
-            })
-    }
-
-    /// [`RunDir::blocked`] for episode `id`'s folder and each file a run writes in it.
-    pub fn episode_blocked(&self, id: EpisodeId) -> Option<FileError> {
-        let dir = self.episode_dir(id);
-        if let Some(e) = in_the_way(&dir, true, "this episode's folder") {
-            return Some(e);
-        }
-        [
-            (names::PREDICT, "this episode's predictions"),
-            (names::LOG, "this episode's subtask states"),
-            (names::TOKEN, "this episode's token counts"),
-            (names::STL, "this episode's subtask list"),
-            (super::status::STATUS_FILE, "this episode's status"),
-            (super::lock::LOCK_FILE, "this episode's lock"),
-        ]
-        .into_iter()
-        .find_map(|(name, what)| in_the_way(&dir.join(name), false, what))
-    }
-
     /// The episode folders the run holds, sorted; odd folder names are reported.
     pub fn episodes(&self) -> (Vec<EpisodeId>, Vec<Problem>) {
         let mut ids = Vec::new();
@@ -208,49 +168,6 @@ impl From<&EpisodeRun> for EvalRun {
             tokens: r.tokens.clone(),
         }
     }
-}
-
-/// `path` when something other than what agrivln writes there (a folder when `folder`,
-/// else a regular file) is there, as one sentence: what it is, what agrivln writes there
-/// (`what`), and the fix.
-fn in_the_way(path: &Path, folder: bool, what: &str) -> Option<FileError> {
-    use std::os::unix::fs::FileTypeExt;
-    fs::symlink_metadata(path).ok()?;
-    // Links are followed: a link to a folder or a file of the right kind is the user's
-    // arrangement, and what is done with it is up to the code that writes there.
-    let Ok(meta) = fs::metadata(path) else {
-        return Some(FileError::new(
-            path,
-            format!(
-                "is a link to nothing where agrivln writes {what}; remove the link or point it at {}, then run again",
-                if folder { "a folder" } else { "a file" }
-            ),
-        ));
-    };
-    let t = meta.file_type();
-    let kind = if t.is_dir() {
-        if folder {
-            return None;
-        }
-        "a folder"
-    } else if t.is_file() {
-        if !folder {
-            return None;
-        }
-        "a file"
-    } else if t.is_fifo() {
-        "a FIFO (named pipe)"
-    } else if t.is_char_device() || t.is_block_device() {
-        "a device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "not a plain file"
-    };
-    Some(FileError::new(
-        path,
-        format!("is {kind} where agrivln writes {what}; move or remove it, then run again"),
-    ))
 }
 
 /// Reads a JSON file that may be absent.

@@ -3,6 +3,7 @@
 
 pub mod dir;
 pub mod evaluate;
+mod in_the_way;
 pub mod lock;
 pub mod log;
 pub mod manifest;
