@@ -807,6 +807,286 @@ fn an_out_that_is_a_file_is_named_as_one() {
         .unwrap();
     let e = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{e}");
-    assert!(e.contains("notes.txt: is a file, not a folder"), "{e}");
+    assert!(
+        e.contains("notes.txt: is a file where agrivln writes the run folder; move it away or pass another --out"),
+        "{e}"
+    );
     assert_eq!(std::fs::read(&file).unwrap(), b"mine");
+}
+
+// ---- item: frames are decoded before they are sent ----
+
+/// Frames that are no picture, each put in place of one frame of garden_1.
+fn bad_frames() -> Vec<(&'static str, Vec<u8>, &'static str)> {
+    let good = crate::common::jpeg(64, 36);
+    let png = {
+        let mut out = std::io::Cursor::new(Vec::new());
+        image::DynamicImage::ImageRgb8(image::RgbImage::new(64, 36))
+            .write_to(&mut out, image::ImageFormat::Png)
+            .unwrap();
+        out.into_inner()
+    };
+    let mut giant = good.clone();
+    let sof = giant.windows(2).position(|w| w == [0xFF, 0xC0]).unwrap();
+    giant[sof + 5..sof + 9].copy_from_slice(&[0x4E, 0x20, 0x4E, 0x20]);
+    // Cut in half but closed with an end-of-image marker: a lenient decoder paints the rest.
+    let mut half = good[..good.len() / 2].to_vec();
+    half.extend_from_slice(&[0xFF, 0xD9]);
+    vec![
+        ("empty", Vec::new(), "it is empty"),
+        ("text", b"these are my notes\n".to_vec(), "not a JPEG file"),
+        ("png", png, "it is a PNG image"),
+        (
+            "truncated",
+            good[..good.len() - 30].to_vec(),
+            "truncated JPEG",
+        ),
+        (
+            "half",
+            half,
+            "cannot be decoded (I/O errors Not enough bytes",
+        ),
+        ("giant", giant, "20000×20000 pixels"),
+    ]
+}
+
+#[test]
+fn an_undecodable_frame_fails_its_step_unsent_and_is_counted() {
+    let srv = Server::start();
+    for (kind, bytes, what) in bad_frames() {
+        let env = Env::new();
+        let frame = env.ds().join("garden_1/frames/frame_0'4.jpg");
+        std::fs::write(&frame, &bytes).unwrap();
+        let run = env.path("r");
+        let before = srv.requests.lock().unwrap().len();
+        let mut args = vec!["--method", "agrivln", "--vlm"];
+        let vlm = srv.ollama("m1");
+        args.push(&vlm);
+        args.extend(["--out", s(&run), "--episodes", "garden_1"]);
+        // The shrinking path decodes too; a giant header must not reach it either.
+        if kind == "giant" {
+            args.extend(["--max-image-side", "32"]);
+        }
+        let o = env
+            .cmd()
+            .arg("run")
+            .arg(env.ds())
+            .arg("--headless")
+            .args(&args)
+            .output()
+            .unwrap();
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{kind}: {e}");
+        assert!(!e.contains("panicked"), "{kind}: {e}");
+        let named = format!(
+            "error: garden_1: {}: unreadable frame, not sent to the model: ",
+            frame.display()
+        );
+        assert!(
+            e.lines().any(|l| l.starts_with(&named) && l.contains(what)),
+            "{kind}: {e}"
+        );
+        assert!(
+            e.contains("0 episodes run, 0 skipped (already finished), 1 failed"),
+            "{kind}: {e}"
+        );
+        // One line per message: the decoder's own text is not split over lines.
+        assert!(e.lines().all(|l| !l.starts_with(')')), "{kind}: {e}");
+        let status = json(&run.join("garden_1/run_status.json"));
+        assert_eq!(status["status"], "failed", "{kind}");
+        assert!(
+            status["reason"].as_str().unwrap().contains("frame_0'4.jpg"),
+            "{kind}: {status}"
+        );
+        let preds = json(&run.join("garden_1/predict.json"));
+        let last = preds.as_array().unwrap().last().unwrap().clone();
+        assert_eq!(last["time"], "0'4", "{kind}: {preds}");
+        assert!(last["action"].is_null() && last["error"].as_str().unwrap().contains(what));
+        // Steps 0'0 and 0'2 were sent with their frames; the bad one never was.
+        let sent: Vec<_> = srv.requests.lock().unwrap()[before..]
+            .iter()
+            .filter(|r| {
+                r.body["messages"].as_array().is_some_and(|m| {
+                    m.iter()
+                        .any(|m| m["images"].as_array().is_some_and(|i| !i.is_empty()))
+                })
+            })
+            .cloned()
+            .collect();
+        assert_eq!(
+            sent.len(),
+            2,
+            "{kind}: {} requests with a frame",
+            sent.len()
+        );
+    }
+}
+
+// ---- item: an error line never ends in exit status 0 ----
+
+#[test]
+fn errors_check_reports_in_the_dataset_make_the_run_exit_1_with_a_closing_line() {
+    let env = Env::new();
+    // An empty instruction and overlapping label segments: `check` refuses both, yet the
+    // episodes can be run.
+    std::fs::write(
+        env.ds().join("farm_1/info.json"),
+        r#"{"instruction": "", "length": 8.0}"#,
+    )
+    .unwrap();
+    std::fs::write(
+        env.ds().join("farm_2/label.json"),
+        r#"[{"action": "[FORWARD]", "time_range": [0.0, 2.5]}, {"action": "[LEFT ROTATE]", "time_range": [2.0, 2.6]}, {"action": "[FORWARD]", "time_range": [2.6, 4.0]}, {"action": "[STOP]", "time_range": [4.0, 5.0]}]"#,
+    )
+    .unwrap();
+    let o = env.cmd().args(["check"]).arg(env.ds()).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let run = env.path("r");
+    let o = env
+        .cmd()
+        .arg("run")
+        .arg(env.ds())
+        .args(["--headless", "--method", "fixed", "--out", s(&run)])
+        .output()
+        .unwrap();
+    let e = err(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.lines()
+            .any(|l| l.starts_with("error: ") && l.contains("farm_1") && l.contains("empty")),
+        "{e}"
+    );
+    assert!(
+        e.contains("3 episodes run, 0 skipped (already finished), 0 failed"),
+        "{e}"
+    );
+    let last = e.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!(
+            "error: {}: 2 errors in the dataset",
+            env.ds().display()
+        )) && last.contains("agrivln check"),
+        "{e}"
+    );
+    // Every episode was run all the same, and a second run skips them but still says so.
+    for ep in ["farm_1", "farm_2", "garden_1"] {
+        assert_eq!(
+            json(&run.join(ep).join("run_status.json"))["status"],
+            "finished"
+        );
+    }
+    let o = env
+        .cmd()
+        .arg("run")
+        .arg(env.ds())
+        .args(["--headless", "-q", "--method", "fixed", "--out", s(&run)])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(
+        err(&o)
+            .lines()
+            .last()
+            .unwrap()
+            .contains("2 errors in the dataset")
+    );
+}
+
+// ---- item: something in the way of a run's files is named, with the fix ----
+
+#[test]
+fn a_file_where_an_episode_folder_goes_is_named_and_never_sent_to_resume() {
+    let env = Env::new();
+    let run = env.path("r");
+    std::fs::create_dir_all(&run).unwrap();
+    let blocker = run.join("farm_1");
+    std::fs::write(&blocker, b"my notes").unwrap();
+    let args = ["--method", "fixed", "--out", s(&run)];
+    for resume in [false, true] {
+        let mut a = args.to_vec();
+        if resume {
+            a.push("--resume");
+        }
+        let o = env.run(&a);
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(!e.contains("panicked") && !e.contains("--resume"), "{e}");
+        assert!(
+            !e.contains("Not a directory") && !e.contains("File exists"),
+            "{e}"
+        );
+        assert!(
+            e.contains(&format!(
+                "error: farm_1: {}: is a file where agrivln writes this episode's folder; move or remove it, then run again",
+                blocker.display()
+            )),
+            "{e}"
+        );
+        assert!(
+            e.contains("1 episode failed and is left out of the table:"),
+            "{e}"
+        );
+        // The other episodes ran; the user's file is as it was.
+        assert_eq!(
+            json(&run.join("farm_2/run_status.json"))["status"],
+            "finished"
+        );
+        assert_eq!(std::fs::read(&blocker).unwrap(), b"my notes");
+    }
+    // Moved away, the episode runs.
+    std::fs::rename(&blocker, env.path("notes")).unwrap();
+    succeeded(&env.run(&args));
+    assert_eq!(
+        json(&run.join("farm_1/run_status.json"))["status"],
+        "finished"
+    );
+}
+
+#[test]
+fn a_folder_where_a_run_file_goes_is_named_with_the_fix() {
+    let env = Env::new();
+    // run.json a folder: refused before anything is written.
+    let run = env.path("r1");
+    std::fs::create_dir_all(run.join("run.json")).unwrap();
+    let o = env.run(&["--method", "fixed", "--out", s(&run)]);
+    let e = refused(
+        &o,
+        &["r1/run.json: is a folder where agrivln writes the run's settings; move or remove it"],
+    );
+    assert!(!e.contains("--resume"), "{e}");
+    assert!(!run.join("farm_1").exists());
+
+    // predict.json of a finished episode replaced by a folder: with --resume or not, the
+    // same sentence, and nothing in the folder is touched.
+    let run = env.path("r2");
+    let args = [
+        "--method",
+        "fixed",
+        "--out",
+        s(&run),
+        "--episodes",
+        "farm_1",
+    ];
+    succeeded(&env.run(&args));
+    let predict = run.join("farm_1/predict.json");
+    std::fs::remove_file(&predict).unwrap();
+    std::fs::create_dir_all(predict.join("mine")).unwrap();
+    for resume in [false, true] {
+        let mut a = args.to_vec();
+        if resume {
+            a.push("--resume");
+        }
+        let o = env.run(&a);
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{e}");
+        assert!(!e.contains("--resume") && !e.contains("panicked"), "{e}");
+        assert!(
+            e.contains(&format!(
+                "{}: is a folder where agrivln writes this episode's predictions; move or remove it, then run again",
+                predict.display()
+            )),
+            "{e}"
+        );
+        assert!(predict.join("mine").is_dir());
+    }
 }
