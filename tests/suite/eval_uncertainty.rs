@@ -303,3 +303,25 @@ fn one_folder_twice_is_refused_and_two_of_one_name_are_told_apart() {
         "the baseline is named by its path: {row}"
     );
 }
+
+/// `--seed` reaches the resampling: one seed gives the same intervals every time, two
+/// seeds give different ones (on six episodes a bootstrap interval of NE moves with the
+/// draws), so a seed that was ignored or fixed would show.
+#[test]
+fn the_seed_decides_the_intervals() {
+    let (dir, _fixed, random) = runs();
+    let r = random.to_str().unwrap();
+    let ne = |seed: &str| -> serde_json::Value {
+        let o = eval(
+            dir.path(),
+            &["--run", r, "--format", "json", "--seed", seed],
+        );
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["runs"][0]["intervals"]["all"]["NE"].clone()
+    };
+    let (one, two) = (ne("1"), ne("2"));
+    assert!(one.is_array(), "{one}");
+    assert_eq!(one, ne("1"));
+    assert_ne!(one, two, "seeds 1 and 2 drew the same resamples");
+}

@@ -441,7 +441,9 @@ fn write_depth(ds: &Path, dir: &Path) {
         let (ep, _) = r.unwrap();
         for (i, k) in ep.step_keys().into_iter().enumerate() {
             let d = ndarray::Array2::from_shape_fn((360, 640), |(y, x)| {
-                1.0 + (y as f32) * 0.05 + (x as f32) * 0.01 + i as f32 * 0.1
+                // The slope across changes from frame to frame, so that each frame's map
+                // (normalised to its own range) differs too, not only its values.
+                1.0 + (y as f32) * 0.05 + (x as f32) * 0.01 * (1.0 + i as f32 * 0.5)
             });
             let p = dir.join(ep.id.to_string()).join(format!("frame_{k}.npz"));
             std::fs::create_dir_all(p.parent().unwrap()).unwrap();
@@ -520,31 +522,43 @@ fn mde_map_and_mde_matrix_send_the_depth_of_each_frame() {
             .collect();
         let n = steps(&out.join("garden_1/predict.json"));
         assert_eq!(step_reqs.len(), n, "{method}: one request per step");
-        // The first step's frame and depth, as the depth commands give them.
-        let npz = depth.join("garden_1/frame_0'0.npz");
-        let frame = std::fs::read(ds.join("garden_1/frames/frame_0'0.jpg")).unwrap();
-        let imgs = images(step_reqs[0]);
-        assert_eq!(imgs[0], frame, "{method}: the frame goes first, as it is");
-        if method == "mde-map" {
-            let png = d.path().join("map.png");
-            let r = agrivln(&["depth", "render", s(&npz), s(&png)]);
-            assert!(r.status.success(), "{}", text(&r.stderr));
-            assert_eq!(imgs.len(), 2, "frame and map");
+        // Every step's frame and depth, as the depth commands give them (each frame's depth
+        // differs, so a step sent another step's depth shows).
+        let keys: Vec<String> = read(&out.join("garden_1/predict.json"))
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["time"].as_str().unwrap().to_string())
+            .collect();
+        for (body, k) in step_reqs.iter().zip(&keys) {
+            let npz = depth.join(format!("garden_1/frame_{k}.npz"));
+            let frame = std::fs::read(ds.join(format!("garden_1/frames/frame_{k}.jpg"))).unwrap();
+            let imgs = images(body);
             assert_eq!(
-                imgs[1],
-                std::fs::read(&png).unwrap(),
-                "the map of frame 0'0"
+                imgs[0], frame,
+                "{method} {k}: the frame goes first, as it is"
             );
-        } else {
-            let r = agrivln(&["depth", "matrix", s(&npz)]);
-            assert!(r.status.success(), "{}", text(&r.stderr));
-            let matrix = text(&r.stdout);
-            assert_eq!(imgs.len(), 1, "the frame only");
-            assert!(
-                content(step_reqs[0]).contains(matrix.trim_end()),
-                "the 16x9 matrix of frame 0'0:\n{matrix}\nnot in\n{}",
-                content(step_reqs[0])
-            );
+            if method == "mde-map" {
+                let png = d.path().join("map.png");
+                let r = agrivln(&["depth", "render", s(&npz), s(&png)]);
+                assert!(r.status.success(), "{}", text(&r.stderr));
+                assert_eq!(imgs.len(), 2, "frame and map");
+                assert_eq!(
+                    imgs[1],
+                    std::fs::read(&png).unwrap(),
+                    "the map of frame {k}"
+                );
+            } else {
+                let r = agrivln(&["depth", "matrix", s(&npz)]);
+                assert!(r.status.success(), "{}", text(&r.stderr));
+                let matrix = text(&r.stdout);
+                assert_eq!(imgs.len(), 1, "the frame only");
+                assert!(
+                    content(body).contains(matrix.trim_end()),
+                    "the 16x9 matrix of frame {k}:\n{matrix}\nnot in\n{}",
+                    content(body)
+                );
+            }
         }
         let o = agrivln(&["eval", "-d", s(&ds), "-r", s(&out), "--ci", "none"]);
         assert!(o.status.success(), "{}", text(&o.stderr));

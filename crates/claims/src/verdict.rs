@@ -69,3 +69,53 @@ pub fn decide(
         Verdict::Consistent
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Distinct regions of a 9×16 matrix, one cell each (rows 0, 4, 8 × columns 0, 8, 15).
+    fn regions(n: usize) -> Vec<Region> {
+        let mut out: Vec<Region> = Vec::new();
+        for row in [0, 4, 8] {
+            for col in [0, 8, 15] {
+                let r = Region::of_cell(row, col, 9, 16);
+                if !out.contains(&r) {
+                    out.push(r);
+                }
+            }
+        }
+        out.truncate(n);
+        assert_eq!(out.len(), n);
+        out
+    }
+
+    #[test]
+    fn a_value_in_five_regions_or_more_is_ambiguous_and_in_four_is_not() {
+        let at = |n| decide(true, false, false, &regions(n), None);
+        assert_eq!(at(4), Verdict::Consistent);
+        assert_eq!(at(5), Verdict::Ambiguous);
+        assert_eq!(at(9), Verdict::Ambiguous);
+        // Something in the clause narrows it: a named region, or the object's truth.
+        assert_eq!(
+            decide(true, true, true, &regions(9), None),
+            Verdict::Consistent
+        );
+        assert_eq!(
+            decide(true, false, false, &regions(9), Some(true)),
+            Verdict::Consistent
+        );
+        assert_eq!(
+            decide(true, true, false, &regions(2), None),
+            Verdict::RegionMismatch
+        );
+        assert_eq!(
+            decide(true, true, true, &regions(2), Some(false)),
+            Verdict::ObjectMismatch
+        );
+        assert_eq!(
+            decide(false, true, true, &[], Some(false)),
+            Verdict::Unresolved
+        );
+    }
+}

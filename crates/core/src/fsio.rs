@@ -1017,4 +1017,38 @@ mod tests {
             .collect();
         assert_eq!(names.len(), 1, "{names:?}");
     }
+
+    /// A write is a new file renamed over the old one, never the old file rewritten: a
+    /// second name of the old file (a hard link, or a reader's open handle) keeps the old
+    /// bytes whole, which a write in place would change under it.
+    #[test]
+    fn every_atomic_writer_replaces_the_file_instead_of_rewriting_it() {
+        use std::io::Read;
+        use std::os::unix::fs::MetadataExt;
+        let dir = tempfile::tempdir().unwrap();
+        let writers: [(&str, fn(&Path, &[u8]) -> Result<(), FileError>); 3] = [
+            ("write_atomic", write_atomic),
+            ("write_atomic_retrying", write_atomic_retrying),
+            ("stage + commit", |p, b| stage(p, b)?.commit()),
+        ];
+        for (name, write) in writers {
+            let p = dir.path().join(format!("{}.json", name.replace(' ', "_")));
+            let twin = dir.path().join(format!("{}.twin", name.replace(' ', "_")));
+            write(&p, b"old contents").unwrap();
+            fs::hard_link(&p, &twin).unwrap();
+            let mut open = fs::File::open(&p).unwrap();
+            let before = fs::metadata(&p).unwrap().ino();
+            write(&p, b"new").unwrap();
+            assert_eq!(fs::read(&p).unwrap(), b"new", "{name}");
+            assert_eq!(
+                fs::read(&twin).unwrap(),
+                b"old contents",
+                "{name}: written in place"
+            );
+            let mut seen = String::new();
+            open.read_to_string(&mut seen).unwrap();
+            assert_eq!(seen, "old contents", "{name}: a reader saw the file change");
+            assert_ne!(fs::metadata(&p).unwrap().ino(), before, "{name}");
+        }
+    }
 }

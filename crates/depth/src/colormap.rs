@@ -145,6 +145,20 @@ mod tests {
         );
     }
 
+    /// Every entry, not a sample of them: an FNV-1a 64 digest of the 768 bytes as matplotlib
+    /// gives them, computed from matplotlib itself (not from this table) with
+    /// `t = matplotlib.colormaps['turbo_r'](numpy.arange(256), bytes=True)[:, :3]`, FNV-1a
+    /// over `bytes(t.flatten())` (matplotlib 3.11.2). One unit off in one entry changes it.
+    #[test]
+    fn every_turbo_r_entry_is_matplotlibs() {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in Colormap::TURBO_R.table().iter().flatten() {
+            h ^= u64::from(*b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        assert_eq!(h, 0xf93d_d7e3_e64e_c78c);
+    }
+
     #[test]
     fn parses_names() {
         assert_eq!("turbo_r".parse::<Colormap>(), Ok(Colormap::TURBO_R));
