@@ -76,8 +76,7 @@ fn pane_pid(t: &Tmux, session: &str) -> u32 {
 
 #[test]
 fn sigkill_mid_session_loses_at_most_the_step_in_flight_and_resumes() {
-    if Command::new("tmux").arg("-V").output().is_err() {
-        eprintln!("note: tmux is not installed; skipping the annotation kill test");
+    if !crate::common::tmux_or_skip("the annotation kill test") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -18,12 +18,9 @@ fn ort_lib() -> Option<std::path::PathBuf> {
     match std::env::var_os("ORT_DYLIB_PATH") {
         Some(p) if !p.is_empty() => Some(p.into()),
         _ => {
-            // Straight to the process's stderr: the test harness captures `eprintln!`, and a
-            // skipped comparison must show in the `cargo test` output.
-            use std::io::Write;
-            let _ = writeln!(
-                std::io::stderr(),
-                "note: ORT_DYLIB_PATH is not set; the ONNX Runtime test is skipped (tools/test provides the library; see README)"
+            crate::common::skipped(
+                "onnxruntime",
+                "ORT_DYLIB_PATH is not set, so the ONNX Runtime test did not run (tools/test provides the library; see README)",
             );
             None
         }
@@ -132,7 +129,11 @@ fn unavailable_providers_are_errors_not_cpu_fallbacks() {
     let tmp = tempfile::tempdir().unwrap();
     let lib = std::env::var("ORT_DYLIB_PATH").unwrap();
     if lib.contains("gpu") {
-        eprintln!("note: {lib} may carry CUDA; skipping the unavailable-provider check");
+        // Not a missing tool: this library could run CUDA, so the check does not apply.
+        crate::common::skipped(
+            "cpu-only-onnxruntime",
+            &format!("{lib} may carry CUDA, so the unavailable-provider check did not run"),
+        );
         return;
     }
     let e = OnnxEstimator::load(options(tmp.path(), vec![Provider::Cuda]))

@@ -382,9 +382,12 @@ exec "$BIN" depth run "$DATA" --estimator ground-truth --out "$OUT""#;
         .output()
         .ok()?;
     if o.status.code() == Some(77) || (!o.status.success() && err(&o).contains("unshare")) {
-        eprintln!(
-            "skipped the tmpfs case: cannot mount here ({})",
-            err(&o).trim()
+        crate::common::skipped(
+            "mount",
+            &format!(
+                "the cache's tmpfs case did not run: cannot mount here ({})",
+                err(&o).trim()
+            ),
         );
         return None;
     }

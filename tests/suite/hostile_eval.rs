@@ -268,7 +268,10 @@ fn judges_of(predict: &Path) -> Vec<String> {
 #[test]
 fn a_full_disk_never_leaves_a_verdict_without_its_judges() {
     let Some(disk) = Tmpfs::mount("3m") else {
-        eprintln!("note: mounting a tmpfs is refused here, so the full-disk case is skipped");
+        crate::common::skipped(
+            "mount",
+            "mounting a tmpfs is refused here, so the full-disk case of eval did not run",
+        );
         return;
     };
     let home = tempfile::tempdir().unwrap();

@@ -69,11 +69,7 @@ impl Tmux {
 }
 
 fn tmux_here() -> bool {
-    let ok = Command::new("tmux").arg("-V").output().is_ok();
-    if !ok {
-        eprintln!("note: tmux is not installed; skipping the live-run terminal tests");
-    }
-    ok
+    crate::common::tmux_or_skip("the live-run terminal tests")
 }
 
 fn saved(dir: &Path) -> usize {

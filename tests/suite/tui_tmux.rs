@@ -15,8 +15,7 @@ fn tmux(args: &[&str]) -> String {
 
 #[test]
 fn view_runs_in_tmux() {
-    if Command::new("tmux").arg("-V").output().is_err() {
-        eprintln!("note: tmux is not installed; skipping the terminal smoke test");
+    if !crate::common::tmux_or_skip("the terminal smoke test") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -92,8 +91,7 @@ fn view_runs_in_tmux() {
 /// run, on the first episode: the timeline against the labels and a thought.
 #[test]
 fn plain_agrivln_opens_the_sample_run() {
-    if Command::new("tmux").arg("-V").output().is_err() {
-        eprintln!("note: tmux is not installed; skipping the first-look test");
+    if !crate::common::tmux_or_skip("the first-look test") {
         return;
     }
     let root = env!("CARGO_MANIFEST_DIR");

@@ -158,3 +158,36 @@ pub fn in_own_process(path: &str) -> bool {
     );
     false
 }
+
+/// What the environment variable lists as required: CI sets it, so a test that would skip
+/// for want of one of them fails instead of passing quietly.
+pub const REQUIRE_ENV: &str = "AGRIVLN_TEST_REQUIRE";
+
+/// A test that cannot run here for want of `need` (`tmux`, `onnxruntime`, `mount`): says so
+/// on the terminal itself (the harness captures `eprintln!`, so a skip would pass unseen),
+/// and panics when [`REQUIRE_ENV`] lists `need` (or `all`), as `.ci/run` sets it.
+pub fn skipped(need: &str, why: &str) {
+    use std::io::Write;
+    let required = std::env::var(REQUIRE_ENV).unwrap_or_default();
+    let required = required
+        .split(',')
+        .map(str::trim)
+        .any(|r| r == need || r == "all");
+    assert!(
+        !required,
+        "{why}, and {REQUIRE_ENV} requires {need}: install it (.ci/run installs tmux; tools/test provides ONNX Runtime)"
+    );
+    let _ = writeln!(std::io::stderr(), "note: SKIPPED: {why}");
+}
+
+/// Whether tmux runs here; when it does not, the test is [`skipped`] (`what` names it).
+pub fn tmux_or_skip(what: &str) -> bool {
+    let ok = Command::new("tmux").arg("-V").output().is_ok();
+    if !ok {
+        skipped(
+            "tmux",
+            &format!("tmux is not installed, so {what} did not run"),
+        );
+    }
+    ok
+}
