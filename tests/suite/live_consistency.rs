@@ -120,12 +120,12 @@ fn consistent(ep: &Path) -> usize {
             "log.json {i}"
         );
     }
-    // Nothing half-written left beside them (the episode's lock may still be going away).
+    // Nothing half-written left beside them, and no lock: each caller looks once the run
+    // has said it stopped or finished, when the lock must already be gone.
     let names: Vec<String> = std::fs::read_dir(ep)
         .unwrap()
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| n != ".agrivln.lock")
         .collect();
     assert!(
         names
@@ -186,8 +186,10 @@ fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
     t.keys(&session, "R");
     wait_saved(&farm, 3);
     t.keys(&session, "x");
+    // The status line's own word for the end of the stop: the subtask panel says
+    // "until stopped" all along, so "stopped" alone would match before `x` did anything.
     t.wait(&session, "the stop on the status line", |p| {
-        p.contains("stopped")
+        p.contains("stopped; start again to continue")
     });
     let at_stop = consistent(&farm);
     // Stopped means stopped: no further call, no further step.
