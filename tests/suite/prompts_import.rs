@@ -24,9 +24,9 @@ fn have_python() -> bool {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        let _ = writeln!(
-            std::io::stderr(),
-            "note: no python3; the prompts import test is skipped"
+        crate::common::skipped(
+            "python3",
+            "no python3, so a prompts import test did not run",
         );
     }
     ok
@@ -180,27 +180,55 @@ fn imported_prompts_are_sent_byte_for_byte() {
     assert!(stl.body.get("options").is_none(), "{}", stl.body);
 
     // Every step: the system prompt is the fixture's for a 16×9 matrix, and the user prompt
-    // is what the fixture's get_user_prompt builds from the same list and matrix.
+    // is what the fixture's get_user_prompt builds from a list and a matrix made here, not
+    // read back from what was sent: the LLM's list as the server gave it with the states
+    // the reference's rules give (every subtask pending at 0'0; the first reply moves NO.1
+    // to doing, the later ones ask for the same change and, as in the reference, change
+    // nothing), and the matrix sampled from the depth written above at the reference's
+    // pixels (every 40th from the 20th), rounded by Python's own `round(v, 2)`.
     let system = python("decide.get_system_prompt('matrix', [16, 9])", &json!(null));
+    let llm_list: Value = between(support::vlm_server::STL_REPLY, "subtask_list");
+    let list_at = |step: usize| -> Value {
+        let mut l = llm_list.clone();
+        for (i, s) in l.as_array_mut().unwrap().iter_mut().enumerate() {
+            let state = if i == 0 && step > 0 {
+                "doing"
+            } else {
+                "pending"
+            };
+            s.as_object_mut()
+                .unwrap()
+                .insert("state".into(), json!(state));
+        }
+        l
+    };
+    let raw: Vec<Vec<f64>> = (20..360)
+        .step_by(40)
+        .map(|y| {
+            (20..640)
+                .step_by(40)
+                .map(|x| f64::from(0.3 + (y as f32) * 0.01 + (x as f32) * 0.003))
+                .collect()
+        })
+        .collect();
     let steps: Vec<_> = requests
         .iter()
         .filter(|r| r.body["model"] == "vlm")
         .collect();
     assert!(steps.len() >= 15, "{} steps", steps.len());
-    for r in &steps {
+    for (i, r) in steps.iter().enumerate() {
         assert_eq!(r.body["options"]["temperature"], 1e-4);
         assert_eq!(content(r, 0), system);
         let user = content(r, 1);
-        let args = json!({"list": between(&user, "subtask_list"), "matrix": between(&user, "depth_matrix")});
+        let args = json!({"list": list_at(i), "raw": raw});
         let theirs = python(
-            "decide.get_user_prompt(args['list'], args['matrix'], 'matrix')",
+            "decide.get_user_prompt(args['list'], [[round(v, 2) for v in row] for row in args['raw']], 'matrix')",
             &args,
         );
         assert_eq!(
             user, theirs,
-            "the user prompt differs from the reference function's"
+            "step {i}: the user prompt differs from the reference function's"
         );
-        assert_eq!(args["matrix"].as_array().unwrap().len(), 9);
     }
 }
 

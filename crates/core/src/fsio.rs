@@ -1026,7 +1026,8 @@ mod tests {
         use std::io::Read;
         use std::os::unix::fs::MetadataExt;
         let dir = tempfile::tempdir().unwrap();
-        let writers: [(&str, fn(&Path, &[u8]) -> Result<(), FileError>); 3] = [
+        type Writer = fn(&Path, &[u8]) -> Result<(), FileError>;
+        let writers: [(&str, Writer); 3] = [
             ("write_atomic", write_atomic),
             ("write_atomic_retrying", write_atomic_retrying),
             ("stage + commit", |p, b| stage(p, b)?.commit()),
