@@ -397,3 +397,53 @@ fn run_estimates_onnx_depth_ahead_then_reads_it_as_a_cache() {
         "{stderr}"
     );
 }
+
+/// Something other than a file where an ONNX estimate goes in agrivln's own cache (no
+/// --depth-dir): the error says it is the cache's and how to clear it, not "give another
+/// output path" for a path the user never gave.
+#[test]
+fn a_folder_in_the_estimates_cache_is_named_as_the_caches() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    make_dataset(&data, &[("garden_1", 3)]);
+    let model = write_tiny_model(tmp.path());
+    let preset = write_tiny_preset(tmp.path());
+    let cache = tmp.path().join("cache");
+    let run = |out: &str| {
+        common::agrivln_in_cache(
+            &[
+                "run",
+                data.to_str().unwrap(),
+                "--estimator",
+                "custom",
+                "--model",
+                model.to_str().unwrap(),
+                "--preset-file",
+                preset.to_str().unwrap(),
+                "--out",
+                tmp.path().join(out).to_str().unwrap(),
+                "--headless",
+            ],
+            &cache,
+        )
+    };
+    let o = run("first");
+    assert!(o.status.success(), "{}", common::stderr(&o));
+    let estimates: Vec<_> = std::fs::read_dir(cache.join("depth"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
+    assert_eq!(estimates.len(), 1, "{estimates:?}");
+    let meta = estimates[0].join("meta.json");
+    std::fs::remove_file(&meta).unwrap();
+    std::fs::create_dir(&meta).unwrap();
+    let o = run("second");
+    let e = common::stderr(&o);
+    assert!(!o.status.success(), "{e}");
+    assert!(
+        e.contains("agrivln's cache") && e.contains("agrivln cache clear --all"),
+        "{e}"
+    );
+    assert!(!e.contains("give another output path"), "{e}");
+}

@@ -133,6 +133,7 @@ fn depth_inputs(
 /// Returns the folder.
 fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Result<PathBuf> {
     let model = a.model.clone().context("no --model")?;
+    let in_cache = a.depth_dir.is_none();
     let dir = match &a.depth_dir {
         Some(d) => d.clone(),
         None => {
@@ -182,6 +183,18 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             colormap: Default::default(),
             progress: !a.quiet,
         },
-    )?;
+    )
+    .map_err(|e| {
+        // The folder is the cache's, not a path the user gave: say so, and how to clear
+        // it, rather than "give another output path".
+        if in_cache {
+            e.context(format!(
+                "writing ONNX estimates into agrivln's cache ({}); free space there or point AGRIVLN_CACHE elsewhere, and `agrivln cache clear --all` removes what stands in the way",
+                dir.display()
+            ))
+        } else {
+            e
+        }
+    })?;
     Ok(dir)
 }
