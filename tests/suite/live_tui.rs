@@ -73,6 +73,13 @@ fn steps_on_disk(dir: &Path) -> usize {
 fn live_run_streams_pauses_stops_resumes_and_writes_a_run_folder() {
     let tmp = tempfile::tempdir().unwrap();
     write_fixture(tmp.path());
+    // The fixture's frame 0'6 is corrupt on purpose (for the viewer's error panel); a run
+    // fails the step whose frame is no picture, so this run gets a readable one there.
+    std::fs::copy(
+        tmp.path().join("dataset/farm_1/frames/frame_0'4.jpg"),
+        tmp.path().join("dataset/farm_1/frames/frame_0'6.jpg"),
+    )
+    .unwrap();
     let ds = tmp.path().join("dataset");
     let out = tmp.path().join("runs/live-run");
     let server = Server::start();
