@@ -117,7 +117,8 @@ impl FromStr for TimeKey {
 
 /// The value in seconds of a time string as the reference computes it
 /// (`minutes, tenths = s.split("'")`; `int(minutes) + int(tenths) / 10`), which also accepts
-/// strings the strict parser refuses (`01'0`, `1'12`). `None` where the reference would crash.
+/// strings the strict parser refuses (`01'0`, `1'12`, `١'٢`, ` 3'4 `), reading each half as
+/// Python's `int()` does (see [`py_int`]). `None` where the reference would raise.
 pub fn reference_seconds(s: &str) -> Option<f64> {
     let mut parts = s.split('\'');
     let a = py_int(parts.next()?)?;
@@ -125,14 +126,62 @@ pub fn reference_seconds(s: &str) -> Option<f64> {
     if parts.next().is_some() {
         return None;
     }
-    Some(a as f64 + b as f64 / 10.0)
+    // Up to 15 digits both halves are exact doubles, and Python's int / int and int + float
+    // come down to one rounding each, as here.
+    if let (Some(x), Some(y)) = (a.small(), b.small()) {
+        return Some(x as f64 + y as f64 / 10.0);
+    }
+    // Longer: int(a) is rounded to the nearest double and int(b) / 10 is the nearest double
+    // to the exact quotient; a value past the largest double is Python's OverflowError.
+    let sign = |n: &PyInt| if n.negative { "-" } else { "" };
+    let x: f64 = format!("{}{}", sign(&a), a.digits).parse().ok()?;
+    let y: f64 = format!("{}{}e-1", sign(&b), b.digits).parse().ok()?;
+    (x.is_finite() && y.is_finite()).then_some(x + y)
 }
 
-/// Python's `int(str)` for plain decimal strings: surrounding whitespace, a sign,
-/// digits with optional single underscores between them.
-fn py_int(s: &str) -> Option<i64> {
-    let t = s.trim();
-    let (neg, body) = match t.as_bytes().first()? {
+/// An integer as Python's `int()` read it: its sign and its ASCII digits without leading
+/// zeros (empty for 0).
+struct PyInt {
+    negative: bool,
+    digits: String,
+}
+
+impl PyInt {
+    /// The value when it has at most 15 digits.
+    fn small(&self) -> Option<i64> {
+        if self.digits.len() > 15 {
+            return None;
+        }
+        let v: i64 = if self.digits.is_empty() {
+            0
+        } else {
+            self.digits.parse().ok()?
+        };
+        Some(if self.negative { -v } else { v })
+    }
+}
+
+/// The most digits Python's `int()` converts by default (`sys.get_int_max_str_digits()`,
+/// Python 3.11 and later); longer strings raise ValueError.
+const PY_INT_MAX_STR_DIGITS: usize = 4300;
+
+/// Python's `int(str)` in base 10. CPython first maps every character past ASCII that is
+/// whitespace to a space and every Unicode decimal digit (category Nd: `٣`, `３`, `३`) to
+/// its ASCII digit, and fails on any other; then it takes optional ASCII whitespace, a sign,
+/// digits with single underscores between them (`1_000`), optional whitespace.
+fn py_int(s: &str) -> Option<PyInt> {
+    let mut ascii = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_ascii() && c != '\x7f' {
+            ascii.push(c);
+        } else if is_py_space(c) {
+            ascii.push(' ');
+        } else {
+            ascii.push(char::from(b'0' + unicode_decimal(c)?));
+        }
+    }
+    let t = ascii.trim_matches(|c: char| matches!(c, ' ' | '\t' | '\n' | '\x0b' | '\x0c' | '\r'));
+    let (negative, body) = match t.as_bytes().first()? {
         b'-' => (true, &t[1..]),
         b'+' => (false, &t[1..]),
         _ => (false, t),
@@ -141,11 +190,42 @@ fn py_int(s: &str) -> Option<i64> {
         return None;
     }
     let digits: String = body.chars().filter(|&c| c != '_').collect();
-    if !digits.bytes().all(|c| c.is_ascii_digit()) {
+    if !digits.bytes().all(|c| c.is_ascii_digit()) || digits.len() > PY_INT_MAX_STR_DIGITS {
         return None;
     }
-    let v: i64 = digits.parse().ok()?;
-    Some(if neg { -v } else { v })
+    Some(PyInt {
+        negative,
+        digits: digits.trim_start_matches('0').to_string(),
+    })
+}
+
+/// Whitespace past ASCII as Python's `str.isspace` has it (what `int()` turns into spaces).
+fn is_py_space(c: char) -> bool {
+    matches!(
+        c,
+        '\u{85}' | '\u{a0}' | '\u{1680}' | '\u{2000}'
+            ..='\u{200a}' | '\u{2028}' | '\u{2029}' | '\u{202f}' | '\u{205f}' | '\u{3000}'
+    )
+}
+
+/// The first code point (digit zero) of each run of ten Unicode decimal digits past ASCII,
+/// as Python 3.11's `unicodedata` (Unicode 14.0) lists them. Unicode encodes every decimal
+/// digit in such a run, zero to nine in order.
+const DECIMAL_ZEROS: [u32; 65] = [
+    0x0660, 0x06F0, 0x07C0, 0x0966, 0x09E6, 0x0A66, 0x0AE6, 0x0B66, 0x0BE6, 0x0C66, 0x0CE6, 0x0D66,
+    0x0DE6, 0x0E50, 0x0ED0, 0x0F20, 0x1040, 0x1090, 0x17E0, 0x1810, 0x1946, 0x19D0, 0x1A80, 0x1A90,
+    0x1B50, 0x1BB0, 0x1C40, 0x1C50, 0xA620, 0xA8D0, 0xA900, 0xA9D0, 0xA9F0, 0xAA50, 0xABF0, 0xFF10,
+    0x104A0, 0x10D30, 0x11066, 0x110F0, 0x11136, 0x111D0, 0x112F0, 0x11450, 0x114D0, 0x11650,
+    0x116C0, 0x11730, 0x118E0, 0x11950, 0x11C50, 0x11D50, 0x11DA0, 0x16A60, 0x16AC0, 0x16B50,
+    0x1D7CE, 0x1D7D8, 0x1D7E2, 0x1D7EC, 0x1D7F6, 0x1E140, 0x1E2F0, 0x1E950, 0x1FBF0,
+];
+
+/// The value of a Unicode decimal digit past ASCII (Python's `unicodedata.decimal`).
+fn unicode_decimal(c: char) -> Option<u8> {
+    let c = c as u32;
+    let i = DECIMAL_ZEROS.partition_point(|&z| z <= c).checked_sub(1)?;
+    let d = c - DECIMAL_ZEROS[i];
+    (d < 10).then_some(d as u8)
 }
 
 impl serde::Serialize for TimeKey {
@@ -197,6 +277,52 @@ mod tests {
         assert_eq!(reference_seconds("1'2'3"), None);
         assert_eq!(reference_seconds("x'2"), None);
         assert_eq!(reference_seconds(" 3'4 "), Some(3.4));
+    }
+
+    #[test]
+    fn halves_are_read_as_python_int_reads_them() {
+        // Expected values from CPython 3.11: `int(a) + int(b) / 10`.
+        let cases: [(&str, Option<f64>); 22] = [
+            ("\u{661}'\u{662}", Some(1.2)),         // Arabic-Indic ١'٢
+            ("\u{ff12}'\u{ff14}", Some(2.4)),       // full-width ２'４
+            ("\u{967}\u{966}'\u{966}", Some(10.0)), // Devanagari १०'०
+            ("\u{1d7d9}'\u{1d7d0}", Some(1.2)),     // mathematical double-struck 𝟙'𝟐
+            ("\u{3000}2'0\u{a0}", Some(2.0)),       // ideographic and no-break spaces
+            ("\t2'0\n", Some(2.0)),
+            ("1_0'0", Some(10.0)),
+            ("+1'-2", Some(0.8)),
+            ("-1'5", Some(-0.5)),
+            ("-0'5", Some(0.5)),
+            ("007'0", Some(7.0)),
+            ("1__0'0", None),
+            ("_1'0", None),
+            ("1_'0", None),
+            ("- 1'0", None),
+            ("\u{1c}1'0", None),  // str.isspace, but int() keeps ASCII as it is
+            ("\u{b2}'0", None),   // superscript two is a digit, not a decimal
+            ("\u{2155}'0", None), // a vulgar fraction is numeric, not a decimal
+            ("\u{19da}'0", None), // New Tai Lue digit one: a digit, not a decimal
+            ("1'\u{7f}", None),
+            ("'0", None),
+            ("1'", None),
+        ];
+        for (s, want) in cases {
+            assert_eq!(reference_seconds(s), want, "{s:?}");
+        }
+        // Past 15 digits: the nearest doubles, as Python rounds them.
+        assert_eq!(reference_seconds("0000000000000000000002'0"), Some(2.0));
+        assert_eq!(
+            reference_seconds("12345678901234567890'12345678901234567891"),
+            Some(12345678901234567890.0 + 1234567890123456789.1)
+        );
+        // Past the largest double: Python's OverflowError.
+        assert_eq!(reference_seconds(&format!("{}'0", "9".repeat(400))), None);
+        // Past int()'s 4300 digits: ValueError.
+        assert_eq!(reference_seconds(&format!("{}'0", "0".repeat(4301))), None);
+        assert_eq!(
+            reference_seconds(&format!("{}1'0", "0".repeat(4299))),
+            Some(1.0)
+        );
     }
 
     #[test]
