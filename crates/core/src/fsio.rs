@@ -712,10 +712,12 @@ pub fn write_json<T: Serialize + ?Sized>(
     write_atomic(path, &bytes)
 }
 
-/// JSON text with the given indent and a trailing newline.
+/// JSON text with the given indent and a trailing newline. Floats are written as Python's
+/// `json.dump` writes them (`1e-09`, `1e+16`; see [`crate::pyfloat::repr`]), so a file the
+/// reference would write comes out the same.
 pub fn to_json_bytes<T: Serialize + ?Sized>(value: &T, indent: usize) -> Vec<u8> {
     let pad = vec![b' '; indent];
-    let fmt = serde_json::ser::PrettyFormatter::with_indent(&pad);
+    let fmt = PyFloats(serde_json::ser::PrettyFormatter::with_indent(&pad));
     let mut out = Vec::with_capacity(4096);
     let mut ser = serde_json::Serializer::with_formatter(&mut out, fmt);
     // Serialising our own types into a Vec cannot fail: every map key is a string.
@@ -724,6 +726,75 @@ pub fn to_json_bytes<T: Serialize + ?Sized>(value: &T, indent: usize) -> Vec<u8>
         .expect("JSON serialisation of an in-memory value");
     out.push(b'\n');
     out
+}
+
+/// A JSON formatter writing floats with Python's `repr` and everything else as `F` does.
+/// serde_json's own float text (`1e-9`, `1e16`) is the same number but not the same bytes
+/// as the reference's files. Non-finite floats never reach it: serde_json writes them as
+/// `null` before asking the formatter.
+struct PyFloats<F>(F);
+
+impl<F: serde_json::ser::Formatter> serde_json::ser::Formatter for PyFloats<F> {
+    fn write_f64<W: ?Sized + std::io::Write>(
+        &mut self,
+        writer: &mut W,
+        value: f64,
+    ) -> std::io::Result<()> {
+        writer.write_all(crate::pyfloat::repr(value).as_bytes())
+    }
+
+    fn write_f32<W: ?Sized + std::io::Write>(
+        &mut self,
+        writer: &mut W,
+        value: f32,
+    ) -> std::io::Result<()> {
+        // Python has no f32: its float of the same value.
+        self.write_f64(writer, f64::from(value))
+    }
+
+    fn begin_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_array(w)
+    }
+
+    fn end_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_array(w)
+    }
+
+    fn begin_array_value<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.0.begin_array_value(w, first)
+    }
+
+    fn end_array_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_array_value(w)
+    }
+
+    fn begin_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_object(w)
+    }
+
+    fn end_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_object(w)
+    }
+
+    fn begin_object_key<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.0.begin_object_key(w, first)
+    }
+
+    fn begin_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.begin_object_value(w)
+    }
+
+    fn end_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.0.end_object_value(w)
+    }
 }
 
 /// A short hash of a text (64-bit FNV-1a), written `fnv1a64:` + 16 hex digits: enough to
@@ -741,6 +812,16 @@ pub fn text_hash(bytes: &[u8]) -> String {
 mod tests {
     use super::*;
     use std::os::unix::fs::FileTypeExt;
+
+    #[test]
+    fn floats_are_written_as_python_writes_them() {
+        let v = serde_json::json!({"a": 1e-9, "b": 1e16, "c": 5.0, "d": 5, "e": [0.1, -0.0]});
+        let text = String::from_utf8(to_json_bytes(&v, 3)).unwrap();
+        assert_eq!(
+            text,
+            "{\n   \"a\": 1e-09,\n   \"b\": 1e+16,\n   \"c\": 5.0,\n   \"d\": 5,\n   \"e\": [\n      0.1,\n      -0.0\n   ]\n}\n"
+        );
+    }
 
     #[test]
     fn refuses_what_is_not_a_regular_file_without_blocking() {

@@ -2,7 +2,8 @@
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
+use serde_json::Value;
 
 use super::action::Action;
 use super::timekey::MAX_SECONDS;
@@ -26,7 +27,56 @@ pub struct RawSegment {
     /// The action string, checked later so every bad entry can be reported.
     pub action: String,
     /// `[start, end]`, checked later for length.
-    pub time_range: Vec<f64>,
+    pub time_range: Vec<LabelTime>,
+}
+
+/// A label time as written: its value, and whether the file wrote it as an integer (no
+/// fraction, no exponent). Python's `json` reads `5` as the int 5 and writes it back as `5`,
+/// so the reference's evaluate.json holds `"label_stop_time": 5` for such labels (and
+/// `stop_t` too for a no_stop); `5.0` stays `5.0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LabelTime {
+    /// Seconds.
+    pub value: f64,
+    /// Written as an integer.
+    pub integer: bool,
+}
+
+impl LabelTime {
+    /// A time written as a float.
+    pub fn float(value: f64) -> Self {
+        LabelTime {
+            value,
+            integer: false,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for LabelTime {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{Error, Unexpected};
+        // Read as text: serde_json hands `-0` over as the float -0.0, which Python reads as
+        // the int 0, so only the spelling tells an integer.
+        let raw: Box<serde_json::value::RawValue> = Deserialize::deserialize(d)?;
+        let text = raw.get();
+        let found = match serde_json::from_str::<Value>(text).map_err(D::Error::custom)? {
+            Value::Number(n) => {
+                return Ok(LabelTime {
+                    value: n.as_f64().unwrap_or(f64::NAN),
+                    integer: !text.contains(['.', 'e', 'E']),
+                });
+            }
+            other => other,
+        };
+        let unexpected = match &found {
+            Value::Null => Unexpected::Unit,
+            Value::Bool(b) => Unexpected::Bool(*b),
+            Value::String(s) => Unexpected::Str(s),
+            Value::Array(_) => Unexpected::Seq,
+            _ => Unexpected::Map,
+        };
+        Err(D::Error::invalid_type(unexpected, &"a number of seconds"))
+    }
 }
 
 /// The ordered ground-truth segments of one episode.
@@ -34,12 +84,28 @@ pub struct RawSegment {
 pub struct Labels {
     /// Segments in file order.
     pub segments: Vec<Segment>,
+    /// The first `[STOP]`'s start was written as an integer (see [`LabelTime`]).
+    stop_written_as_integer: bool,
 }
 
 impl Labels {
     /// Builds labels from segments (used by generators and tests).
     pub fn new(segments: Vec<Segment>) -> Self {
-        Labels { segments }
+        Labels {
+            segments,
+            stop_written_as_integer: false,
+        }
+    }
+
+    /// `T_stop` as the reference writes it back into evaluate.json: what it read, an integer
+    /// when label.json wrote one, else the float.
+    pub fn stop_time_value(&self) -> Option<Value> {
+        let t = self.stop_time()?;
+        Some(match self.stop_written_as_integer {
+            // Label times are at most MAX_SECONDS, so the integer is exact.
+            true if t.fract() == 0.0 && t.abs() <= MAX_SECONDS => Value::from(t as i64),
+            _ => Value::from(t),
+        })
     }
 
     /// The label stop time `T_stop`: the start of the first `[STOP]` segment.
@@ -105,7 +171,7 @@ impl Labels {
                 usable = false;
                 continue;
             }
-            let (start, end) = (r.time_range[0], r.time_range[1]);
+            let (start, end) = (r.time_range[0].value, r.time_range[1].value);
             if let Some(what) = time_range_problem(start, end) {
                 problems.push(Problem::error(path, entry(i), what));
                 usable = false;
@@ -119,7 +185,7 @@ impl Labels {
             if a.len() != 2 || b.len() != 2 {
                 continue;
             }
-            let (end, next) = (py_round3(a[1]), py_round3(b[0]));
+            let (end, next) = (py_round3(a[1].value), py_round3(b[0].value));
             if end < next {
                 problems.push(Problem::error(
                     path,
@@ -140,14 +206,14 @@ impl Labels {
             }
         }
         if let Some(first) = raw.first().filter(|r| r.time_range.len() == 2)
-            && first.time_range[0] != 0.0
+            && first.time_range[0].value != 0.0
         {
             problems.push(Problem::warning(
                 path,
                 entry(0),
                 format!(
                     "the first segment starts at {} s, not 0: predictions before it are judged False",
-                    num(first.time_range[0])
+                    num(first.time_range[0].value)
                 ),
             ));
         }
@@ -166,7 +232,15 @@ impl Labels {
                 ),
             ));
         }
-        let labels = Labels { segments };
+        let stop_written_as_integer = raw
+            .iter()
+            .find(|r| r.action == Action::Stop.as_str())
+            .and_then(|r| r.time_range.first())
+            .is_some_and(|t| t.integer);
+        let labels = Labels {
+            segments,
+            stop_written_as_integer,
+        };
         if usable && labels.stop_time().is_none() {
             problems.push(Problem::error(
                 path,
@@ -249,7 +323,7 @@ mod tests {
         v.iter()
             .map(|&(a, s, e)| RawSegment {
                 action: a.into(),
-                time_range: vec![s, e],
+                time_range: vec![LabelTime::float(s), LabelTime::float(e)],
             })
             .collect()
     }
@@ -343,6 +417,37 @@ mod tests {
         assert!(
             p[0].what
                 .contains("[STOP] is not the last segment (1 more follow)")
+        );
+    }
+
+    #[test]
+    fn the_label_stop_keeps_its_spelling_for_evaluate_json() {
+        let read = |text: &str| {
+            let raw: Vec<RawSegment> = serde_json::from_str(text).unwrap();
+            Labels::validate(Path::new("l.json"), &raw).0.unwrap()
+        };
+        let int = read(
+            r#"[{"action": "[FORWARD]", "time_range": [0, 5]}, {"action": "[STOP]", "time_range": [5, 6]}]"#,
+        );
+        assert_eq!(int.stop_time_value(), Some(Value::from(5)));
+        assert!(int.stop_time_value().unwrap().is_i64());
+        for (text, want) in [("5.0", 5.0), ("5e0", 5.0), ("50E-1", 5.0), ("1e-09", 1e-9)] {
+            let l = read(&format!(
+                r#"[{{"action": "[FORWARD]", "time_range": [0, {text}]}}, {{"action": "[STOP]", "time_range": [{text}, 6]}}]"#
+            ));
+            let v = l.stop_time_value().unwrap();
+            assert!(v.is_f64(), "{text}");
+            assert_eq!(v.as_f64(), Some(want), "{text}");
+        }
+        // `-0` is Python's int 0.
+        let zero = read(r#"[{"action": "[STOP]", "time_range": [-0, 6]}]"#);
+        assert_eq!(zero.stop_time_value(), Some(Value::from(0)));
+        let bad: Result<Vec<RawSegment>, _> =
+            serde_json::from_str(r#"[{"action": "[STOP]", "time_range": ["5", 6]}]"#);
+        assert!(
+            bad.unwrap_err()
+                .to_string()
+                .contains("invalid type: string \"5\", expected a number of seconds")
         );
     }
 
