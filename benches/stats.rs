@@ -39,7 +39,7 @@ fn run(r: u64) -> RunEvaluation {
                 } else {
                     rng.below(9000) as f64 / 1000.0
                 },
-                isr: (rng.below(total as u32 + 1) as usize, total),
+                isr: (i64::from(rng.below(total as u32 + 1)), total),
                 label_stop_time: 10.0,
                 steps: 60,
                 judges: Vec::new(),
@@ -47,6 +47,7 @@ fn run(r: u64) -> RunEvaluation {
                 tokens_completion: None,
                 missing: false,
                 failed_steps: 0,
+                reference_fails: None,
             }
         })
         .collect();

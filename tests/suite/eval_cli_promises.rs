@@ -371,3 +371,265 @@ fn errors_check_reports_in_a_scored_dataset_fail_eval_and_warnings_do_not() {
     );
     assert!(!e.contains("error"), "{e}");
 }
+
+/// Writes one dataset episode (`DS/id`) and its run folder (`RUN/id`) under `root`; a
+/// `Value::Null` file is not written.
+fn edge_episode(root: &Path, id: &str, labels: &str, info: Value, run_files: &[(&str, Value)]) {
+    let ep = root.join("dataset").join(id);
+    let dir = root.join("run").join(id);
+    std::fs::create_dir_all(&ep).unwrap();
+    std::fs::create_dir_all(&dir).unwrap();
+    // Written as text: what matters is how the times are spelt.
+    std::fs::write(ep.join("label.json"), labels).unwrap();
+    write(&ep.join("info.json"), &info);
+    for (name, v) in run_files {
+        if !v.is_null() {
+            write(&dir.join(name), v);
+        }
+    }
+}
+
+/// Predictions at the given keys with the given actions (`None`: a null action).
+fn preds_at(keys: &[String], actions: &[Option<&str>]) -> Value {
+    Value::Array(
+        keys.iter()
+            .zip(actions)
+            .map(|(k, a)| json!({"time": k, "action": a, "thought": "t", "state": null, "judge": "null"}))
+            .collect(),
+    )
+}
+
+/// Step keys `0'0, 0'2, …`, `n` of them.
+fn step_keys(n: usize) -> Vec<String> {
+    (0..n)
+        .map(|s| format!("{}'{}", s * 2 / 10, s * 2 % 10))
+        .collect()
+}
+
+fn stl(n: usize) -> Value {
+    Value::Array(
+        (1..=n)
+            .map(|k| json!({"step": k, "subtask": "go", "start_condition": "a", "end_condition": "b"}))
+            .collect(),
+    )
+}
+
+/// A log with `n` entries at `keys`, subtask k done from entry `done_from[k]` on.
+fn log_at(keys: &[String], done_from: &[usize]) -> Value {
+    Value::Array(
+        keys.iter()
+            .enumerate()
+            .map(|(i, k)| {
+                let list: Vec<Value> = done_from
+                    .iter()
+                    .enumerate()
+                    .map(|(s, &from)| json!({"step": s + 1, "state": if i >= from { "done" } else { "doing" }}))
+                    .collect();
+                json!({"time": k, "subtask_list": list})
+            })
+            .collect(),
+    )
+}
+
+/// `eval --write-evaluate` of `root/run` against `root/dataset`: the JSON report's episodes.
+fn eval_written(root: &Path, protocol: &str) -> Vec<(String, Value)> {
+    let (_, eps) = eval_json(
+        &root.join("dataset"),
+        &root.join("run"),
+        &["--write-evaluate", "--protocol", protocol],
+    );
+    eps
+}
+
+fn judges(root: &Path, id: &str) -> Vec<String> {
+    read(&root.join("run").join(id).join("predict.json"))
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["judge"].as_str().unwrap().to_string())
+        .collect()
+}
+
+const INFO: &str = "Walk to the end of the row.";
+
+#[test]
+fn a_null_action_in_a_leading_wait_is_right_as_the_reference_judges_it() {
+    // mde_agrivln/evaluate.py, judge_predictions: in a [WAIT] segment the prediction is
+    // right when `pred_action == prev_action or pred_action == next_action`, and the first
+    // segment's prev_action is None, so a null action (JSON null, None) is right there.
+    let d = tempfile::tempdir().unwrap();
+    let labels = r#"[{"action": "[WAIT]", "time_range": [0.0, 3.0]},
+        {"action": "[FORWARD]", "time_range": [3.0, 8.0]},
+        {"action": "[STOP]", "time_range": [8.0, 9.0]}]"#;
+    let mut actions = vec![None; 15];
+    actions.extend(vec![Some("[FORWARD]"); 25]);
+    actions.push(Some("[STOP]"));
+    let keys = step_keys(41);
+    edge_episode(
+        d.path(),
+        "farm_1",
+        labels,
+        json!({"instruction": INFO, "length": 6.5}),
+        &[
+            ("predict.json", preds_at(&keys, &actions)),
+            ("STL.json", stl(2)),
+            ("log.json", log_at(&step_keys(42), &[20, 30])),
+        ],
+    );
+    let eps = eval_written(d.path(), "a2a");
+    // The window at 2.0 s holds 11 right predictions: no deviation; the stop at 8.0 is
+    // seen, NE 0 and a success (the reference's values).
+    let e = episode(&eps, "farm_1");
+    assert_eq!(
+        (&e["type"], &e["stop_t"], &e["SR"], &e["NE"], &e["ISR"]),
+        (
+            &json!("valid_stop"),
+            &json!(8.0),
+            &json!(1),
+            &json!(0.0),
+            &json!([2, 2])
+        ),
+        "{e}"
+    );
+    let j = judges(d.path(), "farm_1");
+    assert!(j.iter().all(|j| j == "True"), "{j:?}");
+    // Strict judges a null action wrong everywhere: the first window deviates.
+    let eps = eval_written(d.path(), "strict");
+    let e = episode(&eps, "farm_1");
+    assert_eq!(
+        (&e["type"], &e["SR"]),
+        (&json!("deviation"), &json!(0)),
+        "{e}"
+    );
+    let j = judges(d.path(), "farm_1");
+    assert!(j[..15].iter().all(|j| j == "False"), "{j:?}");
+}
+
+#[test]
+fn an_empty_stl_on_a_no_stop_writes_isr_minus_one_as_the_reference_does() {
+    // evaluate.py: `if type == 'no_stop': done = total - 1`, with total = len(STL) = 0.
+    let d = tempfile::tempdir().unwrap();
+    let labels = r#"[{"action": "[FORWARD]", "time_range": [0.0, 5.0]},
+        {"action": "[STOP]", "time_range": [5.0, 6.0]}]"#;
+    let keys = step_keys(30);
+    edge_episode(
+        d.path(),
+        "farm_1",
+        labels,
+        json!({"instruction": INFO, "length": 6.5}),
+        &[
+            ("predict.json", preds_at(&keys, &[Some("[FORWARD]"); 30])),
+            ("STL.json", json!([])),
+            ("log.json", log_at(&step_keys(31), &[])),
+        ],
+    );
+    let eps = eval_written(d.path(), "a2a");
+    assert_eq!(episode(&eps, "farm_1")["ISR"], json!([-1, 0]));
+    let file = read(&d.path().join("run/farm_1/evaluate.json"));
+    assert_eq!(
+        (&file["type"], &file["ISR"]),
+        (&json!("no_stop"), &json!([-1, 0]))
+    );
+    // Strict does not count below zero.
+    let eps = eval_written(d.path(), "strict");
+    assert_eq!(episode(&eps, "farm_1")["ISR"], json!([0, 0]));
+}
+
+#[test]
+fn label_times_are_written_back_as_the_reference_read_them() {
+    // evaluate.py writes `label_stop_time` (and a no_stop's `stop_t`) as json.load read it
+    // from label.json: an int stays an int; floats are printed by Python's repr.
+    let d = tempfile::tempdir().unwrap();
+    let keys = step_keys(30);
+    let forward = preds_at(&keys, &[Some("[FORWARD]"); 30]);
+    let run = |preds: &Value| {
+        vec![
+            ("predict.json", preds.clone()),
+            ("STL.json", stl(2)),
+            ("log.json", log_at(&step_keys(31), &[5, 100])),
+        ]
+    };
+    edge_episode(
+        d.path(),
+        "farm_1",
+        r#"[{"action": "[FORWARD]", "time_range": [0, 5]}, {"action": "[STOP]", "time_range": [5, 6]}]"#,
+        json!({"instruction": INFO, "length": 7}),
+        &run(&forward),
+    );
+    edge_episode(
+        d.path(),
+        "farm_2",
+        r#"[{"action": "[FORWARD]", "time_range": [0, 1e-09]}, {"action": "[STOP]", "time_range": [1e-09, 5.0]}]"#,
+        json!({"instruction": INFO, "length": 1e-9}),
+        &run(&forward),
+    );
+    let _ = eval_written(d.path(), "a2a");
+    let text = |id: &str| {
+        std::fs::read_to_string(d.path().join("run").join(id).join("evaluate.json")).unwrap()
+    };
+    let want = |id: &str, t: &str, length: &str| {
+        format!(
+            "{{\n   \"exp\": \"run\",\n   \"episode_id\": \"{id}\",\n   \"SR\": 0,\n   \"NE\": 0,\n   \"ISR\": [\n      1,\n      2\n   ],\n   \"stop_t\": {t},\n   \"type\": \"no_stop\",\n   \"path_length\": {length},\n   \"label_stop_time\": {t}\n}}\n"
+        )
+    };
+    assert_eq!(text("farm_1"), want("farm_1", "5", "7"));
+    assert_eq!(text("farm_2"), want("farm_2", "1e-09", "1e-09"));
+}
+
+#[test]
+fn time_keys_in_unicode_digits_are_read_as_python_int_reads_them() {
+    // evaluate.py turns "a'b" into int(a) + int(b) / 10, and int() reads any Unicode decimal
+    // digit, surrounding whitespace and underscores between digits.
+    let d = tempfile::tempdir().unwrap();
+    let labels = r#"[{"action": "[FORWARD]", "time_range": [0.0, 3.0]},
+        {"action": "[LEFT ROTATE]", "time_range": [3.0, 4.0]},
+        {"action": "[FORWARD]", "time_range": [4.0, 6.0]},
+        {"action": "[STOP]", "time_range": [6.0, 7.0]}]"#;
+    let shift = |zero: u32| {
+        move |k: &String| -> String {
+            k.chars()
+                .map(|c| match c.to_digit(10) {
+                    Some(v) => char::from_u32(zero + v).unwrap(),
+                    None => c,
+                })
+                .collect()
+        }
+    };
+    // Arabic-Indic predictions that stop at ٣'٠ (3.0 s); a log in full-width digits, with
+    // ideographic spaces, whose entry at ３'０ has one subtask of three done.
+    let keys: Vec<String> = step_keys(16).iter().map(shift(0x660)).collect();
+    let mut actions = vec![Some("[FORWARD]"); 15];
+    actions.push(Some("[STOP]"));
+    let log_keys: Vec<String> = step_keys(17)
+        .iter()
+        .map(shift(0xFF10))
+        .map(|k| format!("\u{3000}{k}\u{3000}"))
+        .collect();
+    edge_episode(
+        d.path(),
+        "farm_1",
+        labels,
+        json!({"instruction": INFO, "length": 6.5}),
+        &[
+            ("predict.json", preds_at(&keys, &actions)),
+            ("STL.json", stl(3)),
+            ("log.json", log_at(&log_keys, &[15, 100, 100])),
+        ],
+    );
+    let eps = eval_written(d.path(), "a2a");
+    // t1 = 2.0 s of forward after 3.0, t2 = 5.0 s: NE = 0.4 × 6.5 = 2.6, not a success.
+    let e = episode(&eps, "farm_1");
+    assert_eq!(
+        (&e["type"], &e["stop_t"], &e["SR"], &e["NE"], &e["ISR"]),
+        (
+            &json!("valid_stop"),
+            &json!(3.0),
+            &json!(0),
+            &json!(2.6),
+            &json!([1, 3])
+        ),
+        "{e}"
+    );
+    let j = judges(d.path(), "farm_1");
+    assert!(j[..15].iter().all(|j| j == "True"), "{j:?}");
+}

@@ -31,7 +31,7 @@ fn close(a: f64, b: f64) -> bool {
 #[test]
 fn reference_protocol_per_episode() {
     let ev = evaluate(Protocol::A2a);
-    type Row = (String, StopType, f64, u8, f64, (usize, usize));
+    type Row = (String, StopType, f64, u8, f64, (i64, usize));
     let got: Vec<Row> = ev
         .scores
         .iter()
@@ -70,13 +70,14 @@ fn reference_protocol_per_episode() {
             0.0,
             (1, 2),
         ),
+        // No folder, so no subtasks: no_stop's total − 1 is -1, as for an empty STL.json.
         (
             "garden_1".to_string(),
             StopType::NoStop,
             4.0,
             0,
             0.0,
-            (0, 0),
+            (-1, 0),
         ),
     ];
     assert_eq!(got, want);

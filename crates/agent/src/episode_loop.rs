@@ -179,7 +179,8 @@ pub(crate) fn verdict_fixed(ep: &Episode, preds: &[Prediction], params: &Params)
         return false;
     };
     let cores: Vec<PredictionCore> = preds.iter().map(PredictionCore::from).collect();
-    let (_, steps) = agrivln_eval::scan::judged_steps(&ep.labels, &cores);
+    let (_, steps) =
+        agrivln_eval::scan::judged_steps(&ep.labels, &cores, agrivln_eval::Protocol::A2a);
     let t_stop = ep.stop_time();
     // Scan points t ≤ last only look at predictions at times ≤ t, all already made.
     let v = scan_a2a(&steps, t_stop.min(last), params);

@@ -183,7 +183,7 @@ pub fn find_episode(
             judge: None,
         })
         .collect();
-    let (judges, steps) = judged_steps(&ep.labels, &cores);
+    let (judges, steps) = judged_steps(&ep.labels, &cores, Protocol::A2a);
     let t_stop = ep.stop_time();
     let verdict = scan(&steps, t_stop, &Params::default(), Protocol::A2a);
     let mut claimed = Vec::new();

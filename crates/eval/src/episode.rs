@@ -26,8 +26,9 @@ pub struct EpisodeScore {
     pub sr: u8,
     /// Navigation error, rounded to 3 decimals as stored.
     pub ne: f64,
-    /// `(done, total)`.
-    pub isr: (usize, usize),
+    /// `(done, total)`. `done` is -1 for a `no_stop` with an empty STL.json under the A2A
+    /// protocol, as the reference writes it.
+    pub isr: (i64, usize),
     pub label_stop_time: f64,
     /// Number of predictions.
     pub steps: usize,
@@ -42,6 +43,10 @@ pub struct EpisodeScore {
     /// Predictions with no action: steps the model failed (an error from the server, or a
     /// reply with no action in it).
     pub failed_steps: usize,
+    /// Why the reference evaluator raises an exception on this episode, which agrivln
+    /// scores all the same (docs/a2a-format.md, "Reference quirks"); `None` when it scores
+    /// it too.
+    pub reference_fails: Option<&'static str>,
 }
 
 impl EpisodeScore {
@@ -72,7 +77,7 @@ pub fn score_episode(
     protocol: Protocol,
 ) -> EpisodeScore {
     let preds: &[PredictionCore] = run.map_or(&[], |r| &r.predictions);
-    let (judges, steps) = judged_steps(&ep.labels, preds);
+    let (judges, steps) = judged_steps(&ep.labels, preds, protocol);
     let t_stop = ep.stop_time();
     let verdict = scan(&steps, t_stop, params, protocol);
     let length = ep.info.length;
@@ -91,7 +96,13 @@ pub fn score_episode(
     let done = run
         .and_then(|r| r.log.as_deref())
         .map_or(0, |log| done_at(log, verdict.stop_t));
-    let isr = isr(done, total, verdict.kind == StopType::NoStop, sr == 1);
+    let isr = isr(
+        done,
+        total,
+        verdict.kind == StopType::NoStop,
+        sr == 1,
+        protocol,
+    );
     let tokens = run.and_then(|r| r.tokens.as_ref());
     EpisodeScore {
         id: ep.id,
@@ -119,7 +130,53 @@ pub fn score_episode(
         }),
         missing: run.is_none(),
         failed_steps: preds.iter().filter(|p| p.action.is_none()).count(),
+        reference_fails: reference_failure(ep, run, &steps, params, verdict.kind, protocol),
     }
+}
+
+/// The first exception the reference's `evaluate()` (`mde_agrivln/evaluate.py`) raises on
+/// this episode, in the order it reads the files, as one phrase; `None` when it scores it.
+fn reference_failure(
+    ep: &Episode,
+    run: Option<&EvalRun>,
+    steps: &[super::scan::Step],
+    params: &Params,
+    kind: StopType,
+    protocol: Protocol,
+) -> Option<&'static str> {
+    let Some(run) = run else {
+        return Some("its run folder is missing");
+    };
+    if !run.has_predictions {
+        return Some("predict.json is missing");
+    }
+    if steps.iter().any(|s| s.time.is_none()) {
+        return Some("a predict.json time is not two int() halves");
+    }
+    // The length is only read for an episode that stopped or deviated (`path_length > 0`).
+    if ep.info.length.is_none() {
+        let kind = match protocol {
+            Protocol::A2a => kind,
+            Protocol::Strict => scan(steps, ep.stop_time(), params, Protocol::A2a).kind,
+        };
+        if kind != StopType::NoStop {
+            return Some("info.json has no numeric length");
+        }
+    }
+    if run.log.is_none() {
+        return Some("log.json is missing");
+    }
+    if run.subtasks.is_none() {
+        return Some("STL.json is missing");
+    }
+    let log = run.log.as_deref().unwrap_or_default();
+    if log
+        .iter()
+        .any(|e| agrivln_core::episode::timekey::reference_seconds(&e.time).is_none())
+    {
+        return Some("a log.json time is not two int() halves");
+    }
+    None
 }
 
 /// Strict protocol: metres walked past the label stop, from FORWARD predictions at or after
@@ -159,16 +216,27 @@ pub(crate) fn evaluate_file(
     } else {
         Value::from(score.ne)
     };
+    // The label stop as label.json wrote it (an integer stays one); a2a's no_stop settles
+    // on it, so its stop_t is written the same way.
+    let label_stop_time = ep
+        .labels
+        .stop_time_value()
+        .unwrap_or_else(|| Value::from(score.label_stop_time));
+    let stop_t = if score.kind == StopType::NoStop && protocol == Protocol::A2a {
+        label_stop_time.clone()
+    } else {
+        Value::from(score.stop_t)
+    };
     EvaluateFile {
         exp: exp.to_string(),
         episode_id: ep.id.to_string(),
         sr: Value::from(score.sr),
         ne,
-        isr: [score.isr.0 as u64, score.isr.1 as u64],
-        stop_t: Value::from(score.stop_t),
+        isr: [score.isr.0, i64::try_from(score.isr.1).unwrap_or(i64::MAX)],
+        stop_t,
         kind: score.kind,
         path_length: ep.info.length_value(),
-        label_stop_time: Value::from(score.label_stop_time),
+        label_stop_time,
         extra: Default::default(),
     }
 }
@@ -364,7 +432,8 @@ mod tests {
         let v = serde_json::to_value(&f).unwrap();
         assert_eq!(
             v,
-            json!({"exp": "exp", "episode_id": "farm_1", "SR": 0, "NE": 0, "ISR": [0, 0],
+            // No STL.json: total 0, and no_stop's total − 1 is -1, as the reference writes.
+            json!({"exp": "exp", "episode_id": "farm_1", "SR": 0, "NE": 0, "ISR": [-1, 0],
                    "stop_t": 6.0, "type": "no_stop", "path_length": 7.8, "label_stop_time": 6.0})
         );
         assert!(
@@ -437,7 +506,7 @@ mod tests {
             let s = score_episode(&ep, Some(&EvalRun::from(&run)), &Params::default(), protocol);
             prop_assert!(s.sr <= 1);
             prop_assert!(s.ne >= 0.0 && s.ne.is_finite());
-            prop_assert!(s.isr.0 <= s.isr.1);
+            prop_assert!(s.isr.0 <= s.isr.1 as i64);
             prop_assert_eq!(s.judges.len(), preds.len());
             if s.sr == 1 { prop_assert!(s.ne <= 2.0); }
             if !strict && s.kind == StopType::NoStop { prop_assert_eq!(s.ne, 0.0); }

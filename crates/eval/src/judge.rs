@@ -1,35 +1,49 @@
 //! Step 1 of docs/a2a-format.md, "Evaluation protocol": is a predicted action right at its
 //! time?
 
+use super::params::Protocol;
 use agrivln_core::episode::{Action, Labels};
 use agrivln_core::run::PredictionCore;
 
 /// Judges one prediction against the labels, as the reference does: the first segment with
 /// `start ≤ t < end`; none → false; a `[WAIT]` segment accepts the previous or the next
-/// segment's action; otherwise the strings must be equal. Null, unknown or unparseable
-/// predictions are false.
-pub fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>) -> bool {
-    let (Some(t), Some(action)) = (time, action) else {
+/// segment's action; otherwise the strings must be equal. Unknown actions and unparseable
+/// times are false.
+///
+/// A null action (a failed step, a reply without an action) is false too, with one
+/// exception under [`Protocol::A2a`]: in a `[WAIT]` segment with no segment before it (or
+/// none after it) the reference compares the prediction's `None` with the missing
+/// neighbour's `None` (`mde_agrivln/evaluate.py`, `judge_predictions`), and that is true.
+/// [`Protocol::Strict`] judges a null action false everywhere.
+pub fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>, protocol: Protocol) -> bool {
+    let Some(t) = time else {
         return false;
     };
     let Some(i) = labels.segment_index_at(t) else {
         return false;
     };
+    if action.is_none() && protocol == Protocol::Strict {
+        return false;
+    }
     let segs = &labels.segments;
     if segs[i].action == Action::Wait {
         let prev = i.checked_sub(1).map(|j| segs[j].action.as_str());
         let next = segs.get(i + 1).map(|s| s.action.as_str());
-        prev == Some(action) || next == Some(action)
+        prev == action || next == action
     } else {
-        segs[i].action.as_str() == action
+        Some(segs[i].action.as_str()) == action
     }
 }
 
 /// Judges every prediction in order.
-pub(crate) fn judge_all(labels: &Labels, preds: &[PredictionCore]) -> Vec<bool> {
+pub(crate) fn judge_all(
+    labels: &Labels,
+    preds: &[PredictionCore],
+    protocol: Protocol,
+) -> Vec<bool> {
     preds
         .iter()
-        .map(|p| judge(labels, p.seconds(), p.action.as_deref()))
+        .map(|p| judge(labels, p.seconds(), p.action.as_deref(), protocol))
         .collect()
 }
 
@@ -42,6 +56,16 @@ pub(crate) fn judge_str(ok: bool) -> &'static str {
 mod tests {
     use super::*;
     use agrivln_core::episode::Segment;
+
+    fn judge(labels: &Labels, time: Option<f64>, action: Option<&str>) -> bool {
+        let a2a = super::judge(labels, time, action, Protocol::A2a);
+        let strict = super::judge(labels, time, action, Protocol::Strict);
+        // Outside a null action the protocols judge alike.
+        if action.is_some() {
+            assert_eq!(a2a, strict, "{time:?} {action:?}");
+        }
+        a2a
+    }
 
     fn labels() -> Labels {
         Labels::new(vec![
@@ -119,6 +143,53 @@ mod tests {
         assert!(judge(&l, Some(0.2), Some("[FORWARD]")));
         assert!(!judge(&l, Some(0.2), Some("[STOP]")));
         assert!(judge(&l, Some(2.2), Some("[FORWARD]")));
+    }
+
+    #[test]
+    fn a_null_action_in_a_wait_without_a_neighbour_is_right_as_the_reference_compares_it() {
+        // The reference's neighbour of an edge segment is None, and None == None.
+        let l = Labels::new(vec![
+            Segment {
+                action: Action::Wait,
+                start: 0.0,
+                end: 1.0,
+            },
+            Segment {
+                action: Action::Forward,
+                start: 1.0,
+                end: 2.0,
+            },
+            Segment {
+                action: Action::Wait,
+                start: 2.0,
+                end: 3.0,
+            },
+            Segment {
+                action: Action::Forward,
+                start: 3.0,
+                end: 4.0,
+            },
+            Segment {
+                action: Action::Stop,
+                start: 4.0,
+                end: 5.0,
+            },
+            Segment {
+                action: Action::Wait,
+                start: 5.0,
+                end: 6.0,
+            },
+        ]);
+        assert!(super::judge(&l, Some(0.2), None, Protocol::A2a));
+        assert!(super::judge(&l, Some(5.4), None, Protocol::A2a));
+        // A wait between two segments has both neighbours: null matches neither.
+        assert!(!super::judge(&l, Some(2.4), None, Protocol::A2a));
+        // Outside a wait, and past every segment, null stays wrong.
+        assert!(!super::judge(&l, Some(1.2), None, Protocol::A2a));
+        assert!(!super::judge(&l, Some(6.0), None, Protocol::A2a));
+        for t in [0.2, 5.4, 2.4, 1.2] {
+            assert!(!super::judge(&l, Some(t), None, Protocol::Strict), "{t}");
+        }
     }
 
     #[test]

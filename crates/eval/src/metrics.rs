@@ -1,7 +1,7 @@
 //! Steps 3 and 4 of docs/a2a-format.md, "Evaluation protocol": navigation error, success and
 //! the independent success rate.
 
-use super::params::Params;
+use super::params::{Params, Protocol};
 use agrivln_core::episode::{Action, Labels};
 use agrivln_core::run::LogEntry;
 
@@ -70,15 +70,26 @@ pub(crate) fn done_at(log: &[LogEntry], stop_t: f64) -> usize {
 }
 
 /// ISR `[done, total]` with the reference's overrides: `no_stop` → total − 1, success →
-/// total.
-pub fn isr(done: usize, total: usize, no_stop: bool, success: bool) -> (usize, usize) {
+/// total. With an empty STL.json a `no_stop` is `[-1, 0]` under [`Protocol::A2a`], as the
+/// reference writes it; [`Protocol::Strict`] does not count below 0. The fraction is 0
+/// either way.
+pub fn isr(
+    done: usize,
+    total: usize,
+    no_stop: bool,
+    success: bool,
+    protocol: Protocol,
+) -> (i64, usize) {
+    let n = |x: usize| i64::try_from(x).unwrap_or(i64::MAX);
     if no_stop {
-        // The reference writes -1 when STL.json is empty; we keep 0.
-        (total.saturating_sub(1), total)
+        match protocol {
+            Protocol::A2a => (n(total) - 1, total),
+            Protocol::Strict => (n(total.saturating_sub(1)), total),
+        }
     } else if success {
-        (total, total)
+        (n(total), total)
     } else {
-        (done, total)
+        (n(done), total)
     }
 }
 
@@ -163,9 +174,14 @@ mod tests {
         assert_eq!(done_at(&log, 3.8), 1);
         assert_eq!(done_at(&log, 4.0), 2, "first of equal times wins");
         assert_eq!(done_at(&[], 4.0), 0);
-        assert_eq!(isr(1, 3, false, false), (1, 3));
-        assert_eq!(isr(1, 3, true, false), (2, 3));
-        assert_eq!(isr(1, 3, false, true), (3, 3));
-        assert_eq!(isr(0, 0, true, false), (0, 0));
+        for p in [Protocol::A2a, Protocol::Strict] {
+            assert_eq!(isr(1, 3, false, false, p), (1, 3));
+            assert_eq!(isr(1, 3, true, false, p), (2, 3));
+            assert_eq!(isr(1, 3, false, true, p), (3, 3));
+            assert_eq!(isr(0, 0, false, false, p), (0, 0));
+        }
+        // An empty STL.json on a no_stop: total − 1 as the reference writes it.
+        assert_eq!(isr(0, 0, true, false, Protocol::A2a), (-1, 0));
+        assert_eq!(isr(0, 0, true, false, Protocol::Strict), (0, 0));
     }
 }

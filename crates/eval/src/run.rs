@@ -265,6 +265,7 @@ fn evaluate_one(
         Err(e) => {
             let mut s = score_episode(ep, Some(&EvalRun::default()), &opts.params, opts.protocol);
             s.missing = false;
+            s.reference_fails = Some("a run file cannot be read");
             return EpisodeOutcome {
                 swept,
                 ..outcome(s, vec![e])

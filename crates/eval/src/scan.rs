@@ -22,8 +22,9 @@ pub struct Step {
 pub fn judged_steps(
     labels: &agrivln_core::episode::Labels,
     preds: &[agrivln_core::run::PredictionCore],
+    protocol: Protocol,
 ) -> (Vec<bool>, Vec<Step>) {
-    let judges = super::judge::judge_all(labels, preds);
+    let judges = super::judge::judge_all(labels, preds, protocol);
     let steps = preds
         .iter()
         .zip(&judges)

@@ -402,7 +402,7 @@ pub(crate) mod tests {
             stop_t: 4.0,
             sr,
             ne,
-            isr: (sr as usize + 1, 2),
+            isr: (i64::from(sr) + 1, 2),
             label_stop_time: 4.0,
             steps: 20,
             judges: Vec::new(),
@@ -410,6 +410,7 @@ pub(crate) mod tests {
             tokens_completion: None,
             missing: false,
             failed_steps: 0,
+            reference_fails: None,
         }
     }
 

@@ -40,9 +40,10 @@ pub struct EvaluateFile {
     /// Navigation error in metres, rounded to 3 decimals.
     #[serde(rename = "NE")]
     pub ne: Value,
-    /// `[done, total]`.
+    /// `[done, total]`; `done` is -1 for a `no_stop` with no subtasks, as the reference
+    /// writes it.
     #[serde(rename = "ISR")]
-    pub isr: [u64; 2],
+    pub isr: [i64; 2],
     /// The stop time the scan settled on.
     pub stop_t: Value,
     /// `valid_stop`, `deviation` or `no_stop`.
