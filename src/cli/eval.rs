@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::bail;
 
-use agrivln_core::episode::{Dataset, Episode};
+use agrivln_core::episode::{Dataset, Episode, EpisodeId};
 use agrivln_core::problem::Severity;
 use agrivln_core::run::RunDir;
 use agrivln_eval::report::{Format, ReportContext, render};
@@ -24,16 +24,20 @@ Protocols:
           forward path still ahead of the robot as NE (never a success).
 
 Dataset episodes without a folder in a run count as failures and are named on stderr, and so
-are episode folders without predictions (predict.json missing or `[]`). A dataset passed as
---run is refused.
+are episode folders without predictions (predict.json missing or `[]`). The Outcomes table's
+\"ref. fails\" column counts the episodes the reference evaluator raises an exception on
+(no folder, no predict.json, log.json or STL.json, ...), which agrivln scores all the same.
+An episode whose info.json or label.json cannot be used (a length over 10,000 m, labels
+without [STOP]) is named on stderr and left out; the others are scored and the exit status
+is 1. A dataset passed as --run is refused.
 
 With --write-evaluate every file is staged under a temporary name and renamed into place at the
 end; Ctrl-C before then leaves the run exactly as it was. Per episode, predict.json's judges
 land before evaluate.json, and neither when either cannot be written (a full disk): an error
 names what of each episode was written, and evaluating again finishes it. Temporary files left
 in the run by a killed agrivln are removed. Exit status: 0 (warnings included), 1 when a file
-could not be read or written or the dataset holds errors `agrivln check` reports (the episodes
-are still scored and the table printed), 130 after Ctrl-C.")]
+could not be read or written, an episode was left out, or the dataset holds errors `agrivln
+check` reports (the other episodes are still scored and the table printed), 130 after Ctrl-C.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -177,6 +181,9 @@ struct EvalPlan {
     /// between label segments, an empty instruction): said as they were found, and the
     /// exit status is then 1.
     dataset_errors: usize,
+    /// Episodes whose info.json or label.json cannot be used (said as they were found):
+    /// left out, the others scored, and the exit status is then 1.
+    skipped: Vec<EpisodeId>,
     /// The index of `--baseline` among the runs.
     baseline: Option<usize>,
     /// How each run is scored.
@@ -191,7 +198,7 @@ impl EvalPlan {
             agrivln_figure::output::check_target(p)?;
         }
         let dataset_root = a.dataset.clone().unwrap_or_default();
-        let (episodes, dataset_errors) = load_episodes(&dataset_root)?;
+        let (episodes, dataset_errors, skipped) = load_episodes(&dataset_root)?;
         // The same folder twice would be scored and compared with itself as if it were two runs.
         for (i, r) in a.runs.iter().enumerate() {
             if let Some(j) = (0..i).find(|&j| canon(&a.runs[j]) == canon(r)) {
@@ -214,6 +221,7 @@ impl EvalPlan {
             dataset_root,
             episodes,
             dataset_errors,
+            skipped,
             baseline,
             opts: EvalOptions {
                 protocol: a.protocol,
@@ -224,17 +232,22 @@ impl EvalPlan {
     }
 }
 
-/// Every episode of the dataset with the number of errors found in files that could still
-/// be scored, or an error naming each episode that cannot be read.
-fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<(Vec<Episode>, usize)> {
+/// The dataset's usable episodes, the number of errors found in files that could still be
+/// scored, and the episodes left out because their info.json or label.json cannot be used
+/// (each named on stderr). One bad episode does not stop the others: the reference scores
+/// every episode it can, and so does agrivln. Only a dataset with no usable episode is an
+/// error.
+fn load_episodes(
+    dataset_root: &std::path::Path,
+) -> anyhow::Result<(Vec<Episode>, usize, Vec<EpisodeId>)> {
     let (dataset, notes) = Dataset::discover(dataset_root)?;
     for n in notes {
         agrivln_core::say!("{n}");
     }
     let mut episodes: Vec<Episode> = Vec::with_capacity(dataset.episodes.len());
-    let mut bad = Vec::new();
+    let mut skipped = Vec::new();
     let mut errors = 0;
-    for r in dataset.load_all() {
+    for (dir, r) in dataset.episodes.iter().zip(dataset.load_all()) {
         match r {
             Ok((ep, problems)) => {
                 // What the reference tolerates but is likely a mistake (a [STOP] before the
@@ -246,22 +259,22 @@ fn load_episodes(dataset_root: &std::path::Path) -> anyhow::Result<(Vec<Episode>
                 }
                 episodes.push(ep)
             }
-            Err(e) => bad.push(e),
+            Err(e) => {
+                agrivln_core::say!("error: {e}; {} is left out of the scores", dir.id);
+                skipped.push(dir.id);
+            }
         }
     }
-    if !bad.is_empty() {
-        for e in &bad {
-            agrivln_core::say!("error: {e}");
-        }
+    if episodes.is_empty() {
         bail!(
-            "{} episode{} of {} cannot be evaluated; fix the files above (`agrivln check {}` lists every problem)",
-            bad.len(),
-            if bad.len() == 1 { "" } else { "s" },
+            "none of the {} episode{} of {} can be evaluated; fix the files above (`agrivln check {}` lists every problem)",
+            skipped.len(),
+            if skipped.len() == 1 { "" } else { "s" },
             dataset_root.display(),
             dataset_root.display()
         );
     }
-    Ok((episodes, errors))
+    Ok((episodes, errors, skipped))
 }
 
 /// Runs the command.
@@ -276,9 +289,11 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     let mut evaluations = Vec::new();
     let mut failed = false;
     for root in &a.runs {
-        let Some(ev) = score_run(&plan, root)? else {
+        let Some(mut ev) = score_run(&plan, root)? else {
             return Ok(ExitCode::from(130));
         };
+        // Their folders are the dataset's, not strays: said once, as skipped.
+        ev.unknown.retain(|id| !plan.skipped.contains(id));
         failed |= say_problems(root, &ev, plan.episodes.len());
         evaluations.push(ev);
     }
@@ -291,6 +306,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     report(&a, &plan, &evaluations)?;
     if failed {
+        say_skipped(&plan);
         return Ok(ExitCode::from(1));
     }
     if a.write_evaluate {
@@ -303,6 +319,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             if n == 1 { "" } else { "s" }
         );
     }
+    if say_skipped(&plan) {
+        return Ok(ExitCode::from(1));
+    }
     if plan.dataset_errors > 0 {
         agrivln_core::say!(
             "error: {}: {} error{} in the dataset (listed above), scored as the reference scores them; fix the files (`agrivln check {}` lists every problem)",
@@ -314,6 +333,24 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Says which dataset episodes were left out of the scores; true when there were any (the
+/// exit status is then 1).
+fn say_skipped(plan: &EvalPlan) -> bool {
+    if plan.skipped.is_empty() {
+        return false;
+    }
+    let n = plan.skipped.len();
+    agrivln_core::say!(
+        "error: {}: {n} of {} episodes left out of the scores because {} files cannot be used (listed above): {}; fix them (`agrivln check {}` lists every problem) and evaluate again",
+        plan.dataset_root.display(),
+        n + plan.episodes.len(),
+        if n == 1 { "its" } else { "their" },
+        list(&plan.skipped),
+        plan.dataset_root.display()
+    );
+    true
 }
 
 /// Scores one run folder; `None` when Ctrl-C stopped it (the run is left as it was).

@@ -269,8 +269,8 @@ fn table_looks_like_the_paper() {
         .collect();
     assert_eq!(
         row,
-        ["demo-run", "1", "1", "2", "1", "1", "(1", "step)"],
-        "stop, deviation, no_stop, missing, failed steps (disjoint: missing only as missing)"
+        ["demo-run", "1", "1", "2", "1", "1", "1", "(1", "step)"],
+        "stop, deviation, no_stop, missing, ref. fails, failed steps (disjoint: missing only as missing)"
     );
     assert!(
         !text.contains("percentile-bootstrap"),

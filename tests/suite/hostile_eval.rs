@@ -131,6 +131,114 @@ fn episode_folders_without_predictions_are_named() {
 }
 
 #[test]
+fn one_unusable_episode_is_left_out_and_every_other_one_scored() {
+    let home = tempfile::tempdir().unwrap();
+    let t = tree(12);
+    let ds = t.path().join("dataset");
+    let run = t.path().join("runs/scale-run");
+    // A length agrivln refuses (the reference scores it): farm_2 alone is left out.
+    let info = ds.join("farm_2/info.json");
+    std::fs::write(
+        &info,
+        r#"{"instruction": "Walk to the end of the row.", "length": 12000.0}"#,
+    )
+    .unwrap();
+    // The reference raises on these two (FileNotFoundError); agrivln scores them.
+    std::fs::remove_file(run.join("forest_1/log.json")).unwrap();
+    std::fs::remove_file(run.join("garden_1/predict.json")).unwrap();
+    let o = agrivln_in(
+        home.path(),
+        &[
+            "eval",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&run),
+            "--write-evaluate",
+            "--format",
+            "json",
+            "--ci",
+            "none",
+        ],
+        &[],
+    );
+    let e = err(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.lines().any(|l| l.starts_with("error: ")
+            && l.contains(s(&info))
+            && l.contains("\"length\" is 12000 m")
+            && l.ends_with("farm_2 is left out of the scores")),
+        "{e}"
+    );
+    let last = e.lines().last().unwrap();
+    assert!(
+        last.starts_with(&format!(
+            "error: {}: 1 of 12 episodes left out of the scores",
+            s(&ds)
+        )) && last.contains("farm_2"),
+        "{e}"
+    );
+    // Its folder is the dataset's, not a stray one.
+    assert!(!e.contains("not in the dataset"), "{e}");
+    let v: serde_json::Value = serde_json::from_str(&out(&o)).unwrap();
+    let eps = v["runs"][0]["episodes"].as_array().unwrap();
+    let ids: Vec<&str> = eps
+        .iter()
+        .map(|e| e["episode_id"].as_str().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 11, "{ids:?}");
+    assert!(!ids.contains(&"farm_2"), "{ids:?}");
+    assert!(!run.join("farm_2/evaluate.json").exists());
+    assert!(run.join("farm_1/evaluate.json").is_file());
+    let why = |id: &str| {
+        eps.iter()
+            .find(|e| e["episode_id"] == id)
+            .map(|e| (e["reference_fails"].clone(), e["type"].clone()))
+            .unwrap()
+    };
+    assert_eq!(why("forest_1").0, "log.json is missing");
+    assert_eq!(
+        why("garden_1"),
+        ("predict.json is missing".into(), "no_stop".into())
+    );
+    assert!(why("farm_1").0.is_null(), "{:?}", why("farm_1"));
+    assert!(run.join("garden_1/evaluate.json").is_file());
+    // The outcomes table counts them, and says what the column means.
+    let o = eval(home.path(), &ds, &run, false);
+    let text = out(&o);
+    let lines: Vec<&str> = text.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with("Outcomes"))
+        .unwrap();
+    assert!(lines[at].contains("ref. fails"), "{text}");
+    let row: Vec<&str> = lines[at + 2]
+        .split_whitespace()
+        .filter(|c| *c != "│")
+        .collect();
+    assert_eq!(
+        row[5], "2",
+        "stop, deviation, no_stop, missing, ref. fails: {text}"
+    );
+    assert!(
+        text.contains("ref. fails: episodes the reference evaluator raises an exception on"),
+        "{text}"
+    );
+
+    // With no usable episode at all there is nothing to score: refused.
+    for entry in std::fs::read_dir(&ds).unwrap() {
+        std::fs::write(
+            entry.unwrap().path().join("info.json"),
+            r#"{"length": 1e300}"#,
+        )
+        .unwrap();
+    }
+    let o = eval(home.path(), &ds, &run, false);
+    assert_refused(&o, "none of the 12 episodes");
+}
+
+#[test]
 fn a_dataset_passed_as_a_run_is_refused() {
     let home = tempfile::tempdir().unwrap();
     let t = tree(6);

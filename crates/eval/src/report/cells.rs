@@ -161,6 +161,14 @@ pub(crate) fn notes(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> 
             zeros.join(", ")
         ));
     }
+    if runs
+        .iter()
+        .any(|r| r.scores.iter().any(|s| s.reference_fails.is_some()))
+    {
+        out.push(
+            "ref. fails: episodes the reference evaluator raises an exception on (no run folder, no predict.json, log.json or STL.json, a time int() cannot read, no numeric length for a stop); agrivln scores them all the same (one without predictions as no_stop), each also counted under its verdict or as missing, and `--format json` gives each one's reason.".into(),
+        );
+    }
     out
 }
 

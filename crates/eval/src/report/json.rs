@@ -64,6 +64,7 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                         "TU_c": tc,
                         "missing": s.missing,
                         "failed_steps": s.failed_steps,
+                        "reference_fails": s.reference_fails,
                     })
                 })
                 .collect();

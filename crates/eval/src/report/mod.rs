@@ -50,6 +50,8 @@ pub(crate) struct Outcomes {
     pub deviations: usize,
     pub(crate) no_stops: usize,
     pub missing: usize,
+    /// Episodes (of any verdict, missing ones too) the reference evaluator raises on.
+    pub reference_fails: usize,
 }
 
 impl Outcomes {
@@ -66,6 +68,11 @@ impl Outcomes {
             deviations: present(StopType::Deviation),
             no_stops: present(StopType::NoStop),
             missing: r.scores.iter().filter(|s| s.missing).count(),
+            reference_fails: r
+                .scores
+                .iter()
+                .filter(|s| s.reference_fails.is_some())
+                .count(),
         }
     }
 }

@@ -93,6 +93,7 @@ fn outcome_groups(runs: &[RunEvaluation]) -> Vec<Group> {
             o.deviations.to_string(),
             o.no_stops.to_string(),
             o.missing.to_string(),
+            o.reference_fails.to_string(),
             if a.failed_steps == 0 {
                 "0".to_string()
             } else {
@@ -103,7 +104,14 @@ fn outcome_groups(runs: &[RunEvaluation]) -> Vec<Group> {
     };
     vec![Group {
         title: "Episodes by outcome (all)".into(),
-        heads: vec!["stop", "deviation", "no_stop", "missing", "failed steps"],
+        heads: vec![
+            "stop",
+            "deviation",
+            "no_stop",
+            "missing",
+            "ref. fails",
+            "failed steps",
+        ],
         rows: runs.iter().map(row).collect(),
     }]
 }
