@@ -487,26 +487,7 @@ fn mde_map_and_mde_matrix_send_the_depth_of_each_frame() {
     for method in ["mde-map", "mde-matrix"] {
         let srv = Server::start();
         let out = d.path().join(method);
-        let o = agrivln(&[
-            "run",
-            s(&ds),
-            "--method",
-            method,
-            "--estimator",
-            "cache",
-            "--depth-dir",
-            s(&depth),
-            "--units",
-            "metres",
-            "--vlm",
-            &srv.ollama("m"),
-            "--episodes",
-            "garden_1",
-            "--out",
-            s(&out),
-            "--headless",
-            "-q",
-        ]);
+        let o = run_garden_1(&ds, &depth, method, &srv.ollama("m"), &out, &[]);
         assert!(o.status.success(), "{method}: {}", text(&o.stderr));
         let manifest = read(&out.join("run.json"));
         assert_eq!(manifest["method"], method, "{manifest}");
@@ -514,12 +495,8 @@ fn mde_map_and_mde_matrix_send_the_depth_of_each_frame() {
             read(&out.join("garden_1/run_status.json"))["status"],
             "finished"
         );
-        let reqs = srv.requests.lock().unwrap().clone();
-        let step_reqs: Vec<&Value> = reqs
-            .iter()
-            .map(|r| &r.body)
-            .filter(|b| !b.to_string().contains("<instruction>"))
-            .collect();
+        let step_bodies = step_bodies(&srv);
+        let step_reqs: Vec<&Value> = step_bodies.iter().collect();
         let n = steps(&out.join("garden_1/predict.json"));
         assert_eq!(step_reqs.len(), n, "{method}: one request per step");
         // Every step's frame and depth, as the depth commands give them (each frame's depth
@@ -563,6 +540,52 @@ fn mde_map_and_mde_matrix_send_the_depth_of_each_frame() {
         let o = agrivln(&["eval", "-d", s(&ds), "-r", s(&out), "--ci", "none"]);
         assert!(o.status.success(), "{}", text(&o.stderr));
     }
+}
+
+/// `run DS --method METHOD` of garden_1 on the npz depth in `depth` (metres) against the
+/// model at `url`, into `out`, headless and quiet, with `extra` arguments.
+fn run_garden_1(
+    ds: &Path,
+    depth: &Path,
+    method: &str,
+    url: &str,
+    out: &Path,
+    extra: &[&str],
+) -> Output {
+    let mut args = vec![
+        "run",
+        s(ds),
+        "--method",
+        method,
+        "--estimator",
+        "cache",
+        "--depth-dir",
+        s(depth),
+        "--units",
+        "metres",
+        "--vlm",
+        url,
+        "--episodes",
+        "garden_1",
+        "--out",
+        s(out),
+        "--headless",
+        "-q",
+    ];
+    args.extend_from_slice(extra);
+    agrivln(&args)
+}
+
+/// The bodies of the step requests a server received, in order (the subtask-list request
+/// left out).
+fn step_bodies(srv: &Server) -> Vec<Value> {
+    srv.requests
+        .lock()
+        .unwrap()
+        .iter()
+        .map(|r| r.body.clone())
+        .filter(|b| !b.to_string().contains("<instruction>"))
+        .collect()
 }
 
 /// The rows of the depth matrix in a prompt: lines that are a bracketed list of numbers.
@@ -613,33 +636,10 @@ fn depth_at_its_own_size_reaches_every_prompt_as_the_reference_reads_it() {
         }
         let srv = Server::start();
         let out = d.path().join("run");
-        let o = agrivln(&[
-            "run",
-            s(&ds),
-            "--method",
-            "mde-hybrid",
-            "--estimator",
-            "cache",
-            "--depth-dir",
-            s(&depth),
-            "--units",
-            "metres",
-            "--vlm",
-            &srv.ollama("m"),
-            "--episodes",
-            "garden_1",
-            "--out",
-            s(&out),
-            "--headless",
-            "-q",
-        ]);
+        let o = run_garden_1(&ds, &depth, "mde-hybrid", &srv.ollama("m"), &out, &[]);
         assert!(o.status.success(), "{h}×{w}: {}", text(&o.stderr));
-        let reqs = srv.requests.lock().unwrap().clone();
-        let step_reqs: Vec<&Value> = reqs
-            .iter()
-            .map(|r| &r.body)
-            .filter(|b| !b.to_string().contains("<instruction>"))
-            .collect();
+        let step_bodies = step_bodies(&srv);
+        let step_reqs: Vec<&Value> = step_bodies.iter().collect();
         assert_eq!(step_reqs.len(), steps(&out.join("garden_1/predict.json")));
         let interval = w as f64 / 16.0;
         let (first, step) = ((interval / 2.0) as usize, interval as usize);
@@ -714,37 +714,10 @@ fn vlm_temperature_none_sends_no_sampling_options() {
         let out = d
             .path()
             .join(format!("{api}-{}", flag.unwrap_or("default")));
-        let mut args = vec![
-            "run",
-            s(&ds),
-            "--method",
-            "mde-matrix",
-            "--estimator",
-            "cache",
-            "--depth-dir",
-            s(&depth),
-            "--units",
-            "metres",
-            "--vlm",
-            &url,
-            "--episodes",
-            "garden_1",
-            "--out",
-            s(&out),
-            "--headless",
-            "-q",
-        ];
-        if let Some(f) = flag {
-            args.extend(["--vlm-temperature", f]);
-        }
-        let o = agrivln(&args);
+        let extra: Vec<&str> = flag.map_or(Vec::new(), |f| vec!["--vlm-temperature", f]);
+        let o = run_garden_1(&ds, &depth, "mde-matrix", &url, &out, &extra);
         assert!(o.status.success(), "{api} {flag:?}: {}", text(&o.stderr));
-        let reqs = srv.requests.lock().unwrap().clone();
-        let steps: Vec<&Value> = reqs
-            .iter()
-            .map(|r| &r.body)
-            .filter(|b| !b.to_string().contains("<instruction>"))
-            .collect();
+        let steps = step_bodies(&srv);
         assert!(!steps.is_empty());
         let want = match flag {
             Some("none") => None,
@@ -797,26 +770,7 @@ fn the_subtask_list_is_kept_as_the_llm_wrote_it() {
         }
     });
     let out = d.path().join("run");
-    let o = agrivln(&[
-        "run",
-        s(&ds),
-        "--method",
-        "mde-matrix",
-        "--estimator",
-        "cache",
-        "--depth-dir",
-        s(&depth),
-        "--units",
-        "metres",
-        "--vlm",
-        &srv.ollama("m"),
-        "--episodes",
-        "garden_1",
-        "--out",
-        s(&out),
-        "--headless",
-        "-q",
-    ]);
+    let o = run_garden_1(&ds, &depth, "mde-matrix", &srv.ollama("m"), &out, &[]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let stderr = text(&o.stderr);
     assert!(

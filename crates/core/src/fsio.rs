@@ -120,29 +120,18 @@ fn check_replaceable(path: &Path) -> Result<(), FileError> {
 /// the "give another output path" of [`write_atomic`] would send them to a flag they never
 /// passed.
 pub fn not_a_plain_file(path: &Path) -> Option<&'static str> {
-    use std::os::unix::fs::FileTypeExt;
     let t = fs::symlink_metadata(path).ok()?.file_type();
-    Some(if t.is_file() {
-        return None;
-    } else if t.is_symlink() {
-        "a symbolic link (replacing it would replace the link, not the file it points to)"
-    } else if t.is_dir() {
-        "a folder"
-    } else if t.is_fifo() {
-        "a FIFO (named pipe)"
-    } else if t.is_char_device() || t.is_block_device() {
-        "a device"
-    } else {
-        "not a plain file"
-    })
+    (!t.is_file()).then(|| kind_of(&t))
 }
 
-/// Refuses anything but a regular file (after following links), saying what it is.
-pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> {
+/// What a file type is, in the words the messages use: `a folder`, `a file`, `a FIFO
+/// (named pipe)`, …
+pub fn kind_of(t: &fs::FileType) -> &'static str {
     use std::os::unix::fs::FileTypeExt;
-    let t = meta.file_type();
-    let what = if t.is_file() {
-        return Ok(());
+    if t.is_file() {
+        "a file"
+    } else if t.is_symlink() {
+        "a symbolic link (replacing it would replace the link, not the file it points to)"
     } else if t.is_dir() {
         "a folder"
     } else if t.is_fifo() {
@@ -153,7 +142,16 @@ pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> 
         "a socket"
     } else {
         "not a plain file"
-    };
+    }
+}
+
+/// Refuses anything but a regular file (after following links), saying what it is.
+pub fn check_regular(path: &Path, meta: &fs::Metadata) -> Result<(), FileError> {
+    let t = meta.file_type();
+    if t.is_file() {
+        return Ok(());
+    }
+    let what = kind_of(&t);
     Err(FileError::new(
         path,
         format!("is {what}, not a regular file: replace it with the file itself"),

@@ -58,7 +58,6 @@ impl RunDir {
 /// else a regular file) is there, as one sentence: what it is, what agrivln writes there
 /// (`what`), and `fix`.
 fn in_the_way(path: &Path, folder: bool, what: &str, fix: &str) -> Option<FileError> {
-    use std::os::unix::fs::FileTypeExt;
     fs::symlink_metadata(path).ok()?;
     // Links are followed: a link to a folder or a file of the right kind is the user's
     // arrangement, and what is done with it is up to the code that writes there.
@@ -72,25 +71,10 @@ fn in_the_way(path: &Path, folder: bool, what: &str, fix: &str) -> Option<FileEr
         ));
     };
     let t = meta.file_type();
-    let kind = if t.is_dir() {
-        if folder {
-            return None;
-        }
-        "a folder"
-    } else if t.is_file() {
-        if !folder {
-            return None;
-        }
-        "a file"
-    } else if t.is_fifo() {
-        "a FIFO (named pipe)"
-    } else if t.is_char_device() || t.is_block_device() {
-        "a device"
-    } else if t.is_socket() {
-        "a socket"
-    } else {
-        "not a plain file"
-    };
+    if (folder && t.is_dir()) || (!folder && t.is_file()) {
+        return None;
+    }
+    let kind = crate::fsio::kind_of(&t);
     Some(FileError::new(
         path,
         format!("is {kind} where agrivln writes {what}; {fix}"),
