@@ -82,7 +82,7 @@ pub struct RunArgs {
     #[arg(long, value_parser = parse_output)]
     pub output: Option<OutputKind>,
     /// ground-truth / cache: the folder of npz files (either layout).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, visible_alias = "depth", value_name = "DIR")]
     pub depth_dir: Option<PathBuf>,
     /// cache: the estimator folder in the reference layout DIR/{NAME}/output.
     #[arg(long, value_name = "NAME")]

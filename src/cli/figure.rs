@@ -24,7 +24,7 @@ SVG keeps text as text and embeds the frame (JPEG, unchanged) and the depth map 
 that same SVG rendered with the font shipped with agrivln, so figures look the same on every
 machine. At the natural width (the default) the depth map of a step figure is exactly the
 PNG `agrivln depth render` writes, pixel for pixel. The same inputs give the same bytes.
-Depth: --depth DIR (npz from `agrivln depth run`, or a reference cache), else the exact depth
+Depth: --depth-dir DIR (npz from `agrivln depth run`, or a reference cache), else the exact depth
 of synthetic episodes.")]
 pub struct FigureArgs {
     /// The A2A dataset (a folder of {place}_{id} episodes, or one episode folder).
@@ -84,12 +84,12 @@ pub struct FigureArgs {
     pub matrix: MatrixSize,
     /// Depth arrays: DIR/{place}_{id}/frame_{a}'{b}.npz, or DIR/{estimator}/output/… with
     /// --estimator. Without it, synthetic episodes show their exact depth.
-    #[arg(long = "depth", value_name = "DIR")]
+    #[arg(long = "depth-dir", visible_alias = "depth", value_name = "DIR")]
     pub depth: Option<PathBuf>,
-    /// The estimator whose cache under --depth to show.
+    /// The estimator whose cache under --depth-dir to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
-    /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
+    /// Units of --depth-dir values when its folder has no meta.json (as `agrivln run --units`):
     /// metres or relative.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
     pub units: Option<agrivln_depth::Units>,

@@ -50,7 +50,7 @@ pub struct MisalignArgs {
     #[arg(long, value_name = "GLOB")]
     pub episodes: Vec<String>,
     /// The npz folder the runs read their depth from, instead of run.json's.
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, visible_alias = "depth", value_name = "DIR")]
     pub depth_dir: Option<PathBuf>,
     /// The matrix size the prompts printed, instead of run.json's (16x9, 32x18, 64x36).
     #[arg(long, value_name = "COLSxROWS")]

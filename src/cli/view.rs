@@ -39,12 +39,12 @@ pub struct DepthSourceArgs {
     /// Depth arrays: DIR/{place}_{id}/frame_{a}'{b}.npz, or the reference cache layout
     /// DIR/{estimator}/output/{place}_{id}/… with --estimator. Without it, synthetic
     /// episodes show their exact (ground-truth) depth.
-    #[arg(long = "depth", value_name = "DIR")]
+    #[arg(long = "depth-dir", visible_alias = "depth", value_name = "DIR")]
     pub dir: Option<PathBuf>,
-    /// The estimator whose cache under --depth to show.
+    /// The estimator whose cache under --depth-dir to show.
     #[arg(long, value_name = "NAME")]
     pub estimator: Option<String>,
-    /// Units of --depth values when its folder has no meta.json (as `agrivln run --units`):
+    /// Units of --depth-dir values when its folder has no meta.json (as `agrivln run --units`):
     /// metres or relative.
     #[arg(long, value_name = "UNITS", value_parser = crate::cli::depth::parse_units)]
     pub units: Option<agrivln_depth::Units>,
@@ -99,7 +99,7 @@ Misalignment: each run's depth claims (as `agrivln misalign` finds them) are mar
 thought and their cells on the matrix and images, coloured by verdict (consistent green,
 region mismatch red, object mismatch bright red, ambiguous yellow, unresolved dim); on
 synthetic episodes the cursor names the object under it. A run without run.json is read
-against --depth DIR.
+against --depth-dir DIR.
 
 Images: --protocol auto asks the terminal and says in the status line which protocol it chose
 and why. Stock xterm gets halfblocks; for sixel start it as

@@ -34,7 +34,7 @@ fn estimator_without_depth_says_what_it_needs() {
     let o = agrivln(&["view", ds.to_str().unwrap(), "--estimator", "depth_pro"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(
-        stderr(&o).contains("--estimator needs --depth DIR"),
+        stderr(&o).contains("--estimator needs --depth-dir DIR"),
         "{}",
         stderr(&o)
     );

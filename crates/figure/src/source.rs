@@ -69,7 +69,7 @@ impl std::fmt::Debug for DepthChoice {
 }
 
 impl DepthChoice {
-    /// `--depth DIR [--estimator NAME]`, else the ground truth of a synthetic episode.
+    /// `--depth-dir DIR [--estimator NAME]`, else the ground truth of a synthetic episode.
     pub fn open(
         dir: Option<&Path>,
         estimator: Option<&str>,
@@ -78,7 +78,7 @@ impl DepthChoice {
     ) -> anyhow::Result<Self> {
         if estimator.is_some() && dir.is_none() {
             bail!(
-                "--estimator needs --depth DIR: figures draw cached depth and do not run estimators"
+                "--estimator needs --depth-dir DIR: figures draw cached depth and do not run estimators"
             );
         }
         if let Some(d) = dir {
@@ -114,7 +114,7 @@ impl DepthChoice {
             DepthChoice::Synthetic(t) => t
                 .depth(&ep.dir, key)
                 .map_err(|e| format!("no ground-truth depth: {e}")),
-            DepthChoice::None => Err("no depth: pass --depth DIR".into()),
+            DepthChoice::None => Err("no depth: pass --depth-dir DIR".into()),
         }
     }
 }

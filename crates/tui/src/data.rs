@@ -254,7 +254,7 @@ impl DepthRef {
     }
 }
 
-/// Where depth arrays come from: `--depth DIR` (either layout, found once by
+/// Where depth arrays come from: `--depth-dir DIR` (either layout, found once by
 /// [`DepthStore::detect`]); without a folder, synthetic episodes still show their exact
 /// depth.
 #[derive(Debug, Clone)]
@@ -279,7 +279,7 @@ impl Default for DepthSource {
 }
 
 impl DepthSource {
-    /// The source for `--depth DIR [--estimator NAME] [--units U]`, its layout and units
+    /// The source for `--depth-dir DIR [--estimator NAME] [--units U]`, its layout and units
     /// found now (a folder without depth episodes, or one whose units nothing states, is an
     /// error); without a folder, ground truth only.
     pub fn open(
@@ -289,7 +289,7 @@ impl DepthSource {
     ) -> anyhow::Result<DepthSource> {
         if estimator.is_some() && dir.is_none() {
             anyhow::bail!(
-                "--estimator needs --depth DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
+                "--estimator needs --depth-dir DIR: the viewer shows cached depth from DIR/{{estimator}}/output/{{place}}_{{id}}/ and does not run estimators itself"
             );
         }
         let store = dir.map(|d| DepthStore::detect(d, estimator)).transpose()?;

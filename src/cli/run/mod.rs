@@ -106,7 +106,7 @@ pub struct RunArgs {
     /// The npz folder for --estimator cache (or ground truth written by `synth --depth`).
     /// With an ONNX model, where its depth is estimated ahead (default: a folder named
     /// after the model in the agrivln cache, ~/.cache/agrivln or $AGRIVLN_CACHE).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, visible_alias = "depth", value_name = "DIR")]
     pub depth_dir: Option<PathBuf>,
     /// --estimator cache: what the npz values are, metres or relative, for a folder without a
     /// meta.json (the reference layout has none); a meta.json that says otherwise wins.

@@ -90,7 +90,7 @@ pub struct Job {
     pub runs: Vec<PathBuf>,
     /// The dataset's loaded episodes.
     pub episodes: Vec<Episode>,
-    /// The viewer's `--depth DIR` and matrix size: used for a run whose run.json does not
+    /// The viewer's `--depth-dir DIR` and matrix size: used for a run whose run.json does not
     /// say where its depth came from (runs made by the reference tools have none:
     /// docs/a2a-format.md, "Run folders").
     pub fallback: Option<(PathBuf, MatrixSize)>,
