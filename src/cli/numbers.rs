@@ -77,6 +77,28 @@ pub fn max_depth(s: &str) -> Result<f32, String> {
     }
 }
 
+/// A duration: a number of seconds, or a number with `s`, `m` (or `min`) or `h` (`90`,
+/// `90s`, `10m`, `1.5h`); greater than 0 and at most a week.
+pub fn duration(s: &str) -> Result<std::time::Duration, String> {
+    let t = s.trim();
+    let split = t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let scale = match unit.trim() {
+        "" | "s" => Some(1.0),
+        "m" | "min" => Some(60.0),
+        "h" => Some(3600.0),
+        _ => None,
+    };
+    match (number(num), scale) {
+        (Some(x), Some(k)) if x > 0.0 && x * k <= MAX_SECONDS => {
+            Ok(std::time::Duration::from_secs_f64(x * k))
+        }
+        _ => Err(format!(
+            "{s} is not a usable duration: expected seconds (90, 90s), minutes (10m) or hours (1h), greater than 0 and at most a week"
+        )),
+    }
+}
+
 /// A finite decimal number (`nan`, `inf` and `1e999` are not).
 fn number(s: &str) -> Option<f64> {
     s.trim().parse::<f64>().ok().filter(|x| x.is_finite())
@@ -94,6 +116,18 @@ fn whole(s: &str, lo: u32, hi: u32, unit: &str) -> Result<u32, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn durations_take_units_and_refuse_the_rest() {
+        use std::time::Duration;
+        assert_eq!(duration("90"), Ok(Duration::from_secs(90)));
+        assert_eq!(duration("10m"), Ok(Duration::from_secs(600)));
+        assert_eq!(duration("10 min"), Ok(Duration::from_secs(600)));
+        assert_eq!(duration("1.5h"), Ok(Duration::from_secs(5400)));
+        for bad in ["", "0", "-1s", "10d", "nan", "2000h", "s"] {
+            assert!(duration(bad).is_err(), "{bad}");
+        }
+    }
 
     #[test]
     fn refuses_what_would_panic_or_mislead_and_names_the_range() {

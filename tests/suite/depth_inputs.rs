@@ -63,6 +63,7 @@ fn job(ep: &Arc<Episode>, out: &std::path::Path, policy: Arc<dyn Policy>) -> Epi
         stl,
         policy,
         method: "test".into(),
+        lock: None,
     }
 }
 

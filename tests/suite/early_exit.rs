@@ -95,6 +95,7 @@ fn run(
         stl: stl(),
         policy: Arc::new(Script(actions.to_vec())),
         method: "script".into(),
+        lock: None,
     };
     let opts = LoopOptions {
         early_exit: early,

@@ -92,6 +92,14 @@ fn succeeded(o: &Output) -> String {
     e
 }
 
+/// Exit status 3: nothing failed, but episodes were left to other processes.
+fn left_to_others(o: &Output) -> String {
+    let e = err(o);
+    assert_eq!(o.status.code(), Some(3), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+    e
+}
+
 // ---- item: resume decides from the files ----
 
 #[test]
@@ -474,12 +482,29 @@ fn a_locked_episode_is_left_to_its_holder_and_dead_locks_are_taken_over() {
     // farm_1 is held by a live process of this host (this test), farm_2 by a dead one.
     lock(&run.join("farm_1"), std::process::id(), &host());
     lock(&run.join("farm_2"), u32::MAX - 7, &host());
-    let e = succeeded(&env.run(&["--method", "fixed", "--out", s(&run)]));
+    let e = left_to_others(&env.run(&["--method", "fixed", "--out", s(&run)]));
     assert!(
         e.contains("farm_1") && e.contains(&format!("being run by pid {}", std::process::id())),
         "{e}"
     );
     assert!(e.contains("1 left to other processes"), "{e}");
+    assert!(
+        e.contains("1 episode is not finished by this process"),
+        "the unfinished are listed at the end: {e}"
+    );
+    // The episode still running elsewhere is not scored as if it were whole.
+    let o = env
+        .cmd()
+        .arg("run")
+        .arg(env.ds())
+        .args(["--headless", "--method", "fixed", "--out", s(&run)])
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        table.contains("farm (1)") && !table.contains("farm (2)"),
+        "{table}"
+    );
     assert!(!run.join("farm_1/predict.json").exists());
     assert!(run.join("farm_2/predict.json").is_file());
     assert!(
@@ -493,7 +518,7 @@ fn a_locked_episode_is_left_to_its_holder_and_dead_locks_are_taken_over() {
     assert!(!run.join("garden_1/.agrivln.lock").exists());
     // Another host's fresh lock: only --steal-locks takes it.
     lock(&run.join("farm_1"), 1, "other-host.example");
-    let e = succeeded(&env.run(&["--method", "fixed", "--out", s(&run)]));
+    let e = left_to_others(&env.run(&["--method", "fixed", "--out", s(&run)]));
     assert!(e.contains("--steal-locks"), "{e}");
     assert!(!run.join("farm_1/predict.json").exists());
     succeeded(&env.run(&["--method", "fixed", "--out", s(&run), "--steal-locks"]));
@@ -524,8 +549,18 @@ fn two_processes_on_one_folder_never_run_an_episode_twice() {
     };
     let (a, b) = (spawn(), spawn());
     let (a, b) = (a.wait_with_output().unwrap(), b.wait_with_output().unwrap());
-    succeeded(&a);
-    succeeded(&b);
+    // One may leave episodes to the other (exit status 3, each named), never fail one.
+    for o in [&a, &b] {
+        if o.status.code() == Some(3) {
+            assert!(
+                err(o).contains("not finished by this process"),
+                "{}",
+                err(o)
+            );
+        } else {
+            succeeded(o);
+        }
+    }
     // Each episode: one subtask-list call and one call per step, made once.
     let mut needed = 0;
     for ep in ["farm_1", "farm_2", "garden_1"] {

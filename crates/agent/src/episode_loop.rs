@@ -9,7 +9,7 @@
 //! predict.json with `action: null` and an `error` field, which the evaluator scores as a
 //! wrong prediction, as the reference would score a reply it cannot parse.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use anyhow::{Context, bail};
@@ -23,7 +23,8 @@ use agrivln_core::episode::{Episode, EpisodeId, TimeKey};
 use agrivln_eval::Params;
 use agrivln_eval::scan::scan_a2a;
 
-use agrivln_core::run::dir::{write_log, write_predictions, write_stl, write_tokens};
+use agrivln_core::run::dir::{stage_log, stage_predictions, stage_stl, stage_tokens};
+use agrivln_core::run::lock::commit_fenced;
 use agrivln_core::run::resume::{Expect, inspect};
 use agrivln_core::run::status::{RunStatus, Status};
 use agrivln_core::run::{LogEntry, Prediction, PredictionCore, StopType, Subtask, TokenEntry};
@@ -169,6 +170,10 @@ pub struct EpisodeJob {
     pub policy: Arc<dyn Policy>,
     /// The method name recorded in run_status.json.
     pub method: String,
+    /// The episode's lock in the run folder: every write is fenced by it, so a holder that
+    /// lost it (suspended past the stale limit while another process took over) writes
+    /// nothing more (crates/core/src/run/lock.rs). `None` outside a locked run folder.
+    pub lock: Option<Arc<agrivln_core::run::EpisodeLock>>,
 }
 
 /// Whether the A2A verdict (stop type, stop time, and so SR, NE and ISR) can no longer
@@ -264,13 +269,22 @@ fn prediction(key: TimeKey, d: &Decision) -> Prediction {
 
 /// Writes the step's files, token.json first and predict.json last (see `open`); token.json
 /// only for policies with token counts, as the reference writes it only when counting.
-fn write_step(dir: &Path, s: &State, tokens: bool) -> anyhow::Result<()> {
-    if tokens {
-        write_tokens(dir, &s.tokens)?;
+/// All three are staged before the lock is checked, so a holder that lost its lock
+/// writes none of them.
+fn write_step(job: &EpisodeJob, s: &State) -> anyhow::Result<()> {
+    let dir = &job.out;
+    let mut files = Vec::with_capacity(3);
+    if job.policy.reports_tokens() {
+        files.push(stage_tokens(dir, &s.tokens)?);
     }
-    write_log(dir, &s.log)?;
-    write_predictions(dir, &s.preds)?;
-    Ok(())
+    files.push(stage_log(dir, &s.log)?);
+    files.push(stage_predictions(dir, &s.preds)?);
+    commit_fenced(job.lock.as_deref(), files)
+}
+
+/// Writes run_status.json, fenced by the episode's lock as the step files are.
+fn write_status(job: &EpisodeJob, status: &RunStatus) -> anyhow::Result<()> {
+    commit_fenced(job.lock.as_deref(), vec![status.stage(&job.out)?])
 }
 
 fn spawn_prepare(
@@ -296,7 +310,7 @@ pub async fn run_episode(
     let (mut s, stl, rewrite) = open(&job, &keys, opts.resume)?;
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("{}: cannot create the episode's run folder", dir.display()))?;
-    write_stl(&dir, &stl)?;
+    commit_fenced(job.lock.as_deref(), vec![stage_stl(&dir, &stl)?])?;
     let mut status = RunStatus {
         status: Status::Running,
         method: job.method.clone(),
@@ -309,9 +323,9 @@ pub async fn run_episode(
         fatal: false,
     };
     if rewrite {
-        write_step(&dir, &s, job.policy.reports_tokens())?;
+        write_step(&job, &s)?;
     }
-    status.write(&dir)?;
+    write_status(&job, &status)?;
     let send = |e: EpisodeEvent| {
         if let Some(tx) = events {
             let _ = tx.send(e);
@@ -412,10 +426,10 @@ pub async fn run_episode(
             let stop = pred.is_stop();
             s.preds.push(pred);
             s.log.push(s.states.log_entry(key.next_step()));
-            write_step(&dir, &s, job.policy.reports_tokens())?;
+            write_step(&job, &s)?;
             status.steps = s.preds.len();
             // True at every moment, a paused live run included.
-            status.write(&dir)?;
+            write_status(&job, &status)?;
             send(EpisodeEvent::StepDone {
                 id: ep.id,
                 prediction: Box::new(s.preds[s.preds.len() - 1].clone()),
@@ -458,7 +472,7 @@ pub async fn run_episode(
     if status.status == Status::Running && cancel.is_cancelled() {
         status.status = Status::Stopped;
     }
-    status.write(&dir)?;
+    write_status(&job, &status)?;
     send(EpisodeEvent::Finished {
         id: ep.id,
         status: Box::new(status.clone()),

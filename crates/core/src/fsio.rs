@@ -337,6 +337,11 @@ impl Staged {
         &self.path
     }
 
+    /// The temporary file, until it is committed.
+    pub(crate) fn tmp_path(&self) -> &Path {
+        &self.tmp
+    }
+
     /// Commits only if the destination still has this stamp (see [`file_stamp`]): a file
     /// another program rewrote after we read it is left alone rather than replaced by a
     /// version made from the old content.

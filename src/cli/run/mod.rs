@@ -88,9 +88,15 @@ token.json is missing, empty or out of step is run again from its last good step
 RUN/run.json records the method, models, prompts and depth; a folder whose run.json differs
 is refused. Each running episode holds RUN/EPISODE/.agrivln.lock, so several processes (or
 --shard jobs on machines sharing RUN) can write one run folder without running an episode twice.
-Exit status: 0 when every episode ended, 1 when some failed or the dataset holds errors
+Every write checks the lock is still this process's: one suspended past --stale-after, whose
+episode another process took over, writes nothing more of it. Ctrl-C, SIGTERM (scancel, time
+limits, preemption) and SIGHUP abandon the step in flight, release the locks and mark the
+episodes stopped; --resume continues them.
+Exit status: 0 when every episode ended; 1 when some failed or the dataset holds errors
 `agrivln check` reports (the episodes are still run; every error is listed, and the last line
-says so), 130 after Ctrl-C.")]
+says so); 3 when nothing failed but episodes were left to other processes holding their locks
+(listed at the end, and left out of the table); 2 for a value out of range; 130 after Ctrl-C,
+143 after SIGTERM, 129 after SIGHUP.")]
 pub struct RunArgs {
     /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
     pub dataset: PathBuf,
@@ -168,6 +174,16 @@ pub struct RunArgs {
     /// that died without removing its locks). Never while that job may still run.
     #[arg(long)]
     pub steal_locks: bool,
+    /// How long another process's episode lock may go unrefreshed before this run takes it
+    /// over (its holder was killed, or suspended: a suspended holder that wakes up finds
+    /// it lost the lock and writes nothing more). At least 3 heartbeats (--lock-heartbeat);
+    /// a holder with a slower heartbeat is always given 3 of its own. E.g. 90s, 10m, 1h.
+    #[arg(long, value_name = "DURATION", default_value = "10m", value_parser = numbers::duration)]
+    pub stale_after: Duration,
+    /// How often this run refreshes the locks of the episodes it runs (the heartbeat that
+    /// tells other processes it is alive), at least 1 s.
+    #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = numbers::duration)]
+    pub lock_heartbeat: Duration,
     /// End an episode once its A2A verdict is fixed (same SR/NE/ISR, fewer calls).
     #[arg(long)]
     pub early_exit: bool,
@@ -222,6 +238,12 @@ pub struct RunArgs {
 
 /// Runs the command.
 pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
+    // A pair of flags out of range is refused as one out of range is (exit status 2),
+    // before any work.
+    if let Err(e) = agrivln_core::run::lock::LockTiming::new(a.lock_heartbeat, a.stale_after) {
+        agrivln_core::say!("error: {e}");
+        return Ok(ExitCode::from(2));
+    }
     let plan = RunPlan::resolve(&a)?;
     // Temporary files a killed run left in the folder this one resumes (docs/limits.md, "Temporary files").
     let swept = agrivln_core::fsio::sweep_stale_temps_below(&plan.out);
@@ -251,24 +273,26 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
         .context("cannot start the async runtime")?;
     let shared: Vec<Arc<Episode>> = plan.episodes.iter().cloned().map(Arc::new).collect();
     let cfg = plan.batch.clone();
+    // The exit status of the signal that stopped the run (0: none did).
+    let stopped_by = Arc::new(std::sync::atomic::AtomicU8::new(0));
     let summary = rt.block_on(async {
         let (tx, cancel) = Cancel::new();
+        let stopped_by = stopped_by.clone();
+        let mut signals = StopSignals::new()?;
         tokio::spawn(async move {
-            if tokio::signal::ctrl_c().await.is_ok() {
-                agrivln_core::say!("\ninterrupted: letting the writes in flight finish (Ctrl-C again quits at once)");
-                let _ = tx.send(true);
-                if tokio::signal::ctrl_c().await.is_ok() {
-                    std::process::exit(130);
-                }
-            }
+            let (first, code) = signals.next().await;
+            stopped_by.store(code, std::sync::atomic::Ordering::SeqCst);
+            agrivln_core::say!(
+                "\n{first}: stopping: the step in flight is abandoned, the locks are released (a second signal quits at once)"
+            );
+            let _ = tx.send(true);
+            let (_, again) = signals.next().await;
+            std::process::exit(again.into());
         });
         run_batch(shared, cfg, cancel, None).await
     })?;
     rt.shutdown_timeout(Duration::from_secs(1));
     for (_, why) in &summary.repaired {
-        agrivln_core::say!("note: {why}");
-    }
-    for (_, why) in &summary.busy {
         agrivln_core::say!("note: {why}");
     }
     for (id, why) in &summary.failed {
@@ -288,10 +312,9 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
             format!(" ({} from their last good step)", summary.repaired.len())
         },
         summary.skipped,
-        if summary.busy.is_empty() {
-            String::new()
-        } else {
-            format!(", {} left to other processes", summary.busy.len())
+        match summary.busy.len() + summary.lost.len() {
+            0 => String::new(),
+            n => format!(", {n} left to other processes"),
         },
         summary.failed.len(),
         t.steps,
@@ -306,13 +329,22 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
         summary.elapsed.as_secs_f64()
     );
     if summary.interrupted {
+        say_unfinished(&summary);
         agrivln_core::say!("interrupted: run again with --resume to continue");
-        return Ok(ExitCode::from(130));
+        let code = stopped_by.load(std::sync::atomic::Ordering::SeqCst);
+        return Ok(ExitCode::from(if code == 0 { 130 } else { code }));
     }
     if !plan.quiet {
-        let failed: Vec<_> = summary.failed.iter().map(|(id, _)| *id).collect();
-        print_table(plan, &failed);
+        let left_out: Vec<_> = summary
+            .failed
+            .iter()
+            .chain(&summary.busy)
+            .chain(&summary.lost)
+            .map(|(id, _)| *id)
+            .collect();
+        print_table(plan, &left_out);
     }
+    let unfinished = say_unfinished(&summary);
     if !summary.failed.is_empty() {
         let n = summary.failed.len();
         // --resume finishes an episode that stopped part-way, not one whose folder holds
@@ -336,11 +368,69 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
         }
     }
     let dataset_bad = say_dataset_errors(plan);
-    Ok(if summary.failed.is_empty() && !dataset_bad {
-        ExitCode::SUCCESS
-    } else {
+    Ok(if !summary.failed.is_empty() || dataset_bad {
         ExitCode::from(1)
+    } else if unfinished {
+        ExitCode::from(EXIT_UNFINISHED)
+    } else {
+        ExitCode::SUCCESS
     })
+}
+
+/// The exit status of a run that failed nothing but left episodes to other processes
+/// (their locks were held by live processes, or were taken over while this one was
+/// suspended): the work is not done, though nothing went wrong here.
+pub const EXIT_UNFINISHED: u8 = 3;
+
+/// Lists the episodes this process left to others, a line each; true when there were any.
+fn say_unfinished(summary: &agrivln_agent::batch::BatchSummary) -> bool {
+    let n = summary.busy.len() + summary.lost.len();
+    if n == 0 {
+        return false;
+    }
+    agrivln_core::say!(
+        "{n} episode{} not finished by this process (left to other processes, and out of the table); running the command again once they are done finds them finished:",
+        if n == 1 { " is" } else { "s are" }
+    );
+    let mut all: Vec<&(agrivln_core::episode::EpisodeId, String)> =
+        summary.busy.iter().chain(&summary.lost).collect();
+    all.sort();
+    for (_, why) in all {
+        agrivln_core::say!("  {why}");
+    }
+    true
+}
+
+/// The signals that stop a run as Ctrl-C does: SIGINT (Ctrl-C), SIGTERM (`scancel`, a
+/// job's time limit, preemption, requeueing: Slurm sends it, then SIGKILL 30 s later by
+/// default) and SIGHUP (the terminal or the session went away).
+struct StopSignals {
+    term: tokio::signal::unix::Signal,
+    hup: tokio::signal::unix::Signal,
+}
+
+impl StopSignals {
+    fn new() -> anyhow::Result<StopSignals> {
+        use tokio::signal::unix::{SignalKind, signal};
+        Ok(StopSignals {
+            term: signal(SignalKind::terminate()).context("cannot handle SIGTERM")?,
+            hup: signal(SignalKind::hangup()).context("cannot handle SIGHUP")?,
+        })
+    }
+
+    /// The next one: how to say it, and the conventional exit status (128 + its number).
+    async fn next(&mut self) -> (&'static str, u8) {
+        tokio::select! {
+            r = tokio::signal::ctrl_c() => {
+                if r.is_err() {
+                    std::future::pending::<()>().await;
+                }
+                ("interrupted (Ctrl-C)", 130)
+            }
+            _ = self.term.recv() => ("SIGTERM (scancel, a time limit or preemption)", 143),
+            _ = self.hup.recv() => ("SIGHUP (the terminal or session closed)", 129),
+        }
+    }
 }
 
 /// The closing line for errors found in the dataset (printed as it was read), as `eval`
@@ -358,23 +448,24 @@ fn say_dataset_errors(plan: &RunPlan) -> bool {
     n > 0
 }
 
-/// The eval table of the episodes that did not fail: a failed episode stopped because of
-/// its server, not its navigation, and scoring its partial predictions would count the
-/// failure as a deviation.
+/// The eval table of the episodes that ended: a failed episode stopped because of its
+/// server, not its navigation, and one still running elsewhere (or stopped) has not been
+/// decided yet; scoring their partial predictions would count them as deviations.
 /// Returns how many were left out.
-fn print_table(plan: &RunPlan, failed: &[agrivln_core::episode::EpisodeId]) -> usize {
+fn print_table(plan: &RunPlan, left_out: &[agrivln_core::episode::EpisodeId]) -> usize {
     let episodes = &plan.episodes;
     let run = RunDir::new(&plan.out);
-    // Failed in this batch (including those refused before running, such as a finished
-    // episode whose files are gone) or marked failed on disk by an earlier one.
+    // Failed or left to another process in this batch (including those refused before
+    // running, such as a finished episode whose files are gone), or marked on disk as not
+    // ended by an earlier one.
     let scored: Vec<Episode> = episodes
         .iter()
         .filter(|e| {
-            !failed.contains(&e.id)
-                && !agrivln_core::run::RunStatus::load(&run.episode_dir(e.id))
+            !left_out.contains(&e.id)
+                && agrivln_core::run::RunStatus::load(&run.episode_dir(e.id))
                     .ok()
                     .flatten()
-                    .is_some_and(|s| s.status == agrivln_core::run::status::Status::Failed)
+                    .is_none_or(|s| s.is_done())
         })
         .cloned()
         .collect();
@@ -420,8 +511,9 @@ fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
         let failed = print_table(plan, &[]);
         if failed > 0 {
             agrivln_core::say!(
-                "{failed} failed episode{} left out of the table (their run_status.json says why; --resume finishes them)",
-                if failed == 1 { " is" } else { "s are" }
+                "{failed} episode{} that did not end (failed, stopped, or run by another process) {} left out of the table (their run_status.json says why; --resume finishes them)",
+                if failed == 1 { "" } else { "s" },
+                if failed == 1 { "is" } else { "are" }
             );
         }
     }

@@ -92,6 +92,8 @@ impl RunPlan {
             manifest: Some(manifest),
             adopt: a.adopt,
             steal_locks: a.steal_locks,
+            lock_timing: agrivln_core::run::lock::LockTiming::new(a.lock_heartbeat, a.stale_after)
+                .map_err(anyhow::Error::msg)?,
             out: a.out.clone(),
             method: method.name().to_string(),
             loop_opts: LoopOptions {

@@ -21,6 +21,7 @@ use crate::prompt::Templates;
 use crate::vlm::ChatClient;
 use crate::{Cancel, EpisodeEvent, EpisodeJob, LoopOptions, Policy, failed_status, run_episode};
 use agrivln_core::episode::{Episode, EpisodeId};
+use agrivln_core::run::lock::{LockLost, LockTiming};
 use agrivln_core::run::status::{RunStatus, Status};
 use agrivln_core::run::{Claim, EpisodeLock, RunDir, RunManifest, Subtask};
 
@@ -92,6 +93,8 @@ pub struct BatchConfig {
     pub adopt: bool,
     /// Take over every episode lock, live or not (another host's crashed job).
     pub steal_locks: bool,
+    /// How often this process refreshes its locks and when another's is stale.
+    pub lock_timing: LockTiming,
 }
 
 /// How a batch went.
@@ -103,6 +106,9 @@ pub struct BatchSummary {
     pub skipped: usize,
     /// Left to another process that holds their lock, and why.
     pub busy: Vec<(EpisodeId, String)>,
+    /// Taken over by another process while this one ran them (this one was suspended past
+    /// the stale limit): stopped here without writing, and why.
+    pub lost: Vec<(EpisodeId, String)>,
     /// Episodes whose files disagreed and were run again from their last good step: what
     /// was wrong and where they went on from.
     pub repaired: Vec<(EpisodeId, String)>,
@@ -213,14 +219,16 @@ pub async fn run_batch(
         m.claim(&cfg.out, cfg.adopt)?;
     }
     let busy: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
+    let lost: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
     let repaired: Arc<Mutex<Vec<(EpisodeId, String)>>> = Arc::new(Mutex::new(Vec::new()));
     let held: Arc<Mutex<Vec<Arc<EpisodeLock>>>> = Arc::new(Mutex::new(Vec::new()));
     // Finished by another process between the first look and the lock.
     let late_skips = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let heartbeat = {
         let held = held.clone();
+        let every = cfg.lock_timing.heartbeat;
         tokio::spawn(async move {
-            let mut tick = tokio::time::interval(agrivln_core::run::lock::HEARTBEAT);
+            let mut tick = tokio::time::interval(every);
             loop {
                 tick.tick().await;
                 let locks: Vec<Arc<EpisodeLock>> =
@@ -258,8 +266,9 @@ pub async fn run_batch(
                 ev_tx.clone(),
                 lane.clone(),
             );
-            let (busy, repaired, held, late_skips) = (
+            let (busy, lost, repaired, held, late_skips) = (
                 busy.clone(),
+                lost.clone(),
                 repaired.clone(),
                 held.clone(),
                 late_skips.clone(),
@@ -273,7 +282,7 @@ pub async fn run_batch(
                         break;
                     };
                     let dir = cfg.out.join(ep.id.to_string());
-                    let lock = match EpisodeLock::claim(&dir, cfg.steal_locks) {
+                    let lock = match EpisodeLock::claim(&dir, cfg.steal_locks, &cfg.lock_timing) {
                         Ok(Claim::Held(l)) => Arc::new(l),
                         Ok(Claim::Busy(why)) => {
                             if let Ok(mut b) = busy.lock() {
@@ -304,7 +313,7 @@ pub async fn run_batch(
                             late_skips.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                             Ok(None)
                         }
-                        _ => episode(&cfg, &lane, ep.clone(), dir, &cancel, &ev_tx)
+                        _ => episode(&cfg, &lane, ep.clone(), dir, &lock, &cancel, &ev_tx)
                             .await
                             .map(Some),
                     };
@@ -326,6 +335,13 @@ pub async fn run_batch(
                             }
                         }
                         Ok(_) => {}
+                        // Another process runs it now: not a failure of this one's, and
+                        // nothing of it is written here any more.
+                        Err(e) if e.downcast_ref::<LockLost>().is_some() => {
+                            if let Ok(mut l) = lost.lock() {
+                                l.push((ep.id, format!("{e}")));
+                            }
+                        }
                         Err(e) => {
                             if let Ok(mut f) = failed.lock() {
                                 f.push((ep.id, format!("{e:#}")));
@@ -363,6 +379,12 @@ pub async fn run_batch(
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
     );
     summary.busy.sort();
+    summary.lost = std::mem::take(
+        &mut *lost
+            .lock()
+            .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
+    );
+    summary.lost.sort();
     summary.repaired = std::mem::take(
         &mut *repaired
             .lock()
@@ -381,6 +403,7 @@ async fn episode(
     lane: &Lane,
     ep: Arc<Episode>,
     dir: PathBuf,
+    lock: &Arc<EpisodeLock>,
     cancel: &Cancel,
     ev: &mpsc::UnboundedSender<EpisodeEvent>,
 ) -> anyhow::Result<RunStatus> {
@@ -400,7 +423,7 @@ async fn episode(
             Err(e) => {
                 let status = failed_status(&cfg.method, ep.step_keys().len(), &e);
                 std::fs::create_dir_all(&dir)?;
-                status.write(&dir)?;
+                lock.commit(vec![status.stage(&dir)?])?;
                 let _ = ev.send(EpisodeEvent::Finished {
                     id: ep.id,
                     status: Box::new(status.clone()),
@@ -415,6 +438,7 @@ async fn episode(
         stl,
         policy: lane.policy.clone(),
         method: cfg.method.clone(),
+        lock: Some(lock.clone()),
     };
     run_episode(job, &cfg.loop_opts, Some(ev), cancel).await
 }

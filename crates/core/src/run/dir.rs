@@ -180,17 +180,39 @@ pub fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Opti
 
 /// Writes predict.json atomically.
 pub fn write_predictions(dir: &Path, preds: &[Prediction]) -> Result<(), FileError> {
-    fsio::write_json(&dir.join(names::PREDICT), preds, PREDICT_INDENT)
+    stage_predictions(dir, preds)?.commit()
 }
 
 /// Writes token.json atomically.
 pub fn write_tokens(dir: &Path, tokens: &[TokenEntry]) -> Result<(), FileError> {
-    fsio::write_json(&dir.join(names::TOKEN), tokens, TOKEN_INDENT)
+    stage_tokens(dir, tokens)?.commit()
 }
 
 /// Writes STL.json atomically.
 pub fn write_stl(dir: &Path, stl: &[Subtask]) -> Result<(), FileError> {
-    fsio::write_json(&dir.join(names::STL), stl, STL_INDENT)
+    stage_stl(dir, stl)?.commit()
+}
+
+/// predict.json staged, for a writer that commits only while it holds the episode's lock
+/// (crates/core/src/run/lock.rs).
+pub fn stage_predictions(dir: &Path, preds: &[Prediction]) -> Result<fsio::Staged, FileError> {
+    fsio::stage(
+        &dir.join(names::PREDICT),
+        &fsio::to_json_bytes(preds, PREDICT_INDENT),
+    )
+}
+
+/// token.json staged (see [`stage_predictions`]).
+pub fn stage_tokens(dir: &Path, tokens: &[TokenEntry]) -> Result<fsio::Staged, FileError> {
+    fsio::stage(
+        &dir.join(names::TOKEN),
+        &fsio::to_json_bytes(tokens, TOKEN_INDENT),
+    )
+}
+
+/// STL.json staged (see [`stage_predictions`]).
+pub fn stage_stl(dir: &Path, stl: &[Subtask]) -> Result<fsio::Staged, FileError> {
+    fsio::stage(&dir.join(names::STL), &fsio::to_json_bytes(stl, STL_INDENT))
 }
 
 /// Writes evaluate.json atomically (untouched when it already holds the same verdict).
@@ -341,7 +363,12 @@ impl<'de: 'a, 'a> serde::Deserialize<'de> for RawEntry<'a> {
 /// Writes log.json atomically in the reference's layout: one entry per block with the
 /// subtask list on one line.
 pub fn write_log(dir: &Path, log: &[LogEntry]) -> Result<(), FileError> {
-    fsio::write_atomic(&dir.join(names::LOG), &log_bytes(log))
+    stage_log(dir, log)?.commit()
+}
+
+/// log.json staged (see [`stage_predictions`]).
+pub fn stage_log(dir: &Path, log: &[LogEntry]) -> Result<fsio::Staged, FileError> {
+    fsio::stage(&dir.join(names::LOG), &log_bytes(log))
 }
 
 fn log_bytes(log: &[LogEntry]) -> Vec<u8> {
