@@ -33,7 +33,9 @@ land before evaluate.json, and neither when either cannot be written (a full dis
 names what of each episode was written, and evaluating again finishes it. Temporary files left
 in the run by a killed agrivln are removed. Exit status: 0 (warnings included), 1 when a file
 could not be read or written or the dataset holds errors `agrivln check` reports (the episodes
-are still scored and the table printed), 130 after Ctrl-C.")]
+are still scored and the table printed), 3 when episodes that have not ended were scored as
+they stand (each is named: its lock is there, a run still going, killed or suspended, or its
+run_status.json says running, stopped or failed), 130 after Ctrl-C.")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -275,11 +277,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     }
     let mut evaluations = Vec::new();
     let mut failed = false;
+    let mut unfinished = false;
     for root in &a.runs {
         let Some(ev) = score_run(&plan, root)? else {
             return Ok(ExitCode::from(130));
         };
         failed |= say_problems(root, &ev, plan.episodes.len());
+        unfinished |= say_unfinished(root, &plan);
         evaluations.push(ev);
     }
     // Two folders of one name (runs/fixed, other/fixed) are told apart by their paths.
@@ -313,7 +317,45 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         );
         return Ok(ExitCode::from(1));
     }
+    if unfinished {
+        return Ok(ExitCode::from(EXIT_UNFINISHED));
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The exit status when the table holds episodes that had not ended (a run still going,
+/// killed or suspended): their scores are in it, as the reference scores what is there,
+/// but they are not final.
+const EXIT_UNFINISHED: u8 = 3;
+
+/// Names each scored episode of a run that has not ended (its lock is there, or its
+/// run_status.json says `running`, `stopped` or `failed`); true when there were any.
+fn say_unfinished(root: &std::path::Path, plan: &EvalPlan) -> bool {
+    const SHOWN: usize = 12;
+    let ids: Vec<_> = plan.episodes.iter().map(|e| e.id).collect();
+    let found = agrivln_core::run::status::unfinished_in(&RunDir::new(root), &ids);
+    if found.is_empty() {
+        return false;
+    }
+    agrivln_core::say!(
+        "warning: {}: {} episode{} not ended and {} scored as {} stand{} (the scores are not final; exit status 3):",
+        root.display(),
+        found.len(),
+        if found.len() == 1 { " has" } else { "s have" },
+        if found.len() == 1 { "is" } else { "are" },
+        if found.len() == 1 { "it" } else { "they" },
+        if found.len() == 1 { "s" } else { "" },
+    );
+    for f in found.iter().take(SHOWN) {
+        agrivln_core::say!("  {f}");
+    }
+    if found.len() > SHOWN {
+        agrivln_core::say!(
+            "  … and {} more (`agrivln check --run` lists every one)",
+            found.len() - SHOWN
+        );
+    }
+    true
 }
 
 /// Scores one run folder; `None` when Ctrl-C stopped it (the run is left as it was).

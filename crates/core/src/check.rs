@@ -236,6 +236,13 @@ pub(crate) fn check_run(
                 p.extend(check_steps(&dir));
             }
             p.extend(leftovers(&dir));
+            if let Some(what) = crate::run::status::unfinished(&dir) {
+                p.push(Problem::warning(
+                    &dir,
+                    None,
+                    format!("unfinished: {what}; `agrivln eval` scores it as it stands"),
+                ));
+            }
             p
         })
         .collect();
