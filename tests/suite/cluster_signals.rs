@@ -326,3 +326,35 @@ fn eval_and_check_name_every_episode_that_has_not_ended() {
     }
     assert!(!c.contains("garden_1: "), "{c}");
 }
+
+#[test]
+fn lock_timings_out_of_range_are_refused_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let run = d.path().join("r");
+    for (extra, says) in [
+        (["--stale-after", "2s"], "shorter than 3 heartbeats"),
+        (["--stale-after", "10d"], "not a usable duration"),
+        (["--lock-heartbeat", "0.5"], "too short"),
+    ] {
+        let mut args = vec![
+            "run",
+            s(&ds),
+            "--method",
+            "fixed",
+            "--out",
+            s(&run),
+            "--headless",
+        ];
+        args.extend(extra);
+        if extra[0] == "--stale-after" && extra[1] == "2s" {
+            args.extend(["--lock-heartbeat", "1s"]);
+        }
+        let o = command(&args).output().unwrap();
+        let e = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {e}");
+        assert!(e.contains(says), "{extra:?}: {e}");
+        assert!(!run.exists(), "{extra:?}: nothing written");
+    }
+}
