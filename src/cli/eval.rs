@@ -371,7 +371,7 @@ const EXIT_UNFINISHED: u8 = 3;
 fn say_unfinished(root: &std::path::Path, plan: &EvalPlan) -> bool {
     const SHOWN: usize = 12;
     let ids: Vec<_> = plan.episodes.iter().map(|e| e.id).collect();
-    let found = agrivln_core::run::status::unfinished_in(&RunDir::new(root), &ids);
+    let found = agrivln_core::run::unfinished::unfinished_in(&RunDir::new(root), &ids);
     if found.is_empty() {
         return false;
     }

@@ -236,7 +236,7 @@ pub(crate) fn check_run(
                 p.extend(check_steps(&dir));
             }
             p.extend(leftovers(&dir));
-            if let Some(what) = crate::run::status::unfinished(&dir) {
+            if let Some(what) = crate::run::unfinished::unfinished(&dir) {
                 p.push(Problem::warning(
                     &dir,
                     None,

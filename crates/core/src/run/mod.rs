@@ -13,6 +13,7 @@ pub mod resume;
 pub mod status;
 pub mod stl;
 pub mod token;
+pub mod unfinished;
 
 pub use dir::{EpisodeRun, EvalRun, RunDir, names};
 pub use evaluate::{EvaluateFile, StopType};

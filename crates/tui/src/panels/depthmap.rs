@@ -35,7 +35,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     );
     let body = inner(area);
     if !app.has_depth() {
-        message(f, body, t, "no depth source: start with --depth-dir DIR", false);
+        message(
+            f,
+            body,
+            t,
+            "no depth source: start with --depth-dir DIR",
+            false,
+        );
         return;
     }
     image_body(f, app, Panel::DepthMap, body);

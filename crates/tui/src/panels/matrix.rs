@@ -67,7 +67,13 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     );
     let d = match depth {
         _ if !app.has_depth() => {
-            return message(f, body, t, "no depth source: start with --depth-dir DIR", false);
+            return message(
+                f,
+                body,
+                t,
+                "no depth source: start with --depth-dir DIR",
+                false,
+            );
         }
         None => return message(f, body, t, "loading…", false),
         Some(Err(e)) => return message(f, body, t, e, true),
