@@ -61,7 +61,7 @@ impl AnnotateArgs {
             &[],
             &self.depth,
             &self.display,
-            agrivln_depth::MatrixSize::DEFAULT,
+            Some(agrivln_depth::MatrixSize::DEFAULT),
             None,
         )?;
         shard::globs(&self.episodes)?;

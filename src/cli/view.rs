@@ -120,9 +120,10 @@ pub struct ViewArgs {
     /// How the terminal UI looks and reacts.
     #[command(flatten)]
     pub display: DisplayArgs,
-    /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36; at most 640x360).
-    #[arg(long, value_name = "COLSxROWS", default_value = "16x9", value_parser = parse_matrix)]
-    pub matrix: MatrixSize,
+    /// Depth matrix columns × rows (A2A: 16x9, 32x18, 64x36; at most 640x360). Default: the
+    /// size the first run's prompts printed (its run.json `matrix`), else 16x9.
+    #[arg(long, value_name = "COLSxROWS", value_parser = parse_matrix)]
+    pub matrix: Option<MatrixSize>,
     /// Open this episode instead of the browser.
     #[arg(long, value_name = "ID")]
     pub episode: Option<String>,
@@ -131,6 +132,26 @@ pub struct ViewArgs {
 /// The sample run shipped with the repository (a depth-rule baseline over `episodes/`),
 /// opened by plain `agrivln` so the first screen has predictions and thoughts.
 pub const SAMPLE_RUN: &str = "sample-runs/depth-rule";
+
+/// The matrix size the first run's prompts printed, from its run.json (`None` without one,
+/// or for a run that recorded none), so the viewer shows the grid the model was sent.
+fn run_matrix(runs: &[PathBuf]) -> anyhow::Result<Option<MatrixSize>> {
+    let Some(first) = runs.first() else {
+        return Ok(None);
+    };
+    let Some(m) = agrivln_core::run::RunManifest::load(first)? else {
+        return Ok(None);
+    };
+    let Some(text) = m.matrix else {
+        return Ok(None);
+    };
+    text.parse().map(Some).map_err(|e: String| {
+        anyhow::anyhow!(
+            "{}: entry \"matrix\": {e}; pass --matrix COLSxROWS to choose the grid",
+            agrivln_core::run::RunManifest::path(first).display()
+        )
+    })
+}
 
 impl ViewArgs {
     /// What plain `agrivln` opens: `episodes` with the sample run, on the first episode,
@@ -212,7 +233,7 @@ impl ViewConfig {
         runs: &[PathBuf],
         depth: &DepthSourceArgs,
         display: &DisplayArgs,
-        matrix: MatrixSize,
+        matrix: Option<MatrixSize>,
         episode: Option<String>,
     ) -> anyhow::Result<ViewConfig> {
         Dataset::discover(dataset)?;
@@ -220,6 +241,10 @@ impl ViewConfig {
         for r in runs {
             agrivln_core::run::RunDir::open(r)?;
         }
+        let matrix = match matrix {
+            Some(m) => m,
+            None => run_matrix(runs)?.unwrap_or(MatrixSize::DEFAULT),
+        };
         Ok(ViewConfig {
             dataset: dataset.to_path_buf(),
             runs: runs.to_vec(),

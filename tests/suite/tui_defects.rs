@@ -344,3 +344,38 @@ fn the_status_line_says_which_image_protocol_and_why() {
     assert!(sixel.starts_with("images: sixel"), "{sixel}");
     let _ = Path::new("");
 }
+
+/// Without --matrix the viewer shows the grid the run's prompts printed (run.json's
+/// `matrix`), so its claims' cells are on screen; --matrix still wins, and a run.json whose
+/// matrix cannot be read is named with the way out.
+#[test]
+fn the_viewer_takes_the_runs_matrix_size_from_run_json() {
+    let tmp = tempfile::tempdir().unwrap();
+    tui_support::write_fixture(tmp.path());
+    let run = tmp.path().join("runs/good-run");
+    let mut m = agrivln_core::run::RunManifest::new("mde-matrix");
+    m.matrix = Some("32x18".into());
+    agrivln_core::fsio::write_json(&agrivln_core::run::RunManifest::path(&run), &m, 2).unwrap();
+    let ds = tmp.path().join("dataset");
+    let depth = tmp.path().join("depth");
+    let title = |a: &agrivln::cli::view::ViewArgs| {
+        let mut h = Harness::new(a, 140, 44);
+        h.key(KeyCode::Enter);
+        let s = h.screen();
+        s.lines()
+            .find_map(|l| l.find("depth matrix ").map(|i| l[i..i + 19].to_string()))
+            .unwrap_or_else(|| panic!("{s}"))
+    };
+    let mut a = args(&ds, std::slice::from_ref(&run), Some(&depth));
+    assert!(title(&a).starts_with("depth matrix 32×18"), "{}", title(&a));
+    a.matrix = Some("16x9".parse().unwrap());
+    assert!(title(&a).starts_with("depth matrix 16×9"), "{}", title(&a));
+    a.matrix = None;
+    m.matrix = Some("many".into());
+    agrivln_core::fsio::write_json(&agrivln_core::run::RunManifest::path(&run), &m, 2).unwrap();
+    let e = a.resolve().err().unwrap().to_string();
+    assert!(
+        e.contains("run.json: entry \"matrix\"") && e.contains("--matrix"),
+        "{e}"
+    );
+}

@@ -124,7 +124,7 @@ impl App {
         let (cols, rows) = self.matrix_shape();
         (size.cols != cols || size.rows != rows).then(|| {
             format!(
-                "claims cite a {}×{} matrix; start with --matrix {}x{} to see their cells",
+                "claims cite a {}×{} matrix; start with --matrix {}x{} (or open that run first) to see their cells",
                 size.cols, size.rows, size.cols, size.rows
             )
         })
