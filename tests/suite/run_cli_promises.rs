@@ -904,3 +904,64 @@ fn early_exit_from_the_cli_stops_at_the_verdict_and_reports_the_calls_saved() {
     };
     assert_eq!(score(&full), score(&early));
 }
+
+/// Each episode's closing line gives that episode's tokens, then the run's so far: the two
+/// differ from the second episode on, and the episodes' own counts add up to the run's.
+#[test]
+fn progress_lines_give_each_episodes_own_tokens() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let srv = Server::start();
+    let out = d.path().join("run");
+    let o = agrivln(&[
+        "run",
+        s(&ds),
+        "--method",
+        "agrivln",
+        "--vlm",
+        &srv.ollama("m"),
+        "--out",
+        s(&out),
+        "--headless",
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    let pair = |s: &str| -> (u64, u64) {
+        let (p, c) = s.split_once('/').unwrap();
+        (
+            p.parse().unwrap(),
+            c.trim_end_matches(|ch: char| !ch.is_ascii_digit())
+                .parse()
+                .unwrap(),
+        )
+    };
+    let lines: Vec<((u64, u64), (u64, u64))> = err
+        .lines()
+        .filter(|l| l.starts_with('['))
+        .map(|l| {
+            let (mine, run) = l
+                .split_once(" · run so far: ")
+                .unwrap_or_else(|| panic!("{l}"));
+            let mine = pair(mine.rsplit_once("tokens ").unwrap().1);
+            let run = pair(
+                run.split_once("tokens ")
+                    .unwrap()
+                    .1
+                    .split(' ')
+                    .next()
+                    .unwrap(),
+            );
+            (mine, run)
+        })
+        .collect();
+    assert_eq!(lines.len(), 3, "{err}");
+    let (mut p, mut c) = (0, 0);
+    for (mine, run) in &lines {
+        p += mine.0;
+        c += mine.1;
+        assert!(mine.0 > 0, "{err}");
+        assert_eq!(*run, (p, c), "{err}");
+    }
+    assert!(lines[1].0 != lines[1].1, "{err}");
+}

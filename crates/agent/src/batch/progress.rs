@@ -32,6 +32,9 @@ pub struct Progress {
     total: usize,
     started: Instant,
     pub totals: Totals,
+    /// Tokens of each episode in flight (prompt, completion), so the line an episode ends
+    /// with gives its own count beside the run's totals.
+    per_episode: std::collections::HashMap<agrivln_core::episode::EpisodeId, (u64, u64)>,
 }
 
 impl Progress {
@@ -50,6 +53,7 @@ impl Progress {
             total,
             started: Instant::now(),
             totals: Totals::default(),
+            per_episode: Default::default(),
         }
     }
 
@@ -73,17 +77,28 @@ impl Progress {
     pub fn on(&mut self, e: &EpisodeEvent, quiet: bool) {
         match e {
             EpisodeEvent::StepDone {
-                tokens, retries, ..
+                id,
+                tokens,
+                retries,
+                ..
             } => {
+                let (p, c) = (
+                    tokens.token_prompt.unwrap_or(0),
+                    tokens.token_completion.unwrap_or(0),
+                );
                 self.totals.steps += 1;
-                self.totals.prompt_tokens += tokens.token_prompt.unwrap_or(0);
-                self.totals.completion_tokens += tokens.token_completion.unwrap_or(0);
+                self.totals.prompt_tokens += p;
+                self.totals.completion_tokens += c;
+                let mine = self.per_episode.entry(*id).or_default();
+                mine.0 += p;
+                mine.1 += c;
                 self.totals.retries += *retries as u64;
                 if let Some(b) = &self.bar {
                     b.set_message(self.message());
                 }
             }
             EpisodeEvent::Finished { id, status } => {
+                let (p, c) = self.per_episode.remove(id).unwrap_or_default();
                 if matches!(status.status, Status::Running | Status::Stopped) {
                     return; // interrupted; not counted as ended
                 }
@@ -118,8 +133,9 @@ impl Progress {
                             b.println(agrivln_core::text::visible(&format!("{id}: {what}")));
                         }
                     }
+                    // The episode's own tokens (those of the steps run now), then the run's.
                     None if !quiet => agrivln_core::say!(
-                        "[{}/{}] {id}: {what} · {}",
+                        "[{}/{}] {id}: {what}, tokens {p}/{c} · run so far: {}",
                         self.totals.episodes,
                         self.total,
                         self.message()
