@@ -371,3 +371,38 @@ fn the_newest_steps_stay_in_view_at_120x30() {
     assert!(s.contains("4'2 [FORWARD]"), "the newest step is shown: {s}");
     assert!(!s.contains(" 0'0 [FORWARD]"), "the oldest gave way: {s}");
 }
+
+/// An annotation folder says what it is in run.json (method `human`), so `eval` names the
+/// row instead of calling its method unknown; a folder whose run.json is a model's is
+/// refused.
+#[test]
+fn an_annotation_writes_run_json_naming_the_human_row() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("human");
+    let mut h = Harness::annotate(&args(&out, "ana"), 100, 30).unwrap();
+    h.keys("w");
+    drop(h);
+    let m = agrivln_core::run::RunManifest::load(&out).unwrap().unwrap();
+    assert_eq!(m.method, "human");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .args(["eval", "--ci", "none", "-d"])
+        .arg(fixture().join("dataset"))
+        .arg("-r")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let said =
+        String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("human: human"), "{said}");
+    assert!(!said.contains("method and prompts unknown"), "{said}");
+    let model = tmp.path().join("model");
+    let mut mm = agrivln_core::run::RunManifest::new("mde-matrix");
+    mm.matrix = Some("16x9".into());
+    std::fs::create_dir_all(&model).unwrap();
+    agrivln_core::fsio::write_json(&agrivln_core::run::RunManifest::path(&model), &mm, 2).unwrap();
+    let err = Harness::annotate(&args(&model, "ana"), 100, 30)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("run.json of a mde-matrix run"), "{err}");
+}

@@ -57,6 +57,9 @@ pub struct Session {
     finished_here: Vec<usize>,
 }
 
+/// The method run.json names for an annotation.
+pub const HUMAN_METHOD: &str = "human";
+
 impl Session {
     /// Opens a session: reads what `out` already holds for these episodes and resumes at the
     /// first episode that is not finished, after its last saved step.
@@ -81,7 +84,31 @@ impl Session {
                 break;
             }
         }
+        s.mark_as_annotation()?;
         Ok(s)
+    }
+
+    /// Writes run.json naming the folder an annotation (method `human`), once its episodes
+    /// are known to be this annotator's: `eval` then names the row, and `run` refuses to
+    /// write a model's steps into it. A run.json of another method is refused.
+    fn mark_as_annotation(&self) -> Result<(), FileError> {
+        use agrivln_core::run::RunManifest;
+        let path = RunManifest::path(&self.out);
+        match RunManifest::load(&self.out)? {
+            Some(m) if m.method == HUMAN_METHOD => Ok(()),
+            Some(m) => Err(FileError::new(
+                path,
+                format!(
+                    "is the run.json of a {} run, so this folder is not an annotation: choose another --out",
+                    m.method
+                ),
+            )),
+            None => {
+                std::fs::create_dir_all(&self.out)
+                    .map_err(|e| FileError::new(&self.out, format!("cannot be created ({e})")))?;
+                agrivln_core::fsio::write_json(&path, &RunManifest::new(HUMAN_METHOD), 2)
+            }
+        }
     }
 
     fn load_steps(&self, i: usize) -> Result<Vec<StepRecord>, FileError> {
