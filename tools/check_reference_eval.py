@@ -414,9 +414,15 @@ def main():
                 diffs.append(f"{name}: evaluate.json reference {json.dumps(vr)} agrivln {json.dumps(vo)}")
             same_bytes += ev_r == ev_o
             # agrivln ends its files with a newline; json.dump does not.
-            same_text += ev_r.rstrip(b"\n") == ev_o.rstrip(b"\n")
+            if ev_r.rstrip(b"\n") == ev_o.rstrip(b"\n"):
+                same_text += 1
+            else:
+                diffs.append(f"{name}: evaluate.json bytes differ: reference {ev_r!r} agrivln {ev_o!r}")
             pr, po = read(os.path.join(r, "predict.json")), read(os.path.join(o, "predict.json"))
-            same_predict += pr.rstrip(b"\n") == po.rstrip(b"\n")
+            if pr.rstrip(b"\n") == po.rstrip(b"\n"):
+                same_predict += 1
+            else:
+                diffs.append(f"{name}: predict.json bytes differ")
             jr = [x["judge"] for x in json.loads(pr)]
             jo = [x["judge"] for x in json.loads(po)]
             if jr == jo:
@@ -436,7 +442,8 @@ def main():
             print("  " + d)
         for name, e in list(crashed.items())[: a.show]:
             print(f"  {name}: reference raised {e}")
-        return 0 if not diffs and same_values == scored else 1
+        # Any difference, in values or in bytes (the final newline aside), is exit status 1.
+        return 0 if not diffs and same_values == same_text == same_predict == scored else 1
 
 
 if __name__ == "__main__":
