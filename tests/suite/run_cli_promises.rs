@@ -318,10 +318,8 @@ fn several_servers_and_shards_share_one_run() {
     let all = ["farm_1", "farm_2", "garden_1"];
     let done = |e: &&str| out.join(e).join("run_status.json").exists();
     let first: Vec<&str> = all.iter().copied().filter(done).collect();
-    assert!(
-        !first.is_empty() && first.len() < 3,
-        "shard 1/2 ran {first:?}"
-    );
+    // Episode i of the sorted dataset belongs to shard i mod N + 1 (docs/run.md).
+    assert_eq!(first, ["farm_1", "garden_1"], "shard 1/2 ran {first:?}");
     let before: Vec<Vec<u8>> = first
         .iter()
         .map(|e| std::fs::read(out.join(e).join("predict.json")).unwrap())
