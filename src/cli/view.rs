@@ -70,6 +70,9 @@ pub struct DisplayArgs {
     /// Key map file (default: ~/.config/agrivln/keys.toml when present).
     #[arg(long, value_name = "PATH")]
     pub keys: Option<PathBuf>,
+    /// Where `e` writes the step's figure (default: figures/ in the working folder).
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
 }
 
 impl Default for DisplayArgs {
@@ -78,6 +81,7 @@ impl Default for DisplayArgs {
             protocol: ProtocolArg::Auto,
             theme: "dark".into(),
             keys: None,
+            figures: None,
         }
     }
 }
@@ -224,6 +228,8 @@ pub struct ViewConfig {
     pub matrix: MatrixSize,
     /// Open this episode instead of the browser.
     pub episode: Option<String>,
+    /// `--figures`: where `e` writes.
+    pub figures: Option<PathBuf>,
 }
 
 impl ViewConfig {
@@ -254,6 +260,7 @@ impl ViewConfig {
             protocol: display.protocol,
             matrix,
             episode,
+            figures: display.figures.clone(),
         })
     }
 }
@@ -359,6 +366,9 @@ pub fn build_app(
     );
     if let Some(i) = open {
         app.open(i);
+    }
+    if let Some(dir) = &c.figures {
+        app.write_figures_to(dir.clone());
     }
     Ok(app)
 }

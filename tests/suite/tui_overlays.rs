@@ -297,12 +297,15 @@ fn the_export_key_writes_the_step_figure() {
     h.keys("a");
     assert_eq!(h.app.key().to_string(), "1'0");
     h.keys("e");
-    let path = out.path().join("figs").join("farm_1_1'0.png");
+    // No shell-special character in the name, and the whole path on the status line.
+    let path = out.path().join("figs").join("farm_1_1-0.png");
     let s = snap(&mut h);
     assert!(
-        s.contains("wrote ") && s.contains("farm_1_1'0.png"),
+        s.contains("wrote ") && s.contains("farm_1_1-0.png"),
         "the status line names the file: {s}"
     );
+    let shown = s.lines().find(|l| l.contains("wrote ")).unwrap();
+    assert!(shown.contains(&path.display().to_string()), "{shown}");
     let img = image::open(&path).expect("a PNG that decodes");
     assert!(img.width() > 200 && img.height() > 100);
     // A folder that cannot be made is said in place, and the viewer goes on.
@@ -313,4 +316,25 @@ fn the_export_key_writes_the_step_figure() {
     assert!(snap(&mut h).contains("figure not written"));
     h.keys("l");
     assert_eq!(h.app.key().to_string(), "1'2");
+}
+
+/// `--figures DIR` is where `e` writes.
+#[test]
+fn the_figures_flag_names_the_folder() {
+    let root = fixture();
+    let out = tempfile::tempdir().unwrap();
+    let mut a = args(
+        &root.join("dataset"),
+        &[root.join("runs/good-run")],
+        Some(&root.join("depth")),
+    );
+    a.display.figures = Some(out.path().join("paper"));
+    let mut h = Harness::new(&a, 160, 48);
+    h.key(KeyCode::Enter);
+    h.keys("e");
+    assert!(
+        out.path().join("paper/farm_1_0-0.png").is_file(),
+        "{}",
+        snap(&mut h)
+    );
 }

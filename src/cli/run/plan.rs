@@ -146,6 +146,7 @@ impl RunPlan {
             protocol: v.display.protocol,
             matrix: v.matrix,
             episode: None,
+            figures: v.display.figures.clone(),
         })
     }
 

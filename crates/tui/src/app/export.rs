@@ -27,7 +27,8 @@ impl App {
     /// status line.
     pub(crate) fn export_figure(&mut self) {
         self.status = Some(match self.write_figure() {
-            Ok(p) => format!("wrote {}", p.display()),
+            // The whole path: the folder is relative to where the viewer was started.
+            Ok(p) => format!("wrote {}", std::path::absolute(&p).unwrap_or(p).display()),
             Err(e) => format!("figure not written: {e:#}"),
         });
     }
@@ -99,7 +100,10 @@ impl App {
                 self.figures.display()
             )
         })?;
-        let path = self.figures.join(format!("{id}_{key}.png"));
+        // `farm_1_1-0.png`: a time key's `'` would need quoting in every shell.
+        let path = self
+            .figures
+            .join(format!("{id}_{}.png", key.to_string().replace('\'', "-")));
         fig.write(&path, None)?;
         Ok(path)
     }
