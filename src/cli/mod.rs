@@ -29,6 +29,10 @@ pub struct Cli {
     /// Size budget of the ground-truth depth cache, like 4G or 500M (default: $AGRIVLN_CACHE_MAX, else 4G).
     #[arg(long, global = true, value_name = "SIZE", value_parser = agrivln_synth::cache_budget::parse_size)]
     pub cache_max: Option<u64>,
+    /// How the default view looks (`agrivln --protocol sixel` is `agrivln view --protocol
+    /// sixel`).
+    #[command(flatten)]
+    pub display: view::DisplayArgs,
 }
 
 #[derive(Debug, Subcommand)]
@@ -89,7 +93,7 @@ pub fn main() -> ExitCode {
         Some(Command::Cache(a)) => cache::run(a),
         Some(Command::Figure(a)) => figure::run(*a),
         Some(Command::Misalign(a)) => misalign::run(a),
-        None => view::run(view::ViewArgs::first_look()),
+        None => view::run(view::ViewArgs::first_look(cli.display)),
     };
     match result {
         Ok(code) => code,

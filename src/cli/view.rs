@@ -160,16 +160,28 @@ fn run_matrix(runs: &[PathBuf]) -> anyhow::Result<Option<MatrixSize>> {
 impl ViewArgs {
     /// What plain `agrivln` opens: `episodes` with the sample run, on the first episode,
     /// when both are in the current folder; else `episodes` in the browser.
-    pub fn first_look() -> ViewArgs {
-        let mut a = ViewArgs::default();
+    pub fn first_look(display: DisplayArgs) -> ViewArgs {
+        ViewArgs {
+            display,
+            ..ViewArgs::default()
+        }
+        .with_first_look()
+    }
+
+    /// `view` with nothing chosen (the default dataset, no run, no episode) starts as plain
+    /// `agrivln` does: with the sample run, on the first episode. Anything chosen is kept.
+    pub fn with_first_look(mut self) -> ViewArgs {
         let run = PathBuf::from(SAMPLE_RUN);
-        if a.dataset.is_dir() && run.is_dir() {
-            a.runs.push(run);
-            a.episode = Dataset::discover(&a.dataset)
+        let nothing_chosen = self.runs.is_empty()
+            && self.episode.is_none()
+            && self.dataset == ViewArgs::default().dataset;
+        if nothing_chosen && self.dataset.is_dir() && run.is_dir() {
+            self.runs.push(run);
+            self.episode = Dataset::discover(&self.dataset)
                 .ok()
                 .and_then(|(d, _)| d.episodes.first().map(|e| e.id.to_string()));
         }
-        a
+        self
     }
 }
 
@@ -459,7 +471,7 @@ pub type ImagesFor = Box<dyn FnOnce(&Theme) -> (ImageClient, ratatui_image::Font
 
 /// Runs the command.
 pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
-    let c = a.resolve()?;
+    let c = a.with_first_look().resolve()?;
     interactive(
         "agrivln view",
         c.protocol,

@@ -68,3 +68,48 @@ fn bad_theme_and_missing_run_name_the_file() {
         stderr(&o)
     );
 }
+
+/// Plain `agrivln` and `agrivln view` start the same way: display flags reach the default
+/// view, and `view` with nothing chosen opens the shipped episodes with the sample run on
+/// the first episode, as plain `agrivln` does; anything chosen is kept.
+#[test]
+fn the_plain_command_and_view_start_alike() {
+    use agrivln::cli::view::{ProtocolArg, ViewArgs};
+    use agrivln::cli::{Cli, Command};
+    use clap::Parser;
+    let top = Cli::try_parse_from(["agrivln", "--protocol", "sixel", "--theme", "light"]).unwrap();
+    assert!(top.command.is_none());
+    assert_eq!(top.display.protocol, ProtocolArg::Sixel);
+    assert_eq!(top.display.theme, "light");
+    // Tests run in the package's folder, which ships episodes/ and sample-runs/.
+    let plain = ViewArgs::first_look(top.display.clone());
+    assert_eq!(
+        plain.runs,
+        [std::path::PathBuf::from(agrivln::cli::view::SAMPLE_RUN)]
+    );
+    assert!(plain.episode.is_some());
+    let Some(Command::View(v)) = Cli::try_parse_from(["agrivln", "view", "--protocol", "sixel"])
+        .unwrap()
+        .command
+    else {
+        panic!("view parses as view");
+    };
+    let v = v.with_first_look();
+    assert_eq!(
+        (v.runs.clone(), v.episode.clone()),
+        (plain.runs.clone(), plain.episode.clone())
+    );
+    assert_eq!(v.display.protocol, ProtocolArg::Sixel);
+    // A run or a dataset of one's own is kept as chosen.
+    let Some(Command::View(mine)) =
+        Cli::try_parse_from(["agrivln", "view", "episodes", "--run", "elsewhere"])
+            .unwrap()
+            .command
+    else {
+        panic!("view parses as view");
+    };
+    assert_eq!(
+        mine.with_first_look().runs,
+        [std::path::PathBuf::from("elsewhere")]
+    );
+}
