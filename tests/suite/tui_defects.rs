@@ -379,3 +379,46 @@ fn the_viewer_takes_the_runs_matrix_size_from_run_json() {
         "{e}"
     );
 }
+
+/// Keys that do nothing where they are pressed say so: `D` in the episode view says where
+/// the dashboard opens; `esc` in the browser clears every filter at once and says so, or
+/// says there was none.
+#[test]
+fn keys_that_do_nothing_here_say_where_they_work() {
+    let mut h = full(140, 44);
+    h.keys("f");
+    let filtered = h.app.browser_rows().len();
+    h.keys("s");
+    assert!(h.app.browser_rows().len() <= filtered);
+    h.key(KeyCode::Esc);
+    assert_eq!(h.app.browser_rows().len(), 2, "every episode again");
+    assert!(h.screen().contains("filters cleared"), "{}", h.screen());
+    h.key(KeyCode::Esc);
+    assert!(
+        h.screen().contains("no filter to clear; q"),
+        "{}",
+        h.screen()
+    );
+    h.key(KeyCode::Enter);
+    h.keys("D");
+    assert!(h.app.mode().overlay().is_none());
+    let s = h.screen();
+    assert!(
+        s.contains("D opens the dashboard from the episode browser (esc goes back there)"),
+        "{s}"
+    );
+}
+
+/// A key bound only in another place says where it works (here: the browser's filter key
+/// in an episode).
+#[test]
+fn a_key_of_another_screen_says_where_it_works() {
+    let mut h = full(140, 44);
+    h.key(KeyCode::Enter);
+    h.keys("f");
+    let s = h.screen();
+    assert!(
+        s.contains("f (") && s.contains(") works in the episode browser only"),
+        "{s}"
+    );
+}

@@ -163,6 +163,9 @@ pub enum Action {
     ScrollMatrix(i32),
     /// The terminal's new size.
     Resize(u16, u16),
+    /// A key bound to nothing here but to `Command` in another context: the status line
+    /// says where it works, rather than nothing happening.
+    Elsewhere(Command, crate::keymap::Context),
 }
 
 impl From<Command> for Action {

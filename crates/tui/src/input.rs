@@ -37,7 +37,8 @@ fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
             _ => None,
         };
     }
-    let command = Key::from_event(k).and_then(|key| keys.lookup(&mode.contexts(), key));
+    let pressed = Key::from_event(k);
+    let command = pressed.and_then(|key| keys.lookup(&mode.contexts(), key));
     // A STOP ends the episode, so it must never happen by a slip: any key but the
     // confirmation takes it back, bound or not.
     if mode
@@ -47,7 +48,15 @@ fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
     {
         return Some(Action::CancelStop);
     }
-    command.map(Action::Command)
+    match (command, pressed) {
+        (Some(c), _) => Some(Action::Command(c)),
+        (None, Some(key)) if mode.overlay().is_none() && mode.annotation().is_none() => {
+            crate::keymap::Context::ALL
+                .into_iter()
+                .find_map(|ctx| keys.lookup(&[ctx], key).map(|c| Action::Elsewhere(c, ctx)))
+        }
+        _ => None,
+    }
 }
 
 fn mouse(m: &MouseEvent, mode: &Mode, g: &Geometry) -> Option<Action> {

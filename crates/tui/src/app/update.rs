@@ -72,6 +72,27 @@ impl App {
             return;
         }
         match a {
+            Action::Elsewhere(c, ctx) => {
+                let keys = self.keys.describe(ctx, c);
+                self.status = Some(match (c, ctx) {
+                    (Command::Dashboard, _) => format!(
+                        "{keys} opens the dashboard from the episode browser ({} goes back there)",
+                        self.keys
+                            .describe(crate::keymap::Context::Global, Command::Back)
+                    ),
+                    _ => {
+                        let place = match ctx {
+                            crate::keymap::Context::Browser => "in the episode browser",
+                            crate::keymap::Context::Episode => "in an episode",
+                            crate::keymap::Context::Cursor => "while the cursor is on (c)",
+                            crate::keymap::Context::Dashboard => "on the dashboard",
+                            crate::keymap::Context::Annotate => "while annotating",
+                            crate::keymap::Context::Global => "everywhere",
+                        };
+                        format!("{keys} ({}) works {place} only", c.help())
+                    }
+                });
+            }
             Action::Command(Command::Help) => self.push_overlay(Overlay::Help),
             Action::Command(Command::Instruction) => {
                 let has = match self.screen() {
@@ -188,9 +209,31 @@ impl App {
             Command::Sort => b.sort = b.sort.next(),
             Command::Search => self.mode = Mode::Browser { typing: true },
             Command::NextRun => self.next_run(),
+            // Back clears every filter at once and says so; with none set, says what
+            // would leave.
             Command::Back => {
+                let any = !b.search.is_empty()
+                    || b.pick.is_some()
+                    || b.failed_only
+                    || b.deviation_only
+                    || b.mismatch_only
+                    || b.scene.is_some();
                 b.search.clear();
                 b.pick = None;
+                b.failed_only = false;
+                b.deviation_only = false;
+                b.mismatch_only = false;
+                b.scene = None;
+                b.selected = 0;
+                self.status = Some(if any {
+                    "filters cleared: every episode is listed".into()
+                } else {
+                    format!(
+                        "no filter to clear; {} quits",
+                        self.keys
+                            .describe_live(&self.mode.contexts(), Command::Quit)
+                    )
+                });
             }
             Command::Dashboard => {
                 self.open_dashboard();
