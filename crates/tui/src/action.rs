@@ -165,7 +165,7 @@ pub enum Action {
     Resize(u16, u16),
     /// A key bound to nothing here but to `Command` in another context: the status line
     /// says where it works, rather than nothing happening.
-    Elsewhere(Command, crate::keymap::Context),
+    Elsewhere(Command, crate::context::Context),
 }
 
 impl From<Command> for Action {

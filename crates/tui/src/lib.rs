@@ -9,6 +9,7 @@ pub mod action;
 pub mod annotation;
 pub mod app;
 pub mod claims_view;
+pub mod context;
 pub mod dashboard;
 pub mod data;
 pub mod depth_adapter;

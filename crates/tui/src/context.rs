@@ -1,0 +1,56 @@
+//! Where a key is looked up: the key map's sections and the order they are searched in.
+//! Apart from the key map so that an action can name one without depending on it.
+
+/// Where a binding applies; the app asks in order cursor → episode/browser → global.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Context {
+    /// Everywhere.
+    Global,
+    /// The episode list.
+    Browser,
+    /// The episode view.
+    Episode,
+    /// The episode view while the misalignment cursor is on.
+    Cursor,
+    /// Annotation mode (`agrivln annotate`).
+    Annotate,
+    /// The dashboard of the loaded runs.
+    Dashboard,
+}
+
+impl Context {
+    /// Every context, in file order.
+    pub const ALL: [Context; 6] = [
+        Context::Global,
+        Context::Browser,
+        Context::Episode,
+        Context::Cursor,
+        Context::Annotate,
+        Context::Dashboard,
+    ];
+
+    /// The contexts a key is looked up in when `self` is the innermost, most specific
+    /// first (what `Mode::contexts` gives in crates/tui/src/mode.rs).
+    pub(crate) const fn stack(self) -> &'static [Context] {
+        match self {
+            Context::Global => &[Context::Global],
+            Context::Browser => &[Context::Browser, Context::Global],
+            Context::Episode => &[Context::Episode, Context::Global],
+            Context::Cursor => &[Context::Cursor, Context::Episode, Context::Global],
+            Context::Annotate => &[Context::Annotate, Context::Global],
+            Context::Dashboard => &[Context::Dashboard, Context::Global],
+        }
+    }
+
+    /// The section name in key map files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Context::Global => "global",
+            Context::Browser => "browser",
+            Context::Episode => "episode",
+            Context::Cursor => "cursor",
+            Context::Annotate => "annotate",
+            Context::Dashboard => "dashboard",
+        }
+    }
+}
