@@ -422,3 +422,16 @@ fn a_key_of_another_screen_says_where_it_works() {
         "{s}"
     );
 }
+
+/// The browser's help says what its marks mean (the mism column's `…` and `!` too).
+#[test]
+fn the_browsers_help_explains_its_marks() {
+    let mut h = full(140, 44);
+    h.keys("?");
+    let s = h.screen();
+    assert!(
+        s.contains("mism: the focused run's steps with a claim mismatch"),
+        "{s}"
+    );
+    assert!(s.contains("… still analysed, ! analysis failed"), "{s}");
+}

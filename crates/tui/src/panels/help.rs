@@ -46,6 +46,16 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ]));
         }
     }
+    if app.screen() == crate::mode::Screen::Browser && !app.runs.is_empty() {
+        // What the browser's marks mean, beside the keys that filter on them.
+        for l in [
+            "mism: the focused run's steps with a claim mismatch;",
+            "  … still analysed, ! analysis failed (status line), – no folder",
+            "✓/✗ SR 1/0, then NE in metres and how the episode ended",
+        ] {
+            lines.push(Line::from(Span::styled(l, t.dimmed())));
+        }
+    }
     if app.screen() != crate::mode::Screen::Annotate {
         lines.push(Line::from(Span::styled(
             "mouse: click a matrix cell or an image",
