@@ -50,16 +50,9 @@ pub(crate) fn parse_change(state: &str) -> Option<Change> {
     })
 }
 
-/// Python's `value == k` for an int `k` and a JSON value: numbers only, never strings.
-fn step_equals(v: &Value, k: u64) -> bool {
-    match v {
-        Value::Number(n) => n.as_u64() == Some(k) || n.as_f64() == Some(k as f64),
-        Value::Bool(b) => (*b as u64) == k,
-        _ => false,
-    }
-}
-
-/// Python's `a == b` for two JSON values used as dict keys.
+/// Python's `a == b` for two JSON values: numbers (and booleans) by value, so `1 == 1.0 ==
+/// true`, while the string `"1"` equals only itself. The state update compares a step
+/// with the int of `NO.k`, the merged list looks a step up as a dict key.
 fn py_key_eq(a: &Value, b: &Value) -> bool {
     let num = |v: &Value| match v {
         Value::Number(n) => n.as_f64(),
@@ -103,7 +96,7 @@ impl SubtaskStates {
         let Some((_, current)) = self
             .items
             .iter_mut()
-            .find(|(s, _)| step_equals(s, change.step))
+            .find(|(s, _)| py_key_eq(s, &Value::from(change.step)))
         else {
             return false;
         };
