@@ -393,18 +393,21 @@ fn keys_that_do_nothing_here_say_where_they_work() {
     h.key(KeyCode::Esc);
     assert_eq!(h.app.browser_rows().len(), 2, "every episode again");
     assert!(h.screen().contains("filters cleared"), "{}", h.screen());
+    // With nothing to clear, esc says so and leaves the selection where it was.
+    h.key(KeyCode::Down);
     h.key(KeyCode::Esc);
     assert!(
         h.screen().contains("no filter to clear; q"),
         "{}",
         h.screen()
     );
+    assert_eq!(h.app.browser().selected, 1);
     h.key(KeyCode::Enter);
     h.keys("D");
     assert!(h.app.mode().overlay().is_none());
     let s = h.screen();
     assert!(
-        s.contains("D opens the dashboard from the episode browser (esc goes back there)"),
+        s.contains("D (") && s.contains(") works in the episode browser only"),
         "{s}"
     );
 }

@@ -43,6 +43,18 @@ impl Context {
     }
 
     /// The section name in key map files.
+    /// Where its bindings work, as the status line says it.
+    pub fn place(self) -> &'static str {
+        match self {
+            Context::Global => "everywhere",
+            Context::Browser => "in the episode browser",
+            Context::Episode => "in an episode",
+            Context::Cursor => "while the cursor is on (c)",
+            Context::Annotate => "while annotating",
+            Context::Dashboard => "on the dashboard",
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Context::Global => "global",

@@ -51,8 +51,10 @@ fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
     match (command, pressed) {
         (Some(c), _) => Some(Action::Command(c)),
         (None, Some(key)) if mode.overlay().is_none() && mode.annotation().is_none() => {
+            // Only places this viewer can reach: annotating is its own command.
             crate::keymap::Context::ALL
                 .into_iter()
+                .filter(|c| *c != crate::keymap::Context::Annotate)
                 .find_map(|ctx| keys.lookup(&[ctx], key).map(|c| Action::Elsewhere(c, ctx)))
         }
         _ => None,

@@ -407,16 +407,11 @@ impl KeyMap {
         Command::ALL
             .iter()
             .filter_map(|&a| {
+                let live = self.live_keys(contexts, a);
                 let keys: Vec<String> = self
                     .keys(ctx, a)
                     .iter()
-                    .filter(|&&k| {
-                        if k == Key::CTRL_C {
-                            a == Command::Quit
-                        } else {
-                            self.lookup(contexts, k) == Some(a)
-                        }
-                    })
+                    .filter(|k| live.contains(k))
                     .map(ToString::to_string)
                     .collect();
                 (!keys.is_empty()).then(|| (a, keys.join("/")))

@@ -87,7 +87,7 @@ impl Sort {
 }
 
 /// The browser's filters, sort, search and selection (kept while an episode is open).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct BrowserState {
     /// Only episodes the focused run failed (SR 0, or no folder for it).
     pub(crate) failed_only: bool,
@@ -105,6 +105,26 @@ pub struct BrowserState {
     pub search: String,
     /// Index into the filtered rows.
     pub selected: usize,
+}
+
+impl BrowserState {
+    /// Resets every filter (search, dashboard pick, failed/deviation/mismatch, scene) and
+    /// the selection with them; true when any was set.
+    pub(crate) fn clear_filters(&mut self) -> bool {
+        let cleared = BrowserState {
+            sort: self.sort,
+            selected: 0,
+            ..BrowserState::default()
+        };
+        let any = BrowserState {
+            selected: 0,
+            ..self.clone()
+        } != cleared;
+        if any {
+            *self = cleared;
+        }
+        any
+    }
 }
 
 /// Which episode and step are in view, and how it plays.

@@ -73,25 +73,8 @@ impl App {
         }
         match a {
             Action::Elsewhere(c, ctx) => {
-                let keys = self.keys.describe(ctx, c);
-                self.status = Some(match (c, ctx) {
-                    (Command::Dashboard, _) => format!(
-                        "{keys} opens the dashboard from the episode browser ({} goes back there)",
-                        self.keys
-                            .describe(crate::keymap::Context::Global, Command::Back)
-                    ),
-                    _ => {
-                        let place = match ctx {
-                            crate::keymap::Context::Browser => "in the episode browser",
-                            crate::keymap::Context::Episode => "in an episode",
-                            crate::keymap::Context::Cursor => "while the cursor is on (c)",
-                            crate::keymap::Context::Dashboard => "on the dashboard",
-                            crate::keymap::Context::Annotate => "while annotating",
-                            crate::keymap::Context::Global => "everywhere",
-                        };
-                        format!("{keys} ({}) works {place} only", c.help())
-                    }
-                });
+                let keys = self.keys.describe_live(ctx.stack(), c);
+                self.status = Some(format!("{keys} ({}) works {} only", c.help(), ctx.place()));
             }
             Action::Command(Command::Help) => self.push_overlay(Overlay::Help),
             Action::Command(Command::Instruction) => {
@@ -210,22 +193,9 @@ impl App {
             Command::Search => self.mode = Mode::Browser { typing: true },
             Command::NextRun => self.next_run(),
             // Back clears every filter at once and says so; with none set, says what
-            // would leave.
+            // would leave, and the selection stays where it is.
             Command::Back => {
-                let any = !b.search.is_empty()
-                    || b.pick.is_some()
-                    || b.failed_only
-                    || b.deviation_only
-                    || b.mismatch_only
-                    || b.scene.is_some();
-                b.search.clear();
-                b.pick = None;
-                b.failed_only = false;
-                b.deviation_only = false;
-                b.mismatch_only = false;
-                b.scene = None;
-                b.selected = 0;
-                self.status = Some(if any {
+                self.status = Some(if b.clear_filters() {
                     "filters cleared: every episode is listed".into()
                 } else {
                     format!(

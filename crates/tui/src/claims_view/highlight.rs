@@ -94,15 +94,14 @@ pub fn lines(text: &str, marks: &[(Range<usize>, Style)], base: Style) -> Vec<Li
 /// Appends `part` in `style` to the line being built, joined to the last span when the
 /// style is the same; control characters made visible, a CRLF's `\r` dropped.
 fn push(line: &mut Vec<Span<'static>>, part: &str, ends_line: bool, style: Style) {
-    let part = if ends_line {
-        part.strip_suffix('\r').unwrap_or(part)
+    let shown = if ends_line {
+        crate::shown::line(part)
     } else {
-        part
+        agrivln_core::text::visible(part)
     };
-    if part.is_empty() {
+    if shown.is_empty() {
         return;
     }
-    let shown = agrivln_core::text::visible(part);
     match line.last_mut() {
         Some(last) if last.style == style => last.content.to_mut().push_str(&shown),
         _ => line.push(Span::styled(shown.into_owned(), style)),
