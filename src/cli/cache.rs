@@ -316,7 +316,7 @@ fn guard(root: &Path, adopt: bool) -> anyhow::Result<()> {
         Standing::Adoptable => {}
         Standing::Foreign(_) if adopt => {}
         Standing::Foreign(what) => bail!(
-            "{}: not known to be agrivln's cache, so nothing was removed: it has no {MARKER} of agrivln's and it {what}; if AGRIVLN_CACHE (or XDG_CACHE_HOME) points here by mistake, point it at the cache, and if this really is an earlier agrivln's cache, pass --adopt (or write agrivln's {MARKER} into it, see `agrivln cache --help`)",
+            "{}: not known to be agrivln's cache, so nothing was removed: it has no {MARKER} of agrivln's and it {what}; if AGRIVLN_CACHE (or XDG_CACHE_HOME) points here by mistake, point it at the cache, and if this really is an earlier agrivln's cache, pass --adopt",
             root.display()
         ),
     }

@@ -27,9 +27,9 @@ What agrivln changes for that code: `ollama` is replaced by a recorder, so STL's
 recorded instead of sent, and modules that are not installed (numpy, matplotlib, ...) by inert \
 stand-ins; the script and the episode files STL reads are written to a temporary folder; the \
 code gets an empty standard input; it and every process it starts are stopped after \
---time-limit seconds (60 unless told), or as soon as it is done. Its own printing is passed on \
-to standard error; when it fails, the last line it printed there is quoted. agrivln ships none \
-of these texts.
+--time-limit (60s unless told), or as soon as it is done. What it prints is kept apart from \
+the prompts; when it fails, the last line it printed to standard error is quoted. agrivln ships \
+none of these texts.
 
 Written: system_matrix_16x9.txt, system_matrix_32x18.txt, system_matrix_64x36.txt, \
 system_map.txt, system_hybrid.txt, user_matrix.txt, user_map.txt, user_hybrid.txt, \
@@ -52,10 +52,10 @@ docs/reproducing.md).")]
         /// Replace template files already in DIR.
         #[arg(long)]
         force: bool,
-        /// Seconds the checkout's code may run, every process it starts included (greater
-        /// than 0, at most 604800).
-        #[arg(long, value_name = "S", default_value_t = 60.0, value_parser = crate::cli::numbers::seconds)]
-        time_limit: f64,
+        /// How long the checkout's code may run, every process it starts included: `90`,
+        /// `90s`, `2m` or `1h`, as the run's durations are written.
+        #[arg(long, value_name = "DURATION", default_value = "60s", value_parser = crate::cli::numbers::duration)]
+        time_limit: std::time::Duration,
     },
 }
 
@@ -71,7 +71,7 @@ pub fn run(a: PromptsArgs) -> anyhow::Result<ExitCode> {
         } => {
             let runner = agrivln_agent::prompt_import::Runner {
                 python: &python,
-                time_limit: std::time::Duration::from_secs_f64(time_limit),
+                time_limit,
             };
             let imported = agrivln_agent::prompt_import::import(&reference, &runner, |s| {
                 agrivln_core::say!("{s}")

@@ -99,11 +99,9 @@ pub fn frame_jpeg(path: &Path, max_side: Option<u32>) -> anyhow::Result<Vec<u8>>
     if w.max(h) <= side {
         return Ok(bytes);
     }
+    // Validated above, so this decode (only for frames to shrink) cannot fail on the file.
     let img = image::load_from_memory_with_format(&bytes, image::ImageFormat::Jpeg)
         .with_context(|| format!("{}: frame is not a readable JPEG", path.display()))?;
-    if img.width().max(img.height()) <= side {
-        return Ok(bytes);
-    }
     // Never below 28 px on the short side: qwen2.5vl panics under that.
     let scale = side as f64 / img.width().max(img.height()) as f64;
     let w = ((img.width() as f64 * scale).round() as u32).max(28);

@@ -213,6 +213,23 @@ mod tests {
         );
     }
 
+    /// The merged list looks each step up as a Python dict keyed by step would: `1` and
+    /// `1.0` are one key (the later state wins), `"1"` another.
+    #[test]
+    fn merged_states_follow_python_dict_keys() {
+        let list = stl(&[json!(1), json!(1.0), json!("1")]);
+        let states = SubtaskStates {
+            items: vec![
+                (json!(1), json!("done")),
+                (json!(1.0), json!("doing")),
+                (json!("1"), json!("pending")),
+            ],
+        };
+        let m = states.merged(&list);
+        let got: Vec<&Value> = m.iter().map(|s| &s["state"]).collect();
+        assert_eq!(got, [&json!("doing"), &json!("doing"), &json!("pending")]);
+    }
+
     #[test]
     fn merged_list_adds_state_after_the_fields() {
         let list = stl(&[json!(1)]);

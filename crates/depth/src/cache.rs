@@ -275,14 +275,15 @@ impl NpzEstimator {
 }
 
 /// The smallest depth array the runner takes: the finest matrix (64×36) needs one pixel per
-/// cell. Smaller arrays would be blown up to 360×640, inventing depth no model measured.
+/// cell; a smaller array would give cells with no pixel of their own.
 pub(crate) const MIN_PROMPT_SIZE: (usize, usize) = (36, 64);
 
 /// How far the height/width ratio may be from the frames' 9/16 (518×924 model outputs are
 /// 0.3 % off): the matrix and the map are laid over the frame.
 const ASPECT_TOLERANCE: f64 = 0.02;
 
-/// Refuses a depth array that cannot stand for a 640×360 frame in a prompt.
+/// Refuses a depth array that cannot stand for a 16:9 frame in a prompt (any size from
+/// 36×64 up is sent as stored).
 pub(crate) fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<(), FileError> {
     let (min_h, min_w) = MIN_PROMPT_SIZE;
     let aspect = h as f64 / w as f64 / (DEPTH_HEIGHT as f64 / DEPTH_WIDTH as f64);
@@ -292,7 +293,7 @@ pub(crate) fn check_prompt_shape(path: &Path, (h, w): (usize, usize)) -> Result<
     Err(FileError::new(
         path,
         format!(
-            "holds a {h}×{w} depth array; the runner needs H×W of at least {min_h}×{min_w} at the frames' 16:9 aspect ({DEPTH_HEIGHT}×{DEPTH_WIDTH}, as `agrivln depth run` writes): write this frame's depth at {DEPTH_HEIGHT}×{DEPTH_WIDTH}"
+            "holds a {h}×{w} depth array; the runner needs H×W of at least {min_h}×{min_w} at the frames' 16:9 aspect (such as {DEPTH_HEIGHT}×{DEPTH_WIDTH}, as `agrivln depth run` writes, or 720×1280): write this frame's depth at one of those sizes"
         ),
     ))
 }

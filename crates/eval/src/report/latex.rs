@@ -17,7 +17,8 @@ fn escape(s: &str) -> String {
             '^' => out.push_str("\\textasciicircum{}"),
             '\\' => out.push_str("\\textbackslash{}"),
             // A control character (a run folder named by a script) would stop LaTeX or
-            // vanish; it is written as its code, as the terminal outputs show it.
+            // vanish; it is written as its code, since pdflatex has no glyph for the Control
+            // Pictures the terminal outputs use.
             c if agrivln_core::text::hidden(c) => {
                 out.push_str(&format!("\\textbackslash{{}}u\\{{{:x}\\}}", c as u32));
             }
