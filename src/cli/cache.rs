@@ -215,11 +215,12 @@ fn info(root: &Path) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Files agrivln writes into its cache folders: depth arrays, maps and meta.json. `clear`
-/// removes only these (and temporary files of dead writers), so a cache root pointed at
-/// the wrong folder (a dataset, a home) loses nothing else.
+/// Files agrivln writes into its cache folders: the depth arrays and maps eviction knows
+/// (`cache_budget::is_cached_file`) and the ONNX estimates' meta.json. `clear` removes only
+/// these (and temporary files of dead writers), so a cache root pointed at the wrong folder
+/// (a dataset, a home) loses nothing else.
 fn is_cache_file(name: &str) -> bool {
-    name.ends_with(".npz") || name.ends_with(".png") || name == "meta.json"
+    cache_budget::is_cached_file(name) || name == "meta.json"
 }
 
 /// What [`remove_cache_files`] did.

@@ -105,7 +105,7 @@ struct Entry {
 
 /// Whether a file below `ground-truth/` is one the cache writes there (depth arrays and
 /// label maps): eviction removes nothing else, whoever put it there.
-fn is_cached_file(name: &str) -> bool {
+pub fn is_cached_file(name: &str) -> bool {
     !name.starts_with('.') && (name.ends_with(".npz") || name.ends_with(".png"))
 }
 

@@ -316,11 +316,7 @@ impl EpisodeLock {
     /// ours; otherwise drops them (their temporary files are removed) and returns
     /// [`LockLost`] (as the error's source) without touching what another holder wrote.
     pub fn commit(&self, files: Vec<Staged>) -> anyhow::Result<()> {
-        self.check()?;
-        for f in files {
-            f.commit()?;
-        }
-        Ok(())
+        commit_fenced(Some(self), files)
     }
 
     /// Marks the lock as alive (its modification time is the heartbeat), if it is still
@@ -344,15 +340,13 @@ impl EpisodeLock {
 /// [`EpisodeLock::commit`]); without one (a caller that runs a single episode outside a
 /// run folder's locking), in order as they are.
 pub fn commit_fenced(lock: Option<&EpisodeLock>, files: Vec<Staged>) -> anyhow::Result<()> {
-    match lock {
-        Some(l) => l.commit(files),
-        None => {
-            for f in files {
-                f.commit()?;
-            }
-            Ok(())
-        }
+    if let Some(l) = lock {
+        l.check()?;
     }
+    for f in files {
+        f.commit()?;
+    }
+    Ok(())
 }
 
 impl Drop for EpisodeLock {
