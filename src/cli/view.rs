@@ -143,18 +143,8 @@ fn run_matrix(runs: &[PathBuf]) -> anyhow::Result<Option<MatrixSize>> {
     let Some(first) = runs.first() else {
         return Ok(None);
     };
-    let Some(m) = agrivln_core::run::RunManifest::load(first)? else {
-        return Ok(None);
-    };
-    let Some(text) = m.matrix else {
-        return Ok(None);
-    };
-    text.parse().map(Some).map_err(|e: String| {
-        anyhow::anyhow!(
-            "{}: entry \"matrix\": {e}; pass --matrix COLSxROWS to choose the grid",
-            agrivln_core::run::RunManifest::path(first).display()
-        )
-    })
+    let manifest = agrivln_core::run::RunManifest::load(first)?;
+    agrivln_claims::source::recorded_matrix(first, manifest.as_ref())
 }
 
 impl ViewArgs {

@@ -40,6 +40,25 @@ pub struct Override {
     pub matrix: Option<MatrixSize>,
 }
 
+/// The matrix size the run at `root` recorded in its run.json (`manifest`, read by the
+/// caller), if it recorded one: the grid its prompts printed.
+pub fn recorded_matrix(
+    root: &Path,
+    manifest: Option<&RunManifest>,
+) -> anyhow::Result<Option<MatrixSize>> {
+    manifest
+        .and_then(|m| m.matrix.as_deref())
+        .map(|s| {
+            s.parse().map_err(|e: String| {
+                anyhow::anyhow!(
+                    "{}: entry \"matrix\": {e}; pass --matrix COLSxROWS to choose the grid",
+                    RunManifest::path(root).display()
+                )
+            })
+        })
+        .transpose()
+}
+
 impl MatrixSource {
     /// The ground truth of synthetic episodes, rendered or read from the cache (the
     /// runner's `ground-truth` without a folder: `depth::SyntheticTruth` reads the same).
@@ -77,15 +96,9 @@ impl MatrixSource {
     pub fn for_run(root: &Path, over: &Override, synthetic: bool) -> anyhow::Result<MatrixSource> {
         let manifest_path = RunManifest::path(root);
         let manifest = RunManifest::load(root)?;
-        let size = match (
-            over.matrix,
-            manifest.as_ref().and_then(|m| m.matrix.as_deref()),
-        ) {
-            (Some(s), _) => s,
-            (None, Some(s)) => s.parse().map_err(|e: String| {
-                anyhow::anyhow!("{}: entry \"matrix\": {e}", manifest_path.display())
-            })?,
-            (None, None) => MatrixSize::DEFAULT,
+        let size = match over.matrix {
+            Some(s) => s,
+            None => recorded_matrix(root, manifest.as_ref())?.unwrap_or(MatrixSize::DEFAULT),
         };
         if let Some(dir) = &over.depth_dir {
             return MatrixSource::npz(dir, size);
