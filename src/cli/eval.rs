@@ -310,11 +310,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         }
     }
     report(&a, &plan, &evaluations)?;
-    if failed {
-        say_skipped(&plan);
-        return Ok(ExitCode::from(1));
-    }
-    if a.write_evaluate {
+    // Every closing line is said, then the status is decided once: 1 for any error, 3 for
+    // scores that are not final, else 0.
+    if a.write_evaluate && !failed {
         let n: usize = evaluations
             .iter()
             .map(|e| e.scores.len() - e.missing.len())
@@ -324,9 +322,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             if n == 1 { "" } else { "s" }
         );
     }
-    if say_skipped(&plan) {
-        return Ok(ExitCode::from(1));
-    }
+    let skipped = say_skipped(&plan);
     if plan.dataset_errors > 0 {
         agrivln_core::say!(
             "error: {}: {} error{} in the dataset (listed above), scored as the reference scores them; fix the files (`agrivln check {}` lists every problem)",
@@ -335,12 +331,14 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
             if plan.dataset_errors == 1 { "" } else { "s" },
             plan.dataset_root.display()
         );
-        return Ok(ExitCode::from(1));
     }
-    if unfinished {
-        return Ok(ExitCode::from(EXIT_UNFINISHED));
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(if failed || skipped || plan.dataset_errors > 0 {
+        ExitCode::from(1)
+    } else if unfinished {
+        ExitCode::from(EXIT_UNFINISHED)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 /// Says which dataset episodes were left out of the scores; true when there were any (the
