@@ -87,6 +87,7 @@ fn batch(
         manifest: None,
         adopt: false,
         steal_locks: false,
+        wait_for_locks: false,
         lock_timing: Default::default(),
     };
     let t = Instant::now();
@@ -268,6 +269,7 @@ fn batch_frames(srv: &vlm_server::Server, out: &Path, eps: &[Arc<Episode>]) -> (
         manifest: None,
         adopt: false,
         steal_locks: false,
+        wait_for_locks: false,
         lock_timing: Default::default(),
     };
     let t = Instant::now();

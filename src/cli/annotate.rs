@@ -102,6 +102,7 @@ pub fn run(a: AnnotateArgs) -> anyhow::Result<ExitCode> {
     interactive(
         "agrivln annotate",
         a.display.protocol,
+        &crate::cli::signals::Watch::start()?,
         |protocol, _, images, _| build(&a, protocol, images),
     )
 }

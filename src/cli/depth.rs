@@ -190,6 +190,12 @@ pub fn run(a: DepthArgs) -> anyhow::Result<ExitCode> {
 fn run_cmd(a: RunArgs) -> anyhow::Result<ExitCode> {
     let (dataset, _warnings) = Dataset::discover(&a.dataset)?;
     let mut estimator = make_estimator(&a)?;
+    let watch = crate::cli::signals::Watch::start()?;
+    watch.on_stop(|what, _| {
+        agrivln_core::say!(
+            "\n{what}: stopping after the frame in flight (a second signal quits at once)"
+        )
+    });
     let summary = run_depth(
         &dataset,
         estimator.as_mut(),
@@ -198,8 +204,18 @@ fn run_cmd(a: RunArgs) -> anyhow::Result<ExitCode> {
             maps: a.maps,
             colormap: a.colormap,
             progress: !a.quiet,
+            stop: Some(watch.flag()),
         },
     )?;
+    if let Some(code) = watch.stopped_by() {
+        agrivln_core::say!(
+            "{}: stopped with {} frames estimated and {} left; those written are kept, and the same command goes on from there",
+            a.out.display(),
+            summary.meta.frames_estimated,
+            summary.left
+        );
+        return Ok(ExitCode::from(code));
+    }
     let m = &summary.meta;
     let ms = m
         .mean_ms_per_frame

@@ -11,6 +11,7 @@ mod misalign;
 mod numbers;
 mod prompts;
 pub mod run;
+pub(crate) mod signals;
 mod synth;
 pub mod view;
 

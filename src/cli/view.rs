@@ -465,6 +465,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
     interactive(
         "agrivln view",
         c.protocol,
+        &crate::cli::signals::Watch::start()?,
         |protocol, status, images, events| {
             let mut app = build_app(&c, protocol, status, Some(events.clone()), images)?;
             app.start_claims(events);
@@ -480,6 +481,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
 pub fn interactive(
     what: &str,
     protocol: ProtocolArg,
+    watch: &crate::cli::signals::Watch,
     make: impl FnOnce(ProtocolType, Option<String>, ImagesFor, Sender<AppEvent>) -> anyhow::Result<App>,
 ) -> anyhow::Result<ExitCode> {
     if !std::io::stdout().is_terminal() || !std::io::stdin().is_terminal() {
@@ -506,16 +508,27 @@ pub fn interactive(
         tx.clone(),
     )?;
     let (mut term, guard) = terminal::enter()?;
+    watch.forward_to_viewer(tx.clone());
     event::spawn_input(tx);
     let r = run_loop(&mut term, &mut app, &rx, true);
     drop(term);
     drop(guard);
+    let stopped_by = app.stopped_by();
+    if let Some((signal, _)) = stopped_by {
+        agrivln_core::say!("{signal}: closing {what}");
+    }
     if let Some(runner) = app.take_runner() {
-        if runner.state() != agrivln_tui::live::LiveState::Idle {
-            agrivln_core::say!("stopping the live run: letting the writes in flight finish");
+        let running = runner.state() != agrivln_tui::live::LiveState::Idle;
+        if running {
+            agrivln_core::say!(
+                "stopping the live run: the step in flight is abandoned, the locks are released"
+            );
         }
         runner.shutdown();
+        if running && stopped_by.is_some() {
+            agrivln_core::say!("interrupted: run again with --resume to continue");
+        }
     }
     r?;
-    Ok(ExitCode::SUCCESS)
+    Ok(stopped_by.map_or(ExitCode::SUCCESS, |(_, code)| ExitCode::from(code)))
 }

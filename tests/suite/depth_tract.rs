@@ -39,8 +39,23 @@ fn depth_run_with_tract_resumes_and_writes_meta_and_maps() {
         maps: true,
         colormap: Colormap::TURBO_R,
         progress: false,
+        stop: None,
     };
+    // Stopped before the first frame (a signal): nothing estimated, every frame left for
+    // the next run.
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(true));
+    let stopped = run_depth(
+        &dataset,
+        &mut est,
+        &RunOptions {
+            stop: Some(stop),
+            ..opts.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!((stopped.meta.frames_estimated, stopped.left), (0, 5));
     let first = run_depth(&dataset, &mut est, &opts).unwrap();
+    assert_eq!(first.left, 0);
     assert_eq!(
         (first.meta.frames_estimated, first.meta.frames_cached),
         (5, 0)

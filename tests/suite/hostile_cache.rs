@@ -295,11 +295,10 @@ fn clear_leaves_the_files_of_writers_still_running() {
     let dir = cache.join("ground-truth/garden-low-s1-v3/garden_1");
     std::fs::create_dir_all(&dir).unwrap();
     // This test's own process is alive: its temporary file is being written.
-    let live = dir.join(format!(
-        ".frame_0'0.npz.{}.0.tmp-agrivln",
-        std::process::id()
-    ));
-    let dead = dir.join(".frame_0'2.npz.4194305.0.tmp-agrivln");
+    let tag = &agrivln_core::process::me().tag;
+    let live =
+        agrivln_core::fsio::temp_name_of(&dir.join("frame_0'0.npz"), std::process::id(), tag);
+    let dead = agrivln_core::fsio::temp_name_of(&dir.join("frame_0'2.npz"), 4194305, tag);
     std::fs::write(&live, b"half").unwrap();
     std::fs::write(&dead, b"left").unwrap();
     std::fs::write(dir.join("frame_0'4.npz"), b"done").unwrap();

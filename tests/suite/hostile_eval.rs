@@ -261,7 +261,8 @@ fn a_dataset_passed_as_a_run_is_refused() {
 
 /// Writes a temporary file as a killed writer would have left it.
 fn leftover(dir: &Path, name: &str, pid: u32, bytes: usize) -> PathBuf {
-    let p = dir.join(format!(".{name}.{pid}.7.tmp-agrivln"));
+    let p =
+        agrivln_core::fsio::temp_name_of(&dir.join(name), pid, &agrivln_core::process::me().tag);
     std::fs::write(&p, vec![b'x'; bytes]).unwrap();
     p
 }

@@ -15,6 +15,7 @@ mod annotate_tui;
 mod check_cli;
 mod claims;
 mod claims_sparse;
+mod cluster_hosts;
 mod cluster_signals;
 mod depth_inputs;
 mod depth_npz;

@@ -1,6 +1,7 @@
 //! File input/output shared by every format: atomic writes and JSON reads whose errors name
 //! the file, the line and column, or the field path.
 
+pub use crate::hash::text_hash;
 use std::fmt;
 use std::fs;
 use std::io::Write;
@@ -172,22 +173,6 @@ pub fn check_size(path: &Path, len: u64, kind: FileKind) -> Result<(), FileError
         ));
     }
     Ok(())
-}
-
-/// Whether a process with this id is running on this machine (Linux: its `/proc` entry),
-/// for telling a dead writer's leftovers (temporary files, locks) from a live one's.
-pub(crate) fn pid_alive(pid: u32) -> bool {
-    pid != 0 && Path::new("/proc").join(pid.to_string()).exists()
-}
-
-/// This machine's host name, to tell whether a lock's holder is on this machine.
-pub(crate) fn host_name() -> String {
-    fs::read_to_string("/proc/sys/kernel/hostname")
-        .or_else(|_| fs::read_to_string("/etc/hostname"))
-        .map(|s| s.trim().to_string())
-        .ok()
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "localhost".to_string())
 }
 
 fn io_what(e: &std::io::Error) -> String {
@@ -519,9 +504,18 @@ pub(crate) fn stage_if_changed(path: &Path, bytes: &[u8]) -> Result<Option<Stage
 /// How every temporary name agrivln writes ends (see [`temp_name`]).
 pub(crate) const TEMP_SUFFIX: &str = ".tmp-agrivln";
 
-/// A temporary name beside `path`: `.{name}.{pid}.{n}.tmp-agrivln`. The process id lets a
-/// later command tell a dead writer's leftover from a file still being written.
+/// A temporary name beside `path`: `.{name}.{pid}-{tag}.{n}.tmp-agrivln`, where `tag` is
+/// this process's scope (host, boot, PID namespace: crates/core/src/process.rs). The pid
+/// and tag let a later command tell a dead writer's leftover from a file still being
+/// written, and a writer elsewhere (another host or container sharing the folder) from one
+/// of its own.
 pub fn temp_name(path: &Path) -> PathBuf {
+    temp_name_of(path, std::process::id(), &crate::process::me().tag)
+}
+
+/// The temporary name process `pid` of scope `tag` would give `path` (tests make the
+/// leftovers of other processes with it).
+pub fn temp_name_of(path: &Path, pid: u32, tag: &str) -> PathBuf {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
@@ -531,24 +525,67 @@ pub fn temp_name(path: &Path) -> PathBuf {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     dir.join(format!(
-        ".{name}.{}.{}{TEMP_SUFFIX}",
-        std::process::id(),
+        ".{name}.{pid}-{tag}.{}{TEMP_SUFFIX}",
         unique_suffix()
     ))
 }
 
-/// The process that wrote the temporary file or folder named `file_name`, or `None` when
-/// the name is not one of ours.
-pub fn temp_owner(file_name: &str) -> Option<u32> {
+/// Who wrote a temporary file: its process id and scope tag (`None` in names written before
+/// names carried one).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TempOwner {
+    /// The writer's process id, in its own scope.
+    pub pid: u32,
+    /// The writer's scope tag ([`crate::process::Me::tag`]).
+    pub tag: Option<String>,
+}
+
+/// The writer of the temporary file or folder named `file_name`, or `None` when the name
+/// is not one of ours.
+pub fn temp_owner(file_name: &str) -> Option<TempOwner> {
     let stem = file_name.strip_prefix('.')?.strip_suffix(TEMP_SUFFIX)?;
     let mut parts = stem.rsplitn(3, '.');
     let n = parts.next()?;
-    let pid = parts.next()?;
+    let writer = parts.next()?;
     let name = parts.next()?;
     if name.is_empty() || n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
         return None;
     }
-    pid.parse().ok()
+    let (pid, tag) = match writer.split_once('-') {
+        Some((pid, tag)) if !tag.is_empty() && tag.bytes().all(|b| b.is_ascii_alphanumeric()) => {
+            (pid, Some(tag.to_string()))
+        }
+        Some(_) => return None,
+        None => (writer, None),
+    };
+    if pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    Some(TempOwner {
+        pid: pid.parse().ok()?,
+        tag,
+    })
+}
+
+/// How long a temporary file whose writer cannot be judged (written on another host, in
+/// another container or boot, or by an agrivln that put no scope in its names) must lie
+/// untouched before it counts as a leftover. A temporary file lives for one write, seconds
+/// at most (a folder filled under a temporary name: minutes); one untouched for a day has no
+/// live writer.
+pub const UNJUDGED_TEMP_AGE: std::time::Duration = std::time::Duration::from_secs(24 * 3600);
+
+/// Whether the writer of a temporary file is gone: provably (this scope, pid gone), or, for
+/// one that cannot be judged, after [`UNJUDGED_TEMP_AGE`] untouched.
+fn writer_gone(owner: &TempOwner, meta: Option<&fs::Metadata>) -> bool {
+    use crate::process::{Holder, judge_tagged};
+    match judge_tagged(owner.tag.as_deref(), owner.pid) {
+        Holder::Dead => true,
+        Holder::Alive => false,
+        Holder::Unknown => meta
+            .and_then(|m| m.modified().ok())
+            .and_then(|t| std::time::SystemTime::now().duration_since(t).ok())
+            .is_some_and(|age| age >= UNJUDGED_TEMP_AGE),
+    }
 }
 
 /// Temporary files (or folders) left in one folder by agrivln processes that no longer
@@ -603,7 +640,8 @@ pub fn human_bytes(b: u64) -> String {
 
 /// The leftovers of dead writers directly inside `dir` (not below it). A missing or
 /// unreadable folder has none. Files of running processes, this one included, are not
-/// leftovers: they are still being written.
+/// leftovers: they are still being written; nor are files of writers elsewhere (another
+/// host or container sharing the folder) younger than [`UNJUDGED_TEMP_AGE`].
 pub fn stale_temps(dir: &Path) -> Leftovers {
     let mut found = Leftovers::default();
     let Ok(entries) = fs::read_dir(dir) else {
@@ -611,10 +649,10 @@ pub fn stale_temps(dir: &Path) -> Leftovers {
     };
     for ent in entries.flatten() {
         let name = ent.file_name();
-        let Some(pid) = name.to_str().and_then(temp_owner) else {
+        let Some(owner) = name.to_str().and_then(temp_owner) else {
             continue;
         };
-        if pid == std::process::id() || pid_alive(pid) {
+        if !writer_gone(&owner, fs::symlink_metadata(ent.path()).ok().as_ref()) {
             continue;
         }
         let path = ent.path();
@@ -800,17 +838,6 @@ impl<F: serde_json::ser::Formatter> serde_json::ser::Formatter for PyFloats<F> {
     }
 }
 
-/// A short hash of a text (64-bit FNV-1a), written `fnv1a64:` + 16 hex digits: enough to
-/// tell that a prompt changed, not meant to resist tampering.
-pub fn text_hash(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("fnv1a64:{h:016x}")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -929,13 +956,6 @@ mod tests {
     }
 
     #[test]
-    fn knows_its_own_process_is_alive() {
-        assert!(pid_alive(std::process::id()));
-        assert!(!pid_alive(0));
-        assert!(!host_name().is_empty());
-    }
-
-    #[test]
     fn staged_files_appear_only_on_commit() {
         let d = tempfile::tempdir().unwrap();
         let p = d.path().join("sub/a.json");
@@ -977,15 +997,35 @@ mod tests {
     fn temporary_names_carry_their_writer() {
         let t = temp_name(Path::new("run/farm_1/predict.json"));
         let name = t.file_name().unwrap().to_str().unwrap();
-        assert_eq!(temp_owner(name), Some(std::process::id()));
+        let owner = temp_owner(name).unwrap();
+        assert_eq!(owner.pid, std::process::id());
+        assert_eq!(
+            owner.tag.as_deref(),
+            Some(crate::process::me().tag.as_str())
+        );
         assert_eq!(t.parent(), Some(Path::new("run/farm_1")));
-        assert_eq!(temp_owner(".frame_0'2.jpg.77.3.tmp-agrivln"), Some(77));
+        let of = |pid, tag: Option<&str>| {
+            Some(TempOwner {
+                pid,
+                tag: tag.map(str::to_string),
+            })
+        };
+        assert_eq!(
+            temp_owner(".frame_0'2.jpg.77-0badc0de.3.tmp-agrivln"),
+            of(77, Some("0badc0de"))
+        );
+        assert_eq!(temp_owner(".frame_0'2.jpg.77.3.tmp-agrivln"), of(77, None));
+        assert_eq!(temp_owner(".a.b.77-u.3.tmp-agrivln"), of(77, Some("u")));
         for other in [
             "predict.json",
             ".predict.json.tmp-agrivln",
             "..77.3.tmp-agrivln",
             ".a.x.3.tmp-agrivln",
             ".a.77.3.tmp-other",
+            ".a.77-.3.tmp-agrivln",
+            ".a.-ab.3.tmp-agrivln",
+            ".a.77-a/b.3.tmp-agrivln",
+            ".a.x7-ab.3.tmp-agrivln",
         ] {
             assert_eq!(temp_owner(other), None, "{other}");
         }
@@ -994,9 +1034,10 @@ mod tests {
     #[test]
     fn sweeping_removes_only_dead_writers_leftovers() {
         let d = tempfile::tempdir().unwrap();
-        let dead = d.path().join(".predict.json.4194305.0.tmp-agrivln");
+        let tag = &crate::process::me().tag;
+        let dead = temp_name_of(&d.path().join("predict.json"), 4194305, tag);
         fs::write(&dead, b"12345").unwrap();
-        let dead_dir = d.path().join(".farm_1.4194305.1.tmp-agrivln");
+        let dead_dir = temp_name_of(&d.path().join("farm_1"), 4194305, tag);
         fs::create_dir_all(dead_dir.join("frames")).unwrap();
         fs::write(dead_dir.join("frames/a.jpg"), b"123").unwrap();
         let mine = stage(&d.path().join("log.json"), b"x").unwrap();
@@ -1012,6 +1053,27 @@ mod tests {
         mine.commit().unwrap();
         assert_eq!(fs::read(d.path().join("log.json")).unwrap(), b"x");
         assert!(sweep_stale_temps(&d.path().join("absent")).is_empty());
+        // Writers that cannot be judged from here: another host's or container's (the pid is
+        // dead here but says nothing there), and an older agrivln's untagged names. Kept
+        // while recent, leftovers once a day old.
+        let elsewhere = temp_name_of(&d.path().join("token.json"), 4194305, "0badc0de");
+        let untagged = d.path().join(".STL.json.4194305.0.tmp-agrivln");
+        for p in [&elsewhere, &untagged] {
+            fs::write(p, b"x").unwrap();
+        }
+        assert!(sweep_stale_temps(d.path()).is_empty());
+        assert!(elsewhere.exists() && untagged.exists());
+        let old =
+            std::time::SystemTime::now() - UNJUDGED_TEMP_AGE - std::time::Duration::from_secs(60);
+        fs::File::options()
+            .append(true)
+            .open(&elsewhere)
+            .unwrap()
+            .set_modified(old)
+            .unwrap();
+        let swept = sweep_stale_temps(d.path());
+        assert_eq!(swept.items.len(), 1, "{swept:?}");
+        assert!(!elsewhere.exists() && untagged.exists());
         assert_eq!(human_bytes(16_500_000), "15.7 MiB");
     }
 

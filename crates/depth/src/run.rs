@@ -32,6 +32,9 @@ pub struct RunOptions {
     pub colormap: Colormap,
     /// Show progress on stderr (a bar on a terminal, plain lines otherwise).
     pub progress: bool,
+    /// Set (by a signal) to stop after the frame in flight: what is written is kept, and
+    /// running again goes on from there.
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 /// What a run did.
@@ -41,6 +44,8 @@ pub struct RunSummary {
     pub meta: DepthMeta,
     /// Maps rendered for frames whose npz was cached but whose PNG was missing.
     pub(crate) maps_backfilled: usize,
+    /// Frames left undone because [`RunOptions::stop`] was set.
+    pub left: usize,
 }
 
 /// Every frame `frames/frame_{a}'{b}.jpg` of every episode, in dataset and time order.
@@ -107,6 +112,11 @@ pub fn run_depth(
     let preparer = estimator.preparer();
     let mut infer_time = Duration::ZERO;
     let mut done = 0usize;
+    let stopping = || {
+        opts.stop
+            .as_ref()
+            .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
+    };
     std::thread::scope(|s| -> anyhow::Result<()> {
         // Bounded: decoding runs a few frames ahead, never the whole dataset into memory.
         let (prep_tx, prep_rx) = mpsc::sync_channel(4);
@@ -139,6 +149,9 @@ pub fn run_depth(
         });
         let result = (|| -> anyhow::Result<()> {
             for (f, prepared, prep_time) in prep_rx {
+                if stopping() {
+                    break;
+                }
                 let prepared = prepared?;
                 let t0 = Instant::now();
                 let depth = estimator
@@ -190,6 +203,7 @@ pub fn run_depth(
     Ok(RunSummary {
         meta,
         maps_backfilled: backfilled,
+        left: todo.len() - done,
     })
 }
 

@@ -26,6 +26,9 @@ pub enum AppEvent {
     Live(LiveEvent),
     /// Claims analysed, or a label map read (`tui::claims_view`).
     Claims(super::claims_view::ClaimsEvent),
+    /// A signal that ends the viewer as `q` does (SIGTERM from `scancel` or a time limit,
+    /// SIGHUP when the terminal goes): how to say it, and the exit status it gives.
+    Stop(&'static str, u8),
 }
 
 /// What a runner reports while it works on an episode; the viewer shows the thought as it

@@ -59,11 +59,12 @@ impl DepthChoice {
         self,
         a: &RunArgs,
         chosen: &[EpisodeDir],
+        watch: Option<&crate::cli::signals::Watch>,
     ) -> anyhow::Result<(Arc<dyn DepthInputs>, Option<PathBuf>)> {
         let mut depth = self.inputs;
         let mut depth_dir = a.depth_dir.clone();
         if let Some(name) = &self.onnx {
-            let dir = estimate_ahead(a, name, chosen)?;
+            let dir = estimate_ahead(a, name, chosen, watch)?;
             depth = depth_inputs(None, Some("cache"), Some(&dir), None)?;
             depth_dir = Some(dir);
         }
@@ -131,7 +132,12 @@ fn depth_inputs(
 /// `--estimator PRESET --model PATH`: the depth of the chosen episodes is estimated ahead
 /// (frames already in the folder are skipped, so this resumes) and then read as a cache.
 /// Returns the folder.
-fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Result<PathBuf> {
+fn estimate_ahead(
+    a: &RunArgs,
+    name: &str,
+    chosen: &[EpisodeDir],
+    watch: Option<&crate::cli::signals::Watch>,
+) -> anyhow::Result<PathBuf> {
     let model = a.model.clone().context("no --model")?;
     let in_cache = a.depth_dir.is_none();
     let dir = match &a.depth_dir {
@@ -174,7 +180,14 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
     if !a.quiet {
         agrivln_core::say!("estimating depth ahead with {name} into {}", dir.display());
     }
-    agrivln_depth::run::run_depth(
+    if let Some(w) = watch {
+        w.on_stop(|what, _| {
+            agrivln_core::say!(
+                "\n{what}: stopping the estimate ahead after the frame in flight (a second signal quits at once)"
+            )
+        });
+    }
+    let summary = agrivln_depth::run::run_depth(
         &subset,
         est.as_mut(),
         &agrivln_depth::run::RunOptions {
@@ -182,6 +195,7 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             maps: false,
             colormap: Default::default(),
             progress: !a.quiet,
+            stop: watch.map(|w| w.flag()),
         },
     )
     .map_err(|e| {
@@ -196,5 +210,16 @@ fn estimate_ahead(a: &RunArgs, name: &str, chosen: &[EpisodeDir]) -> anyhow::Res
             e
         }
     })?;
+    if let Some(code) = watch.and_then(|w| w.stopped_by()) {
+        return Err(super::Stopped {
+            code,
+            why: format!(
+                "stopped estimating depth ahead with {} frames left; the estimates written are kept in {}, and the same command goes on from there",
+                summary.left,
+                dir.display()
+            ),
+        }
+        .into());
+    }
     Ok(dir)
 }

@@ -95,7 +95,7 @@ episodes stopped; --resume continues them.
 Exit status: 0 when every episode ended; 1 when some failed or the dataset holds errors
 `agrivln check` reports (the episodes are still run; every error is listed, and the last line
 says so); 3 when nothing failed but episodes were left to other processes holding their locks
-(listed at the end, and left out of the table); 2 for a value out of range; 130 after Ctrl-C,
+(listed at the end, and left out of the table; --wait-for-locks waits for them instead); 2 for a value out of range; 130 after Ctrl-C,
 143 after SIGTERM, 129 after SIGHUP.")]
 pub struct RunArgs {
     /// The dataset: a folder of {place}_{id} episodes, or one episode folder.
@@ -172,8 +172,15 @@ pub struct RunArgs {
     pub adopt: bool,
     /// Take over every episode lock, even one that looks alive (a job on another host
     /// that died without removing its locks). Never while that job may still run.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "wait_for_locks")]
     pub steal_locks: bool,
+    /// Wait for episodes whose lock another process holds, trying each again (every tenth
+    /// of --stale-after, 1 to 30 s) until its holder releases the lock (the episode is then
+    /// found finished, or continued) or it goes stale and is taken over, instead of leaving
+    /// them to that process (exit status 3). For a resubmitted or requeued task whose
+    /// earlier self died on another node without removing its locks.
+    #[arg(long)]
+    pub wait_for_locks: bool,
     /// How long another process's episode lock may go unrefreshed before this run takes it
     /// over (its holder was killed, or suspended: a suspended holder that wakes up finds
     /// it lost the lock and writes nothing more). At least 3 heartbeats (--lock-heartbeat);
@@ -244,7 +251,19 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
         agrivln_core::say!("error: {e}");
         return Ok(ExitCode::from(2));
     }
-    let plan = RunPlan::resolve(&a)?;
+    let watch = crate::cli::signals::Watch::start()?;
+    let plan = match RunPlan::resolve_watched(&a, Some(&watch)) {
+        Ok(p) => p,
+        Err(e) => {
+            // A signal during the work done ahead (the ONNX estimate) ends the command
+            // with that signal's status, not as an error.
+            if let Some(s) = e.downcast_ref::<Stopped>() {
+                agrivln_core::say!("{}", s.why);
+                return Ok(ExitCode::from(s.code));
+            }
+            return Err(e);
+        }
+    };
     // Temporary files a killed run left in the folder this one resumes (docs/limits.md, "Temporary files").
     let swept = agrivln_core::fsio::sweep_stale_temps_below(&plan.out);
     if !swept.is_empty() && !plan.quiet {
@@ -257,16 +276,16 @@ pub fn run(a: RunArgs) -> anyhow::Result<ExitCode> {
     if !plan.headless {
         use std::io::IsTerminal;
         if std::io::stdout().is_terminal() && std::io::stdin().is_terminal() {
-            return live(&plan);
+            return live(&plan, &watch);
         }
         if !plan.quiet {
             agrivln_core::say!("note: not a terminal, so running headless (--headless says so)");
         }
     }
-    headless(&plan)
+    headless(&plan, &watch)
 }
 
-fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
+fn headless(plan: &RunPlan, watch: &crate::cli::signals::Watch) -> anyhow::Result<ExitCode> {
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -278,16 +297,17 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
     let summary = rt.block_on(async {
         let (tx, cancel) = Cancel::new();
         let stopped_by = stopped_by.clone();
-        let mut signals = StopSignals::new()?;
-        tokio::spawn(async move {
-            let (first, code) = signals.next().await;
-            stopped_by.store(code, std::sync::atomic::Ordering::SeqCst);
+        watch.on_stop(|what, _| {
             agrivln_core::say!(
-                "\n{first}: stopping: the step in flight is abandoned, the locks are released (a second signal quits at once)"
-            );
+                "\n{what}: stopping: the step in flight is abandoned, the locks are released (a second signal quits at once)"
+            )
+        });
+        // A signal that came before (while the plan was made) stops the batch at once.
+        let signal = watch.stopped();
+        tokio::spawn(async move {
+            let code = signal.await;
+            stopped_by.store(code, std::sync::atomic::Ordering::SeqCst);
             let _ = tx.send(true);
-            let (_, again) = signals.next().await;
-            std::process::exit(again.into());
         });
         run_batch(shared, cfg, cancel, None).await
     })?;
@@ -377,6 +397,23 @@ fn headless(plan: &RunPlan) -> anyhow::Result<ExitCode> {
     })
 }
 
+/// A signal stopped the work done before the episodes (the depth estimated ahead).
+#[derive(Debug)]
+pub(crate) struct Stopped {
+    /// The signal's exit status.
+    pub(crate) code: u8,
+    /// What was stopped and how to go on.
+    pub(crate) why: String,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.why)
+    }
+}
+
+impl std::error::Error for Stopped {}
+
 /// The exit status of a run that failed nothing but left episodes to other processes
 /// (their locks were held by live processes, or were taken over while this one was
 /// suspended): the work is not done, though nothing went wrong here.
@@ -399,38 +436,6 @@ fn say_unfinished(summary: &agrivln_agent::batch::BatchSummary) -> bool {
         agrivln_core::say!("  {why}");
     }
     true
-}
-
-/// The signals that stop a run as Ctrl-C does: SIGINT (Ctrl-C), SIGTERM (`scancel`, a
-/// job's time limit, preemption, requeueing: Slurm sends it, then SIGKILL 30 s later by
-/// default) and SIGHUP (the terminal or the session went away).
-struct StopSignals {
-    term: tokio::signal::unix::Signal,
-    hup: tokio::signal::unix::Signal,
-}
-
-impl StopSignals {
-    fn new() -> anyhow::Result<StopSignals> {
-        use tokio::signal::unix::{SignalKind, signal};
-        Ok(StopSignals {
-            term: signal(SignalKind::terminate()).context("cannot handle SIGTERM")?,
-            hup: signal(SignalKind::hangup()).context("cannot handle SIGHUP")?,
-        })
-    }
-
-    /// The next one: how to say it, and the conventional exit status (128 + its number).
-    async fn next(&mut self) -> (&'static str, u8) {
-        tokio::select! {
-            r = tokio::signal::ctrl_c() => {
-                if r.is_err() {
-                    std::future::pending::<()>().await;
-                }
-                ("interrupted (Ctrl-C)", 130)
-            }
-            _ = self.term.recv() => ("SIGTERM (scancel, a time limit or preemption)", 143),
-            _ = self.hup.recv() => ("SIGHUP (the terminal or session closed)", 129),
-        }
-    }
 }
 
 /// The closing line for errors found in the dataset (printed as it was read), as `eval`
@@ -483,7 +488,7 @@ fn print_table(plan: &RunPlan, left_out: &[agrivln_core::episode::EpisodeId]) ->
 /// Without `--headless`: the run in the viewer. One episode opens at once and is followed
 /// step by step; several start as a batch shown in the browser (R reruns the selected one,
 /// p pauses, x stops). The eval table follows when the viewer is closed.
-fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
+fn live(plan: &RunPlan, watch: &crate::cli::signals::Watch) -> anyhow::Result<ExitCode> {
     use crate::cli::view::{build_with_status, interactive};
     use agrivln_tui::live::LiveRunner;
     let view = plan.view()?;
@@ -491,6 +496,7 @@ fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
     let code = interactive(
         "agrivln run",
         plan.protocol(),
+        watch,
         |protocol, status, images, events| {
             let mut app = build_with_status(&view, protocol, status, images)?;
             let mut runner = LiveRunner::new(plan.batch.clone(), events)?;
@@ -507,6 +513,10 @@ fn live(plan: &RunPlan) -> anyhow::Result<ExitCode> {
             Ok(app)
         },
     )?;
+    // Stopped by a signal: the job is being ended, and the table would be of a part.
+    if code != ExitCode::SUCCESS && code != ExitCode::from(1) {
+        return Ok(code);
+    }
     if !plan.quiet {
         let failed = print_table(plan, &[]);
         if failed > 0 {

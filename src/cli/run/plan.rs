@@ -62,6 +62,15 @@ impl RunPlan {
     /// chosen episodes' depth is then estimated ahead into its cache folder, after every
     /// other check.
     pub fn resolve(a: &RunArgs) -> anyhow::Result<RunPlan> {
+        Self::resolve_watched(a, None)
+    }
+
+    /// [`RunPlan::resolve`], with the command's signal watcher, which stops the depth
+    /// estimated ahead after the frame in flight.
+    pub(crate) fn resolve_watched(
+        a: &RunArgs,
+        watch: Option<&crate::cli::signals::Watch>,
+    ) -> anyhow::Result<RunPlan> {
         // Discovered once: the offline default asks whether the episodes are synthetic
         // before the method is known, but a discovery error is only reported after the
         // method checks.
@@ -84,7 +93,7 @@ impl RunPlan {
             bail!("--method replay needs --replay RUN, the run whose predictions to repeat");
         }
         // Last, once every argument is known to be usable: estimating may take long.
-        let (depth, depth_dir) = depth.finish(a, &chosen)?;
+        let (depth, depth_dir) = depth.finish(a, &chosen, watch)?;
         let lanes = lanes(a, method, &chat, &templates, &depth)?;
         let stl = stl_source(a, method, &chat, &templates)?;
         let manifest = manifest(a, method, &templates, usage, depth_dir.as_deref())?;
@@ -92,6 +101,7 @@ impl RunPlan {
             manifest: Some(manifest),
             adopt: a.adopt,
             steal_locks: a.steal_locks,
+            wait_for_locks: a.wait_for_locks,
             lock_timing: agrivln_core::run::lock::LockTiming::new(a.lock_heartbeat, a.stale_after)
                 .map_err(anyhow::Error::msg)?,
             out: a.out.clone(),

@@ -95,6 +95,9 @@ pub struct BatchConfig {
     pub steal_locks: bool,
     /// How often this process refreshes its locks and when another's is stale.
     pub lock_timing: LockTiming,
+    /// An episode whose lock another process holds is tried again until that lock is
+    /// released or goes stale, instead of being left to that process.
+    pub wait_for_locks: bool,
 }
 
 /// How a batch went.
@@ -240,6 +243,7 @@ pub async fn run_batch(
         })
     };
     let queue = Arc::new(Mutex::new(todo));
+    let waiting = Arc::new(Mutex::new(Waiting::default()));
     let (stop_tx, cancel) = Cancel::new();
     let stop_tx = Arc::new(stop_tx);
     {
@@ -266,24 +270,57 @@ pub async fn run_batch(
                 ev_tx.clone(),
                 lane.clone(),
             );
-            let (busy, lost, repaired, held, late_skips) = (
+            let (busy, lost, repaired, held, late_skips, waiting) = (
                 busy.clone(),
                 lost.clone(),
                 repaired.clone(),
                 held.clone(),
                 late_skips.clone(),
+                waiting.clone(),
             );
             workers.push(tokio::spawn(async move {
                 loop {
                     if cancel.is_cancelled() {
                         break;
                     }
-                    let Some(ep) = queue.lock().map(|mut q| q.pop_front()).unwrap_or(None) else {
-                        break;
+                    let next = queue.lock().map(|mut q| q.pop_front()).unwrap_or(None);
+                    let ep = match next {
+                        Some(ep) => ep,
+                        // Only episodes held elsewhere are left: wait for the earliest retry.
+                        None => {
+                            let Some(entry) = waiting.lock().ok().and_then(|mut w| w.next())
+                            else {
+                                break;
+                            };
+                            tokio::select! {
+                                _ = tokio::time::sleep_until(entry.0.into()) => {}
+                                _ = cancel.cancelled() => {
+                                    if let Ok(mut w) = waiting.lock() {
+                                        w.put_back(entry);
+                                    }
+                                    break;
+                                }
+                            }
+                            entry.1
+                        }
                     };
                     let dir = cfg.out.join(ep.id.to_string());
                     let lock = match EpisodeLock::claim(&dir, cfg.steal_locks, &cfg.lock_timing) {
                         Ok(Claim::Held(l)) => Arc::new(l),
+                        Ok(Claim::Busy(why)) if cfg.wait_for_locks => {
+                            let every = retry_every(&cfg.lock_timing);
+                            let first = waiting
+                                .lock()
+                                .map(|mut w| w.wait(ep.clone(), why.clone(), every))
+                                .unwrap_or(false);
+                            if first && !cfg.quiet {
+                                agrivln_core::notice::warn(format!(
+                                    "note: {why}; waiting for it (--wait-for-locks: tried again every {})",
+                                    agrivln_core::run::lock::secs(every)
+                                ));
+                            }
+                            continue;
+                        }
                         Ok(Claim::Busy(why)) => {
                             if let Ok(mut b) = busy.lock() {
                                 b.push((ep.id, why));
@@ -378,6 +415,10 @@ pub async fn run_batch(
             .lock()
             .map_err(|_| anyhow::anyhow!("a worker panicked"))?,
     );
+    // Still waiting when the run was stopped: left to the process that holds them.
+    if let Ok(mut w) = waiting.lock() {
+        summary.busy.extend(w.left());
+    }
     summary.busy.sort();
     summary.lost = std::mem::take(
         &mut *lost
@@ -396,6 +437,50 @@ pub async fn run_batch(
     summary.interrupted = cancel.is_cancelled();
     summary.elapsed = started.elapsed();
     Ok(summary)
+}
+
+/// How often an episode held elsewhere is tried again with `--wait-for-locks`: often
+/// enough to take it soon after its lock is released or goes stale, rarely enough to cost
+/// nothing on a shared file system.
+fn retry_every(timing: &LockTiming) -> Duration {
+    (timing.stale_after / 10).clamp(Duration::from_secs(1), Duration::from_secs(30))
+}
+
+/// Episodes whose lock another process holds, each with when to try it again and why it
+/// was busy the last time.
+#[derive(Default)]
+struct Waiting {
+    due: Vec<(Instant, Arc<Episode>, String)>,
+    /// Every episode that has waited (to say so once).
+    said: std::collections::HashSet<EpisodeId>,
+}
+
+impl Waiting {
+    /// Puts `ep` back to be tried after `every`; true the first time it waits.
+    fn wait(&mut self, ep: Arc<Episode>, why: String, every: Duration) -> bool {
+        let first = self.said.insert(ep.id);
+        self.due.push((Instant::now() + every, ep, why));
+        first
+    }
+
+    /// The one due first, taken out.
+    fn next(&mut self) -> Option<(Instant, Arc<Episode>, String)> {
+        let i = (0..self.due.len()).min_by_key(|&i| self.due[i].0)?;
+        Some(self.due.swap_remove(i))
+    }
+
+    /// Returns one taken by [`Waiting::next`] and not tried (the run was stopped).
+    fn put_back(&mut self, entry: (Instant, Arc<Episode>, String)) {
+        self.due.push(entry);
+    }
+
+    /// What was still waiting, and why.
+    fn left(&mut self) -> Vec<(EpisodeId, String)> {
+        self.due
+            .drain(..)
+            .map(|(_, ep, why)| (ep.id, why))
+            .collect()
+    }
 }
 
 async fn episode(

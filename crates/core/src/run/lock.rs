@@ -29,6 +29,7 @@ use std::time::{Duration, Instant, SystemTime};
 use serde::{Deserialize, Serialize};
 
 use crate::fsio::{self, FileError, Staged};
+use crate::process::{self, Holder};
 
 /// The lock's file name inside the episode folder.
 pub const LOCK_FILE: &str = ".agrivln.lock";
@@ -124,17 +125,53 @@ pub struct LockInfo {
     /// earlier agrivln versions, which refreshed every minute).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heartbeat_ms: Option<u64>,
+    /// The holder's boot (crates/core/src/process.rs): with `pid_ns`, what makes `pid`
+    /// mean something. Absent in locks of earlier versions, which are judged by their
+    /// heartbeat alone.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub boot_id: Option<String>,
+    /// The holder's PID namespace (a container has its own).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pid_ns: Option<String>,
+    /// When the holder started, in clock ticks since boot: a pid reused by another program
+    /// has another start time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pid_start: Option<u64>,
 }
 
 impl LockInfo {
     fn mine(timing: &LockTiming) -> LockInfo {
+        let me = process::me();
         LockInfo {
             pid: std::process::id(),
-            host: fsio::host_name(),
+            host: me.scope.host.clone(),
             since: super::manifest::utc_now(),
             token: format!("{:x}-{:016x}", std::process::id(), random_u64()),
             heartbeat_ms: Some(timing.heartbeat.as_millis().min(u64::MAX as u128) as u64),
+            // Only a scope this process can look pids up in is worth recording: another
+            // process of the same scope then judges the holder by its pid.
+            boot_id: me
+                .scope
+                .provable()
+                .then(|| me.scope.boot_id.clone())
+                .flatten(),
+            pid_ns: me
+                .scope
+                .provable()
+                .then(|| me.scope.pid_ns.clone())
+                .flatten(),
+            pid_start: me.start,
         }
+    }
+
+    /// What this process can tell of the holder from its pid.
+    fn holder(&self) -> Holder {
+        let scope = process::Scope {
+            host: self.host.clone(),
+            boot_id: self.boot_id.clone(),
+            pid_ns: self.pid_ns.clone(),
+        };
+        process::judge(&scope, self.pid, self.pid_start)
     }
 
     fn heartbeat(&self) -> Duration {
@@ -273,10 +310,12 @@ impl EpisodeLock {
                         h.since,
                         path.display(),
                         secs(timing.limit_for(h.heartbeat())),
-                        if h.host == fsio::host_name() {
-                            ""
-                        } else {
-                            "; if that job is gone, rerun with --steal-locks"
+                        match h.holder() {
+                            Holder::Alive => "",
+                            _ if h.host == process::me().scope.host => {
+                                " (it is in another container, PID namespace or boot of this host, so only its heartbeat tells whether it runs); if that job is gone, rerun with --steal-locks"
+                            }
+                            _ => "; if that job is gone, rerun with --steal-locks",
                         }
                     )));
                 }
@@ -374,14 +413,13 @@ fn read(path: &Path) -> Option<LockInfo> {
     serde_json::from_slice(&bytes).ok()
 }
 
-/// A lock nobody holds any more: its holder on this host is gone, or it has not been
-/// refreshed for the stale limit. The age counts on this host too: a pid may have been
-/// reused by another program since, and a suspended holder is fenced off (see the top).
+/// A lock nobody holds any more: its holder is provably gone (same host, boot and PID
+/// namespace as this process, and no process with its pid and start time), or it has not
+/// been refreshed for the stale limit. A pid from anywhere else says nothing: in another
+/// container or boot of this host it names another process, or none. The age counts for a
+/// live holder too: a suspended one is fenced off (see the top).
 fn is_stale(path: &Path, h: &LockInfo, timing: &LockTiming) -> bool {
-    if h.host == fsio::host_name() && !fsio::pid_alive(h.pid) {
-        return true;
-    }
-    old(path, timing.limit_for(h.heartbeat()))
+    h.holder() == Holder::Dead || old(path, timing.limit_for(h.heartbeat()))
 }
 
 /// Not refreshed for `limit`.
@@ -406,8 +444,15 @@ pub fn describe(dir: &Path) -> Option<String> {
         .unwrap_or_default();
     Some(match read(&path) {
         Some(h) => format!(
-            "locked by pid {} on {} since {}{age}",
-            h.pid, h.host, h.since
+            "locked by pid {} on {} since {}{age}{}",
+            h.pid,
+            h.host,
+            h.since,
+            if h.holder() == Holder::Dead {
+                " (that process is gone: the next run takes the episode over)"
+            } else {
+                ""
+            }
         ),
         None => format!("holds a lock file that cannot be read{age}"),
     })
@@ -602,6 +647,62 @@ mod tests {
             EpisodeLock::claim(d.path(), false, &short).unwrap(),
             Claim::Busy(m) if m.contains("3 min old")
         ));
+    }
+
+    #[test]
+    fn a_pid_is_judged_only_in_the_scope_it_was_taken_in() {
+        let d = tempfile::tempdir().unwrap();
+        let path = d.path().join(LOCK_FILE);
+        let busy = |hint: &str| match EpisodeLock::claim(d.path(), false, &T).unwrap() {
+            Claim::Busy(m) => assert!(m.contains(hint), "{m}"),
+            Claim::Held(_) => panic!("a lock that may be alive was taken over"),
+        };
+        // Same host name, a pid dead here: in another container (PID namespace), in an
+        // earlier boot, or written by an earlier version that recorded neither, it may name
+        // a live process. Only its heartbeat can tell.
+        for lock in [
+            LockInfo {
+                pid: u32::MAX - 1,
+                pid_ns: Some("pid:[1]".into()),
+                ..LockInfo::mine(&T)
+            },
+            LockInfo {
+                pid: u32::MAX - 1,
+                boot_id: Some("an earlier boot".into()),
+                ..LockInfo::mine(&T)
+            },
+            LockInfo {
+                pid: u32::MAX - 1,
+                boot_id: None,
+                pid_ns: None,
+                pid_start: None,
+                ..LockInfo::mine(&T)
+            },
+        ] {
+            fs::write(&path, fsio::to_json_bytes(&lock, 2)).unwrap();
+            busy("in another container, PID namespace or boot of this host");
+            busy("rerun with --steal-locks");
+            fs::remove_file(&path).unwrap();
+        }
+        // This process's own pid, but another start time: the pid was reused, the holder
+        // is gone.
+        let reused = LockInfo {
+            pid_start: process::me().start.map(|s| s + 1),
+            ..LockInfo::mine(&T)
+        };
+        assert!(reused.pid_start.is_some());
+        fs::write(&path, fsio::to_json_bytes(&reused, 2)).unwrap();
+        let Claim::Held(l) = EpisodeLock::claim(d.path(), false, &T).unwrap() else {
+            panic!("a reused pid kept the lock")
+        };
+        drop(l);
+        // With the right start time it is a live holder, and no --steal-locks is offered.
+        let live = LockInfo::mine(&T);
+        fs::write(&path, fsio::to_json_bytes(&live, 2)).unwrap();
+        match EpisodeLock::claim(d.path(), false, &T).unwrap() {
+            Claim::Busy(m) => assert!(!m.contains("--steal-locks"), "{m}"),
+            Claim::Held(_) => panic!("a live holder's lock was taken over"),
+        }
     }
 
     #[test]

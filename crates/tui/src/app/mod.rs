@@ -218,6 +218,8 @@ pub struct App {
     pub(crate) dirty: bool,
     /// Quit requested.
     pub(crate) quit: bool,
+    /// The signal that ended the viewer, if one did (see `AppEvent::Stop`).
+    stopped_by: Option<(&'static str, u8)>,
     mode: Mode,
     geometry: Geometry,
     area: Rect,
@@ -275,6 +277,7 @@ impl App {
             figures: PathBuf::from(export::DEFAULT_DIR),
             dirty: true,
             quit: false,
+            stopped_by: None,
             mode: Mode::Browser { typing: false },
             geometry: Geometry::default(),
             area: Rect::new(0, 0, 80, 24),
@@ -329,6 +332,11 @@ impl App {
     /// Whether the user asked to quit.
     pub fn quit_requested(&self) -> bool {
         self.quit
+    }
+
+    /// The signal that ended the viewer: how to say it, and the exit status it gives.
+    pub fn stopped_by(&self) -> Option<(&'static str, u8)> {
+        self.stopped_by
     }
 
     /// The live steps in progress, per (run, episode).

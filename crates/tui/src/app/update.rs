@@ -34,6 +34,10 @@ impl App {
                 self.claims.receive(c);
                 self.dirty = true;
             }
+            AppEvent::Stop(what, code) => {
+                self.stopped_by = Some((what, code));
+                self.quit = true;
+            }
         }
     }
 
