@@ -358,3 +358,66 @@ fn lock_timings_out_of_range_are_refused_before_any_work() {
         assert!(!run.exists(), "{extra:?}: nothing written");
     }
 }
+
+#[test]
+fn sigterm_stops_depth_estimation_after_the_frame_in_flight_and_the_same_command_goes_on() {
+    use std::io::{BufRead, BufReader};
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("depth");
+    let episodes = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
+    let args = [
+        "depth",
+        "run",
+        s(&episodes),
+        "--estimator",
+        "ground-truth",
+        "--out",
+        s(&out),
+    ];
+    let mut child = spawn(&args);
+    // The first progress line: estimation is under way, the watcher long since listening.
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    let mut line = String::new();
+    while err.read_line(&mut line).unwrap() > 0 {
+        seen.push_str(&line);
+        if line.starts_with("depth: ") {
+            break;
+        }
+        line.clear();
+    }
+    signal(&child, "-TERM");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let (o, _) = wait(child, Duration::from_secs(30));
+    let e = format!("{seen}{rest}");
+    assert_eq!(o.status.code(), Some(143), "{e}");
+    assert!(
+        e.contains("SIGTERM") && e.contains("stopping after the frame in flight"),
+        "{e}"
+    );
+    let said = e
+        .lines()
+        .find(|l| l.contains("stopped with"))
+        .unwrap_or_else(|| panic!("{e}"));
+    let left: usize = said
+        .split(" frames estimated and ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{said}"));
+    assert!(left > 0, "{said}");
+    assert!(
+        said.contains("the same command goes on from there"),
+        "{said}"
+    );
+    // Nothing half-written: every npz there reads, and the rerun estimates exactly what
+    // was left.
+    let o = command(&args).stdout(Stdio::piped()).output().unwrap();
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let summary = text(&o.stdout);
+    assert!(
+        summary.contains(&format!(": {left} frames estimated,")),
+        "{left} left: {summary}"
+    );
+}

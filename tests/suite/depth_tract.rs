@@ -462,3 +462,110 @@ fn a_folder_in_the_estimates_cache_is_named_as_the_caches() {
     );
     assert!(!e.contains("give another output path"), "{e}");
 }
+
+/// `run --estimator PRESET` estimates ahead before any episode runs; a SIGTERM then (a job
+/// cancelled while its depth is made) stops after the frame in flight with the signal's
+/// status, keeps what was estimated, and the same command goes on from there.
+#[test]
+fn sigterm_during_the_estimate_ahead_keeps_what_was_estimated() {
+    use std::io::{BufRead, BufReader};
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    make_dataset(&data, &[("garden_1", 120)]);
+    // Large frames, so that decoding them keeps the estimate going for seconds.
+    let big = image::RgbImage::from_fn(1280, 720, |x, y| {
+        image::Rgb([
+            (x * 7 % 251) as u8,
+            (y * 13 % 241) as u8,
+            ((x ^ y) % 239) as u8,
+        ])
+    });
+    let frames = data.join("garden_1/frames");
+    let first = std::fs::read_dir(&frames)
+        .unwrap()
+        .flatten()
+        .next()
+        .unwrap()
+        .path();
+    big.save(&first).unwrap();
+    for f in std::fs::read_dir(&frames).unwrap().flatten() {
+        if f.path() != first {
+            std::fs::copy(&first, f.path()).unwrap();
+        }
+    }
+    let model = write_tiny_model(tmp.path());
+    let preset = write_tiny_preset(tmp.path());
+    let depth = tmp.path().join("depth");
+    let out = tmp.path().join("runs/rule");
+    let args = [
+        "run",
+        data.to_str().unwrap(),
+        "--estimator",
+        "custom",
+        "--model",
+        model.to_str().unwrap(),
+        "--preset-file",
+        preset.to_str().unwrap(),
+        "--depth-dir",
+        depth.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--headless",
+    ];
+    let mut c = Command::new(env!("CARGO_BIN_EXE_agrivln"));
+    common::isolate(&mut c);
+    let mut child = c
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    let mut line = String::new();
+    while err.read_line(&mut line).unwrap() > 0 {
+        seen.push_str(&line);
+        if line.contains("estimating depth ahead") {
+            break;
+        }
+        line.clear();
+    }
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let status = child.wait().unwrap();
+    let e = format!("{seen}{rest}");
+    assert_eq!(status.code(), Some(143), "{e}");
+    assert!(
+        e.contains("SIGTERM")
+            && e.contains("stopping the estimate ahead after the frame in flight"),
+        "{e}"
+    );
+    assert!(
+        e.contains("stopped estimating depth ahead with ")
+            && e.contains("the same command goes on from there"),
+        "{e}"
+    );
+    // No episode was started.
+    assert!(!out.join("garden_1/predict.json").exists(), "{e}");
+    let left: usize = e
+        .split("stopped estimating depth ahead with ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{e}"));
+    let (code, _, stderr) = agrivln(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let meta: DepthMeta = agrivln_core::fsio::read_json(&depth.join("meta.json")).unwrap();
+    assert_eq!(
+        (meta.frames_estimated, meta.frames_cached),
+        (left, 120 - left),
+        "what was estimated before the signal is kept: {meta:?}"
+    );
+}

@@ -315,3 +315,84 @@ fn a_depth_method_runs_live_and_sends_each_frames_matrix() {
         assert!(steps[i].contains(want), "step {i} ({k}) lacks its matrix");
     }
 }
+
+/// The pid of the agrivln process running in a session's pane (a child of its shell).
+fn agrivln_in(t: &Tmux, session: &str) -> u32 {
+    let shell: u32 = t
+        .run(&["list-panes", "-t", session, "-F", "#{pane_pid}"])
+        .trim()
+        .parse()
+        .unwrap();
+    std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .find(|pid| {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|st| {
+                st.rsplit(')')
+                    .next()
+                    .and_then(|r| r.split_whitespace().nth(1))
+                    == Some(&shell.to_string())
+            })
+        })
+        .expect("agrivln under the pane's shell")
+}
+
+#[test]
+fn sigterm_closes_the_live_viewer_and_stops_the_run_as_x_does() {
+    if !tmux_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("ds");
+    support::dataset::tiny(&ds);
+    let out = dir.path().join("live");
+    let farm = out.join("farm_1");
+    let srv = slow_server();
+    let t = Tmux {
+        sock: dir.path().join("tmux.sock").to_str().unwrap().to_string(),
+    };
+    let url = srv.ollama("m");
+    let session = t.start(
+        "term",
+        &[
+            "run",
+            ds.to_str().unwrap(),
+            "--method",
+            "agrivln",
+            "--vlm",
+            &url,
+            "--out",
+            out.to_str().unwrap(),
+            "--episodes",
+            "farm_1",
+        ],
+    );
+    t.wait(&session, "the browser", |p| p.contains("farm_1"));
+    t.keys(&session, "R");
+    wait_saved(&farm, 3);
+    let pid = agrivln_in(&t, &session);
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let pane = t.wait(&session, "the exit", |p| p.contains("EXITED-"));
+    t.run(&["kill-server"]);
+    assert!(pane.contains("EXITED-143"), "{pane}");
+    // The terminal was given back before the closing lines were written.
+    assert!(
+        pane.contains("SIGTERM (scancel, a time limit or preemption): closing agrivln run")
+            && pane.contains("run again with --resume to continue"),
+        "{pane}"
+    );
+    let at_stop = consistent(&farm);
+    assert!((3..17).contains(&at_stop), "{at_stop} of 17 steps");
+    assert_eq!(read(&farm.join("run_status.json"))["status"], "stopped");
+    assert!(
+        !farm.join(".agrivln.lock").exists(),
+        "the lock outlived the run"
+    );
+}

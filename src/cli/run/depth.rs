@@ -177,15 +177,15 @@ fn estimate_ahead(
         root: a.dataset.clone(),
         episodes: chosen.to_vec(),
     };
-    if !a.quiet {
-        agrivln_core::say!("estimating depth ahead with {name} into {}", dir.display());
-    }
     if let Some(w) = watch {
         w.on_stop(|what, _| {
             agrivln_core::say!(
                 "\n{what}: stopping the estimate ahead after the frame in flight (a second signal quits at once)"
             )
         });
+    }
+    if !a.quiet {
+        agrivln_core::say!("estimating depth ahead with {name} into {}", dir.display());
     }
     let summary = agrivln_depth::run::run_depth(
         &subset,
