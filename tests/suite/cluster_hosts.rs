@@ -393,3 +393,169 @@ fn temporary_files_of_writers_elsewhere_are_kept_and_dead_ones_here_are_swept() 
         text(&o.stderr)
     );
 }
+
+/// Six episodes of about twenty steps each.
+fn six(root: &Path) -> Vec<String> {
+    let names: Vec<String> = [
+        "farm_1", "farm_2", "farm_3", "garden_1", "garden_2", "garden_3",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for (i, n) in names.iter().enumerate() {
+        let stop = 3.0 + 0.2 * i as f64;
+        support::dataset::episode(
+            root,
+            n,
+            &[
+                ("[FORWARD]", 0.0, stop - 1.0),
+                ("[LEFT ROTATE]", stop - 1.0, stop),
+                ("[STOP]", stop, stop + 1.0),
+            ],
+            64,
+            36,
+        );
+    }
+    names
+}
+
+/// The most steps any of `episodes` has in `out`, and whether one of them is part-way.
+fn under_way(out: &Path, episodes: &[&str]) -> bool {
+    episodes.iter().any(|e| {
+        let ep = out.join(e);
+        steps(&ep.join("predict.json")) >= 2
+            && std::fs::read(ep.join("run_status.json"))
+                .ok()
+                .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+                .is_some_and(|v| v["status"] == "running")
+    })
+}
+
+/// A sharded run on two hosts sharing one folder, through what a cluster does to its
+/// tasks: one is cancelled (SIGTERM) and requeued on the other host, the requeued one is
+/// killed (SIGKILL) there and resubmitted here; the other is suspended (SIGSTOP) past the
+/// stale limit while a resubmitted copy takes its episodes over, then resumed. The union is
+/// byte for byte what one uninterrupted process writes.
+#[test]
+fn a_sharded_run_through_cancels_requeues_kills_and_suspends_on_two_hosts_is_one_uninterrupted_run()
+{
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    let names = six(&ds);
+    let whole = d.path().join("whole");
+    let quick = server(Arc::new(AtomicUsize::new(0)));
+    let w = run_args(&ds, &quick.openai("m"), &whole, &[]);
+    let o = wait(
+        agrivln().args(strs(&w)).spawn().unwrap(),
+        Duration::from_secs(120),
+    );
+    assert!(o.status.success(), "{}", text(&o.stderr));
+
+    let delay = Arc::new(AtomicUsize::new(60));
+    let srv = server(delay.clone());
+    let out = d.path().join("shared");
+    let shard = |k: &str, extra: &[&str]| {
+        let mut e = vec!["--shard", k];
+        e.extend_from_slice(extra);
+        run_args(&ds, &srv.openai("m"), &out, &e)
+    };
+    let first: Vec<&str> = vec!["farm_1", "farm_3", "garden_2"];
+    let second: Vec<&str> = vec!["farm_2", "garden_1", "garden_3"];
+    // Task 1 here, task 2 on node2.
+    let t1 = agrivln().args(strs(&shard("1/2", &[]))).spawn().unwrap();
+    let Some(t2) = on_other_host(Some("node2"), &strs(&shard("2/2", &[]))) else {
+        signal_group(&t1, "-KILL");
+        return;
+    };
+    // scancel task 1 mid-episode.
+    wait_until("task 1 under way", Duration::from_secs(30), || {
+        under_way(&out, &first)
+    });
+    signal_group(&t1, "-TERM");
+    let o = wait(t1, Duration::from_secs(20));
+    assert_eq!(o.status.code(), Some(143), "{}", text(&o.stderr));
+    // Suspend task 2 mid-episode.
+    wait_until("task 2 under way", Duration::from_secs(30), || {
+        under_way(&out, &second)
+    });
+    signal_group(&t2, "-STOP");
+    // Task 1 requeued on node2, then killed there mid-episode: its lock stays, naming a
+    // pid of node2's namespace.
+    let t1b = on_other_host(Some("node2"), &strs(&shard("1/2", &[]))).unwrap();
+    wait_until(
+        "the requeued task 1 under way",
+        Duration::from_secs(30),
+        || under_way(&out, &first),
+    );
+    signal_group(&t1b, "-KILL");
+    let _ = t1b.wait_with_output();
+    assert!(
+        first
+            .iter()
+            .any(|e| out.join(e).join(".agrivln.lock").exists()),
+        "the killed task left its lock"
+    );
+    // Both resubmitted here, waiting for the locks they find: the killed task's and the
+    // suspended one's go stale after 3 s and are taken over.
+    let t1c = agrivln()
+        .args(strs(&shard("1/2", &["--wait-for-locks"])))
+        .spawn()
+        .unwrap();
+    let t2b = agrivln()
+        .args(strs(&shard("2/2", &["--wait-for-locks"])))
+        .spawn()
+        .unwrap();
+    let o = wait(t1c, Duration::from_secs(90));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let o = wait(t2b, Duration::from_secs(90));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // Task 2 wakes up on node2: what it held was taken over, and it writes nothing more.
+    let finished: Vec<Vec<u8>> = names
+        .iter()
+        .flat_map(|n| RUN_FILES.iter().map(move |f| (n, f)))
+        .map(|(n, f)| std::fs::read(out.join(n).join(f)).unwrap())
+        .collect();
+    signal_group(&t2, "-CONT");
+    let o = wait(t2, Duration::from_secs(60));
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{e}");
+    let after: Vec<Vec<u8>> = names
+        .iter()
+        .flat_map(|n| RUN_FILES.iter().map(move |f| (n, f)))
+        .map(|(n, f)| std::fs::read(out.join(n).join(f)).unwrap())
+        .collect();
+    assert!(
+        after == finished,
+        "the woken task rewrote finished files: {e}"
+    );
+    for n in &names {
+        let ep = out.join(n);
+        for f in RUN_FILES {
+            assert_eq!(
+                std::fs::read(ep.join(f)).unwrap(),
+                std::fs::read(whole.join(n).join(f)).unwrap(),
+                "{n}/{f} differs from the uninterrupted run's"
+            );
+        }
+        assert_eq!(
+            read(&ep.join("run_status.json"))["status"],
+            "finished",
+            "{n}"
+        );
+        let mut left: Vec<String> = std::fs::read_dir(&ep)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|f| f.starts_with('.'))
+            .collect();
+        left.sort();
+        assert!(left.is_empty(), "{n}: {left:?}");
+    }
+    // The run is complete: eval and check say nothing is unfinished.
+    let o = agrivln()
+        .args(["eval", "-d", s(&ds), "-r", s(&out)])
+        .stdout(Stdio::piped())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+}

@@ -7,9 +7,12 @@
 //! reader ever sees half a lock). It holds the writer's pid, host, start time, heartbeat
 //! and a token drawn when it was taken, and is removed when the episode ends or the run is
 //! interrupted. A holder refreshes its file's modification time every heartbeat
-//! ([`LockTiming`]). A lock is stale, and is taken over, when it is from this host and its
-//! pid is dead, when it has not been refreshed for the stale limit (at least three of its
-//! holder's heartbeats, whatever the taker's own limit), or with `--steal-locks`.
+//! ([`LockTiming`]). A lock is stale, and is taken over, when its holder is provably gone
+//! (the lock records its scope: host, boot id, PID namespace and the process's start time,
+//! and only in this process's own scope does the pid say anything; crates/core/src/process.rs),
+//! when it has not been refreshed for the stale limit (at least three of its holder's
+//! heartbeats, whatever the taker's own limit), or with `--steal-locks`. A holder in another
+//! container or boot of this host, or on another node, is judged by its heartbeat alone.
 //!
 //! A holder may lose its lock without knowing: a job suspended (SIGSTOP, Slurm's
 //! suspend) past the stale limit wakes up to find another process running, or having
