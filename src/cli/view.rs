@@ -477,7 +477,8 @@ pub fn run(a: ViewArgs) -> anyhow::Result<ExitCode> {
 /// Takes over the terminal for an app made by `make` (given the detected protocol, the
 /// image client maker and the app's event channel) and runs it until the user quits; the
 /// terminal is restored on every exit, panic included. A live run still going is then
-/// stopped, and its writes in flight finish.
+/// stopped, and its writes in flight finish. SIGTERM and SIGHUP (through `watch`) close it
+/// as `q` does, and the command exits with 143 or 129.
 pub fn interactive(
     what: &str,
     protocol: ProtocolArg,

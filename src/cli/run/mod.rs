@@ -491,6 +491,11 @@ fn print_table(plan: &RunPlan, left_out: &[agrivln_core::episode::EpisodeId]) ->
 fn live(plan: &RunPlan, watch: &crate::cli::signals::Watch) -> anyhow::Result<ExitCode> {
     use crate::cli::view::{build_with_status, interactive};
     use agrivln_tui::live::LiveRunner;
+    // A signal while the plan was made: the job is being ended before the viewer opens.
+    if let Some(code) = watch.stopped_by() {
+        agrivln_core::say!("interrupted before the viewer opened: run again to start");
+        return Ok(ExitCode::from(code));
+    }
     let view = plan.view()?;
     let shared: Vec<Arc<Episode>> = plan.episodes.iter().cloned().map(Arc::new).collect();
     let code = interactive(
