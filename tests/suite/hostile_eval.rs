@@ -506,34 +506,51 @@ fn a_killed_synth_leaves_no_half_written_episode() {
         .stderr(std::process::Stdio::null())
         .spawn()
         .unwrap();
-    // Kill it once the first frames of an episode are on disk.
+    // Frozen (SIGSTOP) as soon as the episode is being written under its temporary name,
+    // then killed: the kill lands mid-write every time.
     let start = std::time::Instant::now();
-    loop {
-        let some = !temps_below(&out_dir).is_empty() || child.try_wait().unwrap().is_some();
-        if some || start.elapsed().as_secs() > 60 {
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(5));
+    while temps_below(&out_dir).is_empty() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "synth ended before it was caught writing"
+        );
+        assert!(
+            start.elapsed().as_secs() < 60,
+            "synth never started writing"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(2));
     }
-    std::thread::sleep(std::time::Duration::from_millis(300));
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-STOP", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let left = temps_below(&out_dir);
+    assert!(!left.is_empty());
     let _ = child.kill();
     let _ = child.wait();
-    // Every episode folder present is whole: `check` finds every frame of it.
-    if std::fs::read_dir(&out_dir)
-        .unwrap()
-        .flatten()
-        .any(|e| !e.file_name().to_string_lossy().starts_with('.'))
-    {
-        let o = agrivln_in(home.path(), &["check", s(&out_dir), "--quiet"], &[]);
-        assert!(o.status.success(), "{}", out(&o));
-    }
-    let left = temps_below(&out_dir);
+    // Nothing of the episode under its own name: it is whole or absent.
+    assert!(
+        !out_dir.join("garden_1").exists(),
+        "{:?}",
+        std::fs::read_dir(&out_dir)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name())
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(
+        temps_below(&out_dir),
+        left,
+        "the kill left the temporary folder"
+    );
     // Writing again removes what the killed one left and writes every episode.
     let o = agrivln_in(home.path(), &[args.as_slice(), &["--force"]].concat(), &[]);
     assert!(o.status.success(), "{}", err(&o));
-    if !left.is_empty() {
-        assert!(err(&o).contains("removed"), "{}", err(&o));
-    }
+    assert!(err(&o).contains("removed"), "{}", err(&o));
     assert!(
         temps_below(&out_dir).is_empty(),
         "{:?}",
