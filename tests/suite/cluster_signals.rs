@@ -361,7 +361,7 @@ fn lock_timings_out_of_range_are_refused_before_any_work() {
 
 #[test]
 fn sigterm_stops_depth_estimation_after_the_frame_in_flight_and_the_same_command_goes_on() {
-    use std::io::{BufRead, BufReader};
+    use std::io::BufReader;
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("depth");
     let episodes = Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes");
@@ -377,15 +377,7 @@ fn sigterm_stops_depth_estimation_after_the_frame_in_flight_and_the_same_command
     let mut child = spawn(&args);
     // The first progress line: estimation is under way, the watcher long since listening.
     let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut seen = String::new();
-    let mut line = String::new();
-    while err.read_line(&mut line).unwrap() > 0 {
-        seen.push_str(&line);
-        if line.starts_with("depth: ") {
-            break;
-        }
-        line.clear();
-    }
+    let seen = common::lines_until(&mut err, |l| l.starts_with("depth: "));
     signal(&child, "-TERM");
     let mut rest = String::new();
     std::io::Read::read_to_string(&mut err, &mut rest).unwrap();

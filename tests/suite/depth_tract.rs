@@ -468,7 +468,7 @@ fn a_folder_in_the_estimates_cache_is_named_as_the_caches() {
 /// status, keeps what was estimated, and the same command goes on from there.
 #[test]
 fn sigterm_during_the_estimate_ahead_keeps_what_was_estimated() {
-    use std::io::{BufRead, BufReader};
+    use std::io::BufReader;
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("data");
     make_dataset(&data, &[("garden_1", 120)]);
@@ -521,15 +521,7 @@ fn sigterm_during_the_estimate_ahead_keeps_what_was_estimated() {
         .spawn()
         .unwrap();
     let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut seen = String::new();
-    let mut line = String::new();
-    while err.read_line(&mut line).unwrap() > 0 {
-        seen.push_str(&line);
-        if line.contains("estimating depth ahead") {
-            break;
-        }
-        line.clear();
-    }
+    let seen = common::lines_until(&mut err, |l| l.contains("estimating depth ahead"));
     assert!(
         Command::new("kill")
             .args(["-TERM", &child.id().to_string()])

@@ -458,12 +458,16 @@ fn check_run_reports_mixed_methods_and_broken_steps() {
 
 // ---- item: episode locks ----
 
+/// A lock of process `pid` on `host`, written as agrivln writes it: on this host with this
+/// process's boot and PID namespace, so that the pid can be looked up here.
 fn lock(dir: &Path, pid: u32, host: &str) {
     std::fs::create_dir_all(dir).unwrap();
+    let me = &agrivln_core::process::me().scope;
     std::fs::write(
         dir.join(".agrivln.lock"),
-        serde_json::json!({"pid": pid, "host": host, "since": "2026-01-01T00:00:00Z", "token": "t"})
-            .to_string(),
+        serde_json::json!({"pid": pid, "host": host, "since": "2026-01-01T00:00:00Z", "token": "t",
+            "boot_id": me.boot_id, "pid_ns": me.pid_ns})
+        .to_string(),
     )
     .unwrap();
 }

@@ -152,23 +152,21 @@ fn slow_server() -> Server {
     srv
 }
 
-#[test]
-fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
-    if !tmux_here() {
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let ds = dir.path().join("ds");
+/// farm_1 of the tiny dataset run live in a tmux session (`R` pressed) against a slow
+/// server, returned once three steps are saved: the terminal, the server, the session and
+/// the episode's run folder.
+fn farm_1_live(dir: &Path, name: &str) -> (Tmux, Server, String, std::path::PathBuf) {
+    let ds = dir.join("ds");
     support::dataset::tiny(&ds);
-    let out = dir.path().join("live");
+    let out = dir.join("live");
     let farm = out.join("farm_1");
     let srv = slow_server();
     let t = Tmux {
-        sock: dir.path().join("tmux.sock").to_str().unwrap().to_string(),
+        sock: dir.join("tmux.sock").to_str().unwrap().to_string(),
     };
     let url = srv.ollama("m");
     let session = t.start(
-        "stop",
+        name,
         &[
             "run",
             ds.to_str().unwrap(),
@@ -185,6 +183,16 @@ fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
     t.wait(&session, "the browser", |p| p.contains("farm_1"));
     t.keys(&session, "R");
     wait_saved(&farm, 3);
+    (t, srv, session, farm)
+}
+
+#[test]
+fn a_live_stop_leaves_the_files_consistent_and_r_continues() {
+    if !tmux_here() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (t, srv, session, farm) = farm_1_live(dir.path(), "stop");
     t.keys(&session, "x");
     // The status line's own word for the end of the stop: the subtask panel says
     // "until stopped" all along, so "stopped" alone would match before `x` did anything.
@@ -344,33 +352,7 @@ fn sigterm_closes_the_live_viewer_and_stops_the_run_as_x_does() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let ds = dir.path().join("ds");
-    support::dataset::tiny(&ds);
-    let out = dir.path().join("live");
-    let farm = out.join("farm_1");
-    let srv = slow_server();
-    let t = Tmux {
-        sock: dir.path().join("tmux.sock").to_str().unwrap().to_string(),
-    };
-    let url = srv.ollama("m");
-    let session = t.start(
-        "term",
-        &[
-            "run",
-            ds.to_str().unwrap(),
-            "--method",
-            "agrivln",
-            "--vlm",
-            &url,
-            "--out",
-            out.to_str().unwrap(),
-            "--episodes",
-            "farm_1",
-        ],
-    );
-    t.wait(&session, "the browser", |p| p.contains("farm_1"));
-    t.keys(&session, "R");
-    wait_saved(&farm, 3);
+    let (t, _srv, session, farm) = farm_1_live(dir.path(), "term");
     let pid = agrivln_in(&t, &session);
     assert!(
         Command::new("kill")

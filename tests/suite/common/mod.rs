@@ -191,3 +191,18 @@ pub fn tmux_or_skip(what: &str) -> bool {
     }
     ok
 }
+
+/// The lines `from` gives up to and including the first that `stop` accepts (all of them
+/// when none does): for a test that acts once a child has said something on stderr.
+pub fn lines_until(from: &mut impl std::io::BufRead, stop: impl Fn(&str) -> bool) -> String {
+    let mut seen = String::new();
+    let mut line = String::new();
+    while from.read_line(&mut line).unwrap_or(0) > 0 {
+        seen.push_str(&line);
+        if stop(&line) {
+            break;
+        }
+        line.clear();
+    }
+    seen
+}
