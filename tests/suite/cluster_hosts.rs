@@ -461,12 +461,11 @@ fn a_sharded_run_through_cancels_requeues_kills_and_suspends_on_two_hosts_is_one
     };
     let first: Vec<&str> = vec!["farm_1", "farm_3", "garden_2"];
     let second: Vec<&str> = vec!["farm_2", "garden_1", "garden_3"];
-    // Task 1 here, task 2 on node2.
-    let t1 = agrivln().args(strs(&shard("1/2", &[]))).spawn().unwrap();
+    // Task 2 on node2, task 1 here.
     let Some(t2) = on_other_host(Some("node2"), &strs(&shard("2/2", &[]))) else {
-        signal_group(&t1, "-KILL");
         return;
     };
+    let t1 = agrivln().args(strs(&shard("1/2", &[]))).spawn().unwrap();
     // scancel task 1 mid-episode.
     wait_until("task 1 under way", Duration::from_secs(30), || {
         under_way(&out, &first)

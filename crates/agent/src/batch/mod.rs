@@ -306,7 +306,7 @@ pub async fn run_batch(
                     };
                     let dir = cfg.out.join(ep.id.to_string());
                     let lock = match EpisodeLock::claim(&dir, cfg.steal_locks, &cfg.lock_timing) {
-                        Ok(Claim::Held(l)) => Arc::new(l),
+                        Ok(Claim::Held(l)) => Arc::<EpisodeLock>::from(l),
                         Ok(Claim::Busy(why)) if cfg.wait_for_locks => {
                             let every = retry_every(&cfg.lock_timing);
                             let first = waiting

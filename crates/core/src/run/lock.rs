@@ -215,8 +215,8 @@ pub struct EpisodeLock {
 /// Why an episode could not be locked.
 #[derive(Debug)]
 pub enum Claim {
-    /// Ours now.
-    Held(EpisodeLock),
+    /// Ours now (boxed: a lock holds its whole record, a busy claim one sentence).
+    Held(Box<EpisodeLock>),
     /// A live process holds it: one sentence saying which.
     Busy(String),
 }
@@ -286,13 +286,13 @@ impl EpisodeLock {
         for _ in 0..2 {
             let info = LockInfo::mine(timing);
             if let Some(file) = create(&path, &info)? {
-                return Ok(Claim::Held(EpisodeLock {
+                return Ok(Claim::Held(Box::new(EpisodeLock {
                     path,
                     info,
                     file,
                     seen: Mutex::new(Instant::now()),
                     heartbeat: timing.heartbeat,
-                }));
+                })));
             }
             let held = read(&path);
             if held.is_none() && !steal && !old(&path, timing.stale_after) {
