@@ -249,6 +249,28 @@ fn the_dashboard_shows_the_evaluators_numbers_and_filters_the_browser() {
             .contains(ratatui::style::Modifier::REVERSED)
     );
     assert_eq!(buf[(x, y)].fg, theme.accent);
+    // The values inside the bars read: digits on the bar's own colour, in a colour that
+    // differs from it (they were drawn in the panel's background colour on the panel's
+    // background, dark notches in the bars).
+    let (x, y) = find(&buf, "100██").expect("good-run's farm SR value");
+    for dx in 0..3 {
+        let c = &buf[(x + dx, y)];
+        assert_eq!(
+            (c.bg, c.symbol()),
+            (theme.accent, &"100"[dx as usize..=dx as usize])
+        );
+        assert_ne!(c.fg, c.bg, "a value drawn in its bar's colour");
+        assert_ne!(c.fg, theme.bg, "a value drawn in the background colour");
+    }
+    // An axis: the scale's top and zero on the left of each chart.
+    assert!(
+        s.lines().nth(2).is_some_and(|l| l.starts_with("│100┤")),
+        "{s}"
+    );
+    // No label cut mid-word.
+    for cut in ["deviat ", "no_sto ", "missin", "greenh", "mounta", "villag"] {
+        assert!(!s.contains(cut), "{cut:?} in {s}");
+    }
 
     // Enter on the farm bars: the browser shows farm episodes only.
     h.key(KeyCode::Enter);

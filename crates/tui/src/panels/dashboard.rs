@@ -21,9 +21,67 @@ fn run_colour(t: &Theme, i: usize) -> Color {
     [t.accent, t.warn, t.ok, t.deviation, t.left, t.pred_stop][i % 6]
 }
 
-/// A scene's name cut to `w` characters for a group label.
-fn short(p: Place, w: usize) -> String {
-    p.as_str().chars().take(w.max(1)).collect()
+/// The longest of `forms` (whole words or abbreviations, longest first) that fits `w`
+/// columns: a label is never cut mid-word ("greenh"), the shortest form is cut only when
+/// even it does not fit.
+fn fitted(forms: &[&str], w: usize) -> String {
+    forms
+        .iter()
+        .find(|f| f.chars().count() <= w)
+        .map(|f| f.to_string())
+        .unwrap_or_else(|| {
+            forms
+                .last()
+                .map_or("", |f| f)
+                .chars()
+                .take(w.max(1))
+                .collect()
+        })
+}
+
+/// A scene's group label in `w` columns.
+fn scene_label(p: Place, w: usize) -> String {
+    let forms: &[&str] = match p {
+        Place::Farm => &["farm"],
+        Place::Greenhouse => &["greenhouse", "g.house", "gh."],
+        Place::Forest => &["forest", "for."],
+        Place::Mountain => &["mountain", "mount.", "mtn"],
+        Place::Garden => &["garden", "gdn."],
+        Place::Village => &["village", "vill.", "vil"],
+    };
+    fitted(forms, w)
+}
+
+/// An outcome's bar label in `w` columns.
+fn outcome_label(o: crate::dashboard::Outcome, w: usize) -> String {
+    use crate::dashboard::Outcome;
+    use agrivln_core::run::StopType;
+    let forms: &[&str] = match o {
+        Outcome::Kind(StopType::ValidStop) => &["stop"],
+        Outcome::Kind(StopType::Deviation) => &["deviation", "deviat.", "dev."],
+        Outcome::Kind(StopType::NoStop) => &["no_stop", "nostop", "none"],
+        Outcome::ModelError => &["model error", "error", "err."],
+        Outcome::Missing => &["missing", "miss."],
+    };
+    fitted(forms, w)
+}
+
+/// The value drawn inside a bar of colour `bar`: black or white, whichever reads on it, on
+/// the bar's own colour (drawn on the panel's background it read as a dark notch).
+fn value_on(bar: Color) -> Style {
+    let fg = match bar {
+        Color::Rgb(r, g, b) => {
+            // Relative luminance, sRGB weights; light bars get black digits.
+            let l = 0.2126 * f64::from(r) + 0.7152 * f64::from(g) + 0.0722 * f64::from(b);
+            if l > 140.0 {
+                Color::Black
+            } else {
+                Color::White
+            }
+        }
+        _ => return Style::default().add_modifier(Modifier::REVERSED | Modifier::BOLD),
+    };
+    Style::default().fg(fg).bg(bar).add_modifier(Modifier::BOLD)
 }
 
 /// The dashboard's four chart areas, header and footer for `area`.
@@ -177,7 +235,34 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
         Chart::NeHistogram => format!(" NE histogram · {focus_name} "),
         Chart::Outcomes => format!(" outcomes · {focus_name} "),
     };
-    let inner_w = r.width.saturating_sub(2);
+    let frame = block(t, title, focused);
+    let inner = frame.inner(r);
+    f.render_widget(frame, r);
+    // The scale on the left: the top of the tallest possible bar, and 0 at the baseline
+    // (the row above the labels).
+    let top = match chart {
+        Chart::SceneSr => "100".to_string(),
+        Chart::SceneNe => format!("{:.1}", scene_ne_max(app)),
+        Chart::NeHistogram => d
+            .runs
+            .get(app.view.run)
+            .map_or(0, |r| r.histogram().into_iter().max().unwrap_or(0))
+            .to_string(),
+        Chart::Outcomes => {
+            let all = d.runs.get(app.view.run).and_then(|r| r.splits.all.clone());
+            OUTCOMES
+                .iter()
+                .map(|o| all.as_ref().map_or(0, |a| o.count(a)))
+                .max()
+                .unwrap_or(0)
+                .to_string()
+        }
+    };
+    let axis_w = (top.chars().count() as u16 + 1).min(inner.width / 4);
+    let [axis, plot] =
+        Layout::horizontal([Constraint::Length(axis_w), Constraint::Min(0)]).areas(inner);
+    draw_axis(f, axis, &top, t);
+    let inner_w = plot.width;
     let picked = |i: usize| focused && i == sel;
     let label_style = |i: usize| {
         if picked(i) {
@@ -186,21 +271,12 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
             t.dimmed()
         }
     };
-    let mut bc = BarChart::default()
-        .block(block(t, title, focused))
-        .style(t.base())
-        .value_style(Style::default().fg(t.bg).add_modifier(Modifier::BOLD))
-        .group_gap(1)
-        .bar_gap(0);
+    let mut bc = BarChart::default().style(t.base()).group_gap(1).bar_gap(0);
     match chart {
         Chart::SceneSr | Chart::SceneNe => {
             let k = d.runs.len().max(1);
             let bw = bar_width(inner_w, d.scenes.len(), k, 0);
-            let ne_max = d
-                .runs
-                .iter()
-                .flat_map(|r| r.splits.scenes.iter().map(|(_, a)| a.ne))
-                .fold(0.0f64, f64::max);
+            let ne_max = scene_ne_max(app);
             for (i, &p) in d.scenes.iter().enumerate() {
                 let bars: Vec<Bar> = d
                     .runs
@@ -220,12 +296,13 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                             .value(v)
                             .text_value(text)
                             .style(Style::default().fg(run_colour(t, ri)))
+                            .value_style(value_on(run_colour(t, ri)))
                     })
                     .collect();
                 let w = (bw as usize * k).max(1);
                 bc = bc.data(
                     BarGroup::default()
-                        .label(Line::styled(short(p, w), label_style(i)))
+                        .label(Line::styled(scene_label(p, w), label_style(i)))
                         .bars(&bars),
                 );
             }
@@ -255,6 +332,7 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                         .value(n as u64)
                         .label(Line::styled(label, label_style(i)))
                         .style(Style::default().fg(t.accent))
+                        .value_style(value_on(t.accent))
                 })
                 .collect();
             bc = bc
@@ -279,8 +357,9 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                     };
                     Bar::default()
                         .value(n as u64)
-                        .label(Line::styled(o.label(), label_style(i)))
+                        .label(Line::styled(outcome_label(*o, bw as usize), label_style(i)))
                         .style(Style::default().fg(colour))
+                        .value_style(value_on(colour))
                 })
                 .collect();
             bc = bc
@@ -289,5 +368,39 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                 .bar_gap(1);
         }
     }
-    f.render_widget(bc, r);
+    f.render_widget(bc, plot);
+}
+
+/// The largest per-scene NE of every run (the NE chart's scale).
+fn scene_ne_max(app: &App) -> f64 {
+    app.dashboard
+        .runs
+        .iter()
+        .flat_map(|r| r.splits.scenes.iter().map(|(_, a)| a.ne))
+        .fold(0.0f64, f64::max)
+}
+
+/// A vertical scale in `area`: `top` at the first row, `0` at the bars' baseline (the row
+/// above the label row), a rule between.
+fn draw_axis(f: &mut Frame, area: Rect, top: &str, t: &Theme) {
+    if area.width < 2 || area.height < 3 {
+        return;
+    }
+    let w = area.width as usize - 1;
+    let base = area.height - 2;
+    let lines: Vec<Line> = (0..area.height)
+        .map(|row| {
+            let (label, tick) = match row {
+                0 => (top, '┤'),
+                r if r == base => ("0", '┤'),
+                r if r > base => ("", ' '),
+                _ => ("", '│'),
+            };
+            Line::from(vec![
+                Span::styled(format!("{label:>w$}"), t.dimmed()),
+                Span::styled(tick.to_string(), t.text(t.border)),
+            ])
+        })
+        .collect();
+    f.render_widget(Paragraph::new(lines).style(t.base()), area);
 }
