@@ -360,3 +360,33 @@ fn the_figures_flag_names_the_folder() {
         snap(&mut h)
     );
 }
+
+#[test]
+fn the_dashboard_answers_the_mouse() {
+    let mut h = harness(80, 24);
+    h.keys("D");
+    let s = snap(&mut h);
+    let buf = h.buffer();
+    // A click on the no-stop bar's column selects it; the footer says what it holds.
+    let (x, y) = find(&buf, "nostop").expect("the outcomes chart's labels");
+    h.click(x + 1, y - 1);
+    assert!(h.app.mode().overlay().is_some(), "one click only selects");
+    let s2 = snap(&mut h);
+    assert!(s2.contains("good-run: no_stop 1"), "{s}\n{s2}");
+    // The wheel moves along the chart's bars, as ←/→ do.
+    h.wheel_down(x + 1, y - 1);
+    assert!(snap(&mut h).contains("good-run: model error 0"));
+    h.keys("h");
+    // A click on the selected bar picks it, as enter does.
+    h.click(x + 1, y - 1);
+    assert!(h.app.mode().overlay().is_none());
+    let rows = h.app.browser_rows();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(h.app.episodes().loaded[rows[0]].id.to_string(), "garden_2");
+    // A click between charts or on a scale selects nothing.
+    h.keys("D");
+    let before = snap(&mut h);
+    let (x, y) = find(&h.buffer(), "100┤").expect("the SR scale");
+    h.click(x, y);
+    assert_eq!(snap(&mut h), before);
+}

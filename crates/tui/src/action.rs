@@ -152,6 +152,9 @@ pub enum Action {
     /// Browser: a click on a row (index into the filtered rows); a click on the selected
     /// row opens it.
     ClickRow(usize),
+    /// Dashboard: a click at terminal cell `(x, y)`; on a bar it selects it, on the
+    /// selected bar it filters the browser as enter does.
+    ClickDashboard(u16, u16),
     /// Episode: put the cursor on matrix cell `(col, row)`.
     PlaceCursor(usize, usize),
     /// Episode: a click on an image at `(x, y)`, fractions of its width and height: the

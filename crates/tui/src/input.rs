@@ -62,6 +62,16 @@ fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
 }
 
 fn mouse(m: &MouseEvent, mode: &Mode, g: &Geometry) -> Option<Action> {
+    if mode.overlay() == Some(crate::mode::Overlay::Dashboard) {
+        return match m.kind {
+            MouseEventKind::Down(MouseButton::Left) => {
+                Some(Action::ClickDashboard(m.column, m.row))
+            }
+            MouseEventKind::ScrollDown => Some(Action::Command(Command::StepForward)),
+            MouseEventKind::ScrollUp => Some(Action::Command(Command::StepBack)),
+            _ => None,
+        };
+    }
     if mode.overlay().is_some() {
         return None;
     }

@@ -11,6 +11,7 @@ pub mod app;
 pub mod claims_view;
 pub mod context;
 pub mod dashboard;
+pub(crate) mod dashboard_layout;
 pub mod data;
 pub mod depth_adapter;
 pub mod domain;

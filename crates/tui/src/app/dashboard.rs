@@ -20,6 +20,22 @@ impl App {
         (self.dashboard.chart, self.dashboard.bar) = keep;
     }
 
+    /// A click on the dashboard at `(x, y)`: a bar is selected, the selected one picked as
+    /// enter picks it (`true`: the browser now shows its episodes).
+    pub(crate) fn dashboard_click(&mut self, x: u16, y: u16) -> bool {
+        let Some((chart, bar)) =
+            crate::dashboard_layout::bar_at(&self.dashboard, self.view.run, self.area, x, y)
+        else {
+            return false;
+        };
+        if (self.dashboard.chart, self.dashboard.bar[chart]) == (chart, bar) {
+            return self.dashboard_command(crate::action::Command::Open);
+        }
+        self.dashboard.chart = chart;
+        self.dashboard.bar[chart] = bar;
+        false
+    }
+
     /// A command on the dashboard; `true` when it picked a bar (the browser now shows its
     /// episodes, and the dashboard closes).
     pub(crate) fn dashboard_command(&mut self, c: crate::action::Command) -> bool {

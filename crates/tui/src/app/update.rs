@@ -58,6 +58,7 @@ impl App {
                 Action::Command(Command::Help) => self.push_overlay(Overlay::Help),
                 Action::Command(Command::Back | Command::Dashboard) => self.pop_overlay(),
                 Action::Command(c) if self.dashboard_command(c) => self.pop_overlay(),
+                Action::ClickDashboard(x, y) if self.dashboard_click(x, y) => self.pop_overlay(),
                 _ => {}
             }
             return;

@@ -84,37 +84,13 @@ fn value_on(bar: Color) -> Style {
     Style::default().fg(fg).bg(bar).add_modifier(Modifier::BOLD)
 }
 
-/// The dashboard's four chart areas, header and footer for `area`.
-pub(crate) fn areas(area: Rect) -> (Rect, [Rect; 4], Rect) {
-    let [header, body, footer] = Layout::vertical([
-        Constraint::Length(1),
-        Constraint::Min(0),
-        Constraint::Length(2),
-    ])
-    .areas(area);
-    let [top, bottom] =
-        Layout::vertical([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(body);
-    let [a, b] =
-        Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(top);
-    let [c, d] =
-        Layout::horizontal([Constraint::Percentage(50), Constraint::Percentage(50)]).areas(bottom);
-    (header, [a, b, c, d], footer)
-}
-
-/// Bar width for `groups` groups of `bars` bars in `w` columns, with one column between
-/// groups and `gap` between the bars of a group.
-fn bar_width(w: u16, groups: usize, bars: usize, gap: u16) -> u16 {
-    let gaps = groups.saturating_sub(1) as u16 + (groups * bars.saturating_sub(1)) as u16 * gap;
-    (w.saturating_sub(gaps) / (groups * bars).max(1) as u16).clamp(1, 6)
-}
-
 /// Draws the dashboard over `area`.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     f.render_widget(Clear, area);
     f.render_widget(Paragraph::new("").style(t.base()), area);
     let d = &app.dashboard;
-    let (header, charts, footer) = areas(area);
+    let (header, charts, footer) = crate::dashboard_layout::areas(area);
     let mut head = vec![
         Span::styled(" dashboard ", t.strong(t.accent)),
         Span::styled(
@@ -235,34 +211,9 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
         Chart::NeHistogram => format!(" NE histogram · {focus_name} "),
         Chart::Outcomes => format!(" outcomes · {focus_name} "),
     };
-    let frame = block(t, title, focused);
-    let inner = frame.inner(r);
-    f.render_widget(frame, r);
-    // The scale on the left: the top of the tallest possible bar, and 0 at the baseline
-    // (the row above the labels).
-    let top = match chart {
-        Chart::SceneSr => "100".to_string(),
-        Chart::SceneNe => format!("{:.1}", scene_ne_max(app)),
-        Chart::NeHistogram => d
-            .runs
-            .get(app.view.run)
-            .map_or(0, |r| r.histogram().into_iter().max().unwrap_or(0))
-            .to_string(),
-        Chart::Outcomes => {
-            let all = d.runs.get(app.view.run).and_then(|r| r.splits.all.clone());
-            OUTCOMES
-                .iter()
-                .map(|o| all.as_ref().map_or(0, |a| o.count(a)))
-                .max()
-                .unwrap_or(0)
-                .to_string()
-        }
-    };
-    let axis_w = (top.chars().count() as u16 + 1).min(inner.width / 4);
-    let [axis, plot] =
-        Layout::horizontal([Constraint::Length(axis_w), Constraint::Min(0)]).areas(inner);
-    draw_axis(f, axis, &top, t);
-    let inner_w = plot.width;
+    let place = crate::dashboard_layout::place(d, app.view.run, chart, r);
+    f.render_widget(block(t, title, focused), r);
+    draw_axis(f, place.axis, &place.top, t);
     let picked = |i: usize| focused && i == sel;
     let label_style = |i: usize| {
         if picked(i) {
@@ -275,8 +226,8 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
     match chart {
         Chart::SceneSr | Chart::SceneNe => {
             let k = d.runs.len().max(1);
-            let bw = bar_width(inner_w, d.scenes.len(), k, 0);
-            let ne_max = scene_ne_max(app);
+            let bw = place.bar_w;
+            let ne_max = crate::dashboard_layout::scene_ne_max(d);
             for (i, &p) in d.scenes.iter().enumerate() {
                 let bars: Vec<Bar> = d
                     .runs
@@ -317,7 +268,7 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                 .get(app.view.run)
                 .map(|r| r.histogram())
                 .unwrap_or_default();
-            let bw = bar_width(inner_w, 1, h.len(), 1);
+            let bw = place.bar_w;
             let bars: Vec<Bar> = h
                 .iter()
                 .enumerate()
@@ -342,7 +293,7 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
         }
         Chart::Outcomes => {
             let all = d.runs.get(app.view.run).and_then(|r| r.splits.all.clone());
-            let bw = bar_width(inner_w, 1, OUTCOMES.len(), 1);
+            let bw = place.bar_w;
             let bars: Vec<Bar> = OUTCOMES
                 .iter()
                 .enumerate()
@@ -368,16 +319,7 @@ fn draw_chart(f: &mut Frame, r: Rect, app: &App, chart: Chart, focused: bool) {
                 .bar_gap(1);
         }
     }
-    f.render_widget(bc, plot);
-}
-
-/// The largest per-scene NE of every run (the NE chart's scale).
-fn scene_ne_max(app: &App) -> f64 {
-    app.dashboard
-        .runs
-        .iter()
-        .flat_map(|r| r.splits.scenes.iter().map(|(_, a)| a.ne))
-        .fold(0.0f64, f64::max)
+    f.render_widget(bc, place.plot);
 }
 
 /// A vertical scale in `area`: `top` at the first row, `0` at the bars' baseline (the row
