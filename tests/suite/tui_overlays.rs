@@ -390,3 +390,61 @@ fn the_dashboard_answers_the_mouse() {
     h.click(x, y);
     assert_eq!(snap(&mut h), before);
 }
+
+#[test]
+fn at_100_columns_or_fewer_the_thought_comes_before_the_subtask_list() {
+    for (w, h) in [(80, 24), (100, 30)] {
+        let mut hr = harness(w, h);
+        hr.key(KeyCode::Enter);
+        hr.keys("ll");
+        let s = snap(&mut hr);
+        // The thought itself, not only the action line; the subtasks summed up above it.
+        assert!(s.contains("The row continues straight"), "{w}x{h}:\n{s}");
+        assert!(
+            s.contains("subtasks ●") && s.contains("doing: "),
+            "{w}x{h}:\n{s}"
+        );
+        assert!(
+            !s.contains("╭ subtasks"),
+            "{w}x{h}: no room for the list's panel:\n{s}"
+        );
+        // Titles keep whole values: the step key is never cut.
+        let title = s.lines().find(|l| l.contains("╭ thought")).unwrap();
+        assert!(title.contains(&format!("· {} ", hr.app.key())), "{title}");
+    }
+    // Wider, the list has its own panel again.
+    let mut hr = harness(110, 34);
+    hr.key(KeyCode::Enter);
+    let s = snap(&mut hr);
+    assert!(s.contains("╭ subtasks"), "{s}");
+}
+
+#[test]
+fn the_help_scrolls_when_it_does_not_fit() {
+    let mut h = harness(80, 24);
+    h.key(KeyCode::Enter);
+    h.keys("?");
+    let s = snap(&mut h);
+    let head = |s: &str| {
+        s.lines()
+            .find(|l| l.contains("╭ keys"))
+            .unwrap()
+            .to_string()
+    };
+    assert!(head(&s).contains("keys 1–22 of "), "{s}");
+    assert!(!s.contains("enlarge the terminal"), "{s}");
+    let last = "to place the cursor; the timeline to jump";
+    assert!(!s.contains(last), "{s}");
+    h.key(KeyCode::Down);
+    assert!(head(&snap(&mut h)).contains("keys 2–23 of "));
+    h.key(KeyCode::End);
+    let s = snap(&mut h);
+    assert!(s.contains(last), "{s}");
+    h.key(KeyCode::PageUp);
+    assert!(!snap(&mut h).contains(last));
+    h.key(KeyCode::Esc);
+    assert!(h.app.mode().overlay().is_none());
+    // Opened again, it starts at the top.
+    h.keys("?");
+    assert!(head(&snap(&mut h)).contains("keys 1–22 of "));
+}

@@ -38,6 +38,23 @@ fn key(k: &KeyEvent, mode: &Mode, keys: &KeyMap) -> Option<Action> {
         };
     }
     let pressed = Key::from_event(k);
+    // The help scrolls with the keys that move through a list (the browser's), whatever
+    // the screen under it binds them to.
+    if mode.overlay() == Some(crate::mode::Overlay::Help)
+        && let Some(c) =
+            pressed.and_then(|key| keys.lookup(&[crate::keymap::Context::Browser], key))
+        && matches!(
+            c,
+            Command::Up
+                | Command::Down
+                | Command::PageUp
+                | Command::PageDown
+                | Command::First
+                | Command::Last
+        )
+    {
+        return Some(Action::Command(c));
+    }
     let command = pressed.and_then(|key| keys.lookup(&mode.contexts(), key));
     // A STOP ends the episode, so it must never happen by a slip: any key but the
     // confirmation takes it back, bound or not.
@@ -69,6 +86,13 @@ fn mouse(m: &MouseEvent, mode: &Mode, g: &Geometry) -> Option<Action> {
             }
             MouseEventKind::ScrollDown => Some(Action::Command(Command::StepForward)),
             MouseEventKind::ScrollUp => Some(Action::Command(Command::StepBack)),
+            _ => None,
+        };
+    }
+    if mode.overlay() == Some(crate::mode::Overlay::Help) {
+        return match m.kind {
+            MouseEventKind::ScrollDown => Some(Action::Command(Command::Down)),
+            MouseEventKind::ScrollUp => Some(Action::Command(Command::Up)),
             _ => None,
         };
     }

@@ -69,6 +69,9 @@ impl EpisodeLayout {
     }
 }
 
+/// The widest terminal (columns) at which the thought takes the subtask list's place.
+pub(crate) const NARROW: u16 = 100;
+
 /// A title line, the body and a key-hint line.
 fn frame_rows(area: Rect) -> (Rect, Rect, Rect) {
     let rows = RLayout::default()
@@ -138,23 +141,35 @@ pub fn episode(area: Rect, zoom: Option<Panel>, runs: usize) -> EpisodeLayout {
             .direction(Direction::Horizontal)
             .constraints([Constraint::Percentage(50), Constraint::Percentage(50)])
             .split(halves[0]);
+        // At 100 columns or fewer the thought, what the user came to read, comes before
+        // the subtask list: it takes the whole side, with the subtasks summed up in its
+        // first line (`z` still zooms the list), and the matrix gives up columns to it
+        // (the matrix scrolls; a thought cut to a couple of words says nothing).
+        let narrow = area.width <= NARROW;
         // The matrix is the widest panel below: values need 5 columns each (`1.54`).
-        let matrix_w = (area.width / 2).max(MATRIX_FULL.min(area.width.saturating_sub(28)));
+        let matrix_w = if narrow {
+            (area.width * 11 / 20).max(area.width.min(30))
+        } else {
+            (area.width / 2).max(MATRIX_FULL.min(area.width.saturating_sub(28)))
+        };
         let bottom = RLayout::default()
             .direction(Direction::Horizontal)
             .constraints([Constraint::Length(matrix_w), Constraint::Min(0)])
             .split(halves[1]);
-        let side = RLayout::default()
-            .direction(Direction::Vertical)
-            .constraints([Constraint::Percentage(40), Constraint::Percentage(60)])
-            .split(bottom[1]);
         panels.extend([
             (Panel::Frame, top[0]),
             (Panel::DepthMap, top[1]),
             (Panel::Matrix, bottom[0]),
-            (Panel::Subtasks, side[0]),
-            (Panel::Thought, side[1]),
         ]);
+        if narrow {
+            panels.push((Panel::Thought, bottom[1]));
+        } else {
+            let side = RLayout::default()
+                .direction(Direction::Vertical)
+                .constraints([Constraint::Percentage(35), Constraint::Percentage(65)])
+                .split(bottom[1]);
+            panels.extend([(Panel::Subtasks, side[0]), (Panel::Thought, side[1])]);
+        }
     }
     panels.push((Panel::Timeline, timeline));
     EpisodeLayout {

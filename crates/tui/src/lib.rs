@@ -17,6 +17,7 @@ pub mod depth_adapter;
 pub mod domain;
 pub mod draw;
 pub mod event;
+pub(crate) mod help_text;
 pub mod images;
 pub mod input;
 pub mod keymap;

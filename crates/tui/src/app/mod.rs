@@ -218,6 +218,8 @@ pub struct App {
     pub(crate) dirty: bool,
     /// Quit requested.
     pub(crate) quit: bool,
+    /// The first help line shown when the help does not fit the terminal.
+    pub(crate) help_scroll: usize,
     /// The signal that ended the viewer, if one did (see `AppEvent::Stop`).
     stopped_by: Option<(&'static str, u8)>,
     mode: Mode,
@@ -278,6 +280,7 @@ impl App {
             dirty: true,
             quit: false,
             stopped_by: None,
+            help_scroll: 0,
             mode: Mode::Browser { typing: false },
             geometry: Geometry::default(),
             area: Rect::new(0, 0, 80, 24),
@@ -332,6 +335,22 @@ impl App {
     /// Whether the user asked to quit.
     pub fn quit_requested(&self) -> bool {
         self.quit
+    }
+
+    /// What the `?` help lists now.
+    pub(crate) fn help_lines(&self) -> Vec<crate::help_text::HelpLine> {
+        crate::help_text::lines(
+            &self.keys,
+            self.mode.contexts(),
+            self.screen(),
+            self.runner.is_some(),
+            !self.runs.is_empty(),
+        )
+    }
+
+    /// The help lines one column shows on this terminal (inside the overlay's border).
+    pub(crate) fn help_rows(&self) -> usize {
+        self.area.height.saturating_sub(2) as usize
     }
 
     /// The signal that ended the viewer: how to say it, and the exit status it gives.

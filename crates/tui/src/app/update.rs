@@ -63,6 +63,13 @@ impl App {
             }
             return;
         }
+        if self.mode.overlay() == Some(Overlay::Help)
+            && let Action::Command(c) = a
+            && let Some(to) = self.help_scrolled(c)
+        {
+            self.help_scroll = to;
+            return;
+        }
         if let Some(o) = self.mode.overlay() {
             // An overlay takes the keys until it is closed.
             let closes = match a {
@@ -105,8 +112,28 @@ impl App {
     }
 
     fn push_overlay(&mut self, o: Overlay) {
+        if o == Overlay::Help {
+            self.help_scroll = 0;
+        }
         let under = std::mem::replace(&mut self.mode, Mode::Browser { typing: false });
         self.mode = Mode::Overlay(o, Box::new(under));
+    }
+
+    /// Where a scrolling command takes a help too long for the terminal; `None` for other
+    /// commands.
+    fn help_scrolled(&self, c: Command) -> Option<usize> {
+        let rows = self.help_rows().max(1);
+        let last = self.help_lines().len().saturating_sub(rows);
+        let at = self.help_scroll.min(last);
+        Some(match c {
+            Command::Down | Command::StepForward => (at + 1).min(last),
+            Command::Up | Command::StepBack => at.saturating_sub(1),
+            Command::PageDown => (at + rows).min(last),
+            Command::PageUp => at.saturating_sub(rows),
+            Command::First => 0,
+            Command::Last => last,
+            _ => return None,
+        })
     }
 
     fn pop_overlay(&mut self) {

@@ -7,65 +7,24 @@ use ratatui::text::{Line, Span};
 use ratatui::widgets::{Clear, Paragraph};
 
 use super::block;
-use crate::action::Command;
 use crate::app::App;
-use crate::keymap::Context;
+use crate::help_text::HelpLine;
 
 /// Draws the help overlay centred on `area`.
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
-    let mut lines = Vec::new();
-    // The keys as they act now; the cursor's section says what they do once it is on.
-    let now = app.mode().contexts();
-    let mut contexts = now.clone();
-    if app.screen() == crate::mode::Screen::Episode && !contexts.contains(&Context::Cursor) {
-        contexts.insert(0, Context::Cursor);
-    }
-    for ctx in contexts.iter().rev() {
-        let live =
-            |a: &Command| matches!(a, Command::RunLive | Command::PauseLive | Command::StopLive);
-        // Live keys only mean something with a live runner.
-        let b: Vec<_> = app
-            .keys
-            .bindings(*ctx, if now.contains(ctx) { &now } else { &contexts })
-            .into_iter()
-            .filter(|(a, _)| app.runner.is_some() || !live(a))
-            .collect();
-        if b.is_empty() {
-            continue;
-        }
-        let heading = match ctx {
-            Context::Cursor => "cursor (while it is on)".to_string(),
-            c => c.name().to_string(),
-        };
-        lines.push(Line::from(Span::styled(heading, t.strong(t.title))));
-        for (a, keys) in b {
-            lines.push(Line::from(vec![
+    let mut lines: Vec<Line> = app
+        .help_lines()
+        .into_iter()
+        .map(|l| match l {
+            HelpLine::Heading(h) => Line::from(Span::styled(h, t.strong(t.title))),
+            HelpLine::Key(keys, what) => Line::from(vec![
                 Span::styled(format!("  {keys:<16}"), t.strong(t.accent)),
-                Span::styled(help_in(*ctx, a).to_string(), t.base()),
-            ]));
-        }
-    }
-    if app.screen() == crate::mode::Screen::Browser && !app.runs.is_empty() {
-        // What the browser's marks mean, beside the keys that filter on them.
-        for l in [
-            "mism: the focused run's steps with a claim mismatch;",
-            "  … still analysed, ! analysis failed (status line), – no folder",
-            "✓/✗ SR 1/0, then NE in metres and how the episode ended",
-        ] {
-            lines.push(Line::from(Span::styled(l, t.dimmed())));
-        }
-    }
-    if app.screen() != crate::mode::Screen::Annotate {
-        lines.push(Line::from(Span::styled(
-            "mouse: click a matrix cell or an image",
-            t.dimmed(),
-        )));
-        lines.push(Line::from(Span::styled(
-            "to place the cursor; the timeline to jump",
-            t.dimmed(),
-        )));
-    }
+                Span::styled(what.to_string(), t.base()),
+            ]),
+            HelpLine::Note(n) => Line::from(Span::styled(n, t.dimmed())),
+        })
+        .collect();
     // Two columns when one does not fit and the terminal is wide enough.
     let max_h = area.height.saturating_sub(2) as usize;
     let col_w: u16 = 72;
@@ -84,10 +43,22 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         h,
     );
     f.render_widget(Clear, r);
-    let title = if per_col + 2 > h as usize {
-        " keys (more: enlarge the terminal) "
+    // One column longer than the terminal: a window on it, moved by the scrolling keys.
+    let rows = app.help_rows().max(1);
+    let n = lines.len();
+    let title = if !two && n > rows {
+        let at = app.help_scroll.min(n - rows);
+        lines = lines.split_off(at);
+        lines.truncate(rows);
+        format!(
+            " keys {}–{} of {n} · ↑/↓ pgup/pgdn scroll · ? closes ",
+            at + 1,
+            at + rows
+        )
+    } else if per_col + 2 > h as usize {
+        " keys (more: enlarge the terminal) ".to_string()
     } else {
-        " keys · ? or esc closes "
+        " keys · ? or esc closes ".to_string()
     };
     f.render_widget(block(t, title, true), r);
     let body = crate::layout::inner(r);
@@ -113,30 +84,5 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 ..body
             },
         );
-    }
-}
-
-/// What a command does in a context: the browser's keys move the selection, not frames.
-pub(crate) fn help_in(ctx: Context, c: Command) -> &'static str {
-    match (ctx, c) {
-        (Context::Browser, Command::Up) => "selection up",
-        (Context::Browser, Command::Down) => "selection down",
-        (Context::Browser, Command::PageUp) => "page up",
-        (Context::Browser, Command::PageDown) => "page down",
-        (Context::Browser, Command::First) => "first episode",
-        (Context::Browser, Command::Last) => "last episode",
-        (Context::Browser, Command::NextRun) => "focus the next run (filters and NE sort use it)",
-        (Context::Episode, Command::PageUp) => "scroll the thought up",
-        (Context::Episode, Command::PageDown) => "scroll the thought down",
-        (Context::Episode, Command::NextRun) => "focus the next run (thought, jumps)",
-        (Context::Cursor, Command::Up | Command::Down) => c.help(),
-        (Context::Dashboard, Command::Up) => "previous chart",
-        (Context::Dashboard, Command::Down) => "next chart",
-        (Context::Dashboard, Command::StepBack) => "previous bar",
-        (Context::Dashboard, Command::StepForward) => "next bar",
-        (Context::Dashboard, Command::Open) => "filter the browser to the bar's episodes",
-        (Context::Dashboard, Command::NextRun) => "focus the next run (histogram, outcomes)",
-        (Context::Dashboard, Command::Dashboard) => "close the dashboard",
-        _ => c.help(),
     }
 }

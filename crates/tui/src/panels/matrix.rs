@@ -19,10 +19,13 @@ use crate::layout::{Panel, inner};
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let (cols, rows) = app.matrix;
-    let mut title = vec![Span::raw(format!(
-        " depth matrix {cols}×{rows} ({}) ",
-        app.units().label()
-    ))];
+    let mut title = vec![(
+        0,
+        Span::raw(format!(
+            " depth matrix {cols}×{rows} ({}) ",
+            app.units().label()
+        )),
+    )];
     let body = inner(area);
     let depth = app.current_depth();
     let g = app.geometry().episode.as_ref().and_then(|e| e.matrix);
@@ -33,36 +36,57 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                 d.points.get(r).and_then(|row| row.get(c)),
             )
         {
-            title.push(Span::styled(
+            let cell = Span::styled(
                 format!("[{c},{r}] = {v:.2} @ ({x}, {y}) "),
                 t.text(t.cursor),
-            ));
+            );
+            // The cell under the cursor is what the user is reading: in a narrow panel
+            // the name gives way to it.
+            if title[0].1.width() + cell.width() + 2 > area.width as usize {
+                title[0].1 = Span::raw(format!(" {cols}×{rows} "));
+            }
+            title.push((0, cell));
         }
         if g.shown_rows < g.rows {
-            title.push(Span::styled(
-                format!(
-                    "rows {}–{}/{} ",
-                    g.first_row + 1,
-                    g.first_row + g.shown_rows,
-                    g.rows
+            title.push((
+                3,
+                Span::styled(
+                    format!(
+                        "rows {}–{}/{} ",
+                        g.first_row + 1,
+                        g.first_row + g.shown_rows,
+                        g.rows
+                    ),
+                    t.dimmed(),
                 ),
-                t.dimmed(),
             ));
         }
         if g.shown_cols < g.cols {
-            title.push(Span::styled(
-                format!(
-                    "cols {}–{}/{} ",
-                    g.first_col + 1,
-                    g.first_col + g.shown_cols,
-                    g.cols
+            title.push((
+                2,
+                Span::styled(
+                    format!(
+                        "cols {}–{}/{} ",
+                        g.first_col + 1,
+                        g.first_col + g.shown_cols,
+                        g.cols
+                    ),
+                    t.dimmed(),
                 ),
-                t.dimmed(),
             ));
         }
     }
+    // The name gives way before the rows and columns shown do.
+    let total: usize = title.iter().map(|(_, s)| s.width()).sum();
+    if total + 2 > area.width as usize && title[0].1.content.starts_with(" depth matrix") {
+        title[0].1 = Span::raw(format!(" {cols}×{rows} ({}) ", app.units().label()));
+    }
     f.render_widget(
-        block(t, Line::from(title), app.view.zoom == Some(Panel::Matrix)),
+        block(
+            t,
+            super::fit_spans(title, area.width),
+            app.view.zoom == Some(Panel::Matrix),
+        ),
         area,
     );
     let d = match depth {

@@ -18,7 +18,7 @@ pub mod timeline;
 use ratatui::Frame;
 use ratatui::layout::{Alignment, Rect};
 use ratatui::style::Color;
-use ratatui::text::Line;
+use ratatui::text::{Line, Span};
 use ratatui::widgets::{Block, BorderType, Borders, Paragraph, Wrap};
 
 use super::app::{App, Shown};
@@ -34,6 +34,53 @@ pub(crate) fn run_suffix(app: &App) -> String {
         .get(app.view.run)
         .map(|r| format!(" · {}", crate::shown::line(&r.name)))
         .unwrap_or_default()
+}
+
+/// A panel title of `parts` joined by ` · ` in their order, for a panel `width` columns
+/// wide: parts that do not fit are left out whole, the highest rank number first (rank 0
+/// is always kept), so a title never ends in half a value ("· 2'", "3 clai").
+pub(crate) fn fit_title(parts: &[(u8, Option<String>)], width: u16) -> String {
+    let room = (width as usize).saturating_sub(4);
+    let mut kept: Vec<(u8, &str)> = parts
+        .iter()
+        .filter_map(|(rank, p)| p.as_deref().map(|p| (*rank, p)))
+        .collect();
+    let len = |k: &[(u8, &str)]| -> usize {
+        k.iter().map(|(_, p)| p.chars().count()).sum::<usize>() + 3 * k.len().saturating_sub(1) + 2
+    };
+    while len(&kept) > room {
+        let Some(worst) = kept
+            .iter()
+            .enumerate()
+            .filter(|(_, (rank, _))| *rank > 0)
+            .max_by_key(|(_, (rank, _))| *rank)
+            .map(|(i, _)| i)
+        else {
+            break;
+        };
+        kept.remove(worst);
+    }
+    let joined: Vec<&str> = kept.iter().map(|(_, p)| *p).collect();
+    format!(" {} ", joined.join(" · "))
+}
+
+/// A title of styled `parts` for a panel `width` columns wide, leaving out whole parts
+/// that do not fit, the highest rank number first (rank 0 is always kept).
+pub(crate) fn fit_spans<'a>(mut parts: Vec<(u8, Span<'a>)>, width: u16) -> Line<'a> {
+    let room = (width as usize).saturating_sub(2);
+    while parts.iter().map(|(_, s)| s.width()).sum::<usize>() > room {
+        let Some(worst) = parts
+            .iter()
+            .enumerate()
+            .filter(|(_, (rank, _))| *rank > 0)
+            .max_by_key(|(_, (rank, _))| *rank)
+            .map(|(i, _)| i)
+        else {
+            break;
+        };
+        parts.remove(worst);
+    }
+    Line::from(parts.into_iter().map(|(_, s)| s).collect::<Vec<_>>())
 }
 
 /// A bordered panel block in the theme's colours.

@@ -15,13 +15,25 @@ use crate::shown;
 pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     let t = &app.theme;
     let what = if app.view.raw { "raw reply" } else { "thought" };
-    let mut title = format!(" {what}{} · {} ", super::run_suffix(app), app.key());
-    if app.view.scroll > 0 {
-        title.push_str(&format!("· line {} ", app.view.scroll + 1));
-    }
-    if let Some(c) = app.claims_summary() {
-        title.push_str(&format!("· {c} "));
-    }
+    // Parts that do not fit are left out whole, least needed first, never cut mid-value.
+    let run = app
+        .runs
+        .get(app.view.run)
+        .map(|r| crate::shown::line(&r.name).into_owned());
+    let line = (app.view.scroll > 0).then(|| format!("line {}", app.view.scroll + 1));
+    let claims = app.claims_summary();
+    let title = super::fit_title(
+        &[
+            (0, Some(what.to_string())),
+            (2, run),
+            (0, Some(app.key().to_string())),
+            (3, line),
+            (1, claims.clone()),
+        ],
+        area.width,
+    );
+    // Too long for the title (a reason the claims were not checked): said in the body.
+    let claims_below = claims.filter(|c| !title.contains(c.as_str()));
     f.render_widget(block(t, title, app.view.zoom == Some(Panel::Thought)), area);
     let body = inner(area);
     if app.runs.is_empty() {
@@ -39,6 +51,17 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         .and_then(|e| app.live.get(&(run.name.clone(), e.id)))
         .filter(|l| l.key == Some(app.key()));
     let mut lines: Vec<Line> = Vec::new();
+    // Too narrow a screen for the subtask panel: its gist heads the thought, and no
+    // blank line is spent before the thought.
+    let compact = app.geometry().episode.as_ref().is_some_and(|g| {
+        g.layout.get(Panel::Subtasks).is_none() && g.layout.get(Panel::Timeline).is_some()
+    });
+    if compact && let Some(l) = super::subtasks::summary(app, inner(area).width) {
+        lines.push(l);
+    }
+    if let Some(c) = claims_below {
+        lines.push(Line::from(Span::styled(c, t.dimmed())));
+    }
     match (app.prediction(app.view.run), live) {
         (_, Some(l)) => {
             lines.push(Line::from(Span::styled("● live", t.strong(t.warn))));
@@ -64,7 +87,9 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             if let Some(s) = &p.state {
                 lines.extend(shown::lines(s, t.text(t.doing)));
             }
-            lines.push(Line::default());
+            if !compact {
+                lines.push(Line::default());
+            }
             let text = app.thought_text().unwrap_or_default();
             match app.step_claims().filter(|c| c.text == text) {
                 // The claims' spans index the text they were read from: marked only
