@@ -33,6 +33,14 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// run_status.json without `written_by`, the machine and job that ran the episode (the
+/// shipped files name none; a fresh run names this one).
+fn status_without_writers(bytes: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(bytes).expect("run_status.json is JSON");
+    v.as_object_mut().unwrap().remove("written_by");
+    v
+}
+
 /// run.json without its start time, the one field that differs between two runs.
 fn manifest_without_time(bytes: &[u8]) -> serde_json::Value {
     let mut v: serde_json::Value = serde_json::from_slice(bytes).expect("run.json is JSON");
@@ -77,6 +85,19 @@ fn shipped_sample_run_is_what_the_code_makes() {
                 manifest_without_time(want),
                 "sample-runs/depth-rule/run.json is stale; regenerate it: {REGENERATE}"
             );
+        } else if name.ends_with("run_status.json") {
+            assert_eq!(
+                status_without_writers(got),
+                status_without_writers(want),
+                "sample-runs/depth-rule/{name} is stale; regenerate it: {REGENERATE}"
+            );
+            // `want` is the fresh run's file (the pairs are fresh, shipped).
+            let fresh: serde_json::Value = serde_json::from_slice(want).unwrap();
+            assert_eq!(
+                fresh["written_by"][0]["host"],
+                agrivln_core::fsio::host_name().as_str(),
+                "{name} names the machine that ran it"
+            );
         } else {
             assert!(
                 got == want,
@@ -89,8 +110,9 @@ fn shipped_sample_run_is_what_the_code_makes() {
     assert_eq!(compared, 6 * 4 + 1);
     // Nothing of the machine that made it: no absolute path of the checkout or of the
     // output folder (given here as an absolute path), in the shipped files or in what the
-    // run just wrote. (Host names and pids are only in episode locks, which a finished run
-    // removes; the file list above would show one.)
+    // run just wrote. (Pids are only in episode locks, which a finished run removes, the
+    // file list above would show one; the host name is in run_status.json's `written_by`,
+    // left out of the comparison above.)
     for (name, bytes) in kept.iter().chain(&fresh) {
         let text = String::from_utf8_lossy(bytes);
         for machine in [env!("CARGO_MANIFEST_DIR"), s(d.path())] {

@@ -27,6 +27,7 @@ use agrivln_core::run::dir::{stage_log, stage_predictions, stage_stl, stage_toke
 use agrivln_core::run::lock::commit_fenced;
 use agrivln_core::run::resume::{Expect, inspect};
 use agrivln_core::run::status::{RunStatus, Status};
+use agrivln_core::run::writer::{self, Writer};
 use agrivln_core::run::{LogEntry, Prediction, PredictionCore, StopType, Subtask, TokenEntry};
 
 /// The reference stops an episode after this many `[STOP]` predictions.
@@ -46,6 +47,7 @@ pub fn failed_status(method: &str, steps_total: usize, e: &anyhow::Error) -> Run
             .downcast_ref::<super::vlm::ChatError>()
             .map_or(0, |c| c.retries() as u64),
         reason: Some(format!("{e:#}")),
+        written_by: Vec::new(),
         fatal: is_fatal(e),
     }
 }
@@ -312,6 +314,17 @@ pub async fn run_episode(
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("{}: cannot create the episode's run folder", dir.display()))?;
     commit_fenced(job.lock.as_deref(), vec![stage_stl(&dir, &stl)?])?;
+    // Whoever wrote the steps kept on disk stays named; a fresh start has none of theirs.
+    let written_by = if s.preds.is_empty() {
+        Vec::new()
+    } else {
+        RunStatus::load(&dir)
+            .ok()
+            .flatten()
+            .map(|st| st.written_by)
+            .unwrap_or_default()
+    };
+    let me = Writer::this_process(job.policy.client().map(|c| c.endpoint.base.as_str()));
     let mut status = RunStatus {
         status: Status::Running,
         method: job.method.clone(),
@@ -321,6 +334,7 @@ pub async fn run_episode(
         calls_saved: 0,
         retries: 0,
         reason: None,
+        written_by,
         fatal: false,
     };
     if rewrite {
@@ -429,6 +443,7 @@ pub async fn run_episode(
             s.log.push(s.states.log_entry(key.next_step()));
             write_step(&job, &s)?;
             status.steps = s.preds.len();
+            writer::record(&mut status.written_by, &me);
             // True at every moment, a paused live run included.
             write_status(&job, &status)?;
             send(EpisodeEvent::StepDone {

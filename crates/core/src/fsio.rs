@@ -180,8 +180,9 @@ pub(crate) fn pid_alive(pid: u32) -> bool {
     pid != 0 && Path::new("/proc").join(pid.to_string()).exists()
 }
 
-/// This machine's host name, to tell whether a lock's holder is on this machine.
-pub(crate) fn host_name() -> String {
+/// This machine's host name, to tell whether a lock's holder is on this machine and to
+/// record where an episode was run (crates/core/src/run/writer.rs).
+pub fn host_name() -> String {
     fs::read_to_string("/proc/sys/kernel/hostname")
         .or_else(|_| fs::read_to_string("/etc/hostname"))
         .map(|s| s.trim().to_string())

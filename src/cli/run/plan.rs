@@ -18,7 +18,8 @@ use agrivln_agent::prompt::{TemplateUse, Templates};
 use agrivln_agent::vlm::{Api, ChatClient, ChatOptions, Endpoint, RetryPolicy, Timeouts};
 use agrivln_agent::{LoopOptions, Policy};
 use agrivln_core::episode::{Dataset, Episode, EpisodeDir};
-use agrivln_core::run::manifest::{ModelRef, public_endpoint};
+use agrivln_core::run::endpoint::public_endpoint;
+use agrivln_core::run::manifest::ModelRef;
 use agrivln_core::run::{RunDir, RunManifest};
 
 /// What `agrivln run` resolves to: the batch, its episodes, and what the run's output

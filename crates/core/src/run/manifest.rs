@@ -200,13 +200,19 @@ impl RunManifest {
     /// start time and early exit are not compared: shards on other servers or with a newer
     /// build still make the same method's predictions.
     pub fn differences(&self, other: &RunManifest) -> Vec<String> {
+        self.differences_as(other, "run.json", "this run")
+    }
+
+    /// [`RunManifest::differences`] with each side's value labelled: `field (mine: A,
+    /// theirs: B)` (two shard folders' run.json files, for `eval --merge`).
+    pub fn differences_as(&self, other: &RunManifest, mine: &str, theirs: &str) -> Vec<String> {
         fn show<T: Serialize>(v: &T) -> String {
             serde_json::to_string(v).unwrap_or_default()
         }
         let mut out = Vec::new();
         let mut cmp = |name: &str, a: String, b: String| {
             if a != b {
-                out.push(format!("{name} (run.json: {a}, this run: {b})"));
+                out.push(format!("{name} ({mine}: {a}, {theirs}: {b})"));
             }
         };
         cmp("method", show(&self.method), show(&other.method));
@@ -337,25 +343,6 @@ fn first_episode_with_files(run_root: &Path) -> Option<String> {
     })
 }
 
-/// An endpoint address fit for a file: no `user:password@`, no query or fragment.
-pub fn public_endpoint(url: &str) -> String {
-    let (scheme, rest) = url.split_once("://").unwrap_or(("", url));
-    let rest = rest.split(['?', '#']).next().unwrap_or("");
-    let (host, path) = rest.split_once('/').map_or((rest, ""), |(h, p)| (h, p));
-    let host = host.rsplit_once('@').map_or(host, |(_, h)| h);
-    let mut out = String::new();
-    if !scheme.is_empty() {
-        out.push_str(scheme);
-        out.push_str("://");
-    }
-    out.push_str(host);
-    if !path.is_empty() {
-        out.push('/');
-        out.push_str(path);
-    }
-    out
-}
-
 /// Now as `YYYY-MM-DDTHH:MM:SSZ`.
 pub(crate) fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
@@ -391,15 +378,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dates_and_endpoints() {
+    fn dates() {
         assert_eq!(utc(0), "1970-01-01T00:00:00Z");
         assert_eq!(utc(951_782_400 + 3661), "2000-02-29T01:01:01Z");
         assert_eq!(utc(1_797_292_800), "2026-12-15T00:00:00Z");
-        assert_eq!(
-            public_endpoint("https://user:secret@host:8000/v1?key=x"),
-            "https://host:8000/v1"
-        );
-        assert_eq!(public_endpoint("http://gpu1:11434"), "http://gpu1:11434");
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! read and written in the reference's shapes, every write atomic.
 
 pub mod dir;
+pub mod endpoint;
 pub mod evaluate;
 mod in_the_way;
 pub mod lock;
@@ -14,6 +15,7 @@ pub mod status;
 pub mod stl;
 pub mod token;
 pub mod unfinished;
+pub mod writer;
 
 pub use dir::{EpisodeRun, EvalRun, RunDir, names};
 pub use evaluate::{EvaluateFile, StopType};
@@ -24,3 +26,4 @@ pub use predict::{Prediction, PredictionCore};
 pub use status::{RunStatus, STATUS_FILE};
 pub use stl::Subtask;
 pub use token::TokenEntry;
+pub use writer::Writer;

@@ -6,6 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::dir::read_optional;
+use super::writer::Writer;
 use crate::fsio;
 
 /// The per-episode status file.
@@ -49,6 +50,11 @@ pub struct RunStatus {
     /// Why it failed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reason: Option<String>,
+    /// Each process that wrote steps of the episode (host, batch job, endpoint), oldest
+    /// first, the latest [`super::writer::KEPT`]; a resumed episode names every node it ran on.
+    /// Absent from files of earlier versions.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub written_by: Vec<Writer>,
     /// The failure will repeat on every episode (server unreachable, unknown model, bad
     /// key): the batch stops. Not stored.
     #[serde(skip)]
@@ -75,5 +81,42 @@ impl RunStatus {
     /// episode's lock (crates/core/src/run/lock.rs).
     pub fn stage(&self, dir: &Path) -> Result<fsio::Staged, fsio::FileError> {
         fsio::stage(&dir.join(STATUS_FILE), &fsio::to_json_bytes(self, 3))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_status_of_an_earlier_version_loads_and_writes_back_unchanged() {
+        let d = tempfile::tempdir().unwrap();
+        let old = r#"{
+   "status": "finished",
+   "method": "fixed",
+   "steps": 3,
+   "steps_total": 3,
+   "calls": 0,
+   "calls_saved": 0,
+   "retries": 0
+}"#;
+        std::fs::write(d.path().join(STATUS_FILE), old).unwrap();
+        let s = RunStatus::load(d.path()).unwrap().unwrap();
+        assert!(s.written_by.is_empty() && s.is_done());
+        s.write(d.path()).unwrap();
+        let back = std::fs::read_to_string(d.path().join(STATUS_FILE)).unwrap();
+        assert!(!back.contains("written_by"), "{back}");
+        let mut s = s;
+        crate::run::writer::record(
+            &mut s.written_by,
+            &Writer {
+                host: "node1".into(),
+                job: Some("77_2".into()),
+                endpoint: None,
+            },
+        );
+        s.write(d.path()).unwrap();
+        let again = RunStatus::load(d.path()).unwrap().unwrap();
+        assert_eq!(again.written_by, s.written_by);
     }
 }
