@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use agrivln_core::episode::{Dataset, Episode, EpisodeId, TimeKey};
 use agrivln_core::fsio::FileError;
-use agrivln_core::run::{EpisodeRun, EvalRun, RunDir};
+use agrivln_core::run::{EpisodeRun, EvalRun, RunDir, RunStatus, Writer};
 use agrivln_depth::cache::DepthStore;
 use agrivln_eval::{EpisodeScore, Params, Protocol, score_episode};
 
@@ -44,6 +44,9 @@ pub struct RunData {
     pub episodes: BTreeMap<EpisodeId, RunEpisode>,
     /// Its episode folders the dataset lacks.
     pub unknown: Vec<EpisodeId>,
+    /// Who wrote each episode read in full (host, job, endpoint, from its run_status.json);
+    /// why not, when that file cannot be read.
+    pub written_by: BTreeMap<EpisodeId, Result<Vec<Writer>, String>>,
 }
 
 impl RunData {
@@ -67,6 +70,7 @@ impl RunData {
             root: root.to_path_buf(),
             episodes: out,
             unknown,
+            written_by: BTreeMap::new(),
         })
     }
 
@@ -102,7 +106,9 @@ impl RunData {
         if matches!(e, RunEpisode::Loaded { .. }) {
             return;
         }
-        *e = match EpisodeRun::load(&self.root.join(ep.id.to_string())) {
+        let dir = self.root.join(ep.id.to_string());
+        self.written_by.insert(ep.id, writers(&dir));
+        *e = match EpisodeRun::load(&dir) {
             Ok(run) => {
                 let s = score(ep, &run);
                 RunEpisode::Loaded {
@@ -121,6 +127,7 @@ impl RunData {
         {
             *e = RunEpisode::Scored(score.clone());
         }
+        self.written_by.remove(&id);
     }
 
     /// The loaded files and score of an episode, if the run has them read.
@@ -146,6 +153,13 @@ impl RunData {
             .filter(|e| matches!(e, RunEpisode::Pending))
             .count()
     }
+}
+
+/// The writers an episode folder's run_status.json names (none without the file).
+pub(crate) fn writers(dir: &Path) -> Result<Vec<Writer>, String> {
+    RunStatus::load(dir)
+        .map(|s| s.map(|s| s.written_by).unwrap_or_default())
+        .map_err(|e| format!("{e:#}"))
 }
 
 /// Scores an episode's run folder from what evaluation reads (no thoughts).

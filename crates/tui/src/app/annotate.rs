@@ -24,6 +24,7 @@ impl App {
                 root: out,
                 episodes: Default::default(),
                 unknown: Vec::new(),
+                written_by: Default::default(),
             }];
         } else {
             // Nothing the annotator should not see: no model or label outcome.

@@ -27,6 +27,7 @@ impl App {
                 root: r.out().to_path_buf(),
                 episodes: Default::default(),
                 unknown: Vec::new(),
+                written_by: Default::default(),
             }));
         }
         self.runner = Some(r);
@@ -167,6 +168,7 @@ impl App {
                             root: PathBuf::new(),
                             episodes: Default::default(),
                             unknown: Vec::new(),
+                            written_by: Default::default(),
                         });
                         self.runs.len() - 1
                     }
@@ -181,10 +183,17 @@ impl App {
                     Some(RunEpisode::Loaded { .. })
                 );
                 if !known {
+                    let dir = root.join(episode.to_string());
                     let run = (!root.as_os_str().is_empty())
-                        .then(|| EpisodeRun::load(&root.join(episode.to_string())).ok())
+                        .then(|| EpisodeRun::load(&dir).ok())
                         .flatten()
                         .unwrap_or_default();
+                    // Written with the step, before its event: this process is named.
+                    if !root.as_os_str().is_empty() {
+                        self.runs[idx]
+                            .written_by
+                            .insert(episode, crate::data::writers(&dir));
+                    }
                     let s = score(ep, &run);
                     self.runs[idx].episodes.insert(
                         episode,

@@ -1,5 +1,5 @@
 //! The episode's metrics per run, from the evaluator: SR, NE, stop type and time, ISR,
-//! tokens.
+//! tokens; and who wrote it (host, job, endpoint), from its run_status.json.
 
 use ratatui::Frame;
 use ratatui::layout::Rect;
@@ -9,7 +9,9 @@ use ratatui::widgets::{Paragraph, Wrap};
 use super::{block, message};
 use crate::app::App;
 use crate::layout::{Panel, inner};
+use crate::shown;
 use crate::theme::Theme;
+use agrivln_core::run::Writer;
 use agrivln_eval::EpisodeScore;
 
 /// `SR 1 · NE 1.23 m · valid_stop 5.4 s`, in the theme's success or failure colour.
@@ -23,6 +25,15 @@ pub fn summary<'a>(t: &Theme, s: &EpisodeScore) -> Vec<Span<'a>> {
             t.text(colour),
         ),
     ]
+}
+
+/// `node1 · job 77_1 · http://gpu1:11434, then node2 · …`: each process that wrote steps
+/// of the episode, oldest first.
+fn written_on(ws: &[Writer]) -> String {
+    ws.iter()
+        .map(Writer::describe)
+        .collect::<Vec<_>>()
+        .join(", then ")
 }
 
 /// Draws the metrics panel.
@@ -94,6 +105,17 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                     ),
                     t.dimmed(),
                 )));
+                match run.written_by.get(&ep.id) {
+                    Some(Ok(ws)) if !ws.is_empty() => lines.push(Line::from(Span::styled(
+                        format!("  written on {}", shown::line(&written_on(ws))),
+                        t.dimmed(),
+                    ))),
+                    Some(Err(why)) => lines.push(Line::from(Span::styled(
+                        format!("  {}", shown::line(why)),
+                        t.text(t.error),
+                    ))),
+                    _ => {}
+                }
             }
             None => lines.push(Line::from(Span::styled(
                 format!("  {}", app.run_problem(i).unwrap_or_default()),
