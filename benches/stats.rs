@@ -54,6 +54,7 @@ fn run(r: u64) -> RunEvaluation {
     RunEvaluation {
         name: format!("run-{r}"),
         root: format!("run-{r}").into(),
+        folders: vec![format!("run-{r}").into()],
         splits: Splits::of(&scores),
         scores,
         missing: Vec::new(),

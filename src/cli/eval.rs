@@ -8,9 +8,11 @@ use anyhow::bail;
 use agrivln_core::episode::{Dataset, Episode, EpisodeId};
 use agrivln_core::problem::Severity;
 use agrivln_core::run::RunDir;
+use agrivln_core::run::shards::Shards;
+use agrivln_core::run::written_on::written_on;
 use agrivln_eval::report::{Format, ReportContext, render};
 use agrivln_eval::uncertainty::{self, UncertaintyOptions};
-use agrivln_eval::{EvalOptions, Params, Protocol, evaluate_run};
+use agrivln_eval::{EvalOptions, Params, Protocol, evaluate_shards};
 
 /// Arguments of `agrivln eval`.
 #[derive(Debug, clap::Args)]
@@ -40,7 +42,24 @@ could not be read or written, an episode was left out, or the dataset holds erro
 check` reports (the other episodes are still scored and the table printed), 3 when episodes
 that have not ended were scored as they stand (each is named: its lock is there, a run still
 going, killed or suspended, or its run_status.json says running, stopped or failed), 130
-after Ctrl-C.")]
+after Ctrl-C.
+
+Shards of one run written into folders of their own (`agrivln run --shard K/N --out DIR`
+each) are one row with --merge: every --run folder is read as a shard of one run. Their
+run.json files must agree on what makes results differ (as `agrivln run` compares them
+before continuing a folder), or all be absent; an episode found in several folders is read
+from the copy that ended (identical ended copies are fine, ended copies whose predict.json
+differ are refused; when none ended, the one with the most steps, named as not ended).
+With --write-evaluate each episode's evaluate.json and judges go into the folder its copy
+was read from, its `exp` that folder's name; the other copies are left as they are.
+
+Examples:
+  agrivln eval -d A2A -r runs/fixed runs/mde-matrix
+  agrivln eval -d A2A -r runs/mde-matrix-1 runs/mde-matrix-2 runs/mde-matrix-3 --merge
+  agrivln eval -d A2A -r runs/mde-matrix-* --merge -f csv --write-evaluate
+
+The first gives one row per run; the others one row for all the folders, named by what their
+names share (\"mde-matrix (3 folders)\").")]
 pub struct EvalArgs {
     /// The dataset the runs were made on.
     #[arg(
@@ -57,6 +76,10 @@ pub struct EvalArgs {
     /// per-step agreement, Cohen's kappa and the confusion table. Needs no dataset.
     #[arg(long, num_args = 2, value_names = ["RUN_A", "RUN_B"], conflicts_with_all = ["runs", "write_evaluate"])]
     pub agreement: Option<Vec<PathBuf>>,
+    /// Read the --run folders as shards of one run (each written by `agrivln run --shard
+    /// K/N` into its own --out) and score them as one row; their run.json files must agree.
+    #[arg(long, requires = "runs", conflicts_with_all = ["agreement", "baseline"])]
+    pub merge: bool,
     /// Output format.
     #[arg(long, short, value_enum, default_value_t = Format::Table)]
     pub format: Format,
@@ -289,27 +312,41 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
     if a.write_evaluate {
         on_ctrl_c(agrivln_eval::interrupt);
     }
+    // Refused before anything is scored: folders that are not one run's shards.
+    let merged = if a.merge {
+        Some(Shards::merge(&a.runs)?)
+    } else {
+        None
+    };
     let mut evaluations = Vec::new();
+    let mut sources = Vec::new();
     let mut failed = false;
     let mut unfinished = false;
-    for root in &a.runs {
-        let Some(mut ev) = score_run(&plan, root)? else {
+    for i in 0..if merged.is_some() { 1 } else { a.runs.len() } {
+        // Each folder is opened in its turn, so the runs before a missing one are said.
+        let src = match &merged {
+            Some(m) => m.clone(),
+            None => Shards::one(RunDir::open(&a.runs[i])?),
+        };
+        let Some(mut ev) = score_run(&plan, &src)? else {
             return Ok(ExitCode::from(130));
         };
         // Their folders are the dataset's, not strays: said once, as skipped.
         ev.unknown.retain(|id| !plan.skipped.contains(id));
-        failed |= say_problems(root, &ev, plan.episodes.len());
-        unfinished |= say_unfinished(root, &plan);
+        say_duplicates(&src);
+        failed |= say_problems(&src.label(), &ev, plan.episodes.len());
+        unfinished |= say_unfinished(&src, &plan);
         evaluations.push(ev);
+        sources.push(src);
     }
     // Two folders of one name (runs/fixed, other/fixed) are told apart by their paths.
     let names: Vec<String> = evaluations.iter().map(|e| e.name.clone()).collect();
-    for (e, root) in evaluations.iter_mut().zip(&a.runs) {
+    for (e, src) in evaluations.iter_mut().zip(&sources) {
         if names.iter().filter(|n| **n == e.name).count() > 1 {
-            e.name = root.display().to_string();
+            e.name = src.label();
         }
     }
-    report(&a, &plan, &evaluations)?;
+    report(&a, &plan, &sources, &evaluations)?;
     // Every closing line is said, then the status is decided once: 1 for any error, 3 for
     // scores that are not final, else 0.
     if a.write_evaluate && !failed {
@@ -364,18 +401,40 @@ fn say_skipped(plan: &EvalPlan) -> bool {
 /// but they are not final.
 const EXIT_UNFINISHED: u8 = 3;
 
+/// Names each episode of merged shard folders found in more than one of them, with the
+/// copy read and why.
+fn say_duplicates(src: &Shards) {
+    const SHOWN: usize = 12;
+    let d = &src.duplicates;
+    if d.is_empty() {
+        return;
+    }
+    agrivln_core::say!(
+        "note: {}: {} episode{} in more than one folder, each read from one copy:",
+        src.label(),
+        d.len(),
+        if d.len() == 1 { " is" } else { "s are" },
+    );
+    for (id, why) in d.iter().take(SHOWN) {
+        agrivln_core::say!("  {id}: {why}");
+    }
+    if d.len() > SHOWN {
+        agrivln_core::say!("  … and {} more", d.len() - SHOWN);
+    }
+}
+
 /// Names each scored episode of a run that has not ended (its lock is there, or its
 /// run_status.json says `running`, `stopped` or `failed`); true when there were any.
-fn say_unfinished(root: &std::path::Path, plan: &EvalPlan) -> bool {
+fn say_unfinished(src: &Shards, plan: &EvalPlan) -> bool {
     const SHOWN: usize = 12;
     let ids: Vec<_> = plan.episodes.iter().map(|e| e.id).collect();
-    let found = agrivln_core::run::unfinished::unfinished_in(&RunDir::new(root), &ids);
+    let found = src.unfinished(&ids);
     if found.is_empty() {
         return false;
     }
     agrivln_core::say!(
         "warning: {}: {} episode{} not ended and {} scored as {} stand{} (the scores are not final; exit status 3):",
-        root.display(),
+        src.label(),
         found.len(),
         if found.len() == 1 { " has" } else { "s have" },
         if found.len() == 1 { "is" } else { "are" },
@@ -394,23 +453,22 @@ fn say_unfinished(root: &std::path::Path, plan: &EvalPlan) -> bool {
     true
 }
 
-/// Scores one run folder; `None` when Ctrl-C stopped it (the run is left as it was).
-fn score_run(
-    plan: &EvalPlan,
-    root: &std::path::Path,
-) -> anyhow::Result<Option<agrivln_eval::RunEvaluation>> {
-    let run = RunDir::open(root)?;
-    if let Some(why) = agrivln_eval::run::dataset_passed_as_run(&run, &plan.dataset_root) {
-        bail!(
-            "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
-            root.display()
-        );
+/// Scores one run (a folder, or merged shard folders); `None` when Ctrl-C stopped it (the
+/// run is left as it was).
+fn score_run(plan: &EvalPlan, src: &Shards) -> anyhow::Result<Option<agrivln_eval::RunEvaluation>> {
+    for run in &src.folders {
+        if let Some(why) = agrivln_eval::run::dataset_passed_as_run(run, &plan.dataset_root) {
+            bail!(
+                "{} {why}, not a run folder: pass the folder `agrivln run --out` wrote (one {{place}}_{{id}} folder of predict.json, STL.json, log.json per episode) as --run",
+                run.root.display()
+            );
+        }
     }
-    let ev = evaluate_run(&plan.episodes, &run, &plan.opts);
+    let ev = evaluate_shards(&plan.episodes, src, &plan.opts);
     if ev.interrupted {
         agrivln_core::say!(
             "interrupted: {} was left as it was (no evaluate.json or judge written)",
-            root.display()
+            src.label()
         );
         return Ok(None);
     }
@@ -419,18 +477,14 @@ fn score_run(
 
 /// Says on stderr what of a run could not be scored as it stands; true when a file could
 /// not be read or written (the exit status is then 1).
-fn say_problems(
-    root: &std::path::Path,
-    ev: &agrivln_eval::RunEvaluation,
-    dataset_episodes: usize,
-) -> bool {
+fn say_problems(root: &str, ev: &agrivln_eval::RunEvaluation, dataset_episodes: usize) -> bool {
     for w in &ev.warnings {
         agrivln_core::say!("{w}");
     }
     if !ev.missing.is_empty() {
         agrivln_core::say!(
             "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
-            root.display(),
+            root,
             ev.missing.len(),
             dataset_episodes,
             list(&ev.missing)
@@ -439,7 +493,7 @@ fn say_problems(
     if !ev.unknown.is_empty() {
         agrivln_core::say!(
             "warning: {}: {} episode folder{} not in the dataset, not scored: {}",
-            root.display(),
+            root,
             ev.unknown.len(),
             if ev.unknown.len() == 1 {
                 " is"
@@ -452,7 +506,7 @@ fn say_problems(
     if !ev.no_predictions.is_empty() {
         agrivln_core::say!(
             "warning: {}: {} episode folder{} no predictions (predict.json missing or empty), scored as never stopping: {}",
-            root.display(),
+            root,
             ev.no_predictions.len(),
             if ev.no_predictions.len() == 1 {
                 " holds"
@@ -465,7 +519,7 @@ fn say_problems(
     if !ev.swept.is_empty() {
         agrivln_core::say!(
             "{}: removed {} left by interrupted agrivln processes",
-            root.display(),
+            root,
             ev.swept.describe()
         );
     }
@@ -473,7 +527,7 @@ fn say_problems(
 }
 
 /// The run's read and write errors, and a line for each kind; true when there were any.
-fn say_errors(root: &std::path::Path, ev: &agrivln_eval::RunEvaluation) -> bool {
+fn say_errors(root: &str, ev: &agrivln_eval::RunEvaluation) -> bool {
     let mut failed = false;
     for e in &ev.errors {
         agrivln_core::say!("error: {e}");
@@ -483,7 +537,7 @@ fn say_errors(root: &std::path::Path, ev: &agrivln_eval::RunEvaluation) -> bool 
         failed = true;
         agrivln_core::say!(
             "error: {}: {unread} run file{} could not be read (listed above); {} episode{} scored as failures",
-            root.display(),
+            root,
             if unread == 1 { "" } else { "s" },
             if unread == 1 { "its" } else { "their" },
             if unread == 1 { " was" } else { "s were" },
@@ -494,7 +548,7 @@ fn say_errors(root: &std::path::Path, ev: &agrivln_eval::RunEvaluation) -> bool 
         let folders = ev.scores.len() - ev.missing.len() - unread;
         agrivln_core::say!(
             "error: {}: evaluate.json and judges written for {} of {folders} episode folders; {} {} not (listed above, each with what of it was written)",
-            root.display(),
+            root,
             folders - ev.write_failures,
             ev.write_failures,
             if ev.write_failures == 1 {
@@ -511,6 +565,7 @@ fn say_errors(root: &std::path::Path, ev: &agrivln_eval::RunEvaluation) -> bool 
 fn report(
     a: &EvalArgs,
     plan: &EvalPlan,
+    sources: &[Shards],
     evaluations: &[agrivln_eval::RunEvaluation],
 ) -> anyhow::Result<()> {
     let uncertainty = (a.ci.0.is_some() || plan.baseline.is_some()).then(|| {
@@ -523,14 +578,25 @@ fn report(
         u.show_intervals = a.ci.0.is_some();
         u
     });
-    let manifests = a
-        .runs
+    // Merged folders agree on run.json (Shards::merge checked it): the first one says it.
+    let manifests = sources
         .iter()
-        .map(|root| {
-            agrivln_core::run::RunManifest::load(root).unwrap_or_else(|e| {
+        .map(|src| {
+            agrivln_core::run::RunManifest::load(&src.folders[0].root).unwrap_or_else(|e| {
                 agrivln_core::say!("warning: {e}; the table says nothing of what made this run");
                 None
             })
+        })
+        .collect();
+    let written = sources
+        .iter()
+        .map(|src| {
+            let dirs: Vec<PathBuf> = plan
+                .episodes
+                .iter()
+                .filter_map(|e| src.episode_dir(e.id))
+                .collect();
+            written_on(&dirs)
         })
         .collect();
     let ctx = ReportContext {
@@ -538,6 +604,7 @@ fn report(
         protocol: a.protocol,
         uncertainty,
         manifests,
+        written,
     };
     agrivln_core::out!("{}", render(a.format, evaluations, &ctx));
     if let Some(p) = &a.plot {

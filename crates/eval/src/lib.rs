@@ -16,4 +16,4 @@ pub mod uncertainty;
 pub use aggregate::{Aggregate, Splits};
 pub use episode::{EpisodeScore, score_episode};
 pub use params::{Params, Protocol};
-pub use run::{EvalOptions, RunEvaluation, evaluate_run, interrupt, interrupted};
+pub use run::{EvalOptions, RunEvaluation, evaluate_run, evaluate_shards, interrupt, interrupted};

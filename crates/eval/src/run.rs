@@ -14,6 +14,7 @@ use super::params::{Params, Protocol};
 use agrivln_core::episode::{Episode, EpisodeId};
 use agrivln_core::fsio::{self, FileError};
 use agrivln_core::problem::Problem;
+use agrivln_core::run::shards::Shards;
 use agrivln_core::run::{EvalRun, RunDir, dir as rundir};
 
 /// How to evaluate.
@@ -31,8 +32,10 @@ pub struct EvalOptions {
 pub struct RunEvaluation {
     /// The experiment name (the run folder's name).
     pub name: String,
-    /// The run folder.
+    /// The run folder (of merged shard folders, the first).
     pub root: PathBuf,
+    /// Every folder its episodes were read from: `root` alone, or the merged shard folders.
+    pub folders: Vec<PathBuf>,
     /// One score per dataset episode, in dataset order.
     pub scores: Vec<EpisodeScore>,
     /// Dataset episodes the run has no folder for (scored as failures).
@@ -91,15 +94,23 @@ struct EpisodeOutcome {
 
 /// Evaluates `run` over `episodes`.
 pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> RunEvaluation {
-    let (run_ids, warnings) = run.episodes();
-    let mut swept = if opts.write_evaluate {
-        fsio::sweep_stale_temps(&run.root)
-    } else {
-        fsio::Leftovers::default()
-    };
+    evaluate_shards(episodes, &Shards::one(run.clone()), opts)
+}
+
+/// Evaluates a run read from one folder or from merged shard folders
+/// (crates/core/src/run/shards.rs) over `episodes`, as one run. With `write_evaluate`
+/// each episode's judges and evaluate.json go into the folder its copy was read from,
+/// with that folder's name as `exp`, as evaluating that folder alone would write them.
+pub fn evaluate_shards(episodes: &[Episode], run: &Shards, opts: &EvalOptions) -> RunEvaluation {
+    let mut swept = fsio::Leftovers::default();
+    if opts.write_evaluate {
+        for f in &run.folders {
+            swept.extend(fsio::sweep_stale_temps(&f.root));
+        }
+    }
     let results: Vec<EpisodeOutcome> = episodes
         .par_iter()
-        .map(|ep| evaluate_one(ep, run, &run_ids, opts))
+        .map(|ep| evaluate_one(ep, run.folder(ep.id), opts))
         .collect();
     let mut scores = Vec::with_capacity(results.len());
     let mut errors = Vec::new();
@@ -131,22 +142,23 @@ pub fn evaluate_run(episodes: &[Episode], run: &RunDir, opts: &EvalOptions) -> R
         }
     }
     let missing = scores.iter().filter(|s| s.missing).map(|s| s.id).collect();
-    let unknown = run_ids
-        .iter()
-        .copied()
+    let unknown = run
+        .ids()
+        .into_iter()
         .filter(|id| episodes.binary_search_by_key(id, |e| e.id).is_err())
         .collect();
     let splits = Splits::of(&scores);
     RunEvaluation {
         name: run.name.clone(),
-        root: run.root.clone(),
+        root: run.folders[0].root.clone(),
+        folders: run.folders.iter().map(|f| f.root.clone()).collect(),
         scores,
         missing,
         unknown,
         no_predictions,
         errors,
         write_failures,
-        warnings,
+        warnings: run.warnings.clone(),
         splits,
         interrupted: stopped,
         swept,
@@ -209,12 +221,8 @@ pub fn dataset_passed_as_run(run: &RunDir, dataset_root: &std::path::Path) -> Op
     })
 }
 
-fn evaluate_one(
-    ep: &Episode,
-    run: &RunDir,
-    run_ids: &[EpisodeId],
-    opts: &EvalOptions,
-) -> EpisodeOutcome {
+/// Scores `ep` from its folder in `run` (`None`: no folder holds it).
+fn evaluate_one(ep: &Episode, run: Option<&RunDir>, opts: &EvalOptions) -> EpisodeOutcome {
     let outcome = |score, errors| EpisodeOutcome {
         score,
         errors,
@@ -224,12 +232,12 @@ fn evaluate_one(
         unwritten: false,
     };
     // No folder (or interrupted: nothing will be written or shown, so skip the work).
-    if interrupted() || run_ids.binary_search(&ep.id).is_err() {
+    let Some(run) = run.filter(|_| !interrupted()) else {
         return outcome(
             score_episode(ep, None, &opts.params, opts.protocol),
             Vec::new(),
         );
-    }
+    };
     let dir = run.episode_dir(ep.id);
     // A folder we write into is cleared of what killed writers left there.
     let swept = if opts.write_evaluate {

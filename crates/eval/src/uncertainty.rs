@@ -418,6 +418,7 @@ pub(crate) mod tests {
         RunEvaluation {
             name: name.into(),
             root: name.into(),
+            folders: vec![name.into()],
             splits: Splits::of(&scores),
             scores,
             missing: Vec::new(),

@@ -475,6 +475,7 @@ fn print_table(plan: &RunPlan, left_out: &[agrivln_core::episode::EpisodeId]) ->
         protocol: Default::default(),
         uncertainty: None,
         manifests: Vec::new(),
+        written: Vec::new(),
     };
     agrivln_core::out!("{}", render(Format::Table, &[ev], &ctx));
     episodes.len() - scored.len()

@@ -11,11 +11,13 @@ pub mod manifest;
 pub mod predict;
 pub(crate) mod record;
 pub mod resume;
+pub mod shards;
 pub mod status;
 pub mod stl;
 pub mod token;
 pub mod unfinished;
 pub mod writer;
+pub mod written_on;
 
 pub use dir::{EpisodeRun, EvalRun, RunDir, names};
 pub use evaluate::{EvaluateFile, StopType};

@@ -41,15 +41,6 @@ pub fn unfinished(dir: &Path) -> Option<String> {
     }
 }
 
-/// [`unfinished`] for each of `ids` that has a folder in `run`, in the order of `ids`
-/// (read in parallel: one lock and one status file per episode of a large run).
-pub fn unfinished_in(run: &super::RunDir, ids: &[crate::episode::EpisodeId]) -> Vec<String> {
-    use rayon::prelude::*;
-    ids.par_iter()
-        .filter_map(|&id| unfinished(&run.episode_dir(id)))
-        .collect()
-}
-
 /// The first `n` characters of a reason (a server's message may be long).
 fn clip(s: &str, n: usize) -> String {
     match s.char_indices().nth(n) {

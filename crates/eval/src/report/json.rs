@@ -68,7 +68,7 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                     })
                 })
                 .collect();
-            json!({
+            let mut run = json!({
                 "name": r.name,
                 "path": r.root.display().to_string(),
                 "aggregates": {
@@ -84,7 +84,16 @@ pub fn render(runs: &[RunEvaluation], ctx: &ReportContext) -> String {
                 "unknown_episodes": r.unknown.iter().map(ToString::to_string).collect::<Vec<_>>(),
                 "errors": r.errors.iter().map(ToString::to_string).collect::<Vec<_>>(),
                 "episodes": episodes,
-            })
+            });
+            // Only for merged shard folders: one folder's document stays as it was.
+            if r.folders.len() > 1 {
+                run["folders"] = json!(r
+                    .folders
+                    .iter()
+                    .map(|f| f.display().to_string())
+                    .collect::<Vec<_>>());
+            }
+            run
         })
         .collect();
     let doc = json!({

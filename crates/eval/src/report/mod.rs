@@ -41,6 +41,10 @@ pub struct ReportContext {
     /// Per run (same order), what made it: its run.json, `None` for folders without one
     /// (the reference tools write none). Empty: not shown.
     pub manifests: Vec<Option<RunManifest>>,
+    /// Per run (same order), where its episodes were written (hosts, jobs, endpoints, from
+    /// their run_status.json: crates/core/src/run/written_on.rs), shown under its manifest
+    /// line; `None` or missing: nothing recorded.
+    pub written: Vec<Option<String>>,
 }
 
 /// A run's verdicts over all its episodes, disjoint: a missing episode (scored as a run
@@ -77,21 +81,26 @@ impl Outcomes {
     }
 }
 
-/// "name: what made it" per run, for the head of the tables; empty when nothing is known.
+/// "name: what made it" per run, then "name: written on …" where its episodes say so, for
+/// the head of the tables; empty when nothing is known.
 pub(crate) fn provenance(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> {
     if ctx.manifests.is_empty() {
         return Vec::new();
     }
-    runs.iter()
-        .zip(&ctx.manifests)
-        .map(|(r, m)| match m {
+    let mut out = Vec::new();
+    for (i, (r, m)) in runs.iter().zip(&ctx.manifests).enumerate() {
+        out.push(match m {
             Some(m) => format!("{}: {}", r.name, m.describe()),
             None => format!(
                 "{}: no run.json (the reference tools and older agrivln builds write none): method and prompts unknown",
                 r.name
             ),
-        })
-        .collect()
+        });
+        if let Some(Some(w)) = ctx.written.get(i) {
+            out.push(format!("{}: {w}", r.name));
+        }
+    }
+    out
 }
 
 /// Renders the evaluations in `format`.
