@@ -83,6 +83,10 @@ pub struct EvalArgs {
     /// Output format.
     #[arg(long, short, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// The table with every split of a run on one line, however wide (by default its
+    /// splits are stacked in blocks and its notes wrapped to fit 120 columns).
+    #[arg(long)]
+    pub wide: bool,
     /// Write evaluate.json into each episode's run folder and fill `judge` in predict.json,
     /// as the reference does.
     #[arg(long)]
@@ -605,6 +609,7 @@ fn report(
         uncertainty,
         manifests,
         written,
+        width: (!a.wide).then_some(agrivln_eval::report::TABLE_WIDTH),
     };
     agrivln_core::out!("{}", render(a.format, evaluations, &ctx));
     if let Some(p) = &a.plot {

@@ -496,3 +496,86 @@ fn a_wrong_judge_in_a_judged_file_is_corrected_in_place() {
     eval();
     assert_eq!(std::fs::read_to_string(&path).unwrap(), judged);
 }
+
+#[test]
+fn the_table_fits_120_columns_unless_asked_wide() {
+    let root = fixture();
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "eval",
+            "-d",
+            root.join("dataset").to_str().unwrap(),
+            "-r",
+            root.join("runs/demo-run").to_str().unwrap(),
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let run = |extra: &[&str]| {
+        let a = args(extra);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let out = agrivln(&a);
+        assert!(out.status.success());
+        stdout(&out)
+    };
+    let widest = |t: &str| {
+        t.lines()
+            .map(|l| l.trim_end().chars().count())
+            .max()
+            .unwrap()
+    };
+    let fit = run(&[]);
+    assert!(widest(&fit) <= 120, "{fit}");
+    // Every split is there, stacked: the intervals make the three comparison groups too
+    // wide for one block.
+    for title in [
+        "Low complexity (3)",
+        "High complexity (2)",
+        "All (5)",
+        "farm (",
+        "Outcomes",
+    ] {
+        assert!(fit.contains(title), "{title}: {fit}");
+    }
+    assert!(
+        !fit.lines()
+            .any(|l| l.contains("Low complexity") && l.contains("All (5)")),
+        "{fit}"
+    );
+    // Each block keeps its header rows and the run's row.
+    assert_eq!(
+        fit.lines().filter(|l| l.starts_with("demo-run ")).count(),
+        fit.lines()
+            .filter(|l| l.starts_with("Run ")
+                || l.starts_with("By scene")
+                || l.starts_with("Outcomes"))
+            .count()
+    );
+    let wide = run(&["--wide"]);
+    assert!(widest(&wide) > 120, "{wide}");
+    assert!(
+        wide.lines()
+            .any(|l| l.contains("Low complexity") && l.contains("All (5)")),
+        "{wide}"
+    );
+    // The same numbers either way.
+    let cells = |t: &str| -> Vec<String> {
+        let mut v: Vec<String> = t
+            .lines()
+            .filter(|l| l.starts_with("demo-run "))
+            .flat_map(|l| {
+                l.split_whitespace()
+                    .skip(1)
+                    .filter(|c| *c != "│")
+                    .map(String::from)
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(cells(&fit), cells(&wide));
+}

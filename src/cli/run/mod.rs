@@ -481,6 +481,7 @@ fn print_table(plan: &RunPlan, left_out: &[agrivln_core::episode::EpisodeId]) ->
         uncertainty: None,
         manifests: Vec::new(),
         written: Vec::new(),
+        width: Some(agrivln_eval::report::TABLE_WIDTH),
     };
     agrivln_core::out!("{}", render(Format::Table, &[ev], &ctx));
     episodes.len() - scored.len()

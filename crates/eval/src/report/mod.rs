@@ -45,7 +45,13 @@ pub struct ReportContext {
     /// their run_status.json: crates/core/src/run/written_on.rs), shown under its manifest
     /// line; `None` or missing: nothing recorded.
     pub written: Vec<Option<String>>,
+    /// The text table's width: its splits are stacked in blocks and its notes wrapped to
+    /// fit (`None`: one line per run, however wide; `eval --wide`).
+    pub width: Option<usize>,
 }
+
+/// The width the text table fits by default: a terminal or a paper's listing.
+pub const TABLE_WIDTH: usize = 120;
 
 /// A run's verdicts over all its episodes, disjoint: a missing episode (scored as a run
 /// with no predictions) counts only as missing, not also under its verdict.

@@ -28,6 +28,7 @@ fn count(a: Option<&Aggregate>) -> usize {
 }
 
 /// Column groups: a title and the cells of each row (one row per run).
+#[derive(Clone)]
 struct Group {
     title: String,
     heads: Vec<&'static str>,
@@ -198,6 +199,62 @@ fn excluded_lines(runs: &[RunEvaluation], ctx: &ReportContext) -> Vec<String> {
         .collect()
 }
 
+/// [`text_grid`] in blocks of whole groups, each at most `width` columns where one group
+/// fits, stacked with a blank line between (`None`: one block).
+fn text_grids(label: &str, names: &[String], groups: &[Group], width: Option<usize>) -> String {
+    let Some(width) = width else {
+        return text_grid(label, names, groups);
+    };
+    let mut out = String::new();
+    let mut block: Vec<Group> = Vec::new();
+    for g in groups {
+        let mut with = block.clone();
+        with.push(g.clone());
+        if !block.is_empty() && grid_width(&text_grid(label, names, &with)) > width {
+            out.push_str(&text_grid(label, names, &block));
+            out.push('\n');
+            block = vec![g.clone()];
+        } else {
+            block = with;
+        }
+    }
+    if !block.is_empty() {
+        out.push_str(&text_grid(label, names, &block));
+    }
+    out
+}
+
+/// The widest line of a rendered grid, in characters, trailing spaces aside.
+fn grid_width(grid: &str) -> usize {
+    grid.lines()
+        .map(|l| l.trim_end().chars().count())
+        .max()
+        .unwrap_or(0)
+}
+
+/// `text` wrapped at spaces into lines of at most `width` characters (a longer word stays
+/// whole), continuation lines indented two spaces past the first line's indent.
+pub(crate) fn wrap(text: &str, width: usize) -> Vec<String> {
+    let body = text.trim_start();
+    let lead = &text[..text.len() - body.len()];
+    let mut lines = Vec::new();
+    let mut line = lead.to_string();
+    let mut words = 0;
+    for word in body.split(' ') {
+        if words > 0 && line.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::replace(&mut line, format!("{lead}  ")));
+            words = 0;
+        }
+        if words > 0 {
+            line.push(' ');
+        }
+        line.push_str(word);
+        words += 1;
+    }
+    lines.push(line);
+    lines
+}
+
 fn text_grid(label: &str, names: &[String], groups: &[Group]) -> String {
     let name_w = names
         .iter()
@@ -330,23 +387,45 @@ pub(crate) fn render_text(runs: &[RunEvaluation], ctx: &ReportContext) -> String
     let n = names(runs);
     let mut out = String::new();
     for line in super::provenance(runs, ctx) {
-        out.push_str(&line);
-        out.push('\n');
+        match ctx.width {
+            None => {
+                out.push_str(&line);
+                out.push('\n');
+            }
+            Some(w) => {
+                for l in wrap(&line, w) {
+                    out.push_str(&l);
+                    out.push('\n');
+                }
+            }
+        }
     }
     if !ctx.manifests.is_empty() {
         out.push('\n');
     }
-    out.push_str(&text_grid("Run", &n, &comparison_groups(runs, ctx)));
+    let w = ctx.width;
+    out.push_str(&text_grids("Run", &n, &comparison_groups(runs, ctx), w));
     out.push('\n');
-    out.push_str(&text_grid("By scene", &n, &scene_groups(runs, ctx)));
+    out.push_str(&text_grids("By scene", &n, &scene_groups(runs, ctx), w));
     out.push('\n');
-    out.push_str(&text_grid("Outcomes", &n, &outcome_groups(runs)));
+    out.push_str(&text_grids("Outcomes", &n, &outcome_groups(runs), w));
     out.push('\n');
     if let Some((_, pn, groups)) = paired_rows(runs, ctx) {
-        out.push_str(&text_grid("Run · split", &pn, &groups));
+        out.push_str(&text_grids("Run · split", &pn, &groups, w));
         out.push('\n');
     }
-    out.push_str(&footer(runs, ctx));
+    let foot = footer(runs, ctx);
+    match w {
+        None => out.push_str(&foot),
+        Some(w) => {
+            for line in foot.lines() {
+                for l in wrap(line, w) {
+                    out.push_str(&l);
+                    out.push('\n');
+                }
+            }
+        }
+    }
     out
 }
 
@@ -375,4 +454,20 @@ pub(crate) fn render_markdown(runs: &[RunEvaluation], ctx: &ReportContext) -> St
         out.push_str("  \n");
     }
     out
+}
+
+#[cfg(test)]
+mod wrap_tests {
+    use super::wrap;
+
+    #[test]
+    fn lines_are_wrapped_at_spaces_with_whole_words_and_an_indent() {
+        assert_eq!(wrap("a bb ccc dddd", 6), ["a bb", "  ccc", "  dddd"]);
+        assert_eq!(
+            wrap("  x yyyyyyyyyy z", 6),
+            ["  x", "    yyyyyyyyyy", "    z"]
+        );
+        assert_eq!(wrap("short", 80), ["short"]);
+        assert_eq!(wrap("", 80), [""]);
+    }
 }
