@@ -260,6 +260,56 @@ fn finds_the_distractor_claims_and_ranks_the_premature_stop_first() {
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("object mismatch:"), "{table}");
     assert!(table.contains("[STOP] vs [FORWARD]"), "{table}");
+
+    // The CSV a script reads: every number in a column of its own, units in the header.
+    let (v, _) = misalign(&["--dataset", s(&ds), "--run", s(&misled)], &cache);
+    let all = &v["summaries"][0]["summary"];
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&misled),
+            "--quiet",
+            "--format",
+            "csv",
+        ],
+        &cache,
+    );
+    let csv = String::from_utf8_lossy(&o.stdout).into_owned();
+    let mut lines = csv.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let row: Vec<&str> = lines
+        .find(|l| l.contains(",all,"))
+        .unwrap()
+        .split(',')
+        .collect();
+    assert_eq!(head.len(), row.len(), "{csv}");
+    let col = |name: &str| -> f64 {
+        let i = head
+            .iter()
+            .position(|h| *h == name)
+            .unwrap_or_else(|| panic!("{name}: {head:?}"));
+        row[i]
+            .parse()
+            .unwrap_or_else(|_| panic!("{name} = {:?} is no number", row[i]))
+    };
+    for (i, h) in head.iter().enumerate().skip(2) {
+        assert!(row[i].parse::<f64>().is_ok(), "{h} = {:?}", row[i]);
+    }
+    let claims = all["claims"].as_f64().unwrap();
+    let object = all["verdicts"]["object_mismatch"].as_f64().unwrap();
+    assert_eq!(col("claims"), claims);
+    assert_eq!(col("object mism."), object);
+    assert!(
+        (col("object mism. (%)") - 100.0 * object / claims).abs() < 0.051,
+        "{csv}"
+    );
+    assert!(
+        (col("distance error (m)") - all["mean_distance_error"].as_f64().unwrap()).abs() < 5e-4,
+        "{csv}"
+    );
 }
 
 #[test]

@@ -294,6 +294,56 @@ fn summary_cells(run: &str, scene: &str, s: &Summary) -> Vec<String> {
     ]
 }
 
+/// The verdicts the summary counts, in its column order.
+const SUMMARY_VERDICTS: [(Verdict, &str); 5] = [
+    (Verdict::Consistent, "consistent"),
+    (Verdict::RegionMismatch, "region mism."),
+    (Verdict::ObjectMismatch, "object mism."),
+    (Verdict::Ambiguous, "ambiguous"),
+    (Verdict::Unresolved, "unresolved"),
+];
+
+/// The summary's CSV header: every number in a column of its own, its unit in the header
+/// (the table's `19 (17%)` and `3.31 m` are for reading, not for a script).
+fn summary_csv_head() -> Vec<String> {
+    let mut h: Vec<String> = SUMMARY_HEAD[..7].iter().map(|s| s.to_string()).collect();
+    for (_, name) in SUMMARY_VERDICTS {
+        h.push(name.to_string());
+        h.push(format!("{name} (%)"));
+    }
+    h.extend([
+        "wrong after mism.".to_string(),
+        "premature STOPs after mism.".to_string(),
+        "distance error (m)".to_string(),
+    ]);
+    h
+}
+
+/// A summary row for [`summary_csv_head`]: plain numbers, a rate in percent with one
+/// decimal, and an empty field where there is no distance error to average.
+fn summary_csv_cells(run: &str, scene: &str, s: &Summary) -> Vec<String> {
+    let mut c = vec![
+        run.to_string(),
+        scene.to_string(),
+        s.episodes.to_string(),
+        s.steps.to_string(),
+        s.steps_with_claims.to_string(),
+        s.claims.to_string(),
+        s.resolved.to_string(),
+    ];
+    for (v, _) in SUMMARY_VERDICTS {
+        c.push(s.count(v).to_string());
+        c.push(format!("{:.1}", 100.0 * s.rate(v)));
+    }
+    c.extend([
+        s.wrong_after_mismatch.to_string(),
+        s.premature_stops_after_mismatch.to_string(),
+        s.mean_distance_error
+            .map_or(String::new(), |e| format!("{e:.3}")),
+    ]);
+    c
+}
+
 const CASE_HEAD: [&str; 9] = [
     "#",
     "run",
@@ -445,10 +495,14 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
             let _ = writeln!(
                 s,
                 "{}",
-                shead.iter().map(|h| field(h)).collect::<Vec<_>>().join(",")
+                summary_csv_head()
+                    .iter()
+                    .map(|h| field(h))
+                    .collect::<Vec<_>>()
+                    .join(",")
             );
             for (r, sc, su) in &summaries {
-                let cells = summary_cells(r, sc, su);
+                let cells = summary_csv_cells(r, sc, su);
                 let _ = writeln!(
                     s,
                     "{}",
