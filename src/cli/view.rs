@@ -70,7 +70,8 @@ pub struct DisplayArgs {
     /// Key map file (default: ~/.config/agrivln/keys.toml when present).
     #[arg(long, value_name = "PATH")]
     pub keys: Option<PathBuf>,
-    /// Where `e` writes the step's figure (default: figures/ in the working folder).
+    /// Where `e` writes the step's figure (default: the key map's [export] folder, else
+    /// figures/ in the working folder).
     #[arg(long, value_name = "DIR")]
     pub figures: Option<PathBuf>,
 }
@@ -369,8 +370,9 @@ pub fn build_app(
     if let Some(i) = open {
         app.open(i);
     }
-    if let Some(dir) = &c.figures {
-        app.write_figures_to(dir.clone());
+    // `--figures`, else the key map's `[export] folder`, else figures/ here.
+    if let Some(dir) = c.figures.as_deref().or(c.keys.figures()) {
+        app.write_figures_to(dir.to_path_buf());
     }
     Ok(app)
 }

@@ -361,6 +361,44 @@ fn the_figures_flag_names_the_folder() {
     );
 }
 
+/// The key map's `[export] folder` is where `e` writes, unless `--figures` says.
+#[test]
+fn the_key_map_names_the_figures_folder() {
+    let root = fixture();
+    let out = tempfile::tempdir().unwrap();
+    let keys = out.path().join("keys.toml");
+    std::fs::write(
+        &keys,
+        format!(
+            "[export]\nfolder = {:?}\n",
+            out.path().join("from-keys").display().to_string()
+        ),
+    )
+    .unwrap();
+    let mut a = args(
+        &root.join("dataset"),
+        &[root.join("runs/good-run")],
+        Some(&root.join("depth")),
+    );
+    a.display.keys = Some(keys.clone());
+    let mut h = Harness::new(&a, 160, 48);
+    h.key(KeyCode::Enter);
+    h.keys("e");
+    assert!(
+        out.path().join("from-keys/farm_1_0-0.png").is_file(),
+        "{}",
+        snap(&mut h)
+    );
+    a.display.figures = Some(out.path().join("from-flag"));
+    let mut h = Harness::new(&a, 160, 48);
+    h.key(KeyCode::Enter);
+    h.keys("e");
+    assert!(
+        out.path().join("from-flag/farm_1_0-0.png").is_file(),
+        "the flag wins"
+    );
+}
+
 #[test]
 fn the_dashboard_answers_the_mouse() {
     let mut h = harness(80, 24);

@@ -180,6 +180,8 @@ impl fmt::Display for Key {
 #[derive(Debug, Clone, PartialEq)]
 pub struct KeyMap {
     sections: BTreeMap<Context, BTreeMap<Command, Vec<Key>>>,
+    /// `[export] folder`: where the export key writes figures, unless `--figures` says.
+    figures: Option<PathBuf>,
 }
 
 impl KeyMap {
@@ -187,6 +189,7 @@ impl KeyMap {
     pub fn defaults() -> KeyMap {
         let mut m = KeyMap {
             sections: BTreeMap::new(),
+            figures: None,
         };
         m.apply(DEFAULT).expect("default key map parses");
         m
@@ -320,12 +323,16 @@ impl KeyMap {
             .parse()
             .map_err(|e: toml::de::Error| e.message().trim().to_string())?;
         for (section, v) in &table {
+            if section == "export" {
+                self.figures = Some(export_folder(v)?);
+                continue;
+            }
             let ctx = Context::ALL
                 .into_iter()
                 .find(|c| c.name() == section)
                 .ok_or_else(|| {
                     format!(
-                        "unknown section [{section}]: expected global, browser, episode, cursor, annotate or dashboard"
+                        "unknown section [{section}]: expected global, browser, episode, cursor, annotate, dashboard or export"
                     )
                 })?;
             let actions = v
@@ -369,6 +376,11 @@ impl KeyMap {
             }
         }
         Ok(())
+    }
+
+    /// Where the export key writes figures, if the key map's `[export] folder` says.
+    pub fn figures(&self) -> Option<&Path> {
+        self.figures.as_deref()
     }
 
     /// The action bound to `key` in the first of `contexts` that binds it.
@@ -517,6 +529,29 @@ mod tests {
     }
 
     #[test]
+    fn the_export_folder_comes_from_the_key_map() {
+        assert_eq!(KeyMap::defaults().figures(), None);
+        let m = KeyMap::with_overrides("[export]\nfolder = \"paper/figs\"\n").unwrap();
+        assert_eq!(m.figures(), Some(Path::new("paper/figs")));
+        if let Some(home) = std::env::var_os("HOME") {
+            let m = KeyMap::with_overrides("[export]\nfolder = \"~/figs\"\n").unwrap();
+            assert_eq!(
+                m.figures(),
+                Some(PathBuf::from(home).join("figs").as_path())
+            );
+        }
+        for (text, says) in [
+            ("[export]\nfolder = 3\n", "quoted path"),
+            ("[export]\nfolder = \"\"\n", "is empty"),
+            ("[export]\ndir = \"x\"\n", "unknown key \"dir\" in [export]"),
+            ("export = 1\n", "[export] must be a table"),
+        ] {
+            let e = KeyMap::with_overrides(text).unwrap_err();
+            assert!(e.contains(says), "{text}: {e}");
+        }
+    }
+
+    #[test]
     fn bad_files_say_what_is_wrong() {
         assert!(
             KeyMap::with_overrides("[episod]\n")
@@ -630,4 +665,29 @@ mod tests {
         );
         assert_eq!(e.lines().count(), 1);
     }
+}
+
+/// `[export] folder = "DIR"`: a leading `~/` is the home folder, a relative folder is taken
+/// from where the viewer is started.
+fn export_folder(v: &toml::Value) -> Result<PathBuf, String> {
+    let t = v
+        .as_table()
+        .ok_or("[export] must be a table: folder = \"DIR\"")?;
+    if let Some(k) = t.keys().find(|k| *k != "folder") {
+        return Err(format!(
+            "unknown key {k:?} in [export]: the only one is folder = \"DIR\""
+        ));
+    }
+    let dir = t
+        .get("folder")
+        .ok_or("[export] needs folder = \"DIR\"")?
+        .as_str()
+        .ok_or("export.folder must be a quoted path, e.g. folder = \"~/paper/figures\"")?;
+    if dir.trim().is_empty() {
+        return Err("export.folder is empty: give a folder, e.g. folder = \"figures\"".into());
+    }
+    Ok(match (dir.strip_prefix("~/"), std::env::var_os("HOME")) {
+        (Some(rest), Some(home)) => PathBuf::from(home).join(rest),
+        _ => PathBuf::from(dir),
+    })
 }
