@@ -452,6 +452,31 @@ fn user_file() -> Option<PathBuf> {
     Some(base.join("agrivln").join("keys.toml"))
 }
 
+/// `[export] folder = "DIR"`: a leading `~/` is the home folder, a relative folder is taken
+/// from where the viewer is started.
+fn export_folder(v: &toml::Value) -> Result<PathBuf, String> {
+    let t = v
+        .as_table()
+        .ok_or("[export] must be a table: folder = \"DIR\"")?;
+    if let Some(k) = t.keys().find(|k| *k != "folder") {
+        return Err(format!(
+            "unknown key {k:?} in [export]: the only one is folder = \"DIR\""
+        ));
+    }
+    let dir = t
+        .get("folder")
+        .ok_or("[export] needs folder = \"DIR\"")?
+        .as_str()
+        .ok_or("export.folder must be a quoted path, e.g. folder = \"~/paper/figures\"")?;
+    if dir.trim().is_empty() {
+        return Err("export.folder is empty: give a folder, e.g. folder = \"figures\"".into());
+    }
+    Ok(match (dir.strip_prefix("~/"), std::env::var_os("HOME")) {
+        (Some(rest), Some(home)) => PathBuf::from(home).join(rest),
+        _ => PathBuf::from(dir),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -665,29 +690,4 @@ mod tests {
         );
         assert_eq!(e.lines().count(), 1);
     }
-}
-
-/// `[export] folder = "DIR"`: a leading `~/` is the home folder, a relative folder is taken
-/// from where the viewer is started.
-fn export_folder(v: &toml::Value) -> Result<PathBuf, String> {
-    let t = v
-        .as_table()
-        .ok_or("[export] must be a table: folder = \"DIR\"")?;
-    if let Some(k) = t.keys().find(|k| *k != "folder") {
-        return Err(format!(
-            "unknown key {k:?} in [export]: the only one is folder = \"DIR\""
-        ));
-    }
-    let dir = t
-        .get("folder")
-        .ok_or("[export] needs folder = \"DIR\"")?
-        .as_str()
-        .ok_or("export.folder must be a quoted path, e.g. folder = \"~/paper/figures\"")?;
-    if dir.trim().is_empty() {
-        return Err("export.folder is empty: give a folder, e.g. folder = \"figures\"".into());
-    }
-    Ok(match (dir.strip_prefix("~/"), std::env::var_os("HOME")) {
-        (Some(rest), Some(home)) => PathBuf::from(home).join(rest),
-        _ => PathBuf::from(dir),
-    })
 }
