@@ -33,6 +33,8 @@ pub(crate) struct RunClaims {
     pub error: Option<String>,
     /// Every episode has been analysed.
     pub done: bool,
+    /// Episodes analysed so far (with claims or without).
+    pub analysed: usize,
     /// Per episode: its claimed steps, or why they could not be analysed.
     pub episodes: HashMap<EpisodeId, Result<EpisodeClaims, String>>,
 }
@@ -117,6 +119,7 @@ impl ClaimsState {
             }
             ClaimsEvent::Episode { run, id, result } => {
                 if let Some(r) = self.runs.get_mut(run) {
+                    r.analysed += 1;
                     match result {
                         Ok(Some(f)) => {
                             r.episodes.insert(id, Ok(f.into()));
@@ -173,6 +176,17 @@ impl ClaimsState {
         if let Some(c) = &mut self.client {
             let _ = c.ask(Request::Episode { id });
         }
+    }
+
+    /// How far the analysis is, while it runs: episodes analysed and to analyse, over the
+    /// runs still at it (`episodes` per run). `None` once every run is done.
+    pub fn progress(&self, episodes: usize) -> Option<(usize, usize)> {
+        let going: Vec<&RunClaims> = self.runs.iter().filter(|r| !r.done).collect();
+        if going.is_empty() || !self.started() {
+            return None;
+        }
+        let done = going.iter().map(|r| r.analysed.min(episodes)).sum();
+        Some((done, going.len() * episodes))
     }
 
     /// The label map of a step, once read.
@@ -261,6 +275,30 @@ pub(crate) fn name_at(
 mod tests {
     use super::*;
     use agrivln_claims::TrueObject;
+
+    #[test]
+    fn the_analysis_says_how_far_it_is_until_every_run_is_done() {
+        assert_eq!(ClaimsState::default().progress(6), None, "not started");
+        let mut c = ClaimsState::new(2, worker::Client::Inline(Box::default()));
+        assert_eq!(c.progress(6), Some((0, 12)));
+        let id: EpisodeId = "farm_1".parse().unwrap();
+        for run in [0, 1] {
+            c.receive(ClaimsEvent::Episode {
+                run,
+                id,
+                result: Ok(None),
+            });
+        }
+        assert_eq!(c.progress(6), Some((2, 12)));
+        // A run done (or failed) leaves the count.
+        c.receive(ClaimsEvent::RunDone { run: 0 });
+        assert_eq!(c.progress(6), Some((1, 6)));
+        c.receive(ClaimsEvent::RunFailed {
+            run: 1,
+            error: "no depth".into(),
+        });
+        assert_eq!(c.progress(6), None);
+    }
 
     #[test]
     fn the_most_severe_verdict_wins_a_shared_cell() {

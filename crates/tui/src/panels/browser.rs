@@ -73,6 +73,17 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             t.dimmed(),
         ),
         Span::styled(scoring, t.text(t.warn)),
+        Span::styled(
+            app.claims
+                .progress(app.episodes.loaded.len())
+                .map(|(done, all)| {
+                    // A cold cache renders every frame's exact depth first: it can take a
+                    // minute, which without a count looks like a hang.
+                    format!(" · claims: {done} of {all} episodes analysed")
+                })
+                .unwrap_or_default(),
+            t.text(t.warn),
+        ),
     ]);
     f.render_widget(
         Paragraph::new(header).style(t.base()),
