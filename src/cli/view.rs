@@ -109,7 +109,9 @@ against --depth-dir DIR.
 Images: --protocol auto asks the terminal and says in the status line which protocol it chose
 and why. Stock xterm gets halfblocks; for sixel start it as
   xterm -ti vt340 -xrm 'XTerm*allowWindowOps: true'
-(vt340 turns sixel on, allowWindowOps lets the viewer read the cell size). Sixel images are
+(vt340 turns sixel on, allowWindowOps lets the viewer read the cell size; without it the
+device attributes still say sixel, and the cell size is taken from the window's pixel size
+the pty reports, else 10×20). Sixel images are
 sized to the largest graphic the terminal reports (XTSMGRAPHICS), else kept within xterm's
 default maxGraphicSize of 1000×1000 pixels.")]
 pub struct ViewArgs {
@@ -398,8 +400,32 @@ fn picker(p: ProtocolArg) -> (Picker, Option<String>) {
     }
     let mut note = (p == ProtocolArg::Auto)
         .then(|| protocol_note(picker.protocol_type(), picker.capabilities()));
+    // The picker gives up on a terminal that answers no font-size query (xterm without
+    // allowWindowOps), though its device attributes say sixel: those decide then.
+    let mut asked = None;
+    if p == ProtocolArg::Auto && picker.protocol_type() == ProtocolType::Halfblocks {
+        let reply = ask_terminal();
+        if reply.sixel {
+            let (font, how) = font_from_window();
+            // The one constructor that takes a font size: the query that would find it is
+            // the one this terminal does not answer.
+            #[allow(deprecated)]
+            {
+                picker = Picker::from_fontsize(font);
+            }
+            picker.set_protocol_type(ProtocolType::Sixel);
+            note = Some(format!(
+                "images: sixel: the terminal's device attributes say so; cells {}×{} px {how}",
+                font.width, font.height
+            ));
+        }
+        asked = Some(reply);
+    }
     if picker.protocol_type() == ProtocolType::Sixel {
-        let limit = ask_graphics_limit();
+        let limit = asked.unwrap_or_else(ask_terminal).max;
+        if let Some(l) = limit {
+            graphics_limit::set_limit(l);
+        }
         let (w, h) = graphics_limit::limit();
         let said = match limit {
             Some(_) => {
@@ -417,18 +443,39 @@ fn picker(p: ProtocolArg) -> (Picker, Option<String>) {
     (picker, note)
 }
 
-/// Asks the terminal for its largest sixel (raw mode for the moment of the question, as
-/// the picker's own query does) and sets the cap the encoder keeps to.
-fn ask_graphics_limit() -> Option<(u32, u32)> {
+/// Asks the terminal for its largest sixel and its device attributes (raw mode for the
+/// moment of the question, as the picker's own query does).
+fn ask_terminal() -> graphics_limit::Reply {
     if ratatui::crossterm::terminal::enable_raw_mode().is_err() {
-        return None;
+        return graphics_limit::Reply::default();
     }
     let got = graphics_limit::query(std::time::Duration::from_millis(300));
     let _ = ratatui::crossterm::terminal::disable_raw_mode();
-    if let Some(l) = got {
-        graphics_limit::set_limit(l);
-    }
     got
+}
+
+/// The cell size from the terminal's pixel size as the pty reports it (xterm fills it in),
+/// else xterm's usual 10×20, and how it was found.
+fn font_from_window() -> (ratatui_image::FontSize, &'static str) {
+    font_from(
+        ratatui::crossterm::terminal::window_size()
+            .ok()
+            .map(|w| (w.columns, w.rows, w.width, w.height)),
+    )
+}
+
+/// [`font_from_window`] from `(columns, rows, width px, height px)`.
+fn font_from(size: Option<(u16, u16, u16, u16)>) -> (ratatui_image::FontSize, &'static str) {
+    match size {
+        Some((c, r, w, h)) if c > 0 && r > 0 && w >= c && h >= r => (
+            ratatui_image::FontSize::new(w / c, h / r),
+            "(from the window's pixel size)",
+        ),
+        _ => (
+            ratatui_image::FontSize::new(10, 20),
+            "(assumed: the terminal reports no pixel size)",
+        ),
+    }
 }
 
 /// Why `--protocol auto` chose what it chose, from the terminal's answers.
@@ -445,13 +492,13 @@ pub fn protocol_note(chosen: ProtocolType, caps: &[Capability]) -> String {
     };
     let why = match chosen {
         ProtocolType::Halfblocks if caps.is_empty() => {
-            "the terminal did not answer the graphics query (tmux, SSH, a plain console)".into()
+            "no graphics reported (tmux, SSH, a plain console)".into()
         }
         ProtocolType::Halfblocks if has(&Capability::Sixel) && !cell => {
-            "the terminal has sixel but did not report its cell size (xterm: XTerm*allowWindowOps: true)".to_string()
+            "sixel, but no cell size (xterm: allowWindowOps)".to_string()
         }
         ProtocolType::Halfblocks => {
-            "the terminal reports no sixel or kitty graphics (xterm: start it with -ti vt340; see --help)".to_string()
+            "no sixel or kitty graphics reported (xterm: -ti vt340)".to_string()
         }
         _ => "the terminal reported it".to_string(),
     };
@@ -534,4 +581,34 @@ pub fn interactive(
     }
     r?;
     Ok(stopped_by.map_or(ExitCode::SUCCESS, |(_, code)| ExitCode::from(code)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cell_size_comes_from_the_pixel_size_the_pty_reports() {
+        let (f, how) = font_from(Some((80, 24, 800, 480)));
+        assert_eq!((f.width, f.height), (10, 20));
+        assert!(how.contains("pixel size"));
+        let (f, _) = font_from(Some((100, 30, 700, 510)));
+        assert_eq!((f.width, f.height), (7, 17));
+        // No pixel size (ws_xpixel 0, as most terminals over SSH report): xterm's usual.
+        for none in [None, Some((80, 24, 0, 0)), Some((0, 0, 800, 480))] {
+            let (f, how) = font_from(none);
+            assert_eq!((f.width, f.height), (10, 20), "{none:?}");
+            assert!(how.contains("assumed"), "{none:?}");
+        }
+    }
+
+    #[test]
+    fn the_protocol_note_fits_a_status_line() {
+        for caps in [vec![], vec![Capability::Sixel]] {
+            for chosen in [ProtocolType::Halfblocks, ProtocolType::Sixel] {
+                let n = protocol_note(chosen, &caps);
+                assert!(n.chars().count() <= 100, "{} chars: {n}", n.chars().count());
+            }
+        }
+    }
 }

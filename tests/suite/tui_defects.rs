@@ -324,7 +324,7 @@ fn the_status_line_says_which_image_protocol_and_why() {
     use ratatui_image::picker::{Capability, ProtocolType};
     let none = protocol_note(ProtocolType::Halfblocks, &[]);
     assert!(
-        none.contains("halfblocks") && none.contains("did not answer"),
+        none.contains("halfblocks") && none.contains("no graphics reported"),
         "{none}"
     );
     let xterm = protocol_note(ProtocolType::Halfblocks, &[Capability::CellSize(None)]);

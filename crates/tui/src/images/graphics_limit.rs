@@ -38,6 +38,9 @@ pub struct Reply {
     pub max: Option<(u32, u32)>,
     /// The device attributes answer arrived: nothing more is coming.
     pub done: bool,
+    /// The device attributes list 4, sixel graphics (xterm -ti vt340 says so even when it
+    /// answers no font-size query).
+    pub sixel: bool,
 }
 
 /// Reads XTSMGRAPHICS (`ESC [ ? 2 ; 0 ; W ; H S`) and DA1 (`ESC [ ? … c`) answers out of
@@ -71,7 +74,10 @@ pub fn parse(bytes: &[u8]) -> Reply {
                     }
                 }
             }
-            b'c' => out.done = true,
+            b'c' => {
+                out.done = true;
+                out.sixel |= body.split(|b| *b == b';').any(|a| a == b"4");
+            }
             _ => {}
         }
         i = end + 1;
@@ -87,17 +93,18 @@ fn number(b: &[u8]) -> Option<u32> {
 }
 
 /// Asks the terminal on stdin/stdout (in raw mode, which the caller has not yet left) for
-/// its sixel limit, waiting at most `timeout`; `None` when it does not say.
+/// its sixel limit and its device attributes, waiting at most `timeout`.
 #[cfg(unix)]
-pub fn query(timeout: Duration) -> Option<(u32, u32)> {
+pub fn query(timeout: Duration) -> Reply {
     use std::io::Write;
     use std::time::Instant;
 
     use rustix::event::{PollFd, PollFlags, poll};
 
     let mut out = std::io::stdout();
-    out.write_all(b"\x1b[?2;1;0S\x1b[c").ok()?;
-    out.flush().ok()?;
+    if out.write_all(b"\x1b[?2;1;0S\x1b[c").is_err() || out.flush().is_err() {
+        return Reply::default();
+    }
     let stdin = std::io::stdin();
     let deadline = Instant::now() + timeout;
     let mut got: Vec<u8> = Vec::new();
@@ -121,16 +128,16 @@ pub fn query(timeout: Duration) -> Option<(u32, u32)> {
         got.extend_from_slice(&buf[..n]);
         let r = parse(&got);
         if r.done {
-            return r.max;
+            return r;
         }
     }
-    parse(&got).max
+    parse(&got)
 }
 
 /// Not asked off Unix: the default cap holds.
 #[cfg(not(unix))]
-pub fn query(_timeout: Duration) -> Option<(u32, u32)> {
-    None
+pub fn query(_timeout: Duration) -> Reply {
+    Reply::default()
 }
 
 #[cfg(test)]
@@ -144,9 +151,13 @@ mod tests {
             r,
             Reply {
                 max: Some((2048, 1536)),
-                done: true
+                done: true,
+                sixel: true,
             }
         );
+        // xterm -ti vt340's attributes list sixel (4); 14 or 42 are not 4.
+        assert!(parse(b"\x1b[?63;1;2;4;6;9;15;22c").sixel);
+        assert!(!parse(b"\x1b[?62;14;42c").sixel);
     }
 
     #[test]
@@ -159,7 +170,8 @@ mod tests {
             parse(b"\x1b[?1;2c"),
             Reply {
                 max: None,
-                done: true
+                done: true,
+                sixel: false,
             }
         );
     }
