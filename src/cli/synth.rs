@@ -11,7 +11,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use agrivln_core::episode::{EpisodeId, Place};
 use agrivln_core::fsio;
 use agrivln_synth::writer::{
-    DEFAULT_JPEG_QUALITY, WriteOptions, write_depth_folder, write_episode,
+    DEFAULT_JPEG_QUALITY, WriteOptions, check_depth_root, write_depth_folder, write_depth_meta,
+    write_episode,
 };
 use agrivln_synth::{SynthEpisode, SynthSpec};
 
@@ -33,7 +34,8 @@ pub struct SynthArgs {
     /// Seed of the whole run.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Also write exact depth for every frame: DIR/{place}_{id}/frame_{a}'{b}.npz.
+    /// Also write exact depth for every frame: DIR/{place}_{id}/frame_{a}'{b}.npz, and
+    /// DIR/meta.json (metres, ground truth) so `run --estimator cache --depth-dir DIR` reads it.
     #[arg(long, value_name = "DIR")]
     pub depth: Option<PathBuf>,
     /// JPEG quality of the frames (1-100).
@@ -59,6 +61,7 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
     ensure_writable(&a.out, a.force)?;
     if let Some(d) = &a.depth {
         ensure_writable(d, a.force)?;
+        check_depth_root(d)?;
     }
     // Each scene once, in the order given (`garden,farm,garden` is garden and farm).
     let mut scenes = Vec::new();
@@ -135,6 +138,13 @@ pub fn run(a: SynthArgs) -> anyhow::Result<ExitCode> {
         }
     }
     bar.finish_and_clear();
+    if let Some(depth_root) = &a.depth {
+        // Last, so a folder labelled as exact depth holds every episode it was written for.
+        write_depth_meta(
+            depth_root,
+            jobs.iter().map(|(_, e)| e.keys().len()).sum::<usize>(),
+        )?;
+    }
     agrivln_core::outln!(
         "wrote {} episode{} ({} frames) to {}{}",
         jobs.len(),

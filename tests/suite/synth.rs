@@ -379,3 +379,111 @@ fn label_maps_line_up_with_the_depth_and_are_cached() {
     assert_eq!(gt.labels(key).unwrap(), labels);
     assert!(path.is_file());
 }
+
+/// `synth --depth DIR` labels its folder as `depth run --estimator ground-truth` does, so
+/// `run --estimator cache --depth-dir DIR` reads it with no hand-written meta.json and sees
+/// the exact depth (the same predictions as the built-in ground truth), a later `depth run`
+/// resumes into it, and a folder labelled with another estimator is refused untouched.
+#[test]
+fn synth_depth_folder_is_read_by_the_cache_estimator_as_it_is() {
+    let dir = tempfile::tempdir().unwrap();
+    let (ds, depth) = (dir.path().join("ds"), dir.path().join("depth"));
+    let cache = dir.path().join("cache");
+    let agrivln = |args: &[&str]| {
+        let o = common::agrivln_in_cache(args, &cache);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(!err.contains("panicked"), "{err}");
+        (o.status.code(), err)
+    };
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let synth = [
+        "synth",
+        "--out",
+        &s(&ds),
+        "--depth",
+        &s(&depth),
+        "--scenes",
+        "garden",
+        "--quality",
+        "30",
+    ];
+    let (code, err) = agrivln(&synth);
+    assert_eq!(code, Some(0), "{err}");
+    let frames = std::fs::read_dir(depth.join("garden_1")).unwrap().count();
+    let meta: agrivln_depth::cache::DepthMeta =
+        agrivln_core::fsio::read_json(&depth.join("meta.json")).unwrap();
+    assert_eq!(meta, agrivln_synth::writer::depth_meta(frames));
+    assert_eq!(meta.estimator, "ground-truth");
+    assert_eq!(meta.units, agrivln_depth::estimator::Units::Metres);
+    assert_eq!(
+        meta.mean_ms_per_frame, None,
+        "no timing: the same bytes every time"
+    );
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "run".to_string(),
+            s(&ds),
+            "--method".into(),
+            "depth-rule".into(),
+            "--out".into(),
+            s(out),
+            "--headless".into(),
+            "-q".into(),
+        ];
+        args.extend(extra.iter().map(|a| a.to_string()));
+        agrivln(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let (cached, exact) = (dir.path().join("cached"), dir.path().join("exact"));
+    let (code, err) = run(
+        &cached,
+        &["--estimator", "cache", "--depth-dir", &s(&depth)],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let (code, err) = run(&exact, &[]);
+    assert_eq!(code, Some(0), "{err}");
+    for f in ["predict.json", "log.json"] {
+        assert_eq!(
+            std::fs::read(cached.join("garden_1").join(f)).unwrap(),
+            std::fs::read(exact.join("garden_1").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // `depth run` with the same estimator resumes into the folder: every frame cached.
+    let (code, err) = agrivln(&[
+        "depth",
+        "run",
+        &s(&ds),
+        "--estimator",
+        "ground-truth",
+        "--out",
+        &s(&depth),
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    let meta: agrivln_depth::cache::DepthMeta =
+        agrivln_core::fsio::read_json(&depth.join("meta.json")).unwrap();
+    assert_eq!((meta.frames_estimated, meta.frames_cached), (0, frames));
+    // Another estimator's folder is not mixed with exact depth.
+    let other = dir.path().join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    let theirs = br#"{"estimator": "onnx", "preset": "depth-pro", "units": "metres"}"#;
+    std::fs::write(other.join("meta.json"), theirs).unwrap();
+    let ds2 = dir.path().join("ds2");
+    let (code, err) = agrivln(&[
+        "synth",
+        "--out",
+        &s(&ds2),
+        "--depth",
+        &s(&other),
+        "--scenes",
+        "garden",
+        "--force",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("holds depth from depth-pro") && err.contains("choose another --depth"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(other.join("meta.json")).unwrap(), theirs);
+    assert_eq!(std::fs::read_dir(&other).unwrap().count(), 1);
+    assert!(!ds2.exists());
+}

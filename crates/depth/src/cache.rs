@@ -222,6 +222,69 @@ pub struct DepthMeta {
     pub mean_ms_per_frame: Option<f64>,
 }
 
+impl DepthMeta {
+    /// The description of a folder of `info`'s depth, with the counts of a run that wrote
+    /// it; `mean_ms_per_frame` is left out by writers whose output must be the same bytes
+    /// every time (`agrivln synth --depth`).
+    pub fn from_info(
+        info: EstimatorInfo,
+        frames_estimated: usize,
+        frames_cached: usize,
+        mean_ms_per_frame: Option<f64>,
+    ) -> DepthMeta {
+        DepthMeta {
+            estimator: info.kind,
+            model: info.model,
+            preset: info.preset,
+            backend: info.backend,
+            execution_providers: info.execution_providers,
+            input_size: info.input_size,
+            output_size: [DEPTH_HEIGHT, DEPTH_WIDTH],
+            units: info.units,
+            frames_estimated,
+            frames_cached,
+            mean_ms_per_frame,
+        }
+    }
+}
+
+impl DepthStore {
+    /// Replaces the folder's meta.json atomically.
+    pub fn write_meta(&self, meta: &DepthMeta) -> Result<(), FileError> {
+        fsio::write_json(&self.root.join(META_FILE), meta, 2)
+    }
+
+    /// Refuses to add `info`'s depth to a folder whose meta.json names another source
+    /// (mixed sources would be read as one); `flag` is the option that chose the folder.
+    pub fn check_same_source(&self, info: &EstimatorInfo, flag: &str) -> anyhow::Result<()> {
+        let Some(old) = self.meta()? else {
+            return Ok(());
+        };
+        let same = old.estimator == info.kind
+            && old.preset == info.preset
+            && old.units == info.units
+            && file_name(old.model.as_deref()) == file_name(info.model.as_deref());
+        if !same {
+            bail!(
+                "{}: holds depth from {} ({}, {}); this run uses {} ({}, {}): choose another {flag} so the two are not mixed",
+                self.root.join(META_FILE).display(),
+                old.preset.as_deref().unwrap_or(&old.estimator),
+                file_name(old.model.as_deref()),
+                old.units,
+                info.preset.as_deref().unwrap_or(&info.kind),
+                file_name(info.model.as_deref()),
+                info.units
+            );
+        }
+        Ok(())
+    }
+}
+
+fn file_name(p: Option<&Path>) -> String {
+    p.and_then(|p| p.file_name())
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+}
+
 fn unknown_estimator() -> String {
     "unknown".into()
 }

@@ -6,16 +6,16 @@
 //! npz already exists are skipped, so an interrupted run continues where it stopped.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::cache::{DepthMeta, DepthStore, META_FILE};
+use super::cache::{DepthMeta, DepthStore};
 use super::colormap::Colormap;
-use super::estimator::{DEPTH_HEIGHT, DEPTH_WIDTH, DepthFrame, Estimator, EstimatorInfo, FrameRef};
+use super::estimator::{DEPTH_HEIGHT, DEPTH_WIDTH, DepthFrame, Estimator, FrameRef};
 use super::map::write_depth_map;
 use super::preprocess::resize_depth;
 use agrivln_core::episode::{Dataset, TimeKey};
@@ -88,7 +88,8 @@ pub fn run_depth(
         );
     }
     let info = estimator.info();
-    check_same_estimator(&store, &info)?;
+    // A folder holds one estimator's depth: resuming with another would mix them.
+    store.check_same_source(&info, "--out")?;
     let frames = list_frames(dataset)?;
     let (cached, todo): (Vec<FrameRef>, Vec<FrameRef>) = frames
         .into_iter()
@@ -173,53 +174,17 @@ pub fn run_depth(
         result.and(written)
     })?;
     progress.finish(done);
-    let meta = DepthMeta {
-        estimator: info.kind,
-        model: info.model,
-        preset: info.preset,
-        backend: info.backend,
-        execution_providers: info.execution_providers,
-        input_size: info.input_size,
-        output_size: [DEPTH_HEIGHT, DEPTH_WIDTH],
-        units: info.units,
-        frames_estimated: done,
-        frames_cached: cached.len(),
-        mean_ms_per_frame: (done > 0).then(|| infer_time.as_secs_f64() * 1000.0 / done as f64),
-    };
-    fsio::write_json(&opts.out.join(META_FILE), &meta, 2)?;
+    let meta = DepthMeta::from_info(
+        info,
+        done,
+        cached.len(),
+        (done > 0).then(|| infer_time.as_secs_f64() * 1000.0 / done as f64),
+    );
+    store.write_meta(&meta)?;
     Ok(RunSummary {
         meta,
         maps_backfilled: backfilled,
     })
-}
-
-/// A folder holds one estimator's depth: resuming with another would mix them.
-fn check_same_estimator(store: &DepthStore, info: &EstimatorInfo) -> anyhow::Result<()> {
-    let Some(old) = store.meta()? else {
-        return Ok(());
-    };
-    let same = old.estimator == info.kind
-        && old.preset == info.preset
-        && old.units == info.units
-        && file_name(old.model.as_deref()) == file_name(info.model.as_deref());
-    if !same {
-        bail!(
-            "{}: holds depth from {} ({}, {}); this run uses {} ({}, {}): choose another --out so the two are not mixed",
-            store.root.join(META_FILE).display(),
-            old.preset.as_deref().unwrap_or(&old.estimator),
-            file_name(old.model.as_deref()),
-            old.units,
-            info.preset.as_deref().unwrap_or(&info.kind),
-            file_name(info.model.as_deref()),
-            info.units
-        );
-    }
-    Ok(())
-}
-
-fn file_name(p: Option<&Path>) -> String {
-    p.and_then(|p| p.file_name())
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
 }
 
 /// A progress bar with frames/s on a terminal; a plain line every ~5 % otherwise.

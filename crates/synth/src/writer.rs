@@ -13,6 +13,8 @@ use super::spec::{FRAME_SIZE, SynthEpisode};
 use agrivln_core::episode::episode::frame_path;
 use agrivln_core::episode::{Action, TimeKey};
 use agrivln_core::fsio::{self, FileError};
+use agrivln_depth::cache::{DepthMeta, DepthStore};
+use agrivln_depth::estimator::Estimator;
 use agrivln_depth::npz::write_depth;
 
 /// JPEG quality for frames when none is given: small enough for the shipped sample set,
@@ -114,4 +116,22 @@ pub fn write_depth_folder(
         Ok::<(), FileError>(())
     })?;
     Ok(keys.len())
+}
+
+/// The folder's description as `agrivln depth run --estimator ground-truth` writes it (exact
+/// depth in metres), so `run --estimator cache` reads a `synth --depth` folder as it is and
+/// a later `depth run` into it resumes instead of refusing. No timing: the same arguments
+/// give the same bytes.
+pub fn depth_meta(frames: usize) -> DepthMeta {
+    DepthMeta::from_info(crate::SyntheticEstimator::new().info(), frames, 0, None)
+}
+
+/// Refuses a depth folder whose meta.json names another source than the exact depth.
+pub fn check_depth_root(root: &Path) -> anyhow::Result<()> {
+    DepthStore::flat(root).check_same_source(&crate::SyntheticEstimator::new().info(), "--depth")
+}
+
+/// Writes `root/meta.json` for the exact depth of `frames` frames (atomically).
+pub fn write_depth_meta(root: &Path, frames: usize) -> Result<(), FileError> {
+    DepthStore::flat(root).write_meta(&depth_meta(frames))
 }
