@@ -413,3 +413,53 @@ fn sigterm_stops_depth_estimation_after_the_frame_in_flight_and_the_same_command
         "{left} left: {summary}"
     );
 }
+
+/// A shard cancelled before it reached some of its episodes leaves no folder for them: the
+/// run is not whole, and eval and check say so (a folder of the reference tools, without
+/// run.json, keeps the reference's reading: a missing episode is a failure, no more).
+#[test]
+fn an_episode_no_process_started_keeps_the_table_from_being_final() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    support::dataset::tiny(&ds);
+    let run = d.path().join("r");
+    let out = |args: &[&str]| command(args).stdout(Stdio::piped()).output().unwrap();
+    let o = out(&[
+        "run",
+        s(&ds),
+        "--method",
+        "fixed",
+        "--out",
+        s(&run),
+        "--headless",
+        "-q",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    std::fs::remove_dir_all(run.join("garden_1")).unwrap();
+    let o = out(&["eval", "-d", s(&ds), "-r", s(&run)]);
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{e}");
+    assert!(
+        e.contains("garden_1: no folder: no process has run it")
+            && e.contains("1 episode has not ended"),
+        "{e}"
+    );
+    let o = out(&["check", s(&ds), "--run", s(&run)]);
+    let c = text(&o.stdout);
+    assert_eq!(
+        c.lines()
+            .filter(|l| l.contains("unfinished: garden_1: no folder"))
+            .count(),
+        1,
+        "{c}"
+    );
+    // The same folder as the reference tools leave it: no run.json.
+    std::fs::remove_file(run.join("run.json")).unwrap();
+    let o = out(&["eval", "-d", s(&ds), "-r", s(&run)]);
+    let e = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{e}");
+    assert!(
+        e.contains("no folder for 1 of 3") && !e.contains("no process has run it"),
+        "{e}"
+    );
+}

@@ -248,6 +248,20 @@ pub(crate) fn check_run(
         .collect();
     problems.extend(leftovers(root));
     problems.extend(per.into_iter().flatten());
+    if manifest.is_some() {
+        for e in &dataset.episodes {
+            if !ids.contains(&e.id) {
+                problems.push(Problem::warning(
+                    &run.episode_dir(e.id),
+                    None,
+                    format!(
+                        "unfinished: {}; `agrivln eval` scores it as a failure",
+                        crate::run::unfinished::not_started(e.id)
+                    ),
+                ));
+            }
+        }
+    }
     problems.extend(check_methods(&run, &ids, manifest.as_ref()));
     Ok((problems, ids.len()))
 }

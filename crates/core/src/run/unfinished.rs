@@ -41,6 +41,16 @@ pub fn unfinished(dir: &Path) -> Option<String> {
     }
 }
 
+/// A dataset episode an agrivln run (one with run.json) has no folder for: no process has
+/// started it (a shard cancelled before it got there, or one not run yet). Folders of the
+/// reference tools are not judged so: the reference scores a missing episode as a failure
+/// and says no more.
+pub fn not_started(id: crate::episode::EpisodeId) -> String {
+    format!(
+        "{id}: no folder: no process has run it (a task cancelled before it got there, or not run yet); running the same `agrivln run` again runs it"
+    )
+}
+
 /// The first `n` characters of a reason (a server's message may be long).
 fn clip(s: &str, n: usize) -> String {
     match s.char_indices().nth(n) {
