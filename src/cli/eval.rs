@@ -338,7 +338,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<ExitCode> {
         // Their folders are the dataset's, not strays: said once, as skipped.
         ev.unknown.retain(|id| !plan.skipped.contains(id));
         say_duplicates(&src);
-        failed |= say_problems(&src.label(), &ev, plan.episodes.len());
+        failed |= say_problems(&src, &ev, plan.episodes.len());
         unfinished |= say_unfinished(&src, &plan);
         evaluations.push(ev);
         sources.push(src);
@@ -481,17 +481,29 @@ fn score_run(plan: &EvalPlan, src: &Shards) -> anyhow::Result<Option<agrivln_eva
 
 /// Says on stderr what of a run could not be scored as it stands; true when a file could
 /// not be read or written (the exit status is then 1).
-fn say_problems(root: &str, ev: &agrivln_eval::RunEvaluation, dataset_episodes: usize) -> bool {
+fn say_problems(src: &Shards, ev: &agrivln_eval::RunEvaluation, dataset_episodes: usize) -> bool {
+    let root = src.label();
     for w in &ev.warnings {
         agrivln_core::say!("{w}");
     }
     if !ev.missing.is_empty() {
+        let ours = src.folders.iter().any(|f| {
+            agrivln_core::run::RunManifest::load(&f.root)
+                .ok()
+                .flatten()
+                .is_some()
+        });
         agrivln_core::say!(
-            "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}",
+            "warning: {}: no folder for {} of {} dataset episodes, scored as failures: {}{}",
             root,
             ev.missing.len(),
             dataset_episodes,
-            list(&ev.missing)
+            list(&ev.missing),
+            if ours {
+                format!("; {}", agrivln_core::run::unfinished::NOT_STARTED)
+            } else {
+                String::new()
+            }
         );
     }
     if !ev.unknown.is_empty() {
@@ -527,7 +539,7 @@ fn say_problems(root: &str, ev: &agrivln_eval::RunEvaluation, dataset_episodes: 
             ev.swept.describe()
         );
     }
-    say_errors(root, ev)
+    say_errors(&root, ev)
 }
 
 /// The run's read and write errors, and a line for each kind; true when there were any.

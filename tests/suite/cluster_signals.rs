@@ -414,11 +414,12 @@ fn sigterm_stops_depth_estimation_after_the_frame_in_flight_and_the_same_command
     );
 }
 
-/// A shard cancelled before it reached some of its episodes leaves no folder for them: the
-/// run is not whole, and eval and check say so (a folder of the reference tools, without
-/// run.json, keeps the reference's reading: a missing episode is a failure, no more).
+/// A shard cancelled before it reached some of its episodes leaves no folder for them:
+/// eval and check say what that can mean (the exit status stays 0: a run of part of the
+/// dataset has no folder for the rest either); a folder of the reference tools, without
+/// run.json, gets no such hint.
 #[test]
-fn an_episode_no_process_started_keeps_the_table_from_being_final() {
+fn an_episode_no_process_started_is_named_with_how_to_run_it() {
     let d = tempfile::tempdir().unwrap();
     let ds = d.path().join("ds");
     support::dataset::tiny(&ds);
@@ -438,17 +439,18 @@ fn an_episode_no_process_started_keeps_the_table_from_being_final() {
     std::fs::remove_dir_all(run.join("garden_1")).unwrap();
     let o = out(&["eval", "-d", s(&ds), "-r", s(&run)]);
     let e = text(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "{e}");
+    assert_eq!(o.status.code(), Some(0), "{e}");
     assert!(
-        e.contains("garden_1: no folder: no process has run it")
-            && e.contains("1 episode has not ended"),
+        e.contains("no folder for 1 of 3 dataset episodes, scored as failures: garden_1")
+            && e.contains("no process got to them")
+            && e.contains("running the same `agrivln run` again runs them"),
         "{e}"
     );
     let o = out(&["check", s(&ds), "--run", s(&run)]);
     let c = text(&o.stdout);
     assert_eq!(
         c.lines()
-            .filter(|l| l.contains("unfinished: garden_1: no folder"))
+            .filter(|l| l.contains("no folder for garden_1") && l.contains("no process got to them"))
             .count(),
         1,
         "{c}"
@@ -459,7 +461,7 @@ fn an_episode_no_process_started_keeps_the_table_from_being_final() {
     let e = text(&o.stderr);
     assert_eq!(o.status.code(), Some(0), "{e}");
     assert!(
-        e.contains("no folder for 1 of 3") && !e.contains("no process has run it"),
+        e.contains("no folder for 1 of 3") && !e.contains("no process got to them"),
         "{e}"
     );
 }

@@ -255,8 +255,9 @@ pub(crate) fn check_run(
                     &run.episode_dir(e.id),
                     None,
                     format!(
-                        "unfinished: {}; `agrivln eval` scores it as a failure",
-                        crate::run::unfinished::not_started(e.id)
+                        "no folder for {}: `agrivln eval` scores it as a failure; {}",
+                        e.id,
+                        crate::run::unfinished::NOT_STARTED
                     ),
                 ));
             }

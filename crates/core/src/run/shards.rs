@@ -114,20 +114,13 @@ impl Shards {
     }
 
     /// [`unfinished`] for each of `ids` the run holds, in the order of `ids` (read in
-    /// parallel: one lock and one status file per episode of a large run), and, for an
-    /// agrivln run (with run.json), each of `ids` it has no folder for; of merged folders
-    /// each line starts with the folder the episode is read from.
+    /// parallel: one lock and one status file per episode of a large run); of merged
+    /// folders each line starts with the folder the episode is read from.
     pub fn unfinished(&self, ids: &[EpisodeId]) -> Vec<String> {
         use rayon::prelude::*;
-        let ours = self
-            .folders
-            .iter()
-            .any(|f| RunManifest::load(&f.root).ok().flatten().is_some());
         ids.par_iter()
             .filter_map(|&id| {
-                let Some(folder) = self.folder(id) else {
-                    return ours.then(|| super::unfinished::not_started(id));
-                };
+                let folder = self.folder(id)?;
                 let line = unfinished(&folder.episode_dir(id))?;
                 Some(if self.merged {
                     format!("{}/{line}", folder.root.display())

@@ -41,15 +41,11 @@ pub fn unfinished(dir: &Path) -> Option<String> {
     }
 }
 
-/// A dataset episode an agrivln run (one with run.json) has no folder for: no process has
-/// started it (a shard cancelled before it got there, or one not run yet). Folders of the
-/// reference tools are not judged so: the reference scores a missing episode as a failure
-/// and says no more.
-pub fn not_started(id: crate::episode::EpisodeId) -> String {
-    format!(
-        "{id}: no folder: no process has run it (a task cancelled before it got there, or not run yet); running the same `agrivln run` again runs it"
-    )
-}
+/// What to say of the dataset episodes an agrivln run (one with run.json) has no folder
+/// for: a run of part of the dataset (`--episodes`) has none for the rest, but a task cut
+/// short before it got to its later episodes leaves none either, and nothing else tells
+/// the two apart. Folders of the reference tools get no such hint.
+pub const NOT_STARTED: &str = "if the run was meant to cover them, no process got to them (a task cancelled early, or not run yet): running the same `agrivln run` again runs them";
 
 /// The first `n` characters of a reason (a server's message may be long).
 fn clip(s: &str, n: usize) -> String {
