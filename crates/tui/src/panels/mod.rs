@@ -48,18 +48,7 @@ pub(crate) fn fit_title(parts: &[(u8, Option<String>)], width: u16) -> String {
     let len = |k: &[(u8, &str)]| -> usize {
         k.iter().map(|(_, p)| p.chars().count()).sum::<usize>() + 3 * k.len().saturating_sub(1) + 2
     };
-    while len(&kept) > room {
-        let Some(worst) = kept
-            .iter()
-            .enumerate()
-            .filter(|(_, (rank, _))| *rank > 0)
-            .max_by_key(|(_, (rank, _))| *rank)
-            .map(|(i, _)| i)
-        else {
-            break;
-        };
-        kept.remove(worst);
-    }
+    drop_to_fit(&mut kept, |k| len(k) <= room);
     let joined: Vec<&str> = kept.iter().map(|(_, p)| *p).collect();
     format!(" {} ", joined.join(" · "))
 }
@@ -68,7 +57,16 @@ pub(crate) fn fit_title(parts: &[(u8, Option<String>)], width: u16) -> String {
 /// that do not fit, the highest rank number first (rank 0 is always kept).
 pub(crate) fn fit_spans<'a>(mut parts: Vec<(u8, Span<'a>)>, width: u16) -> Line<'a> {
     let room = (width as usize).saturating_sub(2);
-    while parts.iter().map(|(_, s)| s.width()).sum::<usize>() > room {
+    drop_to_fit(&mut parts, |p| {
+        p.iter().map(|(_, s)| s.width()).sum::<usize>() <= room
+    });
+    Line::from(parts.into_iter().map(|(_, s)| s).collect::<Vec<_>>())
+}
+
+/// Removes the part of the highest rank number (the last of equals) until `fits` says the
+/// rest fits, or only rank-0 parts are left.
+fn drop_to_fit<T>(parts: &mut Vec<(u8, T)>, fits: impl Fn(&[(u8, T)]) -> bool) {
+    while !fits(parts) {
         let Some(worst) = parts
             .iter()
             .enumerate()
@@ -80,7 +78,6 @@ pub(crate) fn fit_spans<'a>(mut parts: Vec<(u8, Span<'a>)>, width: u16) -> Line<
         };
         parts.remove(worst);
     }
-    Line::from(parts.into_iter().map(|(_, s)| s).collect::<Vec<_>>())
 }
 
 /// A bordered panel block in the theme's colours.
@@ -237,4 +234,27 @@ pub fn ellipsis(s: &str, w: usize) -> String {
 /// A colour as an RGB array (for colormap lookups drawn as cell colours).
 pub fn rgb(c: [u8; 3]) -> Color {
     Color::Rgb(c[0], c[1], c[2])
+}
+
+#[cfg(test)]
+mod title_tests {
+    use super::fit_title;
+
+    #[test]
+    fn titles_leave_out_whole_parts_highest_rank_first() {
+        let parts = [
+            (0, Some("thought".to_string())),
+            (2, Some("good-run".to_string())),
+            (0, Some("0'4".to_string())),
+            (1, Some("3 claims".to_string())),
+        ];
+        assert_eq!(
+            fit_title(&parts, 60),
+            " thought · good-run · 0'4 · 3 claims "
+        );
+        assert_eq!(fit_title(&parts, 34), " thought · 0'4 · 3 claims ");
+        assert_eq!(fit_title(&parts, 20), " thought · 0'4 ");
+        // Rank 0 stays, whatever the width.
+        assert_eq!(fit_title(&parts, 5), " thought · 0'4 ");
+    }
 }
