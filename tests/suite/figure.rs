@@ -724,3 +724,121 @@ fn a_thought_with_characters_xml_forbids_still_gives_a_document_that_parses() {
         }
     }
 }
+
+/// The value of attribute `name` in one SVG element's text.
+fn number_attr(el: &str, name: &str) -> f64 {
+    let key = format!(" {name}=\"");
+    let at = el.find(&key).unwrap_or_else(|| panic!("{name} in {el}")) + key.len();
+    el[at..].split('"').next().unwrap().parse().unwrap()
+}
+
+/// Bars and whiskers stand where the evaluator's numbers put them on the panel's axis: NE
+/// by complexity, each run's bar at its mean and its whisker at its interval, read back
+/// from the SVG's coordinates.
+#[test]
+fn the_plots_bars_and_whiskers_stand_at_the_evaluators_values() {
+    let tmp = tempfile::tempdir().unwrap();
+    let a = write_run(tmp.path(), "run-a");
+    let b = tmp.path().join("run-b");
+    common::copy_dir(&a, &b);
+    let preds: Vec<_> = (0..=20)
+        .map(|i| json!({"time": format!("{}'{}", i * 2 / 10, i * 2 % 10), "action": if i == 20 { "[STOP]" } else { "[FORWARD]" }, "judge": "null"}))
+        .collect();
+    std::fs::write(
+        b.join("farm_1/predict.json"),
+        serde_json::to_string(&preds).unwrap(),
+    )
+    .unwrap();
+    let svg_p = tmp.path().join("plot.svg");
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            "eval",
+            "--dataset",
+            s(&episodes()),
+            "--run",
+            s(&a),
+            "--run",
+            s(&b),
+            "--resamples",
+            "200",
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        v.extend(extra.iter().map(|e| e.to_string()));
+        v
+    };
+    let run = |extra: &[&str]| {
+        let v = args(extra);
+        let v: Vec<&str> = v.iter().map(String::as_str).collect();
+        let o = agrivln(&v);
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    run(&["--plot", s(&svg_p)]);
+    let json: serde_json::Value =
+        serde_json::from_slice(&run(&["--format", "json"]).stdout).unwrap();
+    let svg = std::fs::read_to_string(&svg_p).unwrap();
+    let panel = svg.split("<g id=\"ne-by-complexity\"").nth(1).unwrap();
+    let panel = &panel[..panel.find("</g>").unwrap()];
+    let lines: Vec<&str> = panel.lines().collect();
+    // The axis: the baseline (tick "0") and the top tick, each a label under its grid line.
+    let ticks: Vec<(f64, f64)> = lines
+        .windows(2)
+        .filter(|w| {
+            w[0].starts_with("<line")
+                && w[1].starts_with("<text")
+                && w[1].contains("text-anchor=\"end\"")
+        })
+        .map(|w| {
+            let v: f64 = w[1]
+                .rsplit('>')
+                .nth(1)
+                .unwrap()
+                .split('<')
+                .next()
+                .unwrap()
+                .parse()
+                .unwrap();
+            (v, number_attr(w[0], "y1"))
+        })
+        .collect();
+    let (zero, top) = (ticks[0], *ticks.last().unwrap());
+    assert_eq!(zero.0, 0.0, "{ticks:?}");
+    let value = |y: f64| top.0 * (zero.1 - y) / (zero.1 - top.1);
+    let mut drawn = Vec::new();
+    for (i, l) in lines.iter().enumerate() {
+        if l.starts_with("<rect") && l.contains("url(#run") {
+            let whisker = lines[i + 1];
+            drawn.push((
+                value(number_attr(l, "y")),
+                value(number_attr(whisker, "y1")),
+                value(number_attr(whisker, "y2")),
+            ));
+        }
+    }
+    let mut want = Vec::new();
+    for split in ["low", "high"] {
+        for r in json["runs"].as_array().unwrap() {
+            let ci = &r["intervals"][split]["NE"];
+            want.push((
+                r["aggregates"][split]["NE"].as_f64().unwrap(),
+                ci[0].as_f64().unwrap(),
+                ci[1].as_f64().unwrap(),
+            ));
+        }
+    }
+    assert_eq!(drawn.len(), want.len(), "{drawn:?} vs {want:?}");
+    let tol = top.0 * 0.005;
+    for (d, w) in drawn.iter().zip(&want) {
+        assert!(
+            (d.0 - w.0).abs() < tol && (d.1 - w.1).abs() < tol && (d.2 - w.2).abs() < tol,
+            "drawn (mean, lo, hi) {d:?}, evaluated {w:?}"
+        );
+    }
+    // The two runs differ, so a plot drawing one run's numbers for both would be caught.
+    assert!(
+        want.chunks(2).any(|p| (p[0].0 - p[1].0).abs() > tol),
+        "{want:?}"
+    );
+}
