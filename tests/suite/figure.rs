@@ -466,14 +466,49 @@ fn bad_input_is_one_sentence_and_a_failure() {
             "actions",
         ]);
         std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
-        // Root ignores permissions; then the write simply succeeds.
-        if !o.status.success() {
+        let root = std::process::Command::new("id")
+            .arg("-u")
+            .output()
+            .is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "0");
+        if root {
+            // Root ignores permissions: the write succeeds, and the figure is whole.
+            assert!(o.status.success(), "{}", stderr(&o));
+            assert!(std::fs::read_to_string(&target).unwrap().contains("</svg>"));
+        } else {
+            assert!(!o.status.success());
+            let e = stderr(&o);
             assert!(
-                stderr(&o).contains("cannot write the figure"),
-                "{}",
-                stderr(&o)
+                e.contains("cannot write the figure") && e.trim().lines().count() == 1,
+                "{e}"
             );
+            assert!(!target.exists());
         }
+        // A file where the folder goes fails for everyone, root included.
+        let file = tmp.path().join("a-file");
+        std::fs::write(&file, b"x").unwrap();
+        let o = agrivln(&[
+            "figure",
+            s(&ds),
+            "--episode",
+            "farm_1",
+            "--at",
+            "0'0",
+            "--out",
+            s(&file.join("x.svg")),
+            "--panels",
+            "actions",
+        ]);
+        let e = stderr(&o);
+        assert!(!o.status.success(), "{e}");
+        assert!(
+            e.contains("cannot write the figure") && e.trim().lines().count() == 1,
+            "{e}"
+        );
+        assert_eq!(
+            std::fs::read(&file).unwrap(),
+            b"x",
+            "the file in the way is left as it was"
+        );
     }
 }
 
