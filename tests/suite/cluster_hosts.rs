@@ -220,7 +220,7 @@ fn a_live_lock_from_another_pid_namespace_of_this_host_is_left_to_its_holder() {
     assert_eq!(b.status.code(), Some(3), "left to its holder: {e}");
     assert!(
         e.contains(&format!("being run by pid {pid}"))
-            && e.contains("in another container, PID namespace or boot of this host")
+            && e.contains("from another container, PID namespace or boot of this host")
             && e.contains("--steal-locks"),
         "{e}"
     );

@@ -316,7 +316,7 @@ impl EpisodeLock {
                         match h.holder() {
                             Holder::Alive => "",
                             _ if h.host == process::me().scope.host => {
-                                " (it is in another container, PID namespace or boot of this host, so only its heartbeat tells whether it runs); if that job is gone, rerun with --steal-locks"
+                                " (its pid means nothing here: it is from another container, PID namespace or boot of this host, or from an agrivln that recorded none, so only its heartbeat tells whether it runs); if that job is gone, rerun with --steal-locks"
                             }
                             _ => "; if that job is gone, rerun with --steal-locks",
                         }
@@ -683,7 +683,7 @@ mod tests {
             },
         ] {
             fs::write(&path, fsio::to_json_bytes(&lock, 2)).unwrap();
-            busy("in another container, PID namespace or boot of this host");
+            busy("from another container, PID namespace or boot of this host");
             busy("rerun with --steal-locks");
             fs::remove_file(&path).unwrap();
         }
