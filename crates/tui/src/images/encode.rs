@@ -248,3 +248,75 @@ mod tests {
         assert_ne!(img.get_pixel(50, 40).0, [255, 255, 255], "inside untouched");
     }
 }
+
+#[cfg(test)]
+mod sixel_tests {
+    use super::*;
+
+    /// The decoded pixels of a sixel protocol's image.
+    fn decoded(p: &Protocol) -> (Vec<u8>, usize, usize) {
+        let Protocol::Sixel(s) = p else {
+            panic!("not a sixel")
+        };
+        let at = s.data.find("\x1bP").expect("a DCS");
+        let img =
+            icy_sixel::SixelImage::decode(&s.data.as_bytes()[at..]).expect("the sixel decodes");
+        (img.pixels, img.width, img.height)
+    }
+
+    /// Pixels of exactly `rgb` at least `margin` pixels away from the outline's band.
+    fn strays(
+        px: &[u8],
+        w: usize,
+        h: usize,
+        rgb: [u8; 3],
+        band: (usize, usize, usize, usize),
+    ) -> usize {
+        let (x0, y0, x1, y1) = band;
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| x + 2 < x0 || x > x1 + 2 || y + 2 < y0 || y > y1 + 2)
+            .filter(|&(x, y)| px[(y * w + x) * 4..(y * w + x) * 4 + 3] == rgb)
+            .count()
+    }
+
+    #[test]
+    fn the_outline_colour_never_speckles_the_frame() {
+        // Read back from the sixel sent: no pixel of the outline's palette entry away from
+        // the outline (a dithering quantiser may pick it for frame pixels nearby).
+        let mut picker = Picker::halfblocks();
+        picker.set_protocol_type(ProtocolType::Sixel);
+        // A frame of many colours near the cursor's magenta: what a dithering quantiser
+        // turns into speckles of the outline's palette entry.
+        let frame = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../episodes/village_1/frames/frame_0'0.jpg"
+        );
+        let src = image::open(frame).unwrap().into_rgb8();
+        let magenta = [255, 0, 255];
+        let o = Outline {
+            x0: 100,
+            y0: 100,
+            x1: 200,
+            y1: 180,
+            of_w: 640,
+            of_h: 360,
+        };
+        let r = encode(&picker, &src, (120, 34), Some(o), magenta).unwrap();
+        let (px, w, h) = decoded(&r.protocol);
+        let band = (100 * w / 640, 100 * h / 360, 200 * w / 640, 180 * h / 360);
+        // The outline's colour as the palette holds it: a pixel in the middle of its band
+        // (the band is black, the colour, white, from the outside in).
+        let t = (picker.font_size().width as usize / 4).max(3);
+        let (mx, my) = (band.0 + t / 2, (band.1 + band.3) / 2);
+        let i = (my * w + mx) * 4;
+        let drawn: [u8; 3] = [px[i], px[i + 1], px[i + 2]];
+        let near = |c: [u8; 3]| c.iter().zip(magenta).all(|(a, b)| a.abs_diff(b) < 40);
+        assert!(near(drawn), "the outline is drawn in {drawn:?}");
+        let n = strays(&px, w, h, drawn, band);
+        assert_eq!(
+            n, 0,
+            "{n} pixels of the outline's colour {drawn:?} outside the outline"
+        );
+    }
+}
