@@ -486,3 +486,49 @@ fn the_help_scrolls_when_it_does_not_fit() {
     h.keys("?");
     assert!(head(&snap(&mut h)).contains("keys 1–22 of "));
 }
+
+/// A live run's step is analysed for claims as it is written: the overlays follow the run
+/// (the step is on disk before its event reaches the viewer).
+#[test]
+fn a_step_a_live_run_writes_is_analysed_for_claims() {
+    use agrivln_core::run::Prediction;
+    use agrivln_tui::event::{AppEvent, LiveEvent};
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    crate::common::copy_dir(fixture(), root);
+    let a = args(
+        &root.join("dataset"),
+        &[root.join("runs/good-run")],
+        Some(&root.join("depth")),
+    );
+    let mut h = Harness::try_with(160, 48, |images, _| {
+        let mut app = build(&a.resolve()?, ProtocolType::Halfblocks, images)?;
+        app.start_claims_inline();
+        Ok(app)
+    })
+    .unwrap();
+    h.key(KeyCode::Enter);
+    h.keys("llllll");
+    assert_eq!(h.app.key().to_string(), "1'2");
+    assert!(!snap(&mut h).contains("1 claim"), "no claim at 1'2 yet");
+    // The run writes step 1'2 again, now with a depth claim, then says so.
+    let path = root.join("runs/good-run/farm_1/predict.json");
+    let mut preds: Vec<Prediction> =
+        serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let step = preds.iter_mut().find(|p| p.time == "1'2").unwrap();
+    step.thought = Some(format!(
+        "The ground at the bottom right is {:.2} m away.\nI keep going.",
+        printed(root, "1'2", 15, 8)
+    ));
+    let written = step.clone();
+    std::fs::write(&path, serde_json::to_vec_pretty(&preds).unwrap()).unwrap();
+    h.app.handle_event(AppEvent::Live(LiveEvent::StepFinished {
+        run: "good-run".into(),
+        episode: "farm_1".parse().unwrap(),
+        prediction: Box::new(written),
+        log: None,
+        tokens: None,
+    }));
+    let s = snap(&mut h);
+    assert!(s.contains("1 claim"), "{s}");
+}

@@ -506,6 +506,8 @@ fn live(plan: &RunPlan, watch: &crate::cli::signals::Watch) -> anyhow::Result<Ex
         watch,
         |protocol, status, images, events| {
             let mut app = build_with_status(&view, protocol, status, images)?;
+            // The overlays follow the run: each step written is analysed again.
+            app.start_claims(events.clone());
             let mut runner = LiveRunner::new(plan.batch.clone(), events)?;
             runner
                 .start(shared.clone())

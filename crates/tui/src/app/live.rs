@@ -222,6 +222,8 @@ impl App {
                     }
                     **s = score(ep, run);
                 }
+                // The step is on disk before its event: its claims can be read now.
+                self.claims.again(idx, episode);
                 if let Some(k) = key
                     && self.episode().map(|e| e.id) == Some(episode)
                     && !self.view.steps.contains(&k)

@@ -35,6 +35,8 @@ pub(crate) struct RunClaims {
     pub done: bool,
     /// Episodes analysed so far (with claims or without).
     pub analysed: usize,
+    /// Which, so that one analysed again is not counted twice.
+    seen: std::collections::HashSet<EpisodeId>,
     /// Per episode: its claimed steps, or why they could not be analysed.
     pub episodes: HashMap<EpisodeId, Result<EpisodeClaims, String>>,
 }
@@ -119,12 +121,19 @@ impl ClaimsState {
             }
             ClaimsEvent::Episode { run, id, result } => {
                 if let Some(r) = self.runs.get_mut(run) {
-                    r.analysed += 1;
+                    if r.seen.insert(id) {
+                        r.analysed += 1;
+                    }
+                    // An episode read: whatever kept the run from being read (a live run's
+                    // run.json not written yet) is gone.
+                    r.error = None;
                     match result {
                         Ok(Some(f)) => {
                             r.episodes.insert(id, Ok(f.into()));
                         }
-                        Ok(None) => {}
+                        Ok(None) => {
+                            r.episodes.remove(&id);
+                        }
                         Err(e) => {
                             r.episodes.insert(id, Err(e));
                         }
@@ -160,6 +169,19 @@ impl ClaimsState {
             if let Some(answer) = c.ask(req) {
                 self.receive(answer);
             }
+        }
+    }
+
+    /// Asks for episode `id` of run `run` to be analysed again: a live run wrote a step of
+    /// it, and its overlays must follow.
+    pub(crate) fn again(&mut self, run: usize, id: EpisodeId) {
+        if run >= self.runs.len() {
+            return;
+        }
+        if let Some(c) = &mut self.client
+            && let Some(answer) = c.ask(Request::Again { run, id })
+        {
+            self.receive(answer);
         }
     }
 

@@ -81,10 +81,19 @@ pub enum Request {
         /// The episode.
         id: EpisodeId,
     },
+    /// Analyse this episode of run `run` again: a live run wrote a step of it. Its answer
+    /// replaces the earlier one; a run whose matrices could not be rebuilt is tried again
+    /// (a live run writes its run.json only once its servers answered).
+    Again {
+        /// Index into the app's runs.
+        run: usize,
+        /// The episode.
+        id: EpisodeId,
+    },
 }
 
 /// What to analyse.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Job {
     /// The run folders, in the app's order.
     pub runs: Vec<PathBuf>,
@@ -102,7 +111,16 @@ pub enum Client {
     Thread(Sender<Request>),
     /// Requests answered in the caller's thread.
     #[cfg(any(test, feature = "test-support"))]
-    Inline(Box<TruthReader>),
+    Inline(Box<Inline>),
+}
+
+/// The inline client's state: what the worker thread would keep.
+#[cfg(any(test, feature = "test-support"))]
+#[derive(Default)]
+pub struct Inline {
+    reader: TruthReader,
+    job: Job,
+    sources: Vec<Source>,
 }
 
 impl Client {
@@ -114,7 +132,10 @@ impl Client {
                 None
             }
             #[cfg(any(test, feature = "test-support"))]
-            Client::Inline(r) => r.answer(req),
+            Client::Inline(w) => match req {
+                Request::Again { run, id } => again(&w.job, &mut w.sources, run, id),
+                req => w.reader.answer(req),
+            },
         }
     }
 }
@@ -135,20 +156,30 @@ pub fn spawn(job: Job, sink: impl Fn(ClaimsEvent) -> bool + Send + 'static) -> C
 #[cfg(any(test, feature = "test-support"))]
 pub fn inline(job: Job, mut sink: impl FnMut(ClaimsEvent)) -> Client {
     let (_tx, rx) = channel::<Request>();
-    analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {
+    let mut reader = TruthReader::default();
+    let sources = analyse(&job, &rx, &mut reader, &mut |e| {
         sink(e);
         true
-    });
-    Client::Inline(Box::default())
+    })
+    .unwrap_or_default();
+    Client::Inline(Box::new(Inline {
+        reader,
+        job,
+        sources,
+    }))
 }
 
 fn work(job: Job, rx: &Receiver<Request>, sink: &dyn Fn(ClaimsEvent) -> bool) {
     let mut reader = TruthReader::default();
-    if !analyse(&job, rx, &mut reader, &mut |e| sink(e)) {
+    let Some(mut sources) = analyse(&job, rx, &mut reader, &mut |e| sink(e)) else {
         return;
-    }
+    };
     while let Ok(req) = rx.recv() {
-        if let Some(e) = reader.answer(req)
+        let answer = match req {
+            Request::Again { run, id } => again(&job, &mut sources, run, id),
+            req => reader.answer(req),
+        };
+        if let Some(e) = answer
             && !sink(e)
         {
             return;
@@ -156,31 +187,59 @@ fn work(job: Job, rx: &Receiver<Request>, sink: &dyn Fn(ClaimsEvent) -> bool) {
     }
 }
 
-/// Every run, episode by episode, answering requests in between (an episode asked for
-/// goes first, for every run); `false` when nobody listens any more.
-fn analyse(
-    job: &Job,
-    rx: &Receiver<Request>,
-    reader: &mut TruthReader,
-    sink: &mut dyn FnMut(ClaimsEvent) -> bool,
-) -> bool {
+/// What the worker reads a run's episodes with: its matrices and its folder.
+type Source = Option<(MatrixSource, RunDir)>;
+
+/// Opens run `run` of the job: its matrices' source and folder, or why not (one sentence).
+fn open_source(job: &Job, run: usize) -> Result<(MatrixSource, RunDir), String> {
+    let root = job.runs.get(run).ok_or("no such run")?;
     let synthetic = job
         .episodes
         .first()
         .is_some_and(|e| e.info.raw.get("synth").is_some());
-    let mut sources = Vec::new();
-    for (run, root) in job.runs.iter().enumerate() {
-        let source = MatrixSource::for_run(root, &Override::default(), synthetic).or_else(|e| {
+    let source =
+        MatrixSource::for_run(root, &Override::default(), synthetic).or_else(|e| {
             match &job.fallback {
                 Some((dir, size)) => MatrixSource::npz(dir, *size),
                 None => Err(e),
             }
         });
-        let opened = match (source, RunDir::open(root)) {
-            (Ok(s), Ok(d)) => Ok((s, d)),
-            (Err(e), _) => Err(format!("claims not checked: {e:#}")),
-            (_, Err(e)) => Err(format!("claims not checked: {e}")),
-        };
+    match (source, RunDir::open(root)) {
+        (Ok(s), Ok(d)) => Ok((s, d)),
+        (Err(e), _) => Err(format!("claims not checked: {e:#}")),
+        (_, Err(e)) => Err(format!("claims not checked: {e}")),
+    }
+}
+
+/// Episode `id` of run `run` analysed again ([`Request::Again`]), opening the run first if
+/// it could not be opened before; `None` when it still cannot be, or the episode is not
+/// loaded.
+fn again(job: &Job, sources: &mut [Source], run: usize, id: EpisodeId) -> Option<ClaimsEvent> {
+    let slot = sources.get_mut(run)?;
+    if slot.is_none() {
+        *slot = open_source(job, run).ok();
+    }
+    let (source, dir) = slot.as_ref()?;
+    let ep = job.episodes.iter().find(|e| e.id == id)?;
+    Some(ClaimsEvent::Episode {
+        run,
+        id,
+        result: find_episode(ep, &dir.episode_dir(id), source),
+    })
+}
+
+/// Every run, episode by episode, answering requests in between (an episode asked for
+/// goes first, for every run); the runs' sources, for the requests that come after, or
+/// `None` when nobody listens any more.
+fn analyse(
+    job: &Job,
+    rx: &Receiver<Request>,
+    reader: &mut TruthReader,
+    sink: &mut dyn FnMut(ClaimsEvent) -> bool,
+) -> Option<Vec<Source>> {
+    let mut sources: Vec<Source> = Vec::new();
+    for run in 0..job.runs.len() {
+        let opened = open_source(job, run);
         let ev = match &opened {
             Ok((s, _)) => ClaimsEvent::Source { run, size: s.size },
             Err(error) => ClaimsEvent::RunFailed {
@@ -189,7 +248,7 @@ fn analyse(
             },
         };
         if !sink(ev) {
-            return false;
+            return None;
         }
         sources.push(opened.ok());
     }
@@ -215,15 +274,22 @@ fn analyse(
                         }
                     }
                 }
+                Ok(Request::Again { run, id }) => {
+                    if let Some(e) = again(job, &mut sources, run, id)
+                        && !sink(e)
+                    {
+                        return None;
+                    }
+                }
                 Ok(req) => {
                     if let Some(e) = reader.answer(req)
                         && !sink(e)
                     {
-                        return false;
+                        return None;
                     }
                 }
                 Err(TryRecvError::Empty) => break,
-                Err(TryRecvError::Disconnected) => return false,
+                Err(TryRecvError::Disconnected) => return None,
             }
         }
         let Some((run, i)) = queue.pop_front() else {
@@ -244,13 +310,13 @@ fn analyse(
             id: ep.id,
             result,
         }) {
-            return false;
+            return None;
         }
         if left[run] == 0 && !sink(ClaimsEvent::RunDone { run }) {
-            return false;
+            return None;
         }
     }
-    true
+    Some(sources)
 }
 
 /// Reads label maps, keeping the last episode's scene open (steps are asked for one after
@@ -272,7 +338,7 @@ impl TruthReader {
                 cols,
                 rows,
             } => (id, dir, key, cols, rows),
-            Request::Episode { .. } => return None,
+            Request::Episode { .. } | Request::Again { .. } => return None,
         };
         let result = self.read(&dir, key, cols, rows).map(Arc::new);
         Some(ClaimsEvent::Truth { id, key, result })
@@ -330,7 +396,7 @@ mod tests {
         tx.send(Request::Episode { id: last }).unwrap();
         let mut order = Vec::new();
         let mut finished = false;
-        assert!(analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {
+        let sources = analyse(&job, &rx, &mut TruthReader::default(), &mut |e| {
             match e {
                 ClaimsEvent::Episode { id, result, .. } => {
                     assert!(result.is_ok(), "{result:?}");
@@ -341,7 +407,8 @@ mod tests {
                 _ => {}
             }
             true
-        }));
+        });
+        assert!(sources.is_some_and(|s| s.len() == 1 && s[0].is_some()));
         assert_eq!(order.first(), Some(&last), "{order:?}");
         assert_eq!(order.len(), episodes.len(), "each episode once: {order:?}");
         assert!(finished);
