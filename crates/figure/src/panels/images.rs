@@ -90,30 +90,47 @@ pub(crate) fn depth_extra(st: &Style, pic: Option<&DepthPicture>) -> f32 {
     (BAR_GAP + BAR_W + 6.0 + labels).ceil()
 }
 
-/// Tick values and labels of the colour bar: five from the low to the high end.
+/// Tick values and labels of the colour bar: round values (multiples of 1, 2, 2.5 or 5
+/// times a power of ten, three to six of them) inside the bar's range, so that a reader
+/// reads 10 m, 20 m, 30 m rather than 11.2, 8.6, 5.9 m; one tick at `lo` for a flat range.
 fn ticks((lo, hi): (f32, f32), units: Units) -> Vec<(f32, String)> {
-    let span = (hi - lo) as f64;
-    let digits = if span >= 20.0 {
-        0
-    } else if span >= 2.0 {
-        1
-    } else {
-        2
+    let (lo64, hi64) = (f64::from(lo), f64::from(hi));
+    let label = |v: f64, digits: usize| {
+        let s = format!("{v:.digits$}");
+        if units == Units::Metres {
+            format!("{s} m")
+        } else {
+            s
+        }
     };
-    (0..5)
-        .map(|i| {
-            let v = lo + (hi - lo) * i as f32 / 4.0;
-            let s = format!("{:.*}", digits, v);
-            (
-                v,
-                if units == Units::Metres {
-                    format!("{s} m")
-                } else {
-                    s
-                },
-            )
+    let span = hi64 - lo64;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![(lo, label(lo64, 2))];
+    }
+    let (step, digits) = round_step(span / 5.0);
+    // f32 ends (1.2 is 1.2000000477): a tick on the end itself is kept.
+    let first = (lo64 / step - 1e-6).ceil();
+    let last = (hi64 / step + 1e-6).floor();
+    (first as i64..=last as i64)
+        .map(|k| {
+            let v = k as f64 * step;
+            (v as f32, label(v, digits))
         })
         .collect()
+}
+
+/// The smallest round step (1, 2, 2.5 or 5 times a power of ten) of at least `raw`, and the
+/// decimals its multiples need.
+fn round_step(raw: f64) -> (f64, usize) {
+    let e = raw.log10().floor();
+    let p = 10f64.powf(e);
+    let (m, extra) = [(1.0, 0), (2.0, 0), (2.5, 1), (5.0, 0), (10.0, 0)]
+        .into_iter()
+        .find(|(m, _)| m * p >= raw * (1.0 - 1e-9))
+        .unwrap_or((10.0, 0));
+    let power = if m == 10.0 { e + 1.0 } else { e };
+    let digits = (-power).max(0.0) as usize + extra;
+    (m * p, digits)
 }
 
 /// The depth map panel: map `w × h` at `(x, y)` below its title, colour bar to its right.
@@ -304,5 +321,36 @@ fn missing(svg: &mut Svg, st: &Style, x: f32, y: f32, w: f32, h: f32, why: &str)
             Anchor::Middle,
             l,
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colour_bar_ticks_fall_on_round_values() {
+        let values = |r| {
+            ticks(r, Units::Metres)
+                .into_iter()
+                .map(|(_, l)| l)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(values((0.5, 11.2)), ["2.5 m", "5.0 m", "7.5 m", "10.0 m"]);
+        assert_eq!(values((3.1, 35.0)), ["10 m", "20 m", "30 m"]);
+        assert_eq!(values((0.5, 80.0)), ["20 m", "40 m", "60 m", "80 m"]);
+        assert_eq!(values((1.2, 1.9)), ["1.2 m", "1.4 m", "1.6 m", "1.8 m"]);
+        assert_eq!(values((2.0, 2.0)), ["2.00 m"]);
+        let rel = ticks((0.0, 1.0), Units::Relative);
+        assert_eq!(
+            rel.iter().map(|(_, l)| l.as_str()).collect::<Vec<_>>(),
+            ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]
+        );
+        // Every tick lies inside the bar's range.
+        for (lo, hi) in [(0.5f32, 11.2f32), (3.1, 35.0), (0.013, 0.091)] {
+            for (v, l) in ticks((lo, hi), Units::Metres) {
+                assert!(v >= lo - 1e-6 && v <= hi + 1e-6, "{l} outside {lo}–{hi}");
+            }
+        }
     }
 }
