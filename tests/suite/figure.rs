@@ -557,9 +557,47 @@ fn eval_plot_draws_bars_intervals_and_distributions() {
         ">village</text>",
         ">low complexity</text>",
         "url(#run1)",
+        // Episodes without a stop (run-b never stops; the episodes with no folder neither)
+        // count as 0 m in NE: marked as the table marks them.
+        "‡ NE counts episodes with no stop seen as 0 m",
+        "run-b (6 of 6)",
     ] {
-        assert!(svg.contains(t), "{t:?} missing");
+        assert!(
+            svg.contains(t),
+            "{t:?} missing: {}",
+            svg.lines()
+                .filter(|l| l.contains('‡'))
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
     }
+    let ne = svg.split("<g id=\"ne-by-complexity\"").nth(1).unwrap();
+    let ne = &ne[..ne.find("</g>").unwrap()];
+    assert!(ne.contains("‡</text>"), "an NE bar of run-b is marked");
+    let sr = svg.split("<g id=\"sr-by-scene\"").nth(1).unwrap();
+    assert!(
+        !sr[..sr.find("</g>").unwrap()].contains('‡'),
+        "SR bars carry no ‡"
+    );
+    // Under the strict protocol a no-stop episode scores its distance: no mark.
+    let strict = tmp.path().join("strict.svg");
+    let o = agrivln(&[
+        "eval",
+        "--dataset",
+        s(&episodes()),
+        "--run",
+        s(&a),
+        "--run",
+        s(&b),
+        "--resamples",
+        "200",
+        "--protocol",
+        "strict",
+        "--plot",
+        s(&strict),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!std::fs::read_to_string(&strict).unwrap().contains('‡'));
     // PNG decodes.
     let png_p = tmp.path().join("plot.png");
     let o = agrivln(&[

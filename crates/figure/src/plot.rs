@@ -39,6 +39,8 @@ pub(crate) struct PlotContext {
 struct Bar {
     value: f64,
     ci: Option<Interval>,
+    /// An NE that counts no-stop episodes as 0 m (marked ‡, as `agrivln eval` marks it).
+    no_stop_zeros: bool,
 }
 
 /// The fill reference of run `i` (a pattern from the defs).
@@ -195,7 +197,7 @@ fn bars(
                     st.font * 0.6,
                     st.palette.muted,
                     Anchor::Middle,
-                    &format!("{:.2}", b.value),
+                    &format!("{:.2}{}", b.value, if b.no_stop_zeros { "‡" } else { "" }),
                 );
             }
         }
@@ -345,8 +347,13 @@ fn bar_of(
     agg: Option<&Aggregate>,
     ci: Option<Interval>,
     pick: fn(&Aggregate) -> f64,
+    marked: &dyn Fn(&Aggregate) -> bool,
 ) -> Option<Bar> {
-    agg.map(|a| Bar { value: pick(a), ci })
+    agg.map(|a| Bar {
+        value: pick(a),
+        ci,
+        no_stop_zeros: marked(a),
+    })
 }
 
 /// Draws the evaluation of `runs` (with the evaluator's intervals when `uncertainty` holds
@@ -407,6 +414,33 @@ pub(crate) fn plot_figure(
         Anchor::Start,
         &whiskers,
     );
+    // The table's ‡ note, where a run's NE counts episodes it never stopped in as 0 m.
+    let zeros: Vec<String> = runs
+        .iter()
+        .filter_map(|r| {
+            let a = r.splits.all.as_ref()?;
+            agrivln_eval::report::ne_has_no_stop_zeros(a, ctx.protocol)
+                .then(|| format!("{} ({} of {})", r.name, a.no_stop, a.episodes))
+        })
+        .collect();
+    if !zeros.is_empty() {
+        y += st.font * 1.1;
+        svg.text(
+            margin,
+            y,
+            st.font * 0.8,
+            st.palette.muted,
+            Anchor::Start,
+            &clip(
+                &format!(
+                    "‡ NE counts episodes with no stop seen as 0 m (reference protocol; --protocol strict scores them): {}",
+                    zeros.join(", ")
+                ),
+                page_w - 2.0 * margin,
+                st.font * 0.8,
+            ),
+        );
+    }
     // The legend.
     y += st.font * 1.5;
     let mut lx = margin;
@@ -442,61 +476,66 @@ pub(crate) fn plot_figure(
         .into_iter()
         .filter(|p| runs.iter().any(|r| r.splits.scene(*p).is_some()))
         .collect();
-    let scene_groups =
-        |pick: fn(&Aggregate) -> f64,
-         which: fn(&agrivln_eval::uncertainty::SplitIntervals) -> Interval| {
-            let mut g: Vec<(String, Vec<Option<Bar>>)> = scenes
-                .iter()
-                .map(|p| {
-                    (
-                        p.to_string(),
-                        (0..runs.len())
-                            .map(|r| {
-                                bar_of(
-                                    runs[r].splits.scene(*p),
-                                    ci(r, Split::Scene(*p)).map(|i| which(&i)),
-                                    pick,
-                                )
-                            })
-                            .collect(),
+    // The evaluator's rule for the ‡ on NE, under this protocol; SR bars carry none.
+    let ne_zeros = |a: &Aggregate| agrivln_eval::report::ne_has_no_stop_zeros(a, ctx.protocol);
+    let none = |_: &Aggregate| false;
+    let scene_groups = |pick: fn(&Aggregate) -> f64,
+                        which: fn(&agrivln_eval::uncertainty::SplitIntervals) -> Interval,
+                        marked: &dyn Fn(&Aggregate) -> bool| {
+        let mut g: Vec<(String, Vec<Option<Bar>>)> = scenes
+            .iter()
+            .map(|p| {
+                (
+                    p.to_string(),
+                    (0..runs.len())
+                        .map(|r| {
+                            bar_of(
+                                runs[r].splits.scene(*p),
+                                ci(r, Split::Scene(*p)).map(|i| which(&i)),
+                                pick,
+                                marked,
+                            )
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        g.push((
+            "all".into(),
+            (0..runs.len())
+                .map(|r| {
+                    bar_of(
+                        runs[r].splits.all.as_ref(),
+                        ci(r, Split::All).map(|i| which(&i)),
+                        pick,
+                        marked,
                     )
                 })
-                .collect();
-            g.push((
-                "all".into(),
-                (0..runs.len())
-                    .map(|r| {
-                        bar_of(
-                            runs[r].splits.all.as_ref(),
-                            ci(r, Split::All).map(|i| which(&i)),
-                            pick,
-                        )
-                    })
-                    .collect(),
-            ));
-            g
-        };
-    let split_groups =
-        |pick: fn(&Aggregate) -> f64,
-         which: fn(&agrivln_eval::uncertainty::SplitIntervals) -> Interval| {
-            [("low", Split::Low), ("high", Split::High)]
-                .into_iter()
-                .map(|(name, s)| {
-                    (
-                        format!("{name} complexity"),
-                        (0..runs.len())
-                            .map(|r| {
-                                let agg = match s {
-                                    Split::Low => runs[r].splits.low.as_ref(),
-                                    _ => runs[r].splits.high.as_ref(),
-                                };
-                                bar_of(agg, ci(r, s).map(|i| which(&i)), pick)
-                            })
-                            .collect(),
-                    )
-                })
-                .collect::<Vec<_>>()
-        };
+                .collect(),
+        ));
+        g
+    };
+    let split_groups = |pick: fn(&Aggregate) -> f64,
+                        which: fn(&agrivln_eval::uncertainty::SplitIntervals) -> Interval,
+                        marked: &dyn Fn(&Aggregate) -> bool| {
+        [("low", Split::Low), ("high", Split::High)]
+            .into_iter()
+            .map(|(name, s)| {
+                (
+                    format!("{name} complexity"),
+                    (0..runs.len())
+                        .map(|r| {
+                            let agg = match s {
+                                Split::Low => runs[r].splits.low.as_ref(),
+                                _ => runs[r].splits.high.as_ref(),
+                            };
+                            bar_of(agg, ci(r, s).map(|i| which(&i)), pick, marked)
+                        })
+                        .collect(),
+                )
+            })
+            .collect::<Vec<_>>()
+    };
     let x2 = margin + pw + gap;
     bars(
         &mut svg,
@@ -507,7 +546,7 @@ pub(crate) fn plot_figure(
         y,
         pw,
         ph,
-        &scene_groups(|a| a.sr, |i| i.sr),
+        &scene_groups(|a| a.sr, |i| i.sr, &none),
         Some(1.0),
     );
     bars(
@@ -519,7 +558,7 @@ pub(crate) fn plot_figure(
         y,
         pw,
         ph,
-        &scene_groups(|a| a.ne, |i| i.ne),
+        &scene_groups(|a| a.ne, |i| i.ne, &ne_zeros),
         None,
     );
     y += ph + gap;
@@ -532,7 +571,7 @@ pub(crate) fn plot_figure(
         y,
         pw,
         ph,
-        &split_groups(|a| a.sr, |i| i.sr),
+        &split_groups(|a| a.sr, |i| i.sr, &none),
         Some(1.0),
     );
     bars(
@@ -544,7 +583,7 @@ pub(crate) fn plot_figure(
         y,
         pw,
         ph,
-        &split_groups(|a| a.ne, |i| i.ne),
+        &split_groups(|a| a.ne, |i| i.ne, &ne_zeros),
         None,
     );
     y += ph + gap;

@@ -59,7 +59,7 @@ impl Cell {
 
 /// Whether NE of this aggregate holds no-stop zeros: under the reference protocol a no-stop
 /// episode scores NE 0, so a run that never stops can look best.
-pub(crate) fn ne_has_no_stop_zeros(a: &Aggregate, protocol: Protocol) -> bool {
+pub fn ne_has_no_stop_zeros(a: &Aggregate, protocol: Protocol) -> bool {
     protocol == Protocol::A2a && a.no_stop > 0
 }
 

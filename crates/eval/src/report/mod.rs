@@ -1,6 +1,7 @@
 //! Report writers: the paper-style table, Markdown, LaTeX (booktabs), CSV and JSON.
 
 mod cells;
+pub use cells::ne_has_no_stop_zeros;
 mod csv;
 mod json;
 mod latex;
