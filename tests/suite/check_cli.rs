@@ -156,3 +156,42 @@ fn not_a_dataset() {
         stderr(&o)
     );
 }
+
+/// A run_status.json whose fields have the wrong shape (a hand edit, another tool) is
+/// named by `check --run` with the field, as the runner would meet it, not only broken
+/// JSON.
+#[test]
+fn a_status_file_of_the_wrong_shape_is_named_with_its_field() {
+    let d = tempfile::tempdir().unwrap();
+    let ds = d.path().join("ds");
+    crate::support::dataset::tiny(&ds);
+    let run = d.path().join("r");
+    let o = agrivln(&[
+        "run",
+        ds.to_str().unwrap(),
+        "--method",
+        "fixed",
+        "--out",
+        run.to_str().unwrap(),
+        "--headless",
+        "-q",
+    ]);
+    assert!(o.status.success());
+    let p = run.join("farm_1/run_status.json");
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+    v["written_by"] = "node1".into();
+    std::fs::write(&p, v.to_string()).unwrap();
+    let o = agrivln(&[
+        "check",
+        ds.to_str().unwrap(),
+        "--run",
+        run.to_str().unwrap(),
+    ]);
+    let out = stdout(&o);
+    assert!(!o.status.success(), "{out}");
+    let line = out
+        .lines()
+        .find(|l| l.contains("farm_1/run_status.json"))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("field `written_by`"), "{line}");
+}

@@ -278,8 +278,10 @@ fn check_methods(
     let mut first: Option<(String, crate::episode::EpisodeId)> = None;
     for &id in ids {
         let path = run.episode_dir(id).join(crate::run::STATUS_FILE);
-        let method = match read_optional::<Value>(&path) {
-            Ok(Some(v)) => v.get("method").and_then(Value::as_str).map(str::to_string),
+        // Read as the runner reads it, so a field of the wrong shape (a `written_by` that
+        // is no list) is named as the runner would meet it, not only broken JSON.
+        let method = match read_optional::<crate::run::RunStatus>(&path) {
+            Ok(Some(s)) => Some(s.method),
             Ok(None) => None,
             Err(e) => {
                 problems.push(Problem::error(&e.path, None, e.what));
