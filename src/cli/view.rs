@@ -492,17 +492,18 @@ pub fn protocol_note(chosen: ProtocolType, caps: &[Capability]) -> String {
     };
     let why = match chosen {
         ProtocolType::Halfblocks if caps.is_empty() => {
-            "no graphics reported (tmux, SSH, a plain console)".into()
+            "no graphics reported: tmux, SSH, a console?".into()
         }
         ProtocolType::Halfblocks if has(&Capability::Sixel) && !cell => {
-            "sixel, but no cell size (xterm: allowWindowOps)".to_string()
+            "sixel, but no cell size: xterm allowWindowOps".to_string()
         }
         ProtocolType::Halfblocks => {
-            "no sixel or kitty graphics reported (xterm: -ti vt340)".to_string()
+            "no sixel or kitty reported: xterm -ti vt340".to_string()
         }
         _ => "the terminal reported it".to_string(),
     };
-    format!("images: {name}: {why}; --protocol chooses")
+    // One status line on an 80-column terminal.
+    format!("images: {name} ({why}; --protocol)")
 }
 
 /// Makes the image client for a theme (the worker threads draw the cursor in its colour).
@@ -607,7 +608,7 @@ mod tests {
         for caps in [vec![], vec![Capability::Sixel]] {
             for chosen in [ProtocolType::Halfblocks, ProtocolType::Sixel] {
                 let n = protocol_note(chosen, &caps);
-                assert!(n.chars().count() <= 100, "{} chars: {n}", n.chars().count());
+                assert!(n.chars().count() <= 78, "{} chars: {n}", n.chars().count());
             }
         }
     }
