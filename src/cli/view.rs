@@ -497,9 +497,7 @@ pub fn protocol_note(chosen: ProtocolType, caps: &[Capability]) -> String {
         ProtocolType::Halfblocks if has(&Capability::Sixel) && !cell => {
             "sixel, but no cell size: xterm allowWindowOps".to_string()
         }
-        ProtocolType::Halfblocks => {
-            "no sixel or kitty reported: xterm -ti vt340".to_string()
-        }
+        ProtocolType::Halfblocks => "no sixel or kitty reported: xterm -ti vt340".to_string(),
         _ => "the terminal reported it".to_string(),
     };
     // One status line on an 80-column terminal.
