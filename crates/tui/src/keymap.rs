@@ -471,7 +471,12 @@ fn export_folder(v: &toml::Value) -> Result<PathBuf, String> {
     if dir.trim().is_empty() {
         return Err("export.folder is empty: give a folder, e.g. folder = \"figures\"".into());
     }
-    Ok(match (dir.strip_prefix("~/"), std::env::var_os("HOME")) {
+    let rest = if dir == "~" {
+        Some("")
+    } else {
+        dir.strip_prefix("~/")
+    };
+    Ok(match (rest, std::env::var_os("HOME")) {
         (Some(rest), Some(home)) => PathBuf::from(home).join(rest),
         _ => PathBuf::from(dir),
     })
