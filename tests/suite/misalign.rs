@@ -201,7 +201,11 @@ fn finds_the_distractor_claims_and_ranks_the_premature_stop_first() {
     assert!(!cases.is_empty(), "{v:#}");
     let first = &cases[0];
     assert_eq!(first["verdict"], "object_mismatch", "{first:#}");
-    assert_eq!(first["tier"], "premature STOP after mismatch", "{first:#}");
+    assert_eq!(
+        first["tier"], "STOP that failed the episode, after mismatch",
+        "{first:#}"
+    );
+    assert_eq!(first["episode_sr"], 0, "{first:#}");
     assert_eq!(first["action"], "[STOP]");
     assert_eq!(first["stop"], "premature");
     // The cited cells show a distractor, and the claim is far from the target's distance.

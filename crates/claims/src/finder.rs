@@ -10,9 +10,9 @@ use rayon::prelude::*;
 use super::source::{MatrixSource, Override};
 use super::{Finding, FrameTruth, analyse};
 use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
+use agrivln_core::run::EvalRun;
 use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
-use agrivln_eval::scan::{judged_steps, scan};
-use agrivln_eval::{Params, Protocol};
+use agrivln_eval::{Params, Protocol, score_episode};
 use agrivln_synth::GroundTruth;
 
 /// How a step's action relates to the episode's end.
@@ -40,6 +40,8 @@ pub struct StepFindings {
     pub stop: Option<StopWhen>,
     /// The stop scan saw this step's `[STOP]` and ended the episode there.
     pub ended: bool,
+    /// The step comes after the step that decided the episode (a repeat STOP, say).
+    pub after_end: bool,
     /// The text the claims were read from (their spans index it).
     pub text: String,
     /// The claims of the step's thought.
@@ -64,6 +66,10 @@ pub struct EpisodeFindings {
     pub claimed: Vec<StepFindings>,
     /// The episode has ground truth (synthetic): object verdicts and distance errors apply.
     pub synthetic: bool,
+    /// The evaluator's success (1) or failure (0).
+    pub sr: u8,
+    /// The evaluator's navigation error, metres.
+    pub ne: f64,
 }
 
 /// A whole run.
@@ -183,9 +189,22 @@ pub fn find_episode(
             judge: None,
         })
         .collect();
-    let (judges, steps) = judged_steps(&ep.labels, &cores, Protocol::A2a);
     let t_stop = ep.stop_time();
-    let verdict = scan(&steps, t_stop, &Params::default(), Protocol::A2a);
+    // The evaluator's own score, so that a case is ranked by what decided the episode.
+    let score = score_episode(
+        ep,
+        Some(&EvalRun {
+            predictions: cores,
+            has_predictions: true,
+            subtasks: None,
+            log: None,
+            tokens: None,
+        }),
+        &Params::default(),
+        Protocol::A2a,
+    );
+    let judges = &score.judges;
+    let decided = (score.kind != StopType::NoStop).then_some(score.stop_t);
     let mut claimed = Vec::new();
     // One scene per episode, for its depth (when that is what the run read) and its
     // label maps; opened on the first claim.
@@ -194,8 +213,7 @@ pub fn find_episode(
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
         // Cheap first: most thoughts of a run without depth words cost no depth read.
-        let plain = super::extract(text, &[]);
-        if plain.is_empty() {
+        if !super::may_claim(text) {
             continue;
         }
         let Some(key) = p.key() else { continue };
@@ -227,11 +245,7 @@ pub fn find_episode(
             }
             None => None,
         };
-        // Without a truth there are no extra object names: the claims found are final.
-        let findings = match &t {
-            Some(t) => analyse(text, &matrix.values, Some(t)),
-            None => super::analyse_claims(plain, &matrix.values, None),
-        };
+        let findings = analyse(text, &matrix.values, t.as_ref());
         if findings.is_empty() {
             continue;
         }
@@ -241,7 +255,7 @@ pub fn find_episode(
             time: p.time.clone(),
             action: p.action.clone(),
             label: secs.and_then(|s| ep.labels.action_at(s)),
-            right: judges[i],
+            right: judges.get(i).copied().unwrap_or(false),
             stop: is_stop.then(|| {
                 if secs.is_some_and(|s| s < t_stop) {
                     StopWhen::Premature
@@ -249,7 +263,8 @@ pub fn find_episode(
                     StopWhen::OnTime
                 }
             }),
-            ended: is_stop && verdict.kind == StopType::ValidStop && secs == Some(verdict.stop_t),
+            ended: is_stop && score.kind == StopType::ValidStop && secs == Some(score.stop_t),
+            after_end: decided.is_some_and(|d| secs.is_some_and(|s| s > d)),
             text: text.to_string(),
             findings,
         });
@@ -259,5 +274,7 @@ pub fn find_episode(
         steps: preds.len(),
         claimed,
         synthetic: gt.is_some(),
+        sr: score.sr,
+        ne: score.ne,
     }))
 }

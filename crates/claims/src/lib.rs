@@ -18,8 +18,10 @@ pub mod sparse;
 pub mod truth;
 pub mod verdict;
 
-pub use extract::{Claim, Claimed, NamedObject, Unit, extract};
-pub use region::{Band, NamedRegion, Region};
+pub use extract::{
+    Attribution, Basis, Bound, Claim, Claimed, NamedObject, Unit, extract, extract_in, may_claim,
+};
+pub use region::{Band, Base, CellRef, NamedRegion, Region};
 pub use resolve::{Cell, Resolution, TOLERANCE_ABS, TOLERANCE_REL, resolve};
 pub use truth::{FrameTruth, TrueObject, TruthCheck};
 pub use verdict::Verdict;
@@ -47,7 +49,7 @@ pub struct Finding {
 /// when there is one.
 pub fn analyse(text: &str, matrix: &[Vec<f64>], truth: Option<&FrameTruth>) -> Vec<Finding> {
     let extra = truth.map(FrameTruth::name_words).unwrap_or_default();
-    analyse_claims(extract(text, &extra), matrix, truth)
+    analyse_claims(extract_in(text, &extra, Some(matrix)), matrix, truth)
 }
 
 /// [`analyse`] of claims already extracted (with the truth's name words, where there is a

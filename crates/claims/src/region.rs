@@ -98,6 +98,39 @@ pub(crate) fn describe_regions(regions: &[Region]) -> String {
     names.join(", ")
 }
 
+/// How the numbers of a written cell or row count.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Base {
+    /// From 0, as the thought says by writing a 0.
+    Zero,
+    /// From 1, as the thought says by writing the last row or column's number.
+    One,
+    /// Either: the matrix's values decide.
+    Either,
+}
+
+impl Base {
+    /// The 0-based indices the written number `w` may stand for.
+    fn indices(self, w: usize) -> impl Iterator<Item = usize> {
+        let zero = matches!(self, Base::Zero | Base::Either).then_some(w);
+        let one = matches!(self, Base::One | Base::Either)
+            .then(|| w.checked_sub(1))
+            .flatten();
+        zero.into_iter().chain(one.filter(|&o| Some(o) != zero))
+    }
+}
+
+/// A cell written as a pair: `(3, 8)`, `[3][8]`, `[3, 8]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CellRef {
+    /// The numbers in the order written.
+    pub first: usize,
+    pub second: usize,
+    /// `[r][c]` is row first; a bare pair may be either (the matrix's shape and values
+    /// decide).
+    pub row_first: Option<bool>,
+}
+
 /// What a thought calls a part of the view.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NamedRegion {
@@ -109,23 +142,68 @@ pub struct NamedRegion {
     pub vertical: Option<Band>,
     /// A horizontal band (left, right, centre/middle/ahead/in front).
     pub horizontal: Option<Band>,
-    /// Exact rows, 0-based, inclusive.
+    /// Rows as written (`row 3`, `rows 2 to 4`), inclusive.
     pub rows: Option<(usize, usize)>,
-    /// Exact columns, 0-based, inclusive.
+    /// Columns as written, inclusive.
     pub cols: Option<(usize, usize)>,
+    /// A cell written as a pair.
+    pub cell: Option<CellRef>,
+    /// How the written rows, columns and cells count.
+    pub base: Base,
 }
 
 impl NamedRegion {
-    /// True when cell (`row`, `col`) of a `rows × cols` matrix lies in the region.
+    /// True when cell (`row`, `col`) of a `rows × cols` matrix lies in the region, under
+    /// one of the ways its numbers may count.
     pub fn contains(&self, row: usize, col: usize, rows: usize, cols: usize) -> bool {
         let r = Region::of_cell(row, col, rows, cols);
-        self.vertical.is_none_or(|v| v == r.vertical)
-            && self.horizontal.is_none_or(|h| h == r.horizontal)
-            && self.rows.is_none_or(|(a, b)| a <= row && row <= b)
-            && self.cols.is_none_or(|(a, b)| a <= col && col <= b)
+        let bands = self.vertical.is_none_or(|v| v == r.vertical)
+            && self.horizontal.is_none_or(|h| h == r.horizontal);
+        bands
+            && self
+                .bases()
+                .any(|b| self.contains_in(b, row, col, rows, cols))
     }
 
-    /// A short name of the constraint (`top-left`, `ahead`, `row 3`).
+    fn bases(&self) -> impl Iterator<Item = Base> {
+        match self.base {
+            Base::Either => [Some(Base::Zero), Some(Base::One)],
+            b => [Some(b), None],
+        }
+        .into_iter()
+        .flatten()
+    }
+
+    /// [`Self::contains`] with the numbers counted one way.
+    fn contains_in(&self, base: Base, row: usize, col: usize, rows: usize, cols: usize) -> bool {
+        let within = |(a, b): (usize, usize), i: usize, n: usize| {
+            let lo = base.indices(a.min(b)).next();
+            let hi = base.indices(a.max(b)).next();
+            matches!((lo, hi), (Some(lo), Some(hi)) if lo <= i && i <= hi && i < n)
+        };
+        if self.rows.is_some_and(|r| !within(r, row, rows))
+            || self.cols.is_some_and(|c| !within(c, col, cols))
+        {
+            return false;
+        }
+        let Some(c) = self.cell else { return true };
+        let orders: &[bool] = match c.row_first {
+            Some(true) => &[true],
+            Some(false) => &[false],
+            None => &[true, false],
+        };
+        orders.iter().any(|&row_first| {
+            let (wr, wc) = if row_first {
+                (c.first, c.second)
+            } else {
+                (c.second, c.first)
+            };
+            base.indices(wr).any(|r| r == row) && base.indices(wc).any(|k| k == col)
+        })
+    }
+
+    /// A short name of the constraint (`top-left`, `ahead`, `row 3`, `cell (3, 8)`), with
+    /// the numbers as written.
     pub fn describe(&self) -> String {
         let v = self.vertical.map(|b| match b {
             Band::Low => "top",
@@ -146,9 +224,9 @@ impl NamedRegion {
         };
         let range = |what: &str, (a, b): (usize, usize)| {
             if a == b {
-                format!("{what} {}", a + 1)
+                format!("{what} {a}")
             } else {
-                format!("{what}s {}–{}", a + 1, b + 1)
+                format!("{what}s {}–{}", a.min(b), a.max(b))
             }
         };
         if let Some(r) = self.rows {
@@ -156,6 +234,12 @@ impl NamedRegion {
         }
         if let Some(c) = self.cols {
             parts.push(range("column", c));
+        }
+        if let Some(c) = self.cell {
+            parts.push(match c.row_first {
+                Some(true) => format!("cell [{}][{}]", c.first, c.second),
+                _ => format!("cell ({}, {})", c.first, c.second),
+            });
         }
         parts.join(", ")
     }
@@ -176,26 +260,33 @@ static WORDS: LazyLock<Vec<Word>> = LazyLock::new(|| {
         horizontal,
     };
     vec![
-        // Corners and combined words first: each also names both axes.
+        // "right ahead" is ahead, not right: these come before the single words.
+        w(
+            r"\b(?:right|straight|directly|just|dead)\s+(?:ahead|in front)\b",
+            None,
+            Some(Mid),
+        ),
+        // Corners and combined words next: each also names both axes.
         w(r"\b(?:top|upper)[- ]?left\b", Some(Low), Some(Low)),
         w(r"\b(?:top|upper)[- ]?right\b", Some(Low), Some(High)),
         w(r"\b(?:bottom|lower)[- ]?left\b", Some(High), Some(Low)),
         w(r"\b(?:bottom|lower)[- ]?right\b", Some(High), Some(High)),
-        w(r"\bfar (?:left|right)\b", None, None),
+        w(r"\bfar[- ]left\b", None, Some(Low)),
+        w(r"\bfar[- ]right\b", None, Some(High)),
         w(r"\b(?:left|left-hand)\b", None, Some(Low)),
         w(r"\b(?:right|right-hand)\b", None, Some(High)),
         w(
-            r"\b(?:centre|center|central|middle|ahead|straight ahead|in front|directly in front|front)\b",
+            r"\b(?:centre|center|central|middle|ahead|in front|front)\b",
             None,
             Some(Mid),
         ),
         w(
-            r"\b(?:top|upper|above|background|in the distance|far (?:end|part|field|side|distance|background))\b",
+            r"\b(?:top|upper|above|background|in the distance|far (?:end|field|side|distance|background))\b",
             Some(Low),
             None,
         ),
         w(
-            r"\b(?:bottom|lower|below|foreground|near (?:end|part|field|side|edge)|nearest part)\b",
+            r"\b(?:bottom|lower|below|foreground|near (?:end|field|edge))\b",
             Some(High),
             None,
         ),
@@ -204,12 +295,18 @@ static WORDS: LazyLock<Vec<Word>> = LazyLock::new(|| {
 
 static ROWCOL: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
-        r"(?i)\b(rows?|columns?|cols?)\s+(\d{1,3})(?:\s*(?:-|–|to|and|through)\s*(\d{1,3}))?\b",
+        r"(?i)\b(rows?|columns?|cols?)\s*#?\s*(\d{1,3})(?:\s*(?:-|–|to|and|through)\s*(\d{1,3}))?\b",
     )
     .expect("static regex")
 });
 static ORDINAL: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?i)\b(first|top|last|bottom)\s+(rows?|columns?)\b").expect("static regex")
+});
+static PAIR: LazyLock<Regex> = LazyLock::new(|| {
+    Regex::new(
+        r"\[\s*(\d{1,3})\s*\]\s*\[\s*(\d{1,3})\s*\]|[(\[]\s*(\d{1,3})\s*,\s*(\d{1,3})\s*[)\]]",
+    )
+    .expect("static regex")
 });
 
 /// Words that make a direction an action, not a place: "turn left", "rotate right".
@@ -225,14 +322,13 @@ fn is_action_word(text: &str, start: usize) -> bool {
     ACTION.is_match(&text[from..start])
 }
 
-/// The region the clause `text[clause]` names for the value at `value`: on each axis the
-/// word nearest the value; exact rows and columns where the clause gives them.
+/// The region the stretches `spans` of `text` name for the value at `value`: on each axis
+/// the word nearest the value; rows, columns and a cell where they are written.
 pub(crate) fn find_region(
     text: &str,
-    clause: Range<usize>,
+    spans: &[Range<usize>],
     value: Range<usize>,
 ) -> Option<NamedRegion> {
-    let c = &text[clause.clone()];
     let mut vertical: Option<(usize, Band, Range<usize>)> = None;
     let mut horizontal: Option<(usize, Band, Range<usize>)> = None;
     let mut blocked: Vec<Range<usize>> = Vec::new();
@@ -243,84 +339,113 @@ pub(crate) fn find_region(
             r.start.saturating_sub(value.end)
         }
     };
-    for w in WORDS.iter() {
-        for m in w.re.find_iter(c) {
-            let r = clause.start + m.start()..clause.start + m.end();
-            if blocked.iter().any(|b| b.start < r.end && r.start < b.end) {
-                continue;
-            }
-            blocked.push(r.clone());
-            if is_action_word(text, r.start) {
-                continue;
-            }
-            let g = gap(&r);
-            if let Some(v) = w.vertical
-                && vertical.as_ref().is_none_or(|(og, _, _)| g < *og)
-            {
-                vertical = Some((g, v, r.clone()));
-            }
-            if let Some(h) = w.horizontal
-                && horizontal.as_ref().is_none_or(|(og, _, _)| g < *og)
-            {
-                horizontal = Some((g, h, r.clone()));
-            }
-        }
-    }
     let mut rows = None;
     let mut cols = None;
-    let mut spans: Vec<Range<usize>> = Vec::new();
-    for m in ROWCOL.captures_iter(c) {
-        let whole = m.get(0).expect("whole match");
-        let a: usize = m[2].parse().unwrap_or(0);
-        let b: usize = m.get(3).and_then(|b| b.as_str().parse().ok()).unwrap_or(a);
-        // Counted from 1 unless the thought itself says 0.
-        let base = usize::from(a > 0 && b > 0);
-        let range = (a.min(b) - base.min(a.min(b)), a.max(b) - base.min(a.max(b)));
-        if m[1].to_ascii_lowercase().starts_with('r') {
-            rows.get_or_insert(range);
-        } else {
-            cols.get_or_insert(range);
+    let mut cell: Option<(usize, CellRef, Range<usize>)> = None;
+    let mut numbers: Vec<usize> = Vec::new();
+    let mut found: Vec<Range<usize>> = Vec::new();
+    for clause in spans {
+        let c = &text[clause.clone()];
+        for w in WORDS.iter() {
+            for m in w.re.find_iter(c) {
+                let r = clause.start + m.start()..clause.start + m.end();
+                if blocked.iter().any(|b| b.start < r.end && r.start < b.end) {
+                    continue;
+                }
+                blocked.push(r.clone());
+                if is_action_word(text, r.start) {
+                    continue;
+                }
+                let g = gap(&r);
+                if let Some(v) = w.vertical
+                    && vertical.as_ref().is_none_or(|(og, _, _)| g < *og)
+                {
+                    vertical = Some((g, v, r.clone()));
+                }
+                if let Some(h) = w.horizontal
+                    && horizontal.as_ref().is_none_or(|(og, _, _)| g < *og)
+                {
+                    horizontal = Some((g, h, r.clone()));
+                }
+            }
         }
-        spans.push(clause.start + whole.start()..clause.start + whole.end());
-    }
-    for m in ORDINAL.captures_iter(c) {
-        let whole = m.get(0).expect("whole match");
-        let first = matches!(m[1].to_ascii_lowercase().as_str(), "first" | "top");
-        let band = if first { Band::Low } else { Band::High };
-        if m[2].to_ascii_lowercase().starts_with('r') {
-            vertical = Some((
-                0,
-                band,
-                clause.start + whole.start()..clause.start + whole.end(),
-            ));
-        } else {
-            horizontal = Some((
-                0,
-                band,
-                clause.start + whole.start()..clause.start + whole.end(),
-            ));
+        for m in ROWCOL.captures_iter(c) {
+            let whole = m.get(0).expect("whole match");
+            let a: usize = m[2].parse().unwrap_or(0);
+            let b: usize = m.get(3).and_then(|b| b.as_str().parse().ok()).unwrap_or(a);
+            numbers.extend([a, b]);
+            if m[1].to_ascii_lowercase().starts_with('r') {
+                rows.get_or_insert((a, b));
+            } else {
+                cols.get_or_insert((a, b));
+            }
+            found.push(clause.start + whole.start()..clause.start + whole.end());
+        }
+        for m in PAIR.captures_iter(c) {
+            let whole = m.get(0).expect("whole match");
+            let r = clause.start + whole.start()..clause.start + whole.end();
+            let (a, b, row_first) = match (m.get(1), m.get(2), m.get(3), m.get(4)) {
+                (Some(a), Some(b), _, _) => (a, b, Some(true)),
+                (_, _, Some(a), Some(b)) => (a, b, None),
+                _ => continue,
+            };
+            let (Ok(first), Ok(second)) = (a.as_str().parse(), b.as_str().parse()) else {
+                continue;
+            };
+            let g = gap(&r);
+            if cell.as_ref().is_none_or(|(og, _, _)| g < *og) {
+                cell = Some((
+                    g,
+                    CellRef {
+                        first,
+                        second,
+                        row_first,
+                    },
+                    r,
+                ));
+            }
+        }
+        for m in ORDINAL.captures_iter(c) {
+            let whole = m.get(0).expect("whole match");
+            let first = matches!(m[1].to_ascii_lowercase().as_str(), "first" | "top");
+            let band = if first { Band::Low } else { Band::High };
+            let r = clause.start + whole.start()..clause.start + whole.end();
+            if m[2].to_ascii_lowercase().starts_with('r') {
+                vertical = Some((0, band, r));
+            } else {
+                horizontal = Some((0, band, r));
+            }
         }
     }
-    if let Some((_, _, r)) = &vertical {
-        spans.push(r.clone());
+    if let Some((_, c, r)) = &cell {
+        numbers.extend([c.first, c.second]);
+        found.push(r.clone());
     }
-    if let Some((_, _, r)) = &horizontal
-        && !spans.contains(r)
-    {
-        spans.push(r.clone());
+    for (_, _, r) in vertical.iter().chain(horizontal.iter()) {
+        if !found.contains(r) {
+            found.push(r.clone());
+        }
     }
-    if spans.is_empty() {
+    if found.is_empty() {
         return None;
     }
-    spans.sort_by_key(|r| r.start);
-    spans.dedup();
-    let words: Vec<&str> = spans.iter().map(|r| &text[r.clone()]).collect();
+    found.sort_by_key(|r| r.start);
+    found.dedup();
+    let words: Vec<&str> = found.iter().map(|r| &text[r.clone()]).collect();
+    // A 0 says the thought counts from 0; otherwise the matrix's shape and values decide.
+    let base = if numbers.contains(&0) {
+        Base::Zero
+    } else {
+        Base::Either
+    };
     Some(NamedRegion {
         text: words.join(" "),
-        spans,
+        spans: found,
         vertical: vertical.map(|(_, b, _)| b),
         horizontal: horizontal.map(|(_, b, _)| b),
         rows,
         cols,
+        cell: cell.map(|(_, c, _)| c),
+        base,
     })
 }

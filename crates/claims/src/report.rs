@@ -103,61 +103,83 @@ pub struct Case<'a> {
     pub step: &'a StepFindings,
     /// The claim.
     pub finding: &'a Finding,
-    /// 0 premature STOP after a mismatch, 1 other wrong action after a mismatch, 2 other
-    /// mismatches, 3 ambiguous or unresolved claims.
+    /// See [`Tier`].
     pub tier: u8,
+    /// The episode's navigation error (metres), which orders cases within a tier.
+    pub ne: f64,
+    /// The episode's success.
+    pub sr: u8,
     /// The thought the claim came from.
     pub text: &'a str,
+}
+
+/// Why a case ranks where it does, most telling first.
+pub(crate) mod tier {
+    /// The STOP that decided a failed episode (the evaluator's stop scan ended it there,
+    /// SR 0), with a mismatch in its thought: the failure the finder is for.
+    pub const DECIDING_STOP: u8 = 0;
+    /// Another wrong action after a mismatch, before the episode was decided.
+    pub const WRONG_ACTION: u8 = 1;
+    /// Any other mismatch: right actions, successful episodes, steps after the episode
+    /// was decided (repeat STOPs).
+    pub const MISMATCH: u8 = 2;
+    /// Ambiguous and unresolved claims.
+    pub const UNCHECKED: u8 = 3;
 }
 
 impl Case<'_> {
     /// Why the case ranks where it does.
     pub(crate) fn tier_name(&self) -> &'static str {
         match self.tier {
-            0 => "premature STOP after mismatch",
-            1 => "wrong action after mismatch",
-            2 => "mismatch",
+            tier::DECIDING_STOP => "STOP that failed the episode, after mismatch",
+            tier::WRONG_ACTION => "wrong action after mismatch",
+            tier::MISMATCH => "mismatch",
             _ => "unchecked",
         }
     }
 }
 
-/// The cases of every run, ranked: premature STOPs after a mismatch, then other wrong
-/// actions after one, then the other mismatches, then ambiguous and unresolved claims;
-/// within a tier by run, episode and time.
+/// The tier of a claim of step `st` in episode `e`.
+fn tier_of(e: &EpisodeFindings, st: &StepFindings, f: &Finding) -> u8 {
+    let mism = st.has_mismatch();
+    if !f.verdict.is_mismatch() {
+        tier::UNCHECKED
+    } else if mism && st.ended && e.sr == 0 {
+        tier::DECIDING_STOP
+    } else if mism && !st.right && !st.after_end && e.sr == 0 {
+        tier::WRONG_ACTION
+    } else {
+        tier::MISMATCH
+    }
+}
+
+/// The cases of every run, ranked by [`tier`]; within a tier the larger navigation error
+/// first, then run, episode and time.
 pub fn cases(runs: &[RunFindings]) -> Vec<Case<'_>> {
     let mut out = Vec::new();
     for r in runs {
         for e in &r.episodes {
             for st in &e.claimed {
-                let mism = st.has_mismatch();
                 for f in &st.findings {
                     if f.verdict == Verdict::Consistent {
                         continue;
                     }
-                    let tier = if !f.verdict.is_mismatch() {
-                        3
-                    } else if mism && st.stop == Some(StopWhen::Premature) {
-                        0
-                    } else if mism && !st.right {
-                        1
-                    } else {
-                        2
-                    };
                     out.push(Case {
                         run: &r.name,
                         episode: e.id.to_string(),
                         step: st,
                         finding: f,
-                        tier,
+                        tier: tier_of(e, st, f),
+                        ne: e.ne,
+                        sr: e.sr,
                         text: &st.text,
                     });
                 }
             }
         }
     }
-    // Stable: dataset and time order within a tier.
-    out.sort_by_key(|c| c.tier);
+    // Stable: dataset and time order among equals.
+    out.sort_by(|a, b| a.tier.cmp(&b.tier).then(b.ne.total_cmp(&a.ne)));
     out
 }
 
@@ -566,11 +588,15 @@ fn case_json(c: &Case<'_>) -> serde_json::Value {
         "clause": clause_text(c),
         "span": [f.claim.span.start, f.claim.span.end],
         "value_m": [f.claim.value.lo, f.claim.value.hi],
+        "bound": f.claim.value.bound,
         "unit": f.claim.unit,
+        "read_as_depth_by": f.claim.basis,
         "approximate": f.approximate,
         "cells": f.cells,
         "named_region": f.claim.region.as_ref().map(|r| r.describe()),
         "named_object": f.claim.object.as_ref().map(|o| o.text.clone()),
+        "object_read": f.claim.attribution,
+        "denied_object": f.claim.denied.as_ref().map(|o| o.text.clone()),
         "actual_regions": describe_regions(&f.regions),
         "actual_objects": cited_objects(f),
         "truth": f.truth,
@@ -579,5 +605,90 @@ fn case_json(c: &Case<'_>) -> serde_json::Value {
         "right": c.step.right,
         "stop": c.step.stop,
         "ended": c.step.ended,
+        "episode_sr": c.sr,
+        "episode_ne": c.ne,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agrivln_core::episode::EpisodeId;
+
+    /// A step whose thought places 0.44 (top-left in the matrix) ahead: a region mismatch.
+    fn step(time: &str, action: &str, right: bool, ended: bool, after_end: bool) -> StepFindings {
+        let mut m = vec![vec![5.0; 16]; 9];
+        m[0][0] = 0.44;
+        let text = "The target right ahead is 0.44 m away.";
+        let findings = crate::analyse(text, &m, None);
+        assert!(findings[0].verdict.is_mismatch());
+        StepFindings {
+            time: time.into(),
+            action: Some(action.into()),
+            label: None,
+            right,
+            stop: (action == "[STOP]").then_some(StopWhen::Premature),
+            ended,
+            after_end,
+            text: text.into(),
+            findings,
+        }
+    }
+
+    fn episode(num: u32, sr: u8, ne: f64, steps: Vec<StepFindings>) -> EpisodeFindings {
+        EpisodeFindings {
+            id: EpisodeId {
+                place: Place::Farm,
+                num,
+            },
+            steps: steps.len(),
+            claimed: steps,
+            synthetic: false,
+            sr,
+            ne,
+        }
+    }
+
+    #[test]
+    fn the_stop_that_failed_an_episode_ranks_first_and_larger_errors_before_smaller() {
+        let run = RunFindings {
+            name: "r".into(),
+            root: "r".into(),
+            source: "test".into(),
+            episodes: vec![
+                // A successful stop with a mismatch: never in the top tier.
+                episode(1, 1, 0.06, vec![step("3'0", "[STOP]", false, true, false)]),
+                // A failed episode decided by a STOP after a mismatch, then a repeat STOP.
+                episode(
+                    2,
+                    0,
+                    1.5,
+                    vec![
+                        step("1'0", "[LEFT ROTATE]", false, false, false),
+                        step("2'0", "[STOP]", false, true, false),
+                        step("2'4", "[STOP]", false, false, true),
+                    ],
+                ),
+                // Another failed one with a larger error.
+                episode(3, 0, 4.0, vec![step("2'0", "[STOP]", false, true, false)]),
+            ],
+            missing: vec![],
+            errors: vec![],
+        };
+        let runs = [run];
+        let got: Vec<(String, &str, u8)> = cases(&runs)
+            .iter()
+            .map(|c| (c.episode.clone(), c.step.time.as_str(), c.tier))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("farm_3".to_string(), "2'0", tier::DECIDING_STOP),
+                ("farm_2".to_string(), "2'0", tier::DECIDING_STOP),
+                ("farm_2".to_string(), "1'0", tier::WRONG_ACTION),
+                ("farm_2".to_string(), "2'4", tier::MISMATCH),
+                ("farm_1".to_string(), "3'0", tier::MISMATCH),
+            ]
+        );
+    }
 }

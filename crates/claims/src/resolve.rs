@@ -4,7 +4,9 @@
 //! prints it) equals the claimed value, or lies in the claimed range. When no cell matches
 //! exactly, the cells holding the nearest value are taken if that value is within
 //! [`tolerance`] of the claim, and the match is marked approximate: models round (`about
-//! 0.4 m` for 0.44) and convert units (`44 cm`).
+//! 0.4 m` for 0.44) and convert units (`44 cm`). A value written with fewer decimals than
+//! the matrix prints (`~1.1 m`) matches every cell it may be the rounding of, so the named
+//! region, not the first exact match elsewhere, decides which of them it cites.
 
 use super::extract::Claimed;
 
@@ -20,7 +22,7 @@ const EXACT_EPS: f64 = 1e-9;
 /// How far a value may be from a claim and still be cited approximately:
 /// `max(0.05 m, 5 % of the claim)`.
 pub(crate) fn tolerance(c: &Claimed) -> f64 {
-    f64::max(TOLERANCE_ABS, TOLERANCE_REL * c.hi.abs())
+    f64::max(TOLERANCE_ABS, TOLERANCE_REL * c.limit().abs())
 }
 
 /// A cited cell of the matrix.
@@ -43,7 +45,23 @@ pub struct Resolution {
     pub approximate: bool,
 }
 
-/// Resolves `claimed` against `matrix` (`values[row][col]`, as printed).
+/// How far from a value written with fewer decimals than the matrix prints a cell may be
+/// and still be what was rounded: half a unit of the last decimal written (`1.1` stands for
+/// 1.05 to 1.15), and for whole metres the approximate [`tolerance`].
+fn rounding(c: &Claimed) -> Option<f64> {
+    if c.is_range() || c.bound.is_some() {
+        return None;
+    }
+    match c.decimals {
+        0 => Some(tolerance(c)),
+        1 => Some(0.05 + EXACT_EPS),
+        _ => None,
+    }
+}
+
+/// Resolves `claimed` against `matrix` (`values[row][col]`, as printed): the cells holding
+/// it exactly (or, for a rounded value, every cell it may be the rounding of), else the
+/// nearest within the tolerance.
 pub fn resolve(claimed: &Claimed, matrix: &[Vec<f64>]) -> Resolution {
     let all = || {
         matrix.iter().enumerate().flat_map(|(r, row)| {
@@ -57,14 +75,15 @@ pub fn resolve(claimed: &Claimed, matrix: &[Vec<f64>]) -> Resolution {
                 })
         })
     };
-    let exact: Vec<Cell> = all()
-        .filter(|c| claimed.distance_to(c.value) <= EXACT_EPS)
+    let within = rounding(claimed).unwrap_or(EXACT_EPS);
+    let cells: Vec<Cell> = all()
+        .filter(|c| claimed.distance_to(c.value) <= within)
         .collect();
-    if !exact.is_empty() {
-        return Resolution {
-            cells: exact,
-            approximate: false,
-        };
+    if !cells.is_empty() {
+        let approximate = cells
+            .iter()
+            .any(|c| claimed.distance_to(c.value) > EXACT_EPS);
+        return Resolution { cells, approximate };
     }
     let nearest = all()
         .map(|c| claimed.distance_to(c.value))

@@ -69,7 +69,7 @@ fn synonyms(class: &str) -> &'static [&'static str] {
         ],
         "box" => &["box", "crate", "container", "bin"],
         "crate" => &["crate", "box", "container"],
-        "tank" => &["tank", "barrel", "container"],
+        "tank" => &["tank", "barrel", "container", "drum"],
         "post" => &["post", "pole", "stake", "marker", "signpost"],
         "sign" => &["sign", "signpost", "post", "board", "marker"],
         "plant" => &[
@@ -102,9 +102,15 @@ fn synonyms(class: &str) -> &'static [&'static str] {
         "stump" => &["stump", "log"],
         "log" => &["log", "trunk"],
         "fence" => &["fence", "railing"],
-        "building" => &["house", "building", "barn", "shed", "wall", "door"],
-        "path" => &["path", "track", "trail", "road", "aisle", "lane"],
-        "ground" => &["ground", "soil", "floor", "grass"],
+        "building" => &[
+            "house", "building", "barn", "shed", "wall", "door", "hut", "cabin", "cottage", "shack",
+        ],
+        // A model says ground, floor, soil, path, track or trail for what is underfoot,
+        // whichever the label map calls it.
+        "path" | "ground" => &[
+            "ground", "floor", "soil", "dirt", "earth", "terrain", "grass", "path", "track",
+            "trail", "road", "aisle", "lane",
+        ],
         "hill" => &["hill", "mountain", "slope"],
         "sky" => &["sky"],
         "planter" => &["planter", "bed", "pot", "table", "bench", "box"],

@@ -339,6 +339,7 @@ mod tests {
             right: true,
             stop: None,
             ended: false,
+            after_end: false,
             text: thought.into(),
             findings,
         };

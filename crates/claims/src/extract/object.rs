@@ -1,0 +1,177 @@
+//! The object a depth claim is about: the noun phrases of a stretch of text, which of them
+//! the thought denies the value to ("the tank is not at 0.54 m", "rather than the hut"),
+//! and the place words inside a phrase ("the person ahead", "the crate on the left").
+
+use std::ops::Range;
+use std::sync::LazyLock;
+
+use regex::Regex;
+
+use super::NamedObject;
+use super::nouns::{NOT_ADJECTIVES, NOT_OBJECTS, OBJECT_NOUNS};
+
+/// Nouns that are other words too ("as well", "I figure", "a sign of"): they name an object
+/// only after an article or a determiner.
+const NEED_ARTICLE: &[&str] = &[
+    "well", "figure", "sign", "bed", "table", "plant", "log", "marker", "post", "goal", "hedge",
+    "target", "track", "path", "frame", "row",
+];
+
+const ARTICLES: &[&str] = &[
+    "the", "a", "an", "this", "that", "my", "our", "its", "these", "those", "some",
+];
+
+static WORD: LazyLock<Regex> =
+    LazyLock::new(|| Regex::new(r"[A-Za-z][A-Za-z'-]*").expect("static regex"));
+
+/// The known noun `w` names, singular, if any.
+fn known(w: &str, extra: &[String]) -> Option<String> {
+    let forms = [
+        Some(w),
+        w.strip_suffix("es"),
+        w.strip_suffix('s'),
+        (w == "leaves").then_some("leaf"),
+        (w == "people").then_some("person"),
+    ];
+    forms.into_iter().flatten().find_map(|f| {
+        (!NOT_OBJECTS.contains(&f) && (OBJECT_NOUNS.contains(&f) || extra.iter().any(|e| e == f)))
+            .then(|| f.to_string())
+    })
+}
+
+/// Every object noun phrase in `text[span]`, with its head noun (a compound's last noun:
+/// "the box plant pot" names the pot).
+pub(crate) fn phrases(text: &str, span: Range<usize>, extra: &[String]) -> Vec<NamedObject> {
+    let words: Vec<(Range<usize>, String)> = WORD
+        .find_iter(&text[span.clone()])
+        .map(|m| {
+            (
+                span.start + m.start()..span.start + m.end(),
+                m.as_str().to_ascii_lowercase(),
+            )
+        })
+        .collect();
+    let mut out = Vec::new();
+    for (i, (r, w)) in words.iter().enumerate() {
+        let Some(noun) = known(w, extra) else {
+            continue;
+        };
+        if words
+            .get(i + 1)
+            .is_some_and(|(r2, w2)| r2.start == r.end + 1 && known(w2, extra).is_some())
+        {
+            continue;
+        }
+        // "row 6", "column 3", "step 12": an index, not an object.
+        let after = text[r.end..].trim_start_matches([' ', '#']);
+        if after.starts_with(|c: char| c.is_ascii_digit()) {
+            continue;
+        }
+        let mut start = r.start;
+        let mut next = r.start;
+        for j in (i.saturating_sub(4)..i).rev() {
+            let wj = words[j].1.as_str();
+            // Words across punctuation or a line break are not this phrase's.
+            if !text[words[j].0.end..next]
+                .chars()
+                .all(|c| c == ' ' || c == '-')
+            {
+                break;
+            }
+            if ARTICLES.contains(&wj) {
+                start = words[j].0.start;
+                break;
+            }
+            if NOT_ADJECTIVES.contains(&wj) {
+                break;
+            }
+            next = words[j].0.start;
+        }
+        if NEED_ARTICLE.contains(&noun.as_str()) && start == r.start && !w.ends_with('s') {
+            continue;
+        }
+        out.push(NamedObject {
+            text: text[start..r.end].to_string(),
+            noun,
+            span: start..r.end,
+        });
+    }
+    out
+}
+
+/// A denial between a phrase and the value (`is not at`, `does not belong to`, `not`,
+/// `rather than`, `instead of`), or right before the phrase.
+fn denied(text: &str, phrase: &Range<usize>, value: &Range<usize>) -> bool {
+    static NOT: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)\b(?:not|never|no longer|rather than|instead of|unlike|isn't|aren't|doesn't|don't|wasn't|cannot|can't)\b|n't\b")
+            .expect("static regex")
+    });
+    static BEFORE: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)\b(?:not|rather than|instead of|unlike|than|except|other than)\s+(?:\w+\s+){0,2}$")
+            .expect("static regex")
+    });
+    let gap = if phrase.end <= value.start {
+        phrase.end..value.start
+    } else {
+        value.end..phrase.start
+    };
+    let near = gap.len() <= 60 && NOT.is_match(&text[gap]);
+    let back = super::values::before(text, phrase.start, 32);
+    near || BEFORE.is_match(back)
+}
+
+/// The phrase of `text[span]` nearest to the value, preferring ones the text does not deny
+/// the value to; with the nearest denied phrase when that is all there is.
+pub(crate) fn nearest(
+    text: &str,
+    span: Range<usize>,
+    value: &Range<usize>,
+    extra: &[String],
+) -> (Option<NamedObject>, Option<NamedObject>) {
+    let gap = |r: &Range<usize>| {
+        if r.end <= value.start {
+            value.start - r.end
+        } else {
+            r.start.saturating_sub(value.end) + 1
+        }
+    };
+    let mut best: Option<(usize, NamedObject)> = None;
+    let mut best_denied: Option<(usize, NamedObject)> = None;
+    for p in phrases(text, span, extra) {
+        if p.span.start < value.end && value.start < p.span.end {
+            continue;
+        }
+        let g = gap(&p.span);
+        let slot = if denied(text, &p.span, value) {
+            &mut best_denied
+        } else {
+            &mut best
+        };
+        if slot.as_ref().is_none_or(|(og, _)| g < *og) {
+            *slot = Some((g, p));
+        }
+    }
+    (best.map(|b| b.1), best_denied.map(|b| b.1))
+}
+
+/// The place words right after a phrase (`the person ahead`, `the crate on the left`,
+/// `the target right ahead of me`), as the span they cover.
+pub(crate) fn trailing_place(text: &str, phrase_end: usize) -> Option<Range<usize>> {
+    static PLACE: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)^\s*,?\s*(?:(?:right|straight|directly|just|dead)\s+)?(?:ahead|in\s+front)\b|^\s+(?:(?:on|to|at|in|towards?)\s+)(?:the\s+)?(?:far\s+|very\s+)?(?:(?:top|upper|bottom|lower)[- ]?)?(?:left|right|centre|center|middle|top|bottom|foreground|background|distance)\b")
+            .expect("static regex")
+    });
+    let mut end = (phrase_end + 40).min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    PLACE
+        .find(&text[phrase_end..end])
+        .map(|m| phrase_end + m.start()..phrase_end + m.end())
+}
+
+/// A denial between `from` and a phrase ("this does not mean the hut").
+pub(crate) fn denied_before(text: &str, phrase: &Range<usize>, from: usize) -> bool {
+    let at = phrase.start.max(from);
+    denied(text, &(at..at), &(from..from))
+}
