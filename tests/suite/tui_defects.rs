@@ -108,7 +108,7 @@ fn the_matrix_keeps_decimals_and_every_row_is_reachable_at_80x24() {
     assert_eq!(h.app.cursor(), Some((15, 8)));
     let g = h.app.geometry().episode.clone().unwrap().matrix.unwrap();
     assert_eq!(g.first_col + g.shown_cols, 16, "{g:?}");
-    assert!(h.screen().contains("[15,8] = "));
+    assert!(h.screen().contains("(9,16) = "));
 }
 
 #[test]

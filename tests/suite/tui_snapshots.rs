@@ -116,8 +116,8 @@ fn cursor_on_a_matrix_cell_outlines_frame_and_map() {
         "h/l move the cursor, not time, in cursor mode"
     );
     let s = snap(&mut h);
-    assert!(s.contains("[10,3] = "), "{s}");
-    assert!(s.contains("@ (420, 140)"), "the sample pixel: {s}");
+    assert!(s.contains("(4,11) = "), "{s}");
+    assert!(s.contains("@ px (420, 140)"), "the sample pixel: {s}");
     assert!(
         s.contains("px (840, 280)"),
         "the frame pixel is twice the depth pixel: {s}"

@@ -7,6 +7,7 @@
 //! partition and "ahead"), [`resolve`] (cells and tolerance), [`verdict`], [`truth`]
 //! (label maps), [`finder`] (a whole run from disk) and [`report`] (summaries and cases).
 
+pub mod explain;
 pub mod extract;
 pub mod finder;
 pub mod labels;
@@ -22,7 +23,7 @@ pub use extract::{
     Attribution, Basis, Bound, Claim, Claimed, NamedObject, Unit, extract, extract_in, may_claim,
 };
 pub use region::{Band, Base, CellRef, NamedRegion, Region};
-pub use resolve::{Cell, Resolution, TOLERANCE_ABS, TOLERANCE_REL, resolve};
+pub use resolve::{Cell, Resolution, TOLERANCE_ABS, TOLERANCE_REL, cell_label, resolve};
 pub use truth::{FrameTruth, TrueObject, TruthCheck};
 pub use verdict::Verdict;
 

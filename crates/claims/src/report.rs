@@ -125,6 +125,8 @@ pub(crate) mod tier {
     pub const MISMATCH: u8 = 2;
     /// Ambiguous and unresolved claims.
     pub const UNCHECKED: u8 = 3;
+    /// Consistent claims, listed with `--all`.
+    pub const CONSISTENT: u8 = 4;
 }
 
 impl Case<'_> {
@@ -134,6 +136,7 @@ impl Case<'_> {
             tier::DECIDING_STOP => "STOP that failed the episode, after mismatch",
             tier::WRONG_ACTION => "wrong action after mismatch",
             tier::MISMATCH => "mismatch",
+            tier::CONSISTENT => "consistent",
             _ => "unchecked",
         }
     }
@@ -142,7 +145,9 @@ impl Case<'_> {
 /// The tier of a claim of step `st` in episode `e`.
 fn tier_of(e: &EpisodeFindings, st: &StepFindings, f: &Finding) -> u8 {
     let mism = st.has_mismatch();
-    if !f.verdict.is_mismatch() {
+    if f.verdict == Verdict::Consistent {
+        tier::CONSISTENT
+    } else if !f.verdict.is_mismatch() {
         tier::UNCHECKED
     } else if mism && st.ended && e.sr == 0 {
         tier::DECIDING_STOP
@@ -156,12 +161,17 @@ fn tier_of(e: &EpisodeFindings, st: &StepFindings, f: &Finding) -> u8 {
 /// The cases of every run, ranked by [`tier`]; within a tier the larger navigation error
 /// first, then run, episode and time.
 pub fn cases(runs: &[RunFindings]) -> Vec<Case<'_>> {
+    claims(runs, false)
+}
+
+/// [`cases`], with every consistent claim after them when `all`.
+pub fn claims(runs: &[RunFindings], all: bool) -> Vec<Case<'_>> {
     let mut out = Vec::new();
     for r in runs {
         for e in &r.episodes {
             for st in &e.claimed {
                 for f in &st.findings {
-                    if f.verdict == Verdict::Consistent {
+                    if f.verdict == Verdict::Consistent && !all {
                         continue;
                     }
                     out.push(Case {
@@ -190,9 +200,8 @@ fn cells_text(f: &Finding) -> String {
         .take(4)
         .map(|c| {
             format!(
-                "({},{})={}",
-                c.row + 1,
-                c.col + 1,
+                "{}={}",
+                super::cell_label(c.row, c.col),
                 super::extract::trim(c.value)
             )
         })
@@ -445,9 +454,25 @@ fn plural(n: usize) -> &'static str {
     if n == 1 { "" } else { "s" }
 }
 
-/// Renders the report. `limit`: how many cases (0: all).
-pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
-    let all = cases(runs);
+/// What the report lists besides the summaries.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Listing {
+    /// How many cases (0: all).
+    pub limit: usize,
+    /// Consistent claims too, after the cases.
+    pub all: bool,
+    /// For each case listed (text and Markdown), how it was read and why the verdict.
+    pub explain: bool,
+}
+
+/// Renders the report.
+pub fn render(runs: &[RunFindings], format: Format, listing: Listing) -> String {
+    let Listing {
+        limit,
+        all: with_consistent,
+        explain,
+    } = listing;
+    let all = claims(runs, with_consistent);
     let shown: Vec<&Case<'_>> = all
         .iter()
         .take(if limit == 0 { usize::MAX } else { limit })
@@ -496,11 +521,17 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                 }
                 return s;
             }
+            let consistent = all.iter().filter(|c| c.tier == tier::CONSISTENT).count();
             let _ = writeln!(
                 s,
-                "{} cases ({} mismatches); {} shown, worst first:",
-                all.len(),
-                all.iter().filter(|c| c.tier < 3).count(),
+                "{} cases ({} mismatches){}; {} shown, worst first:",
+                all.len() - consistent,
+                all.iter().filter(|c| c.tier < tier::UNCHECKED).count(),
+                if with_consistent {
+                    format!(" and {consistent} consistent claims")
+                } else {
+                    String::new()
+                },
                 shown.len()
             );
             s.push('\n');
@@ -510,6 +541,12 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                 .map(|(i, c)| case_cells(i, c))
                 .collect();
             s.push_str(&table(&CASE_HEAD, &rows, md));
+            if explain {
+                for (i, c) in shown.iter().enumerate() {
+                    s.push('\n');
+                    s.push_str(&super::explain::explain(i + 1, c, md));
+                }
+            }
             s
         }
         Format::Csv => {
@@ -558,7 +595,21 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                 .iter()
                 .map(|(r, sc, su)| serde_json::json!({"run": r, "scene": sc, "summary": su}))
                 .collect();
-            let cs: Vec<serde_json::Value> = shown.iter().map(|c| case_json(c)).collect();
+            let cs: Vec<serde_json::Value> = shown
+                .iter()
+                .map(|c| {
+                    let mut v = case_json(c);
+                    if explain {
+                        v["explanation"] = super::explain::explain(0, c, false)
+                            .lines()
+                            .skip(1)
+                            .map(|l| l.trim().to_string())
+                            .collect::<Vec<_>>()
+                            .into();
+                    }
+                    v
+                })
+                .collect();
             let v = serde_json::json!({
                 "runs": runs.iter().map(|r| serde_json::json!({
                     "name": r.name, "root": r.root, "matrices": r.source,
@@ -566,7 +617,7 @@ pub fn render(runs: &[RunFindings], format: Format, limit: usize) -> String {
                     "errors": r.errors,
                 })).collect::<Vec<_>>(),
                 "summaries": summ,
-                "cases_total": all.len(),
+                "cases_total": all.iter().filter(|c| c.tier != tier::CONSISTENT).count(),
                 "cases": cs,
             });
             let mut s = serde_json::to_string_pretty(&v).unwrap_or_default();

@@ -25,8 +25,15 @@ pub(crate) fn tolerance(c: &Claimed) -> f64 {
     f64::max(TOLERANCE_ABS, TOLERANCE_REL * c.limit().abs())
 }
 
-/// A cited cell of the matrix.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+/// How every output names a cell (the viewer, the tables, the JSON, the figures): row
+/// first, both counted from 1 as people count them.
+pub fn cell_label(row: usize, col: usize) -> String {
+    format!("({},{})", row + 1, col + 1)
+}
+
+/// A cited cell of the matrix. Serialized as `{"row", "col", "value"}` counted from 1, as
+/// [`cell_label`] writes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cell {
     /// Row, from the top, 0-based.
     pub row: usize,
@@ -34,6 +41,17 @@ pub struct Cell {
     pub col: usize,
     /// The value as the prompt printed it.
     pub value: f64,
+}
+
+impl serde::Serialize for Cell {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("Cell", 3)?;
+        st.serialize_field("row", &(self.row + 1))?;
+        st.serialize_field("col", &(self.col + 1))?;
+        st.serialize_field("value", &self.value)?;
+        st.end()
+    }
 }
 
 /// The cells a claim cites.

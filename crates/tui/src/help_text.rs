@@ -64,6 +64,9 @@ pub(crate) fn lines(
     if screen != Screen::Annotate {
         lines.push(HelpLine::Note("mouse: click a matrix cell or an image"));
         lines.push(HelpLine::Note("to place the cursor; the timeline to jump"));
+        lines.push(HelpLine::Note(
+            "cells are (row,col) from 1, as misalign prints",
+        ));
     }
     lines
 }

@@ -37,7 +37,10 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             )
         {
             let cell = Span::styled(
-                format!("[{c},{r}] = {v:.2} @ ({x}, {y}) "),
+                format!(
+                    "{} = {v:.2} @ px ({x}, {y}) ",
+                    agrivln_claims::cell_label(r, c)
+                ),
                 t.text(t.cursor),
             );
             // The cell under the cursor is what the user is reading: in a narrow panel
