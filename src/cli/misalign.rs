@@ -72,6 +72,10 @@ pub struct MisalignArgs {
     /// cells matched, and why the verdict followed.
     #[arg(long)]
     pub explain: bool,
+    /// The object marks folder (`agrivln marks`), instead of DATASET/.agrivln-marks: the
+    /// object truth of episodes without label maps.
+    #[arg(long, value_name = "DIR")]
+    pub marks: Option<PathBuf>,
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -117,6 +121,11 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
             matrix: a.matrix,
         },
         progress: !a.quiet,
+        marks: Some(
+            a.marks
+                .clone()
+                .unwrap_or_else(|| super::marks::default_folder(&a.dataset)),
+        ),
     };
     let mut runs = Vec::new();
     for root in &a.runs {

@@ -7,6 +7,7 @@ mod check;
 mod depth;
 mod eval;
 mod figure;
+mod marks;
 mod misalign;
 mod numbers;
 mod prompts;
@@ -67,6 +68,9 @@ pub enum Command {
     /// Find misalignment: which matrix cells each depth claim of a run's thoughts cites,
     /// what is really there, and which failures followed a mismatch.
     Misalign(misalign::MisalignArgs),
+    /// Object marks for episodes without label maps: where a named object is on a frame,
+    /// read by `misalign` (`marks add`, `list`, `remove`).
+    Marks(marks::MarksArgs),
 }
 
 /// Parses the arguments, runs the command and maps failures to one clear line on stderr.
@@ -94,6 +98,7 @@ pub fn main() -> ExitCode {
         Some(Command::Cache(a)) => cache::run(a),
         Some(Command::Figure(a)) => figure::run(*a),
         Some(Command::Misalign(a)) => misalign::run(a),
+        Some(Command::Marks(a)) => marks::run(a),
         None => view::run(view::ViewArgs::first_look(cli.display)),
     };
     match result {

@@ -39,6 +39,7 @@ mod hostile_text;
 mod layers;
 mod live_consistency;
 mod live_tui;
+mod marks;
 mod misalign;
 mod prompts_import;
 mod provenance;

@@ -239,6 +239,10 @@ fn finds_the_distractor_claims_and_ranks_the_premature_stop_first() {
     assert_eq!(all["verdicts"]["object_mismatch"], 0, "{v:#}");
     assert_eq!(all["verdicts"]["region_mismatch"], 0, "{v:#}");
     assert_eq!(all["verdicts"]["consistent"], all["claims"], "{v:#}");
+    let (v, _) = misalign(&["--dataset", s(&ds), "--run", s(&honest), "--all"], &cache);
+    let listed = v["cases"].as_array().unwrap();
+    assert_eq!(Some(listed.len() as u64), all["claims"].as_u64());
+    assert!(listed.iter().all(|c| c["verdict"] == "consistent"), "{v:#}");
     // The nearest target cell is a sampling step from the target's nearest pixel (cells
     // are 40 px apart): small, and far below the error of the distractor claims.
     let honest_error = all["mean_distance_error"].as_f64().unwrap();
@@ -264,6 +268,52 @@ fn finds_the_distractor_claims_and_ranks_the_premature_stop_first() {
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(table.contains("object mismatch:"), "{table}");
     assert!(table.contains("[STOP] vs [FORWARD]"), "{table}");
+
+    // --explain says, for the worst case, what was read and why the verdict followed.
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&ds),
+            "--run",
+            s(&misled),
+            "--quiet",
+            "--limit",
+            "1",
+            "--explain",
+        ],
+        &cache,
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    let block = text.split("#1 ").nth(1).unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        block.contains("object mismatch (STOP that failed the episode"),
+        "{block}"
+    );
+    assert!(
+        block.contains("a depth because of a length unit"),
+        "{block}"
+    );
+    assert!(block.contains("read in its own clause"), "{block}");
+    assert!(
+        block.contains("none of the cited cells shows it"),
+        "{block}"
+    );
+    // --all lists the consistent claims too: every claim of the run, each once.
+    let (v, _) = misalign(&["--dataset", s(&ds), "--run", s(&misled), "--all"], &cache);
+    let listed = v["cases"].as_array().unwrap();
+    let claims = v["summaries"][0]["summary"]["claims"].as_u64().unwrap();
+    assert_eq!(listed.len() as u64, claims, "{v:#}");
+    assert_eq!(
+        v["cases_total"].as_u64().unwrap() as usize,
+        listed
+            .iter()
+            .filter(|c| c["verdict"] != "consistent")
+            .count()
+    );
+    // Cells count from 1, row first, as the table prints them.
+    let cell = &listed[0]["cells"][0];
+    assert!(cell["row"].as_u64().unwrap() >= 1 && cell["col"].as_u64().unwrap() >= 1);
 
     // The CSV a script reads: every number in a column of its own, units in the header.
     let (v, _) = misalign(&["--dataset", s(&ds), "--run", s(&misled)], &cache);

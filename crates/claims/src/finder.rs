@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
+use super::marks::EpisodeMarks;
 use super::source::{MatrixSource, Override};
 use super::{Finding, FrameTruth, analyse};
 use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
@@ -66,6 +67,8 @@ pub struct EpisodeFindings {
     pub claimed: Vec<StepFindings>,
     /// The episode has ground truth (synthetic): object verdicts and distance errors apply.
     pub synthetic: bool,
+    /// Steps whose object truth came from marks (episodes without label maps).
+    pub marked_steps: usize,
     /// The evaluator's success (1) or failure (0).
     pub sr: u8,
     /// The evaluator's navigation error, metres.
@@ -106,6 +109,8 @@ pub struct FindOptions {
     pub over: Override,
     /// Progress lines on stderr.
     pub progress: bool,
+    /// The folder of object marks (`marks`), read for episodes without label maps.
+    pub marks: Option<PathBuf>,
 }
 
 /// Analyses the run at `root` over `episodes`.
@@ -125,7 +130,8 @@ pub fn find_run(
     let results: Vec<Result<Option<EpisodeFindings>, String>> = episodes
         .par_iter()
         .map(|ep| {
-            let r = find_episode(ep, &run.episode_dir(ep.id), &source);
+            let r =
+                find_episode_marked(ep, &run.episode_dir(ep.id), &source, opts.marks.as_deref());
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if opts.progress {
                 let mut l = last.lock().unwrap_or_else(|p| p.into_inner());
@@ -175,6 +181,17 @@ pub fn find_episode(
     dir: &Path,
     source: &MatrixSource,
 ) -> Result<Option<EpisodeFindings>, String> {
+    find_episode_marked(ep, dir, source, None)
+}
+
+/// [`find_episode`] with the object marks in `marks` (a folder) as the truth of the
+/// frames that have no label map.
+pub fn find_episode_marked(
+    ep: &Episode,
+    dir: &Path,
+    source: &MatrixSource,
+    marks: Option<&Path>,
+) -> Result<Option<EpisodeFindings>, String> {
     let path = dir.join(agrivln_core::run::names::PREDICT);
     let preds: Option<Vec<Prediction>> =
         agrivln_core::run::dir::read_optional(&path).map_err(|e| e.to_string())?;
@@ -210,6 +227,11 @@ pub fn find_episode(
     // label maps; opened on the first claim.
     let mut gt: Option<GroundTruth> = None;
     let is_synthetic = ep.info.raw.get("synth").is_some();
+    let marked = match marks.filter(|_| !is_synthetic) {
+        Some(folder) => EpisodeMarks::load(folder, ep.id).map_err(|e| e.to_string())?,
+        None => None,
+    };
+    let mut marked_steps = 0;
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
         // Cheap first: most thoughts of a run without depth words cost no depth read.
@@ -243,8 +265,31 @@ pub fn find_episode(
                     &g.episode().text.target,
                 ))
             }
-            None => None,
+            None => marked.as_ref().and_then(|m| {
+                let (rows, cols) = (matrix.rows() as f64, matrix.cols() as f64);
+                // The reference's grid samples the middle of each cell's patch.
+                let points =
+                    |r: usize, c: usize| ((c as f64 + 0.5) / cols, (r as f64 + 0.5) / rows);
+                m.truth(key, &matrix.values, &points)
+            }),
         };
+        if let Some(m) = &marked
+            && let Some(bad) = m
+                .at(key)
+                .find_map(|k| k.outside(matrix.rows(), matrix.cols()).map(|c| (k, c)))
+        {
+            return Err(format!(
+                "{}: the mark of {} at {} names cell ({},{}), outside the {}×{} matrix this run's model was sent; mark it again on this matrix",
+                EpisodeMarks::path(marks.unwrap_or(Path::new(".")), ep.id).display(),
+                bad.0.object,
+                p.time,
+                bad.1[0],
+                bad.1[1],
+                matrix.cols(),
+                matrix.rows()
+            ));
+        }
+        marked_steps += usize::from(gt.is_none() && t.is_some());
         let findings = analyse(text, &matrix.values, t.as_ref());
         if findings.is_empty() {
             continue;
@@ -274,6 +319,7 @@ pub fn find_episode(
         steps: preds.len(),
         claimed,
         synthetic: gt.is_some(),
+        marked_steps,
         sr: score.sr,
         ne: score.ne,
     }))

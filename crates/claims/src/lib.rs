@@ -11,6 +11,7 @@ pub mod explain;
 pub mod extract;
 pub mod finder;
 pub mod labels;
+pub mod marks;
 pub mod region;
 pub mod report;
 pub mod resolve;

@@ -695,6 +695,7 @@ mod tests {
             steps: steps.len(),
             claimed: steps,
             synthetic: false,
+            marked_steps: 0,
             sr,
             ne,
         }

@@ -119,6 +119,39 @@ fn synonyms(class: &str) -> &'static [&'static str] {
     }
 }
 
+/// The classes [`synonyms`] knows, in the order a noun is looked up.
+const CLASSES: &[&str] = &[
+    "person",
+    "box",
+    "crate",
+    "tank",
+    "post",
+    "sign",
+    "plant",
+    "crop row",
+    "tree",
+    "bush",
+    "rock",
+    "stump",
+    "log",
+    "fence",
+    "building",
+    "path",
+    "ground",
+    "hill",
+    "sky",
+    "planter",
+    "greenhouse frame",
+];
+
+/// The class a noun names (`farmer` → `person`), for objects known by a name only (marks).
+pub fn class_of(noun: &str) -> Option<&'static str> {
+    CLASSES
+        .iter()
+        .copied()
+        .find(|c| c.split(' ').any(|w| w == noun) || synonyms(c).contains(&noun))
+}
+
 /// True when `noun` (lower case, singular) names `o`: by its class, a synonym of it, or a
 /// word of its name (the target's words from the instruction).
 pub fn names(noun: &str, o: &TrueObject) -> bool {
