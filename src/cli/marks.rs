@@ -176,6 +176,7 @@ pub fn run(a: MarksArgs) -> anyhow::Result<ExitCode> {
                 target: a.target,
                 cells: a.cells,
                 bbox: a.bbox,
+                absent: false,
                 by: Marker::Human,
             });
             let path = marks.save(&folder)?;
@@ -236,6 +237,7 @@ pub fn run(a: MarksArgs) -> anyhow::Result<ExitCode> {
                 for k in &m.marks {
                     n += 1;
                     let place = match k.bbox {
+                        _ if k.absent => "not in view".to_string(),
                         Some([x0, y0, x1, y1]) => format!("box {x0},{y0},{x1},{y1}"),
                         None => k
                             .cells

@@ -76,6 +76,15 @@ pub struct MisalignArgs {
     /// object truth of episodes without label maps.
     #[arg(long, value_name = "DIR")]
     pub marks: Option<PathBuf>,
+    /// Ask this vision-language model where each object a claim names is, on frames with
+    /// neither label maps nor a mark of it (ollama://HOST:PORT/MODEL or
+    /// openai://HOST:PORT/v1/MODEL; the key from the environment as for `run --vlm`). Its
+    /// answers are kept in the marks folder under grounded/, so each is asked once.
+    #[arg(long, value_name = "ADDRESS")]
+    pub grounder: Option<String>,
+    /// The protocol of an http(s):// --grounder address.
+    #[arg(long, value_enum, value_name = "API", requires = "grounder")]
+    pub grounder_api: Option<agrivln_agent::vlm::Api>,
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
@@ -115,19 +124,38 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
             }
         }
     }
-    let opts = FindOptions {
+    let marks_folder = a
+        .marks
+        .clone()
+        .unwrap_or_else(|| super::marks::default_folder(&a.dataset));
+    let grounder = match &a.grounder {
+        Some(g) => Some(agrivln_agent::vlm::Endpoint::parse(
+            g,
+            a.grounder_api,
+            agrivln_agent::vlm::Endpoint::key_from_env(),
+        )?),
+        None => None,
+    };
+    let mut opts = FindOptions {
         over: Override {
             depth_dir: a.depth_dir.clone(),
             matrix: a.matrix,
         },
         progress: !a.quiet,
-        marks: Some(
-            a.marks
-                .clone()
-                .unwrap_or_else(|| super::marks::default_folder(&a.dataset)),
-        ),
+        marks: Some(marks_folder.clone()),
+        grounded: None,
     };
     let mut runs = Vec::new();
+    if let Some(g) = grounder {
+        let folder = agrivln_claims::grounding::cache_folder(&marks_folder, &g.model);
+        let first: Vec<_> = a
+            .runs
+            .iter()
+            .map(|root| find_run(&episodes, root, &opts))
+            .collect::<anyhow::Result<_>>()?;
+        super::ground::ground(&first, &episodes, g, &folder, !a.quiet)?;
+        opts.grounded = Some(folder);
+    }
     for root in &a.runs {
         let r = find_run(&episodes, root, &opts)?;
         for e in &r.errors {

@@ -7,6 +7,7 @@ mod check;
 mod depth;
 mod eval;
 mod figure;
+mod ground;
 mod marks;
 mod misalign;
 mod numbers;

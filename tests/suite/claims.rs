@@ -189,6 +189,7 @@ fn object_mismatch_and_distance_error_from_the_truth() {
         name: name.into(),
         target,
         nearest,
+        marked_by: None,
     };
     // 0 ground, 1 plant (top-left), 2 the farmer (ahead), 3 a box nobody sees.
     let mut cells = vec![vec![0u32; 16]; 9];

@@ -46,8 +46,22 @@ fn two_unique_cells(m: &[Vec<f64>]) -> ((usize, usize), (usize, usize)) {
     (found[0], found[found.len() - 1])
 }
 
-#[test]
-fn marks_give_label_free_episodes_object_verdicts() {
+/// A synthetic farm episode made label-free (no recipe in info.json, as on the real
+/// benchmark), its exact depth as an npz folder, and a run whose two steps name the crate:
+/// at 0'0 with the value of one cell, at 0'2 (the same picture) with the value of another.
+struct LabelFree {
+    _d: tempfile::TempDir,
+    ds: std::path::PathBuf,
+    depth: std::path::PathBuf,
+    cache: std::path::PathBuf,
+    run: std::path::PathBuf,
+    m: Vec<Vec<f64>>,
+    crate_at: (usize, usize),
+    elsewhere: (usize, usize),
+    on: f64,
+}
+
+fn label_free() -> LabelFree {
     let d = tempfile::tempdir().unwrap();
     let (ds, depth, cache) = (
         d.path().join("ds"),
@@ -92,40 +106,71 @@ fn marks_give_label_free_episodes_object_verdicts() {
         depth.join("farm_1/frame_0'2.npz"),
     )
     .unwrap();
-    let misalign = |extra: &[&str]| -> serde_json::Value {
-        let mut a = vec![
-            "misalign",
-            "--dataset",
-            s(&ds),
-            "--run",
-            s(&run),
-            "--depth-dir",
-            s(&depth),
-            "--format",
-            "json",
-            "--limit",
-            "0",
-            "--all",
-            "--quiet",
-        ];
-        a.extend_from_slice(extra);
-        serde_json::from_str(&ok(&agrivln(&a, &cache))).unwrap()
-    };
-    let verdicts = |v: &serde_json::Value| -> Vec<(String, String)> {
-        let mut out: Vec<(String, String)> = v["cases"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|c| {
-                (
-                    c["time"].as_str().unwrap().to_string(),
-                    c["verdict"].as_str().unwrap().to_string(),
-                )
-            })
-            .collect();
-        out.sort();
-        out
-    };
+    LabelFree {
+        _d: d,
+        ds,
+        depth,
+        cache,
+        run,
+        m,
+        crate_at,
+        elsewhere,
+        on,
+    }
+}
+
+fn misalign_json(t: &LabelFree, extra: &[&str]) -> serde_json::Value {
+    let mut a = vec![
+        "misalign",
+        "--dataset",
+        s(&t.ds),
+        "--run",
+        s(&t.run),
+        "--depth-dir",
+        s(&t.depth),
+        "--format",
+        "json",
+        "--limit",
+        "0",
+        "--all",
+        "--quiet",
+    ];
+    a.extend_from_slice(extra);
+    serde_json::from_str(&ok(&agrivln(&a, &t.cache))).unwrap()
+}
+
+fn verdicts(v: &serde_json::Value) -> Vec<(String, String)> {
+    let mut out: Vec<(String, String)> = v["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["time"].as_str().unwrap().to_string(),
+                c["verdict"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn marks_give_label_free_episodes_object_verdicts() {
+    let t = label_free();
+    let LabelFree {
+        ds,
+        depth,
+        cache,
+        run,
+        m,
+        crate_at,
+        elsewhere,
+        on,
+        ..
+    } = &t;
+    let (crate_at, elsewhere, on) = (*crate_at, *elsewhere, *on);
+    let misalign = |extra: &[&str]| misalign_json(&t, extra);
     // Without marks nothing can say where the crate is.
     let none = misalign(&[]);
     assert!(
@@ -279,4 +324,116 @@ fn marks_give_label_free_episodes_object_verdicts() {
     .unwrap();
     let e = err(&agrivln(&["marks", "list", s(&ds)], &cache));
     assert!(e.contains("not an agrivln marks file"), "{e}");
+}
+
+#[test]
+fn a_grounder_is_asked_once_per_object_and_frame_and_a_persons_mark_wins() {
+    use crate::support::vlm_server::{Answer, Fault, Server};
+    let t = label_free();
+    let frame = std::fs::read(agrivln_core::episode::episode::frame_path(
+        &t.ds.join("farm_1"),
+        "0'0".parse().unwrap(),
+    ))
+    .unwrap();
+    let head = agrivln_core::jpeg::probe(&frame).unwrap();
+    let (w, h) = (f64::from(head.width), f64::from(head.height));
+    let (r, c) = t.crate_at;
+    // Qwen2.5-VL's way: a fenced list of bbox_2d in pixels of the frame as sent.
+    let reply = format!(
+        "```json\n[{{\"bbox_2d\": [{}, {}, {}, {}], \"label\": \"crate\"}}]\n```",
+        (c as f64 * w / 16.0).round(),
+        (r as f64 * h / 9.0).round(),
+        ((c as f64 + 1.0) * w / 16.0).round(),
+        ((r as f64 + 1.0) * h / 9.0).round()
+    );
+    let srv = Server::start();
+    srv.set_default(move |q| {
+        assert!(q.text().contains("Locate the crate"), "{}", q.text());
+        assert!(q.text().contains("images") || q.text().contains("image_url"));
+        Answer::ok(&reply)
+    });
+    let g = srv.ollama("qwen2.5vl");
+    let v = misalign_json(&t, &["--grounder", &g]);
+    assert_eq!(
+        verdicts(&v),
+        [
+            ("0'0".to_string(), "consistent".to_string()),
+            ("0'2".to_string(), "object_mismatch".to_string())
+        ],
+        "{v:#}"
+    );
+    assert_eq!(srv.count(), 2, "one question per object and frame");
+    let by = &v["summaries"][0]["summary"]["object_truth"]["grounder qwen2.5vl"];
+    assert_eq!(by["checked"], 2, "{v:#}");
+    assert_eq!(by["object_mismatches"], 1, "{v:#}");
+    // Asked once: the answers are kept.
+    assert_eq!(
+        verdicts(&misalign_json(&t, &["--grounder", &g])),
+        verdicts(&v)
+    );
+    assert_eq!(srv.count(), 2);
+    // A person's mark of the same object and frame wins over the model's.
+    let (r2, c2) = t.elsewhere;
+    ok(&agrivln(
+        &[
+            "marks",
+            "add",
+            s(&t.ds),
+            "farm_1",
+            "0'2",
+            "the crate",
+            "--cells",
+            &format!("{},{}", r2 + 1, c2 + 1),
+        ],
+        &t.cache,
+    ));
+    let v = misalign_json(&t, &["--grounder", &g]);
+    assert_eq!(
+        verdicts(&v),
+        [
+            ("0'0".to_string(), "consistent".to_string()),
+            ("0'2".to_string(), "consistent".to_string())
+        ]
+    );
+    let truth = &v["summaries"][0]["summary"]["object_truth"];
+    assert_eq!(truth["human marks"]["checked"], 1, "{v:#}");
+    assert_eq!(truth["grounder qwen2.5vl"]["checked"], 1, "{v:#}");
+
+    // An answer without a box is said and not kept; an unknown model stops the command.
+    let other = Server::start();
+    other.set_default(|_| Answer::ok("Somewhere on the left, I think."));
+    let o = agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&t.ds),
+            "--run",
+            s(&t.run),
+            "--depth-dir",
+            s(&t.depth),
+            "--grounder",
+            &other.ollama("llava"),
+        ],
+        &t.cache,
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success() && e.contains("holds no box"), "{e}");
+    let missing = Server::start();
+    missing.set_default(|_| Answer::fault(Fault::UnknownModel));
+    let e = err(&agrivln(
+        &[
+            "misalign",
+            "--dataset",
+            s(&t.ds),
+            "--run",
+            s(&t.run),
+            "--depth-dir",
+            s(&t.depth),
+            "--grounder",
+            &missing.ollama("nope"),
+            "--quiet",
+        ],
+        &t.cache,
+    ));
+    assert!(e.contains("the grounder") && e.lines().count() == 1, "{e}");
 }

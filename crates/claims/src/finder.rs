@@ -111,6 +111,9 @@ pub struct FindOptions {
     pub progress: bool,
     /// The folder of object marks (`marks`), read for episodes without label maps.
     pub marks: Option<PathBuf>,
+    /// A grounding model's answers (`grounding::cache_folder`), for the objects no mark
+    /// names.
+    pub grounded: Option<PathBuf>,
 }
 
 /// Analyses the run at `root` over `episodes`.
@@ -130,8 +133,8 @@ pub fn find_run(
     let results: Vec<Result<Option<EpisodeFindings>, String>> = episodes
         .par_iter()
         .map(|ep| {
-            let r =
-                find_episode_marked(ep, &run.episode_dir(ep.id), &source, opts.marks.as_deref());
+            let marks = [opts.marks.as_deref(), opts.grounded.as_deref()];
+            let r = find_episode_marked(ep, &run.episode_dir(ep.id), &source, &marks);
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             if opts.progress {
                 let mut l = last.lock().unwrap_or_else(|p| p.into_inner());
@@ -181,16 +184,17 @@ pub fn find_episode(
     dir: &Path,
     source: &MatrixSource,
 ) -> Result<Option<EpisodeFindings>, String> {
-    find_episode_marked(ep, dir, source, None)
+    find_episode_marked(ep, dir, source, &[])
 }
 
-/// [`find_episode`] with the object marks in `marks` (a folder) as the truth of the
-/// frames that have no label map.
+/// [`find_episode`] with object marks as the truth of the frames that have no label map:
+/// `marks` are folders, a person's first, then a grounding model's (a mark in an earlier
+/// folder wins over one of the same object and frame in a later one).
 pub fn find_episode_marked(
     ep: &Episode,
     dir: &Path,
     source: &MatrixSource,
-    marks: Option<&Path>,
+    marks: &[Option<&Path>],
 ) -> Result<Option<EpisodeFindings>, String> {
     let path = dir.join(agrivln_core::run::names::PREDICT);
     let preds: Option<Vec<Prediction>> =
@@ -227,10 +231,17 @@ pub fn find_episode_marked(
     // label maps; opened on the first claim.
     let mut gt: Option<GroundTruth> = None;
     let is_synthetic = ep.info.raw.get("synth").is_some();
-    let marked = match marks.filter(|_| !is_synthetic) {
-        Some(folder) => EpisodeMarks::load(folder, ep.id).map_err(|e| e.to_string())?,
-        None => None,
-    };
+    let mut marked: Option<EpisodeMarks> = None;
+    let mut marks_file = None;
+    for folder in marks.iter().flatten().filter(|_| !is_synthetic) {
+        if let Some(m) = EpisodeMarks::load(folder, ep.id).map_err(|e| e.to_string())? {
+            marks_file.get_or_insert_with(|| EpisodeMarks::path(folder, ep.id));
+            marked = Some(match marked {
+                Some(first) => first.with_grounded(&m),
+                None => m,
+            });
+        }
+    }
     let mut marked_steps = 0;
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
@@ -280,7 +291,10 @@ pub fn find_episode_marked(
         {
             return Err(format!(
                 "{}: the mark of {} at {} names cell ({},{}), outside the {}×{} matrix this run's model was sent; mark it again on this matrix",
-                EpisodeMarks::path(marks.unwrap_or(Path::new(".")), ep.id).display(),
+                marks_file
+                    .as_deref()
+                    .unwrap_or(Path::new("marks"))
+                    .display(),
                 bad.0.object,
                 p.time,
                 bad.1[0],

@@ -42,6 +42,7 @@ pub fn build(
                 class,
                 target: is_target,
                 nearest: Some(f64::from(nearest[usize::from(c)])),
+                marked_by: None,
             }
         })
         .collect();

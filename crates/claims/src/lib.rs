@@ -10,6 +10,7 @@
 pub mod explain;
 pub mod extract;
 pub mod finder;
+pub mod grounding;
 pub mod labels;
 pub mod marks;
 pub mod region;

@@ -54,6 +54,9 @@ pub struct Mark {
     /// A box in fractions of the frame: `[x0, y0, x1, y1]`.
     #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
     pub bbox: Option<[f64; 4]>,
+    /// Not in view on this frame (a grounding model's answer).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub absent: bool,
     pub by: Marker,
 }
 
@@ -155,6 +158,21 @@ impl EpisodeMarks {
         before - self.marks.len()
     }
 
+    /// These marks with `grounded` ones (a model's) for the objects no mark here names on
+    /// the same frame: a person's mark wins.
+    pub fn with_grounded(mut self, grounded: &EpisodeMarks) -> EpisodeMarks {
+        for g in &grounded.marks {
+            let key = g.time.parse::<TimeKey>().ok();
+            let known = self.marks.iter().any(|m| {
+                m.time.parse::<TimeKey>().ok() == key && m.object.eq_ignore_ascii_case(&g.object)
+            });
+            if !known {
+                self.marks.push(g.clone());
+            }
+        }
+        self
+    }
+
     /// The marks of the frame at `key` (`2'4` and `2'04` are one frame).
     pub fn at(&self, key: TimeKey) -> impl Iterator<Item = &Mark> + '_ {
         self.marks
@@ -184,6 +202,7 @@ impl EpisodeMarks {
             name: String::new(),
             target: false,
             nearest: None,
+            marked_by: None,
         }];
         for m in marks {
             let idx = objects.len() as u32;
@@ -202,6 +221,10 @@ impl EpisodeMarks {
                 name: m.object.clone(),
                 target: m.target,
                 nearest,
+                marked_by: Some(match &m.by {
+                    Marker::Human => "human".to_string(),
+                    Marker::Grounder(g) => g.clone(),
+                }),
             });
         }
         Some(FrameTruth { cells, objects })
@@ -235,6 +258,10 @@ impl Mark {
             ));
         }
         match (self.cells.is_empty(), self.bbox) {
+            (true, None) if self.absent => {}
+            (_, _) if self.absent => {
+                return Err("says the object is absent and gives where it is; keep one".into());
+            }
             (true, None) => return Err("neither cells nor a box is given".into()),
             (false, Some(_)) => return Err("gives both cells and a box; keep one".into()),
             _ => {}
@@ -257,6 +284,9 @@ impl Mark {
 
     /// Whether the mark covers matrix cell (`row`, `col`), 0-based.
     fn covers(&self, row: usize, col: usize, points: &dyn Fn(usize, usize) -> (f64, f64)) -> bool {
+        if self.absent {
+            return false;
+        }
         match self.bbox {
             Some([x0, y0, x1, y1]) => {
                 let (x, y) = points(row, col);

@@ -46,6 +46,16 @@ pub(crate) struct Summary {
     pub mean_distance_error: Option<f64>,
     /// Claims that entered the mean.
     pub(crate) distance_errors: usize,
+    /// Claims whose named object was checked, by where the object was known from (label
+    /// maps, human marks, a grounder), with the object mismatches among them.
+    pub object_truth: std::collections::BTreeMap<String, ObjectChecks>,
+}
+
+/// Claims checked against one source of object truth.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub(crate) struct ObjectChecks {
+    pub checked: usize,
+    pub object_mismatches: usize,
 }
 
 impl Summary {
@@ -69,6 +79,11 @@ impl Summary {
                     s.claims += 1;
                     s.resolved += usize::from(f.verdict != Verdict::Unresolved);
                     *s.verdicts.entry(f.verdict).or_default() += 1;
+                    if let Some(by) = f.truth.as_ref().and_then(|t| t.named_by.clone()) {
+                        let c = s.object_truth.entry(by).or_default();
+                        c.checked += 1;
+                        c.object_mismatches += usize::from(f.verdict == Verdict::ObjectMismatch);
+                    }
                     if let Some(err) = f.truth.as_ref().and_then(|t| t.error) {
                         err_sum += err;
                         s.distance_errors += 1;
@@ -500,6 +515,24 @@ pub fn render(runs: &[RunFindings], format: Format, listing: Listing) -> String 
                 .collect();
             s.push_str(&table(&shead, &rows, md));
             s.push('\n');
+            let total = Summary::of(runs.iter().flat_map(|r| &r.episodes));
+            if !total.object_truth.is_empty() {
+                let parts: Vec<String> = total
+                    .object_truth
+                    .iter()
+                    .map(|(by, c)| {
+                        format!(
+                            "{by}: {} claim{} checked, {} object mismatch{}",
+                            c.checked,
+                            plural(c.checked),
+                            c.object_mismatches,
+                            if c.object_mismatches == 1 { "" } else { "es" }
+                        )
+                    })
+                    .collect();
+                let _ = writeln!(s, "objects known from {}", parts.join("; "));
+                s.push('\n');
+            }
             if all.is_empty() {
                 let total = Summary::of(runs.iter().flat_map(|r| &r.episodes));
                 if total.claims == 0 {

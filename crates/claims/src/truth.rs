@@ -14,6 +14,10 @@ pub struct TrueObject {
     pub target: bool,
     /// The nearest of its pixels in this frame (z-depth, metres); `None` when not visible.
     pub nearest: Option<f64>,
+    /// Who marked it (`human`, or the grounding model), for objects known from marks;
+    /// `None` for label maps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub marked_by: Option<String>,
 }
 
 /// What the label map says about one frame.
@@ -179,6 +183,9 @@ pub struct TruthCheck {
     pub true_distance: Option<f64>,
     /// How far the claim is from that distance (0 when the range holds it).
     pub error: Option<f64>,
+    /// Where the named objects are known from: `label maps`, `human marks` or the
+    /// grounding model's name.
+    pub named_by: Option<String>,
 }
 
 /// Checks a claim against the frame's truth: `noun` its object's head noun, `cells` the
@@ -208,7 +215,17 @@ pub fn check(
         .iter()
         .filter_map(|&i| truth.objects[i as usize].nearest)
         .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.min(d))));
+    let named_by = named.first().map(|&i| {
+        truth.objects[i as usize]
+            .marked_by
+            .as_deref()
+            .map_or("label maps".to_string(), |m| match m {
+                "human" => "human marks".to_string(),
+                g => format!("grounder {g}"),
+            })
+    });
     TruthCheck {
+        named_by,
         cited_names: cited
             .iter()
             .filter_map(|&i| truth.objects.get(i as usize).map(|o| o.name.clone()))

@@ -358,12 +358,14 @@ mod tests {
                     name: "sky".into(),
                     target: false,
                     nearest: Some(80.0),
+                    marked_by: None,
                 },
                 TrueObject {
                     class: "crop row".into(),
                     name: "crop row".into(),
                     target: false,
                     nearest: Some(0.4),
+                    marked_by: None,
                 },
             ],
         };
