@@ -263,7 +263,8 @@ fn crate_of(ident: &str) -> Option<String> {
     if ident == "agrivln" {
         return Some("agrivln".into());
     }
-    ident.strip_prefix("agrivln_").map(str::to_string)
+    // A hyphen in a package name is an underscore in Rust (`agrivln_claim_corpus`).
+    ident.strip_prefix("agrivln_").map(|s| s.replace('_', "-"))
 }
 
 /// A file's module path from its place under `src/`: `panels/claims.rs` is
@@ -661,6 +662,7 @@ const ABOVE: &[(&str, &[&str])] = &[
     ("eval", &["core"]),
     ("agent", &["depth", "eval"]),
     ("claims", &["synth", "eval"]),
+    ("claim-corpus", &["claims"]),
     ("figure", &["claims"]),
     ("tui", &["agent", "figure"]),
     ("agrivln", &["tui"]),

@@ -13,6 +13,7 @@ mod tui_support;
 mod annotate_kill;
 mod annotate_tui;
 mod check_cli;
+mod claim_corpus;
 mod claims;
 mod claims_sparse;
 mod cluster_hosts;
