@@ -10,20 +10,23 @@ use agrivln_claim_corpus::report::{self, Format};
 use agrivln_claim_corpus::{Corpus, REGRESSION_SEED, Truth, check, parse, score};
 
 // ---------------------------------------------------------------------------------------
-// FLOORS — raise these as the finder improves.
+// FLOORS — raise these as the finder improves; never lower them to make a change pass.
 //
-// They are the figures the finder on main scored when the corpus was added (seed 1: 5056
-// thoughts, 6192 claims), rounded towards failing a regression: minima down, maxima up.
-// The finder is being rewritten; its targets are recall >= 0.95 at precision >= 0.98,
-// misaligned flagged >= 0.90, aligned flagged <= 0.03 and no negation flagged. Measured
-// then: recall 80.7%, precision 98.6%, misaligned flagged 65.6%, aligned flagged 5.7%,
-// 213 of 252 negations flagged, 9.4% misaligned flagged without labels.
-const MIN_RECALL: f64 = 0.80;
-const MIN_PRECISION: f64 = 0.98;
-const MIN_MISALIGNED_FLAGGED: f64 = 0.65;
-const MAX_ALIGNED_FLAGGED: f64 = 0.06;
-const MAX_NEGATIONS_FLAGGED: usize = 213;
+// The targets are recall >= 0.95 at precision >= 0.98, misaligned flagged >= 0.90,
+// aligned flagged <= 0.03, no correct negation flagged, and with marks on label-free data
+// misaligned flagged >= 0.80. When the corpus was added the finder scored recall 80.7%,
+// precision 98.6%, misaligned flagged 65.6%, aligned flagged 5.7%, 213 of 252 negations
+// flagged. Now (seed 1): recall 100%, precision 99.8%, misaligned flagged 98.9%, aligned
+// flagged 0.03%, no negation flagged, 10.0% flagged without labels, 99.3% with marks.
+// The floors sit a little below, so a regression of a family or two fails here.
+const MIN_RECALL: f64 = 0.99;
+const MIN_PRECISION: f64 = 0.99;
+const MIN_MISALIGNED_FLAGGED: f64 = 0.95;
+const MAX_ALIGNED_FLAGGED: f64 = 0.01;
+const MAX_NEGATIONS_FLAGGED: usize = 0;
 const MIN_MISALIGNED_FLAGGED_LABEL_FREE: f64 = 0.09;
+const MIN_MISALIGNED_FLAGGED_MARKED: f64 = 0.95;
+const MAX_ALIGNED_FLAGGED_MARKED: f64 = 0.01;
 // ---------------------------------------------------------------------------------------
 
 /// The regression corpus, generated once for all the tests here.
@@ -211,6 +214,19 @@ fn the_finder_scores_at_least_the_floors() {
         format!(
             "{:?} < {MIN_MISALIGNED_FLAGGED_LABEL_FREE}",
             o.label_free_rate()
+        ),
+    );
+    floor(
+        "misaligned flagged with marks",
+        rate(o.marked_rate()) >= MIN_MISALIGNED_FLAGGED_MARKED,
+        format!("{:?} < {MIN_MISALIGNED_FLAGGED_MARKED}", o.marked_rate()),
+    );
+    floor(
+        "aligned flagged with marks",
+        rate(o.marked_aligned_rate()) <= MAX_ALIGNED_FLAGGED_MARKED,
+        format!(
+            "{:?} > {MAX_ALIGNED_FLAGGED_MARKED}",
+            o.marked_aligned_rate()
         ),
     );
     assert!(low.is_empty(), "{}\n\n{table}", low.join("\n"));

@@ -36,7 +36,7 @@ fn pct(r: Option<f64>) -> String {
     r.map_or_else(|| "-".into(), |r| format!("{:.1}%", 100.0 * r))
 }
 
-const HEAD: [&str; 10] = [
+const HEAD: [&str; 11] = [
     "",
     "style",
     "thoughts",
@@ -47,9 +47,10 @@ const HEAD: [&str; 10] = [
     "aligned flagged",
     "negations flagged",
     "label-free misaligned flagged",
+    "with marks misaligned flagged",
 ];
 
-fn cells(name: &str, style: &str, c: &Counts) -> [String; 10] {
+fn cells(name: &str, style: &str, c: &Counts) -> [String; 11] {
     [
         name.to_string(),
         style.to_string(),
@@ -61,10 +62,11 @@ fn cells(name: &str, style: &str, c: &Counts) -> [String; 10] {
         pct(c.aligned_rate()),
         format!("{} of {}", c.negations_flagged, c.negations),
         pct(c.label_free_rate()),
+        pct(c.marked_rate()),
     ]
 }
 
-fn rows(s: &Scores) -> Vec<[String; 10]> {
+fn rows(s: &Scores) -> Vec<[String; 11]> {
     let mut out = vec![cells("all", "", &s.overall)];
     for (style, c) in &s.by_style {
         out.push(cells(&format!("style {}", style.name()), style.name(), c));
@@ -126,18 +128,27 @@ fn overall_lines(s: &Scores) -> Vec<String> {
             o.misaligned_flagged_label_free,
             o.misaligned
         ),
+        format!(
+            "without labels, with a person's marks of the named objects: misaligned flagged {} ({} of {}), aligned flagged {} ({} of {})",
+            pct(o.marked_rate()),
+            o.misaligned_flagged_marked,
+            o.misaligned,
+            pct(o.marked_aligned_rate()),
+            o.aligned_flagged_marked,
+            o.aligned
+        ),
     ]
 }
 
 fn table(corpus: &Corpus, s: &Scores) -> String {
     let rows = rows(s);
-    let mut width = [0usize; 10];
+    let mut width = [0usize; 11];
     for r in std::iter::once(HEAD.map(String::from)).chain(rows.iter().cloned()) {
         for (w, c) in width.iter_mut().zip(&r) {
             *w = (*w).max(c.chars().count());
         }
     }
-    let line = |r: &[String; 10]| {
+    let line = |r: &[String; 11]| {
         let mut l = String::new();
         for (i, (c, w)) in r.iter().zip(width).enumerate() {
             if i == 0 {
@@ -198,6 +209,8 @@ fn counts_json(c: &Counts) -> Value {
     v["misaligned_flagged_rate"] = json!(c.misaligned_rate());
     v["aligned_flagged_rate"] = json!(c.aligned_rate());
     v["misaligned_flagged_label_free_rate"] = json!(c.label_free_rate());
+    v["misaligned_flagged_marked_rate"] = json!(c.marked_rate());
+    v["aligned_flagged_marked_rate"] = json!(c.marked_aligned_rate());
     v
 }
 

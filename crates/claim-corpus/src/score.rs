@@ -6,7 +6,9 @@ use std::ops::Range;
 
 use rayon::prelude::*;
 
-use agrivln_claims::{Finding, analyse};
+use agrivln_claims::marks::{EpisodeMarks, Mark, Marker};
+use agrivln_claims::{Finding, FrameTruth, analyse};
+use agrivln_core::episode::EpisodeId;
 
 use super::Corpus;
 use super::family::Style;
@@ -41,6 +43,11 @@ pub struct Counts {
     pub negations_flagged: usize,
     /// Misaligned claims flagged without the frame's truth.
     pub misaligned_flagged_label_free: usize,
+    /// Misaligned claims flagged without the frame's truth but with a person's marks of
+    /// the objects the thought names (`agrivln marks`), as on real A2A data.
+    pub misaligned_flagged_marked: usize,
+    /// Aligned claims flagged with those marks.
+    pub aligned_flagged_marked: usize,
 }
 
 impl Counts {
@@ -66,7 +73,9 @@ impl Counts {
             aligned_flagged,
             negations,
             negations_flagged,
-            misaligned_flagged_label_free
+            misaligned_flagged_label_free,
+            misaligned_flagged_marked,
+            aligned_flagged_marked
         );
     }
 
@@ -91,6 +100,14 @@ impl Counts {
     pub fn label_free_rate(&self) -> Option<f64> {
         rate(self.misaligned_flagged_label_free, self.misaligned)
     }
+
+    pub fn marked_rate(&self) -> Option<f64> {
+        rate(self.misaligned_flagged_marked, self.misaligned)
+    }
+
+    pub fn marked_aligned_rate(&self) -> Option<f64> {
+        rate(self.aligned_flagged_marked, self.aligned)
+    }
 }
 
 fn rate(n: usize, d: usize) -> Option<f64> {
@@ -105,6 +122,41 @@ pub struct Graded {
     pub findings: Vec<Finding>,
     /// Without it.
     pub label_free: Vec<Finding>,
+    /// Without it, with marks of the objects the thought names.
+    pub marked: Vec<Finding>,
+}
+
+/// The marks a person would make for a thought on a label-free frame: each object its
+/// claims name, on every cell the object covers, under the phrase the thought uses.
+fn marks_for(t: &Thought, frame: &Frame) -> Option<FrameTruth> {
+    let mut m = EpisodeMarks::new(EpisodeId {
+        place: frame.place,
+        num: 1,
+    });
+    for o in t.claims.iter().filter_map(|c| c.object.as_ref()) {
+        let Some(cells) = frame.cells.get(o.index as usize) else {
+            continue;
+        };
+        if cells.is_empty() {
+            continue;
+        }
+        m.put(Mark {
+            time: frame.key.to_string(),
+            object: o.phrase.clone(),
+            target: frame
+                .truth
+                .objects
+                .get(o.index as usize)
+                .is_some_and(|x| x.target),
+            cells: cells.iter().map(|&(r, c)| [r + 1, c + 1]).collect(),
+            bbox: None,
+            absent: false,
+            by: Marker::Human,
+        });
+    }
+    let (rows, cols) = (frame.rows() as f64, frame.cols() as f64);
+    let points = |r: usize, c: usize| ((c as f64 + 0.5) / cols, (r as f64 + 0.5) / rows);
+    m.truth(frame.key, &frame.matrix, &points)
 }
 
 /// The whole corpus.
@@ -124,6 +176,7 @@ fn overlaps(a: &Range<usize>, b: &Range<usize>) -> bool {
 pub fn grade(t: &Thought, frame: &Frame) -> Graded {
     let findings = analyse(&t.text, &frame.matrix, Some(&frame.truth));
     let label_free = analyse(&t.text, &frame.matrix, None);
+    let marked = analyse(&t.text, &frame.matrix, marks_for(t, frame).as_ref());
     let mut c = Counts {
         thoughts: 1,
         claims: t.claims.len(),
@@ -156,11 +209,13 @@ pub fn grade(t: &Thought, frame: &Frame) -> Graded {
         } else if l.truth == Truth::Aligned {
             c.aligned += 1;
             c.aligned_flagged += usize::from(flag);
+            c.aligned_flagged_marked += usize::from(flagged(&marked, &l.span));
         }
         if l.truth.is_misaligned() {
             c.misaligned += 1;
             c.misaligned_flagged += usize::from(flag);
             c.misaligned_flagged_label_free += usize::from(flagged(&label_free, &l.span));
+            c.misaligned_flagged_marked += usize::from(flagged(&marked, &l.span));
             if l.truth == Truth::MisalignedObject {
                 c.misaligned_object += 1;
                 c.misaligned_object_flagged += usize::from(flag);
@@ -174,6 +229,7 @@ pub fn grade(t: &Thought, frame: &Frame) -> Graded {
         counts: c,
         findings,
         label_free,
+        marked,
     }
 }
 

@@ -109,11 +109,7 @@ pub(crate) fn explain(n: usize, c: &Case<'_>, markdown: bool) -> String {
         let _ = write!(
             value,
             ", rounded: any cell within {} m",
-            trim(if claim.value.decimals == 1 {
-                0.05
-            } else {
-                tolerance(&claim.value)
-            })
+            trim(super::resolve::rounding(&claim.value).unwrap_or(0.0))
         );
     }
     line(&mut s, "value", value);

@@ -64,14 +64,14 @@ pub struct Resolution {
 }
 
 /// How far from a value written with fewer decimals than the matrix prints a cell may be
-/// and still be what was rounded: half a unit of the last decimal written (`1.1` stands for
-/// 1.05 to 1.15), and for whole metres the approximate [`tolerance`].
-fn rounding(c: &Claimed) -> Option<f64> {
+/// and still be what was rounded: half a unit of the last digit written (`1.1` stands for
+/// 1.05 to 1.15, `one metre` for 0.5 to 1.5).
+pub(crate) fn rounding(c: &Claimed) -> Option<f64> {
     if c.is_range() || c.bound.is_some() {
         return None;
     }
     match c.decimals {
-        0 => Some(tolerance(c)),
+        0 => Some(0.5 + EXACT_EPS),
         1 => Some(0.05 + EXACT_EPS),
         _ => None,
     }

@@ -173,11 +173,69 @@ fn subject(
     (correction, Some(first.clone()))
 }
 
-/// The words that open a sentence referring back to the claim before it.
+/// The words that open a sentence referring back to the claim before it ("This means
+/// …", "Looking at the image, this region belongs to …", "In the image that position
+/// shows …").
 static BACK: LazyLock<Regex> = LazyLock::new(|| {
-    Regex::new(r"(?i)^\s*(?:[-*•]\s*)?(?:this|that|it|which|these|those|so|therefore|thus|hence|here|such|the value|the reading)\b")
+    Regex::new(r"(?i)^\s*(?:[-*•]\s*)?(?:this|that|it|which|these|those|so|therefore|thus|hence|here|such|the value|the reading)\b|^\W*(?:[\w'-]+\W+){0,7}?(?:(?:this|that|these|those)\s+(?:region|value|reading|cell|position|area|distance|number|depth|spot|part|patch|one|point|location)\b|(?:it|this|that|which)\s+(?:is|'s|belongs|corresponds|means|shows|comes|must|should|could|would|seems|appears|indicates|matches|represents|refers)\b)")
         .expect("static regex")
 });
+
+/// Words before a claim's value that refer to what the sentence before named ("Its region
+/// … has values from …", "The depth there is …").
+static BEFORE_REF: LazyLock<Regex> =
+    LazyLock::new(|| Regex::new(r"(?i)\b(?:its|their|it|there|the same)\b").expect("static regex"));
+
+/// A belief taken back: "At first I thought the 1.40 m reading was the farmer, but
+/// looking again it belongs to the box". Returns where the taking back begins and ends.
+fn taken_back(text: &str, span: Range<usize>, value: &Range<usize>) -> Option<(usize, usize)> {
+    static BELIEF: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)\b(?:thought|assumed|believed|guessed|mistook|at first|initially|seemed to be|looked like)\b")
+            .expect("static regex")
+    });
+    static CONTRAST: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)\b(?:but|however|actually|in fact|in reality|looking (?:again|closer)|on (?:closer|second) (?:look|inspection|thought))\b(?:\s*,?\s*(?:looking (?:again|closer)|on (?:closer|second) (?:look|inspection)|actually|in fact))?")
+            .expect("static regex")
+    });
+    let t = &text[span.clone()];
+    let b = BELIEF.find(t)?;
+    let c = CONTRAST.find_at(t, b.end())?;
+    let (cs, ce) = (span.start + c.start(), span.start + c.end());
+    (value.end <= cs).then_some((cs, ce))
+}
+
+/// The stretches of the list items right above the claim's line, then right below it, up to
+/// one that states a depth itself: "- **Target:** the farmer\n- **Position:** top\n-
+/// **Depth:** 1.81 m".
+fn list_around(
+    text: &str,
+    sentences: &[Range<usize>],
+    spans: &[Range<usize>],
+    at: usize,
+) -> Vec<Range<usize>> {
+    static ITEM: LazyLock<Regex> =
+        LazyLock::new(|| Regex::new(r"^\s*(?:[-*•+]|\d+[.)])\s").expect("static regex"));
+    let mut out = Vec::new();
+    if !ITEM.is_match(&text[sentences[at].clone()]) {
+        return out;
+    }
+    for s in sentences[..at].iter().rev().take(4) {
+        let claims_here = spans.iter().any(|v| v.start >= s.start && v.start < s.end);
+        if claims_here || !ITEM.is_match(&text[s.clone()]) {
+            break;
+        }
+        out.push(s.clone());
+    }
+    // Then the items below ("- Depth: 1.17 m\n- Object: target").
+    for s in sentences[at + 1..].iter().take(4) {
+        let claims_here = spans.iter().any(|v| v.start >= s.start && v.start < s.end);
+        if claims_here || !ITEM.is_match(&text[s.clone()]) {
+            break;
+        }
+        out.push(s.clone());
+    }
+    out
+}
 
 /// Attaches claim `i` (its own clause `own`) to an object and regions.
 pub(crate) fn attach(
@@ -189,6 +247,31 @@ pub(crate) fn attach(
     extra: &[String],
 ) -> Attached {
     let value = &spans[i];
+    if let Some((cs, ce)) = taken_back(text, own.start..own.end, value) {
+        // Whatever the belief named is what the thought takes back.
+        let (believed, denied_there) = nearest(text, own.start..cs, value, extra);
+        let (right, _) = nearest(text, ce..own.end, value, extra);
+        let denied = denied_there.or(believed);
+        if denied.is_some() {
+            let mut region_spans = vec![ce..own.end];
+            if let Some(p) = &right
+                && let Some(r) = trailing_place(text, p.span.end)
+            {
+                region_spans.push(r);
+            }
+            return Attached {
+                clause: own.start..own.end,
+                region_spans,
+                attribution: if right.is_some() {
+                    Attribution::Correction
+                } else {
+                    Attribution::None
+                },
+                object: right,
+                denied,
+            };
+        }
+    }
     let (found, denied) = nearest(text, own.start..own.end, value, extra);
     let mut out = Attached {
         clause: own.start..own.end,
@@ -245,8 +328,38 @@ pub(crate) fn attach(
         && let Some(next) = sentences.get(s + 1)
         && BACK.is_match(&text[next.clone()])
         && spans.get(i + 1).is_none_or(|n| n.start >= next.end)
+        && follow(next.start, next.end, Attribution::NextSentence, &mut out)
     {
-        follow(next.start, next.end, Attribution::NextSentence, &mut out);
+        return out;
+    }
+    if out.denied.is_some() {
+        return out;
+    }
+    let Some(at) = sentence_of(sentences, value.start) else {
+        return out;
+    };
+    // The list items above ("- **Target:** the farmer").
+    for s in list_around(text, sentences, spans, at) {
+        let (o, _) = nearest(text, s.clone(), value, extra);
+        out.region_spans.push(s);
+        if let Some(o) = o {
+            out.object = Some(o);
+            out.attribution = Attribution::ListAbove;
+            return out;
+        }
+    }
+    // The sentence before, when the claim refers back to it and it states no depth.
+    if at > 0
+        && BEFORE_REF.is_match(&text[own.start..value.start])
+        && !spans[..i]
+            .iter()
+            .any(|v| v.start >= sentences[at - 1].start)
+    {
+        let prev = sentences[at - 1].clone();
+        if let Some(p) = phrases(text, prev, extra).into_iter().next() {
+            out.object = Some(p);
+            out.attribution = Attribution::SentenceBefore;
+        }
     }
     out
 }

@@ -168,6 +168,10 @@ pub enum Attribution {
     Correction,
     /// In the other cells of its table row.
     TableRow,
+    /// In the list items right above its line.
+    ListAbove,
+    /// In the sentence before, which the claim refers back to ("Its region …").
+    SentenceBefore,
 }
 
 impl Attribution {
@@ -179,6 +183,8 @@ impl Attribution {
             Attribution::NextSentence => "in the next sentence, which refers back to it",
             Attribution::Correction => "in the correction after a denial",
             Attribution::TableRow => "in its table row",
+            Attribution::ListAbove => "in the list items above it",
+            Attribution::SentenceBefore => "in the sentence before, which it refers back to",
         }
     }
 }
@@ -265,7 +271,33 @@ pub fn extract_in(text: &str, extra_nouns: &[String], matrix: Option<&[Vec<f64>]
             denied: a.denied,
         });
     }
+    restated(text, &mut claims);
     claims
+}
+
+/// A value restated in brackets right after a claim ("1.84 meters (184 cm)", "around 2 m
+/// (the matrix shows 1.84)") is about what that claim is about.
+fn restated(text: &str, claims: &mut [Claim]) {
+    static OPEN: LazyLock<Regex> =
+        LazyLock::new(|| Regex::new(r"^\s*[(\[][^()\[\]\n]{0,40}$").expect("static regex"));
+    for i in 1..claims.len() {
+        let (prev, this) = (&claims[i - 1], &claims[i]);
+        let (Some(gap), Some(after)) = (
+            text.get(prev.span.end..this.span.start),
+            text.get(this.span.end..),
+        ) else {
+            continue;
+        };
+        let closes = after.trim_start().starts_with([')', ']']);
+        if closes && OPEN.is_match(gap) && this.object.is_none() {
+            let (object, region, attribution) =
+                (prev.object.clone(), prev.region.clone(), prev.attribution);
+            let c = &mut claims[i];
+            c.object = object;
+            c.region = c.region.take().or(region);
+            c.attribution = attribution;
+        }
+    }
 }
 
 #[cfg(test)]

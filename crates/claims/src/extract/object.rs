@@ -62,11 +62,6 @@ pub(crate) fn phrases(text: &str, span: Range<usize>, extra: &[String]) -> Vec<N
         {
             continue;
         }
-        // "row 6", "column 3", "step 12": an index, not an object.
-        let after = text[r.end..].trim_start_matches([' ', '#']);
-        if after.starts_with(|c: char| c.is_ascii_digit()) {
-            continue;
-        }
         let mut start = r.start;
         let mut next = r.start;
         for j in (i.saturating_sub(4)..i).rev() {
@@ -87,7 +82,11 @@ pub(crate) fn phrases(text: &str, span: Range<usize>, extra: &[String]) -> Vec<N
             }
             next = words[j].0.start;
         }
-        if NEED_ARTICLE.contains(&noun.as_str()) && start == r.start && !w.ends_with('s') {
+        if NEED_ARTICLE.contains(&noun.as_str())
+            && start == r.start
+            && !w.ends_with('s')
+            && !modified(text, &words, i, r.start)
+        {
             continue;
         }
         out.push(NamedObject {
@@ -97,6 +96,28 @@ pub(crate) fn phrases(text: &str, span: Range<usize>, extra: &[String]) -> Vec<N
         });
     }
     out
+}
+
+/// Whether the noun at word `i` (starting at `at`) stands as a noun without an article: after
+/// an adjective ("green plant"), or opening a line, a sentence, a label or a cell ("Target:
+/// target", "| post |").
+fn modified(text: &str, words: &[(Range<usize>, String)], i: usize, at: usize) -> bool {
+    const NOT_MODIFIERS: &[&str] = &[
+        "i", "we", "you", "it", "they", "he", "she", "to", "will", "would", "should", "can",
+        "could", "must", "may", "might", "as", "so", "very",
+    ];
+    let before = text[..at].trim_end_matches([' ', '*', '_']);
+    let opens = before.chars().next_back().is_none_or(|c| {
+        matches!(
+            c,
+            '\n' | '.' | ':' | '|' | '-' | '(' | '•' | '>' | ';' | '!' | '?'
+        )
+    });
+    let adjective = i > 0
+        && words[i - 1].0.end + 1 == at
+        && !NOT_MODIFIERS.contains(&words[i - 1].1.as_str())
+        && !NOT_ADJECTIVES.contains(&words[i - 1].1.as_str());
+    opens || adjective
 }
 
 /// A denial between a phrase and the value (`is not at`, `does not belong to`, `not`,
@@ -115,9 +136,23 @@ fn denied(text: &str, phrase: &Range<usize>, value: &Range<usize>) -> bool {
     } else {
         value.end..phrase.start
     };
-    let near = gap.len() <= 60 && NOT.is_match(&text[gap]);
+    static AFTER: LazyLock<Regex> = LazyLock::new(|| {
+        Regex::new(r"(?i)^(?:\s+[\w-]+){0,2}?\s+(?:is|are|was|were)\s+(?:not|n't)\s+(?:at|on|in|the|that|this|where|what|from|part|located|what)\b|^\s+(?:isn't|aren't|wasn't)\s+(?:at|the|that|this|where|from)\b|^\s+(?:does|do|did)\s*(?:not|n't)\s+(?:have|show|correspond|belong|match|sit|stand)\b")
+            .expect("static regex")
+    });
+    // A sentence that opens with "Not" denies what it names before the value.
+    let line_start = text[..phrase.start.min(value.start)]
+        .rfind(['\n', '.', '!', '?', ';'])
+        .map_or(0, |i| i + 1);
+    let opens_not = phrase.end <= value.start
+        && super::values::starts_with_ignore_case(text[line_start..].trim_start(), "not ");
+    let near = opens_not || gap.len() <= 60 && NOT.is_match(&text[gap]);
     let back = super::values::before(text, phrase.start, 32);
-    near || BEFORE.is_match(back)
+    let mut end = (phrase.end + 40).min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    near || BEFORE.is_match(back) || AFTER.is_match(&text[phrase.end..end])
 }
 
 /// The phrase of `text[span]` nearest to the value, preferring ones the text does not deny

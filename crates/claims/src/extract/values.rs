@@ -228,10 +228,22 @@ impl Taken {
 fn bound_before(text: &str, start: usize) -> Option<(Bound, usize)> {
     let back = before(text, start, 28);
     let base = start - back.len();
-    if let Some(m) = BELOW.find(back) {
+    // An arrow (`crate -> 1.1 m`, `=>`) or a comparison sign's other half is no bound.
+    let arrow = |at: usize| {
+        let sign = text[at..].chars().next();
+        matches!(sign, Some('>' | '<'))
+            && text[..at]
+                .chars()
+                .next_back()
+                .is_some_and(|c| matches!(c, '-' | '=' | '<' | '>'))
+    };
+    if let Some(m) = BELOW.find(back).filter(|m| !arrow(base + m.start())) {
         return Some((Bound::Below, base + m.start()));
     }
-    ABOVE.find(back).map(|m| (Bound::Above, base + m.start()))
+    ABOVE
+        .find(back)
+        .filter(|m| !arrow(base + m.start()))
+        .map(|m| (Bound::Above, base + m.start()))
 }
 
 fn with_bound(text: &str, span: Range<usize>, v: f64, decimals: u8) -> (Range<usize>, Claimed) {
