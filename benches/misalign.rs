@@ -118,7 +118,14 @@ fn once(root: &Path) -> usize {
         .flat_map(|e| &e.claimed)
         .map(|s| s.findings.len())
         .sum();
-    let out = render(std::slice::from_ref(&r), Format::Table, 20);
+    let out = render(
+        std::slice::from_ref(&r),
+        Format::Table,
+        agrivln_claims::report::Listing {
+            limit: 20,
+            ..Default::default()
+        },
+    );
     assert!(out.contains("scale-run"));
     claims
 }

@@ -58,9 +58,8 @@ pub fn ground(
     let mut todo: Vec<(EpisodeId, TimeKey, String)> = Vec::new();
     let mut files: BTreeMap<EpisodeId, EpisodeMarks> = BTreeMap::new();
     for ((id, key), objects) in wanted(runs) {
-        if !files.contains_key(&id) {
-            let m = EpisodeMarks::load(folder, id)?.unwrap_or_else(|| EpisodeMarks::new(id));
-            files.insert(id, m);
+        if let std::collections::btree_map::Entry::Vacant(slot) = files.entry(id) {
+            slot.insert(EpisodeMarks::load(folder, id)?.unwrap_or_else(|| EpisodeMarks::new(id)));
         }
         let known = &files[&id];
         for o in objects {

@@ -58,9 +58,15 @@ impl Folder {
     }
 }
 
-/// The marks folder of a dataset when none is given.
+/// The marks folder of a dataset when none is given: beside its episodes (so for a dataset
+/// given as one episode folder, beside that folder), where the viewer and the figures look.
 pub(crate) fn default_folder(dataset: &Path) -> PathBuf {
-    dataset.join(DEFAULT_FOLDER)
+    match Dataset::discover(dataset) {
+        Ok((d, _)) if d.episodes.len() == 1 && d.episodes[0].dir == d.root => {
+            agrivln_claims::marks::default_folder(&d.root)
+        }
+        _ => dataset.join(DEFAULT_FOLDER),
+    }
 }
 
 #[derive(Debug, clap::Args)]

@@ -23,7 +23,6 @@ const MIN_RECALL: f64 = 0.99;
 const MIN_PRECISION: f64 = 0.99;
 const MIN_MISALIGNED_FLAGGED: f64 = 0.95;
 const MAX_ALIGNED_FLAGGED: f64 = 0.01;
-const MAX_NEGATIONS_FLAGGED: usize = 0;
 const MIN_MISALIGNED_FLAGGED_LABEL_FREE: f64 = 0.09;
 const MIN_MISALIGNED_FLAGGED_MARKED: f64 = 0.95;
 const MAX_ALIGNED_FLAGGED_MARKED: f64 = 0.01;
@@ -205,8 +204,8 @@ fn the_finder_scores_at_least_the_floors() {
     );
     floor(
         "negations flagged",
-        o.negations_flagged <= MAX_NEGATIONS_FLAGGED,
-        format!("{} > {MAX_NEGATIONS_FLAGGED}", o.negations_flagged),
+        o.negations_flagged == 0,
+        format!("{} > 0", o.negations_flagged),
     );
     floor(
         "misaligned flagged without labels",

@@ -186,7 +186,7 @@ fn marks_give_label_free_episodes_object_verdicts() {
             &[
                 "marks",
                 "add",
-                s(&ds),
+                s(ds),
                 "farm_1",
                 t,
                 "the crate",
@@ -194,7 +194,7 @@ fn marks_give_label_free_episodes_object_verdicts() {
                 &cell,
                 &next,
             ],
-            &cache,
+            cache,
         );
         assert!(String::from_utf8_lossy(&said.stderr).contains("the crate marked at"));
         ok(&said);
@@ -202,11 +202,32 @@ fn marks_give_label_free_episodes_object_verdicts() {
     let file = ds.join(".agrivln-marks/farm_1.json");
     assert!(file.is_file());
     // The dataset reads as before: the marks folder is hidden.
-    ok(&agrivln(&["check", s(&ds)], &cache));
-    let listed = ok(&agrivln(&["marks", "list", s(&ds)], &cache));
+    ok(&agrivln(&["check", s(ds)], cache));
+    let listed = ok(&agrivln(&["marks", "list", s(ds)], cache));
     assert_eq!(listed.lines().count(), 2, "{listed}");
     assert!(listed.contains(&format!("({cell})")), "{listed}");
 
+    // The viewer and the figures read claims through `find_episode`: the same marks apply.
+    let (dataset, _) = agrivln_core::episode::Dataset::discover(ds).unwrap();
+    let (ep, _) =
+        agrivln_core::episode::Episode::load(dataset.episodes[0].id, &dataset.episodes[0].dir)
+            .unwrap();
+    let source = agrivln_claims::source::MatrixSource::npz(depth, MatrixSize::DEFAULT).unwrap();
+    let found = agrivln_claims::finder::find_episode(&ep, &run.join("farm_1"), &source)
+        .unwrap()
+        .unwrap();
+    let seen: Vec<(&str, agrivln_claims::Verdict)> = found
+        .claimed
+        .iter()
+        .map(|st| (st.time.as_str(), st.findings[0].verdict))
+        .collect();
+    assert_eq!(
+        seen,
+        [
+            ("0'0", agrivln_claims::Verdict::Consistent),
+            ("0'2", agrivln_claims::Verdict::ObjectMismatch)
+        ]
+    );
     let marked = misalign(&[]);
     assert_eq!(
         verdicts(&marked),
@@ -242,14 +263,14 @@ fn marks_give_label_free_episodes_object_verdicts() {
         &[
             "marks",
             "add",
-            s(&ds),
+            s(ds),
             "farm_1",
             "0'2",
             "the crate",
             "--box",
             &bx,
         ],
-        &cache,
+        cache,
     ));
     assert_eq!(
         verdicts(&misalign(&[])),
@@ -259,8 +280,8 @@ fn marks_give_label_free_episodes_object_verdicts() {
         ]
     );
     ok(&agrivln(
-        &["marks", "remove", s(&ds), "farm_1", "0'2", "the crate"],
-        &cache,
+        &["marks", "remove", s(ds), "farm_1", "0'2", "the crate"],
+        cache,
     ));
 
     // Bad input: one sentence naming the file and the entry, and a non-zero exit.
@@ -268,28 +289,28 @@ fn marks_give_label_free_episodes_object_verdicts() {
         &[
             "marks",
             "add",
-            s(&ds),
+            s(ds),
             "farm_1",
             "0'0",
             "the crate",
             "--cells",
             "0,3",
         ],
-        &cache,
+        cache,
     ));
     assert!(e.contains("counts from 0"), "{e}");
     let e = err(&agrivln(
         &[
             "marks",
             "add",
-            s(&ds),
+            s(ds),
             "farm_1",
             "99'9",
             "the crate",
             "--cells",
             "1,3",
         ],
-        &cache,
+        cache,
     ));
     assert!(e.contains("has no frame at 99'9"), "{e}");
     let good: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
@@ -302,27 +323,27 @@ fn marks_give_label_free_episodes_object_verdicts() {
     let args = [
         "misalign",
         "--dataset",
-        s(&ds),
+        s(ds),
         "--run",
-        s(&run),
+        s(run),
         "--depth-dir",
-        s(&depth),
+        s(depth),
         "--quiet",
     ];
-    let e = err(&agrivln(&args, &cache));
+    let e = err(&agrivln(&args, cache));
     assert!(
         e.contains("farm_1.json") && e.contains("marks[0]") && e.contains("count from 1"),
         "{e}"
     );
     with_cell(serde_json::json!([40, 3]));
-    let e = err(&agrivln(&args, &cache));
+    let e = err(&agrivln(&args, cache));
     assert!(e.contains("outside the 16×9 matrix"), "{e}");
     std::fs::write(
         &file,
         b"{\"format\": \"something else\", \"episode\": \"farm_1\", \"marks\": []}",
     )
     .unwrap();
-    let e = err(&agrivln(&["marks", "list", s(&ds)], &cache));
+    let e = err(&agrivln(&["marks", "list", s(ds)], cache));
     assert!(e.contains("not an agrivln marks file"), "{e}");
 }
 

@@ -5,22 +5,14 @@
 
 use agrivln_synth::rng::Rng;
 
-use super::draw::Draw;
+use super::draw::{Draw, Uses};
 use super::family::{About, ClaimSpec, Pick};
-use super::formats::{Format, Written};
+use super::formats::Written;
 use super::frames::Frame;
 use super::margin::{FAR, hull};
 use super::objects::{self, Kind, Naming};
-use super::regions::{Dir, Group};
+use super::regions::Dir;
 use super::shuffle::shuffle;
-
-/// What the text does with one claim: its value formats in text order and its region
-/// slot's group, if it has one.
-#[derive(Debug, Clone, Default)]
-pub struct Uses {
-    pub formats: Vec<Format>,
-    pub region: Option<Group>,
-}
 
 /// A drawn claim.
 #[derive(Debug, Clone)]

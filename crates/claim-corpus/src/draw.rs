@@ -4,13 +4,20 @@
 
 use agrivln_synth::rng::Rng;
 
-use super::choose::Uses;
 use super::family::{ClaimSpec, Pick, RegionTruth};
-use super::formats::{Shape, Written};
+use super::formats::{Format, Shape, Written};
 use super::frames::Frame;
 use super::margin::{FAR, clear_of, hull_of, margin, reach};
 use super::regions::{self, Dir, Group};
 use super::shuffle::shuffle;
+
+/// What the text does with one claim: its value formats in text order and its region
+/// slot's group, if it has one.
+#[derive(Debug, Clone, Default)]
+pub struct Uses {
+    pub formats: Vec<Format>,
+    pub region: Option<Group>,
+}
 
 /// Values under this are "near": what misattributed values mostly are.
 const NEAR: f64 = 3.0;

@@ -5,7 +5,8 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use agrivln_synth::rng::Rng;
 
-use super::choose::{self, Choice, Uses};
+use super::choose::{self, Choice};
+use super::draw::Uses;
 use super::family::{Align, Family};
 use super::frames::Frame;
 use super::label::{ClaimLabel, ObjectLabel, Thought, Truth};

@@ -3,8 +3,8 @@
 
 use std::fmt::Write as _;
 
+use super::cases::{Case, cited_objects, clause_text};
 use super::region::describe_regions;
-use super::report::{Case, cited_objects, clause_text};
 use super::resolve::tolerance;
 use super::verdict::AMBIGUOUS_REGIONS;
 use super::{Finding, Verdict, cell_label, extract::trim};

@@ -178,13 +178,16 @@ fn step_text(p: &Prediction) -> Option<&str> {
         .or_else(|| p.extra.get("raw_reply").and_then(|v| v.as_str()))
 }
 
-/// One episode; `Ok(None)` when the run has no predictions for it.
+/// One episode; `Ok(None)` when the run has no predictions for it. The marks in the
+/// dataset's own marks folder (`marks::default_folder`) are its object truth where it has
+/// no label maps: the viewer and the figures see what `agrivln misalign` sees.
 pub fn find_episode(
     ep: &Episode,
     dir: &Path,
     source: &MatrixSource,
 ) -> Result<Option<EpisodeFindings>, String> {
-    find_episode_marked(ep, dir, source, &[])
+    let marks = super::marks::default_folder(&ep.dir);
+    find_episode_marked(ep, dir, source, &[Some(&marks)])
 }
 
 /// [`find_episode`] with object marks as the truth of the frames that have no label map:

@@ -7,6 +7,7 @@
 //! partition and "ahead"), [`resolve`] (cells and tolerance), [`verdict`], [`truth`]
 //! (label maps), [`finder`] (a whole run from disk) and [`report`] (summaries and cases).
 
+pub mod cases;
 pub mod explain;
 pub mod extract;
 pub mod finder;

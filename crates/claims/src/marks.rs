@@ -24,6 +24,15 @@ pub const FORMAT: &str = "agrivln-marks/1";
 /// The marks folder used when none is given: hidden, so the dataset reads as before.
 pub const DEFAULT_FOLDER: &str = ".agrivln-marks";
 
+/// The marks folder of the dataset holding the episode folder `episode_dir` when none is
+/// given: `{dataset}/.agrivln-marks`, beside the episodes.
+pub fn default_folder(episode_dir: &Path) -> PathBuf {
+    episode_dir
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(DEFAULT_FOLDER)
+}
+
 /// Marks beyond this many in one file are refused, so a damaged file cannot take memory.
 const MAX_MARKS: usize = 100_000;
 

@@ -132,6 +132,13 @@ fn decides(words: &str) -> bool {
     DECIDES.is_match(words)
 }
 
+/// A list of one stretch, to which more are added.
+fn one(r: Range<usize>) -> Vec<Range<usize>> {
+    let mut v = Vec::with_capacity(2);
+    v.push(r);
+    v
+}
+
 /// What a claim is attached to.
 pub(crate) struct Attached {
     pub clause: Range<usize>,
@@ -253,7 +260,7 @@ pub(crate) fn attach(
         let (right, _) = nearest(text, ce..own.end, value, extra);
         let denied = denied_there.or(believed);
         if denied.is_some() {
-            let mut region_spans = vec![ce..own.end];
+            let mut region_spans = one(ce..own.end);
             if let Some(p) = &right
                 && let Some(r) = trailing_place(text, p.span.end)
             {
@@ -275,7 +282,7 @@ pub(crate) fn attach(
     let (found, denied) = nearest(text, own.start..own.end, value, extra);
     let mut out = Attached {
         clause: own.start..own.end,
-        region_spans: vec![own.start..own.end],
+        region_spans: one(own.start..own.end),
         object: None,
         attribution: Attribution::None,
         denied: denied.clone(),
@@ -304,7 +311,7 @@ pub(crate) fn attach(
         } else {
             how
         };
-        let mut spans = vec![p.span.clone()];
+        let mut spans = one(p.span.clone());
         if let Some(r) = trailing_place(text, p.span.end) {
             spans.push(r);
         }

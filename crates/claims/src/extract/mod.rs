@@ -215,6 +215,9 @@ pub struct Claim {
     pub denied: Option<NamedObject>,
 }
 
+/// A table claim's row and the row's other cells.
+type RowContext = (Range<usize>, Vec<Range<usize>>);
+
 static HEDGE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
         r"(?i)(?:approximately|approx\.?|about|around|roughly|nearly|almost|close to|~|≈)\s*$",
@@ -235,7 +238,7 @@ pub fn extract_in(text: &str, extra_nouns: &[String], matrix: Option<&[Vec<f64>]
     let mut taken = values::Taken::default();
     let rows = table::mentions(text, &mut taken);
     let printed = matrix.map(values::printed_keys);
-    let mut all: Vec<(values::Mention, Option<(Range<usize>, Vec<Range<usize>>)>)> = rows
+    let mut all: Vec<(values::Mention, Option<RowContext>)> = rows
         .into_iter()
         .map(|t| (t.mention, Some((t.row, t.context))))
         .collect();

@@ -141,11 +141,18 @@ fn denied(text: &str, phrase: &Range<usize>, value: &Range<usize>) -> bool {
             .expect("static regex")
     });
     // A sentence that opens with "Not" denies what it names before the value.
-    let line_start = text[..phrase.start.min(value.start)]
+    // Looked for a little way back only: a scan to the sentence's start for every phrase
+    // made a long sentence quadratic.
+    let at = phrase.start.min(value.start);
+    let back = super::values::before(text, at, 120);
+    let line_start = back
         .rfind(['\n', '.', '!', '?', ';'])
-        .map_or(0, |i| i + 1);
+        .map(|i| at - back.len() + i + 1)
+        .or((back.len() == at).then_some(0));
     let opens_not = phrase.end <= value.start
-        && super::values::starts_with_ignore_case(text[line_start..].trim_start(), "not ");
+        && line_start.is_some_and(|l| {
+            super::values::starts_with_ignore_case(text[l..].trim_start(), "not ")
+        });
     let near = opens_not || gap.len() <= 60 && NOT.is_match(&text[gap]);
     let back = super::values::before(text, phrase.start, 32);
     let mut end = (phrase.end + 40).min(text.len());
