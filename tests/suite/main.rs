@@ -51,6 +51,7 @@ mod sample_run;
 mod synth;
 mod tui_cli;
 mod tui_defects;
+mod tui_marks;
 mod tui_overlay_synth;
 mod tui_overlays;
 mod tui_scale;

@@ -103,6 +103,11 @@ actions! {
     Zoom = "zoom", "zoom a panel (cycles)";
     /// Episode: toggle the misalignment cursor on the depth matrix.
     Cursor = "cursor", "misalignment cursor on / off";
+    /// Cursor: add the cursor's cell to the object mark being made, or take it out.
+    MarkCell = "mark_cell", "add / remove the cell from the object mark";
+    /// Cursor: name the object on the marked cells (the cursor's cell when none is) and
+    /// save the mark for `agrivln misalign` (`agrivln marks`).
+    MarkObject = "mark_object", "name the object on the marked cells and save";
     /// Cursor one matrix cell left.
     CursorLeft = "cursor_left", "cursor left";
     /// Cursor one matrix cell right.

@@ -49,6 +49,8 @@ fn episode(f: &mut Frame, area: Rect, app: &App) {
                 Command::NextDisagreement,
                 Command::NextMarker,
                 Command::Cursor,
+                Command::MarkCell,
+                Command::MarkObject,
                 Command::Zoom,
                 Command::NextRun,
                 Command::ToggleRaw,
@@ -60,7 +62,11 @@ fn episode(f: &mut Frame, area: Rect, app: &App) {
             Command::NextMismatch,
         ),
     );
-    f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
+    let footer = match app.mark_naming() {
+        Some((name, cells)) => panels::matrix::naming_line(app, name, cells),
+        None => hints,
+    };
+    f.render_widget(Paragraph::new(footer).style(app.theme.base()), l.footer);
     let _ = area;
 }
 

@@ -199,13 +199,17 @@ mod tests {
             map(&press('q'), &typing, &g, &keys),
             Some(Action::Type('q'))
         );
-        let ep = Mode::Episode { cursor: None };
+        let ep = Mode::Episode {
+            cursor: None,
+            mark: None,
+        };
         assert_eq!(
             map(&press('l'), &ep, &g, &keys),
             Some(Action::Command(Command::StepForward))
         );
         let cur = Mode::Episode {
             cursor: Some((1, 1)),
+            mark: None,
         };
         assert_eq!(
             map(&press('l'), &cur, &g, &keys),
@@ -222,7 +226,10 @@ mod tests {
         let g = Geometry::default();
         let ctrl_c = Event::Key(KeyEvent::new(KeyCode::Char('c'), KeyModifiers::CONTROL));
         for mode in [
-            Mode::Episode { cursor: None },
+            Mode::Episode {
+                cursor: None,
+                mark: None,
+            },
             Mode::Browser { typing: false },
             Mode::Browser { typing: true },
         ] {
@@ -264,7 +271,10 @@ mod tests {
         let g = compute(&input);
         let e = g.episode.as_ref().unwrap();
         let m = e.matrix.unwrap();
-        let ep = Mode::Episode { cursor: None };
+        let ep = Mode::Episode {
+            cursor: None,
+            mark: None,
+        };
         assert_eq!(
             map(
                 &click(m.body.x + m.cell_w * 3 + 1, m.body.y + 2),
@@ -287,7 +297,10 @@ mod tests {
         assert!(fx < 0.1 && fy < 0.1, "{fx} {fy}");
         let ann = Mode::Overlay(
             crate::mode::Overlay::Help,
-            Box::new(Mode::Episode { cursor: None }),
+            Box::new(Mode::Episode {
+                cursor: None,
+                mark: None,
+            }),
         );
         assert_eq!(
             map(&click(img.x, img.y), &ann, &g, &keys),

@@ -27,6 +27,15 @@ pub enum Screen {
     Annotate,
 }
 
+/// An object mark being made on the matrix: the cells so far, `(col, row)`, and the
+/// object's name while it is typed.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MarkDraft {
+    pub cells: std::collections::BTreeSet<(usize, usize)>,
+    /// The name typed so far, once the cells are done.
+    pub naming: Option<String>,
+}
+
 /// What the viewer is doing.
 #[derive(Debug)]
 pub enum Mode {
@@ -35,8 +44,12 @@ pub enum Mode {
         /// The search line is being typed.
         typing: bool,
     },
-    /// One episode; the misalignment cursor on a matrix cell `(col, row)` when on.
-    Episode { cursor: Option<(usize, usize)> },
+    /// One episode; the misalignment cursor on a matrix cell `(col, row)` when on, and an
+    /// object mark being made with it.
+    Episode {
+        cursor: Option<(usize, usize)>,
+        mark: Option<MarkDraft>,
+    },
     /// Annotation (`agrivln annotate`): the session, and a note while one is typed.
     Annotate(Box<Annotation>),
     /// An overlay over a mode.
@@ -89,7 +102,15 @@ impl Mode {
     /// The misalignment cursor, in the episode view.
     pub fn cursor(&self) -> Option<(usize, usize)> {
         match self.base() {
-            Mode::Episode { cursor } => *cursor,
+            Mode::Episode { cursor, .. } => *cursor,
+            _ => None,
+        }
+    }
+
+    /// The object mark being made, in the episode view.
+    pub fn mark(&self) -> Option<&MarkDraft> {
+        match self.base() {
+            Mode::Episode { mark, .. } => mark.as_ref(),
             _ => None,
         }
     }
@@ -115,6 +136,12 @@ impl Mode {
         match self {
             Mode::Browser { typing } => *typing,
             Mode::Annotate(a) => a.typing.is_some(),
+            Mode::Episode {
+                mark: Some(MarkDraft {
+                    naming: Some(_), ..
+                }),
+                ..
+            } => true,
             _ => false,
         }
     }
@@ -126,8 +153,10 @@ impl Mode {
         } else {
             match self.base() {
                 Mode::Browser { .. } => Context::Browser,
-                Mode::Episode { cursor: Some(_) } => Context::Cursor,
-                Mode::Episode { cursor: None } => Context::Episode,
+                Mode::Episode {
+                    cursor: Some(_), ..
+                } => Context::Cursor,
+                Mode::Episode { cursor: None, .. } => Context::Episode,
                 Mode::Annotate(_) => Context::Annotate,
                 Mode::Overlay(..) => unreachable!("base() peels overlays"),
             }

@@ -8,6 +8,7 @@ mod claims;
 mod dashboard;
 mod export;
 mod live;
+mod marks;
 mod prepare;
 mod results;
 mod update;

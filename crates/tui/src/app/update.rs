@@ -295,7 +295,10 @@ impl App {
         self.view.playing = false;
         self.view.scroll = 0;
         self.view.matrix_scroll = (0, 0);
-        self.mode = Mode::Episode { cursor: None };
+        self.mode = Mode::Episode {
+            cursor: None,
+            mark: None,
+        };
         self.set_step(0);
     }
 
@@ -310,12 +313,18 @@ impl App {
     }
 
     fn set_cursor(&mut self, cell: Option<(usize, usize)>) {
-        if let Mode::Episode { cursor } = &mut self.mode {
+        if let Mode::Episode { cursor, mark } = &mut self.mode {
             *cursor = cell;
+            if cell.is_none() && mark.take().is_some() {
+                self.status = Some("object mark dropped".into());
+            }
         }
     }
 
     fn update_episode(&mut self, a: Action) {
+        if self.mode.typing() {
+            return self.update_naming(a);
+        }
         let last = self.view.steps.len().saturating_sub(1);
         let step = self.view.step;
         let (cols, rows) = self.matrix_shape();
@@ -352,7 +361,11 @@ impl App {
         }
         match c {
             Command::Back => {
-                if self.cursor().is_some() {
+                if let Mode::Episode { mark, .. } = &mut self.mode
+                    && mark.take().is_some()
+                {
+                    self.status = Some("object mark dropped".into());
+                } else if self.cursor().is_some() {
                     self.set_cursor(None);
                 } else if self.view.zoom.is_some() {
                     self.view.zoom = None;
@@ -450,6 +463,8 @@ impl App {
                     }));
                 }
             }
+            Command::MarkCell => self.toggle_mark_cell(),
+            Command::MarkObject => self.start_naming(),
             Command::PageUp => self.view.scroll = self.view.scroll.saturating_sub(5),
             Command::PageDown => {
                 self.view.scroll = self

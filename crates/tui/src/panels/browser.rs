@@ -275,6 +275,8 @@ fn short_name(a: Command) -> &'static str {
         Command::NextDisagreement => "disagree",
         Command::NextMarker => "marker",
         Command::Cursor => "cursor",
+        Command::MarkCell => "mark cell",
+        Command::MarkObject => "name object",
         Command::Zoom => "zoom",
         Command::NextRun => "run",
         Command::ToggleRaw => "raw",

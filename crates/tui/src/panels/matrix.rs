@@ -125,11 +125,12 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
                     .take(g.shown_cols)
                     .map(|(c, &v)| {
                         let on_cursor = app.cursor() == Some((c, r));
+                        let marked = app.mode().mark().is_some_and(|m| m.cells.contains(&(c, r)));
                         match cited.get(&(c, r)) {
-                            Some(&verdict) if !on_cursor => {
+                            Some(&verdict) if !on_cursor && !marked => {
                                 super::claims::cited_cell(app, v, cw, verdict)
                             }
-                            _ => cell(app, v, d.lo, d.hi, cw, on_cursor),
+                            _ => cell(app, v, d.lo, d.hi, cw, on_cursor, marked),
                         }
                     })
                     .collect::<Vec<_>>(),
@@ -139,9 +140,46 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
     f.render_widget(Paragraph::new(lines).style(t.base()), body);
 }
 
-fn cell(app: &App, v: f32, lo: f32, hi: f32, cw: usize, on_cursor: bool) -> Span<'static> {
+/// The footer while an object mark is named: what is typed, and what the keys do.
+pub(crate) fn naming_line(app: &App, name: &str, cells: usize) -> Line<'static> {
     let t = &app.theme;
-    let sep = if on_cursor { "▶" } else { " " };
+    // A mark that could not be saved says why here, beside the name kept for another try.
+    let status = app
+        .status
+        .as_ref()
+        .map(|s| Span::styled(format!(" {s} "), t.strong(t.warn)));
+    Line::from_iter(status.into_iter().chain([
+        Span::styled(
+            format!(
+                " object on {cells} marked cell{}: ",
+                if cells == 1 { "" } else { "s" }
+            ),
+            t.strong(t.accent),
+        ),
+        Span::styled(format!("{}▏", agrivln_core::text::visible(name)), t.base()),
+        Span::styled(
+            "  enter saves the mark, esc goes back to the cells",
+            t.dimmed(),
+        ),
+    ]))
+}
+
+/// One value; `marked`: in the object mark being made (`+`).
+fn cell(
+    app: &App,
+    v: f32,
+    lo: f32,
+    hi: f32,
+    cw: usize,
+    on_cursor: bool,
+    marked: bool,
+) -> Span<'static> {
+    let t = &app.theme;
+    let sep = match (on_cursor, marked) {
+        (true, _) => "▶",
+        (false, true) => "+",
+        _ => " ",
+    };
     let s = format!("{sep}{}", value_text(v, cw.saturating_sub(1)));
     if on_cursor {
         return Span::styled(
@@ -153,7 +191,11 @@ fn cell(app: &App, v: f32, lo: f32, hi: f32, cw: usize, on_cursor: bool) -> Span
         );
     }
     let c = color_of(v, lo, hi);
-    Span::styled(s, Style::default().bg(rgb(c)).fg(contrast(app, c)))
+    let style = Style::default().bg(rgb(c)).fg(contrast(app, c));
+    if marked {
+        return Span::styled(s, style.add_modifier(Modifier::BOLD | Modifier::UNDERLINED));
+    }
+    Span::styled(s, style)
 }
 
 /// The theme's text or background colour, whichever reads better on `c`.
