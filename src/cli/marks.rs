@@ -12,19 +12,22 @@ use agrivln_core::episode::{Dataset, Episode, EpisodeId, TimeKey};
 /// Arguments of `agrivln marks`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
-Marks are kept one file per episode in the marks folder (default: DATASET/.agrivln-marks,
-hidden, so the dataset reads as before; the A2A files are never changed), written whole and
-atomically. `misalign --dataset DATASET` reads them for every episode that has no label maps:
-a claim about a marked object that cites none of its cells is an object mismatch.
+Marks are kept one file per episode in the marks folder (default:
+DATASET/.agrivln-marks, hidden, so the dataset reads as before; the A2A files
+are never changed), written whole and atomically. `misalign --dataset DATASET`
+reads them for every episode that has no label maps: a claim about a marked
+object that cites none of its cells is an object mismatch.
 
-Cells are (row,col) counted from 1, row first, as misalign and the viewer write them, on the
-matrix the run's model was sent (16x9 unless the run says otherwise). A box is four fractions
-of the frame, x0,y0,x1,y1 from the top-left corner, and means every cell whose sampled pixel
-lies inside it, at any matrix size.
+Cells are (row,col) counted from 1, row first, as misalign and the viewer
+write them, on the matrix the run's model was sent (16x9 unless the run says
+otherwise). A box is four fractions of the frame, x0,y0,x1,y1 from the
+top-left corner, and means every cell whose sampled pixel lies inside it, at
+any matrix size.
 
 Examples:
   agrivln marks add episodes farm_1 \"2'4\" \"the crate\" --cells 5,1 5,2 6,1
-  agrivln marks add episodes farm_1 \"2'4\" \"the farmer\" --box 0.42,0.30,0.58,0.95 --target
+  agrivln marks add episodes farm_1 \"2'4\" \"the farmer\" --target \\
+      --box 0.42,0.30,0.58,0.95
   agrivln marks list episodes
   agrivln marks remove episodes farm_1 \"2'4\" \"the crate\"")]
 pub struct MarksArgs {

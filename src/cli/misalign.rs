@@ -15,34 +15,42 @@ use agrivln_depth::MatrixSize;
 /// Arguments of `agrivln misalign`.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
-Each step's thought (its raw reply when it has none) is read for depth claims: numbers with a
-length unit (0.44 m, 44 cm, four metres, half a metre, 1.27-to-1.49 meters, between 2 and 3 m),
-bounds (less than 1 m, more than 5 m), and numbers without a unit after the word depth, after
-a direction (left 3.21), under a table header such as Depth (m), or that the printed matrix
-holds (the minimum value of 0.54 …). Each is attached to the region words beside it (left,
-right, ahead/right ahead/in front, top, bottom, corners, row 3, column 5, cell (3, 8) or
-[3][8], counted from 0 or 1 as the matrix's shape and values allow) and to the object the
-thought names for it: in its clause, after a connective (0.44 m, so the person ahead …), or in
-a next sentence that refers back (This means the stump …). An object the thought denies the
-value to (the tank is not at 0.54 m) is not its object; a correction that follows is.
+Each step's thought (its raw reply when it has none) is read for depth claims:
+numbers with a length unit (0.44 m, 44 cm, four metres, half a metre,
+1.27-to-1.49 meters, between 2 and 3 m), bounds (less than 1 m, more than 5
+m), and numbers without a unit after the word depth, after a direction (left
+3.21), under a table header such as Depth (m), or that the printed matrix
+holds (the minimum value of 0.54 …). Each is attached to the region words
+beside it (left, right, ahead/right ahead/in front, top, bottom, corners, row
+3, column 5, cell (3, 8) or [3][8], counted from 0 or 1 as the matrix's shape
+and values allow) and to the object the thought names for it: in its clause,
+after a connective (0.44 m, so the person ahead …), or in a next sentence that
+refers back (This means the stump …). An object the thought denies the value
+to (the tank is not at 0.54 m) is not its object; a correction that follows
+is.
 
-Each claim is resolved against the matrix the model was sent at that step, rebuilt from the
-run's depth source (run.json) with the prompt's sampling and rounding: the cells printing the
-value or lying in the range or bound; for a value written with fewer decimals (~1.1 m) every
-cell it may be the rounding of, the named region's first; else the cells holding the nearest
-value within max(0.05 m, 5%), marked ≈. Regions: a 3×3 partition of the matrix, and ahead =
-the centre columns. Cells are written (row,col) counted from 1, in every output.
+Each claim is resolved against the matrix the model was sent at that step,
+rebuilt from the run's depth source (run.json) with the prompt's sampling and
+rounding: the cells printing the value or lying in the range or bound; for a
+value written with fewer decimals (~1.1 m) every cell it may be the rounding
+of, the named region's first; else the cells holding the nearest value within
+max(0.05 m, 5%), marked ≈. Regions: a 3×3 partition of the matrix, and ahead =
+the centre columns. Cells are written (row,col) counted from 1, in every
+output.
 
-Verdicts: consistent; region mismatch (the named region holds none of the matched cells);
-object mismatch (synthetic episodes: the named object is in view and no cited cell shows it);
-ambiguous (the value lies in 5 or more of the 9 regions and nothing narrows it); unresolved
-(no cell holds the value). Cases are ranked: the STOP that ended a failed episode (SR 0) with
-a mismatch in its thought, then other wrong actions after a mismatch before the episode was
-decided, then other mismatches (successful episodes, repeat STOPs), then ambiguous and
-unresolved claims; within a tier the larger navigation error first.
+Verdicts: consistent; region mismatch (the named region holds none of the
+matched cells); object mismatch (synthetic episodes: the named object is in
+view and no cited cell shows it); ambiguous (the value lies in 5 or more of
+the 9 regions and nothing narrows it); unresolved (no cell holds the value).
+Cases are ranked: the STOP that ended a failed episode (SR 0) with a mismatch
+in its thought, then other wrong actions after a mismatch before the episode
+was decided, then other mismatches (successful episodes, repeat STOPs), then
+ambiguous and unresolved claims; within a tier the larger navigation error
+first.
 
-Runs without run.json (the reference tools') on synthetic episodes are read against their
-exact depth; otherwise pass --depth-dir (and --matrix when it was not 16x9).")]
+Runs without run.json (the reference tools') on synthetic episodes are read
+against their exact depth; otherwise pass --depth-dir (and --matrix when it
+was not 16x9).")]
 pub struct MisalignArgs {
     /// The dataset the runs were made on.
     #[arg(long, short, value_name = "DATASET")]
