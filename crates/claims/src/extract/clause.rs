@@ -227,21 +227,26 @@ fn list_around(
         return out;
     }
     for s in sentences[..at].iter().rev().take(4) {
-        let claims_here = spans.iter().any(|v| v.start >= s.start && v.start < s.end);
-        if claims_here || !ITEM.is_match(&text[s.clone()]) {
+        if states_depth(spans, s) || !ITEM.is_match(&text[s.clone()]) {
             break;
         }
         out.push(s.clone());
     }
     // Then the items below ("- Depth: 1.17 m\n- Object: target").
     for s in sentences[at + 1..].iter().take(4) {
-        let claims_here = spans.iter().any(|v| v.start >= s.start && v.start < s.end);
-        if claims_here || !ITEM.is_match(&text[s.clone()]) {
+        if states_depth(spans, s) || !ITEM.is_match(&text[s.clone()]) {
             break;
         }
         out.push(s.clone());
     }
     out
+}
+
+/// Whether a claim's value starts in `s`: a binary search of the sorted spans, since a scan
+/// for every claim made a long list quadratic.
+fn states_depth(spans: &[Range<usize>], s: &Range<usize>) -> bool {
+    let i = spans.partition_point(|v| v.start < s.start);
+    spans.get(i).is_some_and(|v| v.start < s.end)
 }
 
 /// Attaches claim `i` (its own clause `own`) to an object and regions.
@@ -358,9 +363,7 @@ pub(crate) fn attach(
     // The sentence before, when the claim refers back to it and it states no depth.
     if at > 0
         && BEFORE_REF.is_match(&text[own.start..value.start])
-        && !spans[..i]
-            .iter()
-            .any(|v| v.start >= sentences[at - 1].start)
+        && !states_depth(&spans[..i], &(sentences[at - 1].start..value.start))
     {
         let prev = sentences[at - 1].clone();
         if let Some(p) = phrases(text, prev, extra).into_iter().next() {
