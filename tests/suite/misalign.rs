@@ -505,3 +505,66 @@ fn a_run_without_claims_says_so() {
     );
     assert_eq!(v["cases"], serde_json::json!([]), "{v:#}");
 }
+
+/// The finder keeps a summary of each frame it read (matrix and frame truth) in the
+/// ground-truth cache: a second pass reads it instead of the depth and label maps and finds
+/// the same, and a damaged or foreign summary is built again rather than believed.
+#[test]
+fn a_frame_summary_is_kept_read_back_and_rebuilt_when_damaged() {
+    let d = tempfile::tempdir().unwrap();
+    let (ds, cache) = (d.path().join("ds"), d.path().join("cache"));
+    let o = agrivln(&["synth", "--out", s(&ds), "--scenes", "farm"], &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = d.path().join("run");
+    std::fs::create_dir_all(run.join("farm_1")).unwrap();
+    let preds = serde_json::json!([
+        {"time": "0'0", "action": "[FORWARD]", "judge": "null",
+         "thought": "The crop row on the left is 1.2 m away, the sky 80 m."},
+        {"time": "0'2", "action": "[FORWARD]", "judge": "null",
+         "thought": "The path ahead is about 3 m long."},
+    ]);
+    std::fs::write(run.join("farm_1/predict.json"), preds.to_string()).unwrap();
+    let first = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
+    assert!(
+        first.1.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.1.stderr)
+    );
+    let summaries: Vec<std::path::PathBuf> = walk(&cache)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().contains(".claims-16x9."))
+        .collect();
+    assert_eq!(
+        summaries.len(),
+        2,
+        "one summary per frame read: {summaries:?}"
+    );
+    // Read back: the same findings.
+    let again = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
+    assert_eq!(again.0, first.0);
+    // Damaged (cut short), or whole but of another shape: built again, same findings.
+    std::fs::write(&summaries[0], b"{\"version\": 1, \"matrix\": [[1.2").unwrap();
+    let bytes = std::fs::read(&summaries[1]).unwrap();
+    let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+    v["matrix"].as_array_mut().unwrap().pop();
+    std::fs::write(&summaries[1], serde_json::to_vec(&v).unwrap()).unwrap();
+    let rebuilt = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
+    assert_eq!(rebuilt.0, first.0);
+    for p in &summaries {
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        assert_eq!(v["matrix"].as_array().unwrap().len(), 9, "{}", p.display());
+    }
+}
+
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            out.extend(walk(&p));
+        } else {
+            out.push(p);
+        }
+    }
+    out
+}

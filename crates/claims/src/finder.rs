@@ -10,9 +10,10 @@ use rayon::prelude::*;
 use super::marks::EpisodeMarks;
 use super::source::{MatrixSource, Override};
 use super::{Finding, FrameTruth, analyse};
-use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
+use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
 use agrivln_core::run::EvalRun;
 use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
+use agrivln_depth::DepthMatrix;
 use agrivln_eval::{Params, Protocol, score_episode};
 use agrivln_synth::GroundTruth;
 
@@ -169,6 +170,52 @@ pub fn find_run(
     Ok(out)
 }
 
+/// The matrix the model was sent at `key` and the frame's object truth: from the label
+/// map on synthetic episodes (kept as a frame summary for the next pass), else from marks.
+fn frame(
+    ep: &Episode,
+    key: TimeKey,
+    source: &MatrixSource,
+    gt: Option<&GroundTruth>,
+    marked: Option<&EpisodeMarks>,
+) -> Result<(DepthMatrix, Option<FrameTruth>), String> {
+    let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
+    let (matrix, depth) = source.printed(ep, key, gt).map_err(|e| {
+        format!(
+            "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
+            ep.id
+        )
+    })?;
+    let t = match gt {
+        Some(g) => {
+            let labels = g.labels(key).map_err(|e| at(e.into()))?;
+            // The label map lines up with the exact depth, not with an estimate.
+            let exact = match depth {
+                Some(d) if source.is_synthetic() => d.data,
+                _ => g.depth(key).map_err(|e| at(e.into()))?,
+            };
+            let t = super::labels::build(
+                &labels,
+                &exact,
+                matrix.rows(),
+                matrix.cols(),
+                &g.episode().text.target,
+            );
+            if source.is_synthetic() {
+                super::frame_summary::keep(g, key, source.size, &matrix.values, &t);
+            }
+            Some(t)
+        }
+        None => marked.and_then(|m| {
+            let (rows, cols) = (matrix.rows() as f64, matrix.cols() as f64);
+            // The reference's grid samples the middle of each cell's patch.
+            let points = |r: usize, c: usize| ((c as f64 + 0.5) / cols, (r as f64 + 0.5) / rows);
+            m.truth(key, &matrix.values, &points)
+        }),
+    };
+    Ok((matrix, t))
+}
+
 /// The text a step's claims are read from: the thought, else the raw reply (which holds
 /// the thought too, so one of them is enough).
 fn step_text(p: &Prediction) -> Option<&str> {
@@ -256,36 +303,14 @@ pub fn find_episode_marked(
         if is_synthetic && gt.is_none() {
             gt = Some(GroundTruth::open(&ep.dir).map_err(|e| e.to_string())?);
         }
-        let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
-        let (matrix, depth) = source.printed(ep, key, gt.as_ref()).map_err(|e| {
-            format!(
-                "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
-                ep.id
-            )
-        })?;
-        let t: Option<FrameTruth> = match &gt {
-            Some(g) => {
-                let labels = g.labels(key).map_err(|e| at(e.into()))?;
-                // The label map lines up with the exact depth, not with an estimate.
-                let exact = match depth {
-                    Some(d) if source.is_synthetic() => d.data,
-                    _ => g.depth(key).map_err(|e| at(e.into()))?,
-                };
-                Some(super::labels::build(
-                    &labels,
-                    &exact,
-                    matrix.rows(),
-                    matrix.cols(),
-                    &g.episode().text.target,
-                ))
-            }
-            None => marked.as_ref().and_then(|m| {
-                let (rows, cols) = (matrix.rows() as f64, matrix.cols() as f64);
-                // The reference's grid samples the middle of each cell's patch.
-                let points =
-                    |r: usize, c: usize| ((c as f64 + 0.5) / cols, (r as f64 + 0.5) / rows);
-                m.truth(key, &matrix.values, &points)
-            }),
+        // A frame summarised before (this or another pass) costs no depth or label read.
+        let summary = match &gt {
+            Some(g) if source.is_synthetic() => super::frame_summary::read(g, key, source.size),
+            _ => None,
+        };
+        let (matrix, t) = match summary {
+            Some((values, t)) => (DepthMatrix { values }, Some(t)),
+            None => frame(ep, key, source, gt.as_ref(), marked.as_ref())?,
         };
         if let Some(m) = &marked
             && let Some(bad) = m

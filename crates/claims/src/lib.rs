@@ -11,6 +11,7 @@ pub mod cases;
 pub mod explain;
 pub mod extract;
 pub mod finder;
+mod frame_summary;
 pub mod grounding;
 pub mod labels;
 pub mod marks;

@@ -4,7 +4,7 @@
 use std::collections::BTreeSet;
 
 /// One object of the scene as the label map knows it.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrueObject {
     /// Its class (`crop row`, `person`, `sky`, …).
     pub class: String,
@@ -16,12 +16,12 @@ pub struct TrueObject {
     pub nearest: Option<f64>,
     /// Who marked it (`human`, or the grounding model), for objects known from marks;
     /// `None` for label maps.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub marked_by: Option<String>,
 }
 
 /// What the label map says about one frame.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct FrameTruth {
     /// The object at each matrix cell's sampled pixel: an index into `objects`.
     pub cells: Vec<Vec<u32>>,

@@ -191,8 +191,16 @@ pub struct Scene {
     pub sky: Sky,
     /// Class and target flag of each object, by index (label maps).
     pub tags: Vec<Tag>,
+    /// Built at the first ray: a reader that needs the episode's text or cached frames
+    /// only (the misalignment finder on a summarised run) never pays for it.
+    accel: std::sync::OnceLock<Accel>,
+}
+
+/// The acceleration structure, and the objects' shapes in BVH leaf order, so a leaf's
+/// shapes sit side by side in memory.
+#[derive(Debug, Clone)]
+struct Accel {
     bvh: Bvh,
-    /// The objects' shapes in BVH leaf order, so a leaf's shapes sit side by side in memory.
     packed: Vec<Packed>,
 }
 
@@ -226,8 +234,24 @@ pub struct Hit {
 }
 
 impl Scene {
-    /// Builds the acceleration structure over `objects`.
+    /// A scene of `objects`; its acceleration structure is built at the first ray.
     pub fn new(objects: Vec<Object>, materials: Vec<Material>, ground: Ground, sky: Sky) -> Scene {
+        Scene {
+            tags: vec![Tag::default(); objects.len()],
+            objects,
+            materials,
+            ground,
+            sky,
+            accel: std::sync::OnceLock::new(),
+        }
+    }
+
+    fn accel(&self) -> &Accel {
+        self.accel.get_or_init(|| self.build())
+    }
+
+    fn build(&self) -> Accel {
+        let (objects, materials) = (&self.objects, &self.materials);
         // One entry per piece: a shape cut into several tight boxes is listed once per box
         // (testing it twice finds the same distance, and only a nearer hit or a tie with a
         // higher index replaces the best).
@@ -255,15 +279,7 @@ impl Scene {
                 }
             })
             .collect();
-        Scene {
-            packed,
-            tags: vec![Tag::default(); objects.len()],
-            objects,
-            materials,
-            ground,
-            sky,
-            bvh,
-        }
+        Accel { bvh, packed }
     }
 
     /// The nearest surface along `r` within `FAR`, if any (the ground counts).
@@ -279,8 +295,8 @@ impl Scene {
             }
         }
         let mut best: Option<(u32, Vec3)> = None;
-        let packed = &self.packed;
-        let t = self.bvh.traverse(r, tmax, |k, tmax| {
+        let Accel { bvh, packed } = self.accel();
+        let t = bvh.traverse(r, tmax, |k, tmax| {
             let o = &packed[k as usize];
             // Hits at exactly `tmax` count too: an exact tie (coincident faces) goes to the
             // lower object index, so a frame does not depend on the order the tree visits
@@ -312,8 +328,8 @@ impl Scene {
     #[inline]
     pub fn occluded(&self, r: &Ray, tmax: f32) -> bool {
         let mut hit = false;
-        let packed = &self.packed;
-        self.bvh.traverse(r, tmax, |k, tmax| {
+        let Accel { bvh, packed } = self.accel();
+        bvh.traverse(r, tmax, |k, tmax| {
             let o = &packed[k as usize];
             if o.casts_shadow && o.shape.hits(r, tmax) {
                 hit = true;
