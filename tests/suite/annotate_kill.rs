@@ -146,10 +146,12 @@ fn sigkill_mid_session_loses_at_most_the_step_in_flight_and_resumes() {
     // The same command resumes after the last saved step.
     let second = start("b");
     let resume_at = agrivln_core::episode::TimeKey::from_step(kept).to_string();
-    let pane = t.wait(&second, &format!("farm_1 {resume_at}"));
+    // Waited for on the step list, the last thing drawn: the header alone can be caught
+    // while the rest of the screen is still being painted.
+    let pane = t.wait(&second, &format!("entered {kept} steps"));
     // The header shows the time, never a count of the episode's frames (that would hint at
     // the label stop); the step list says how many steps are entered.
-    assert!(pane.contains(&format!("entered {kept} steps")), "{pane}");
+    assert!(pane.contains(&format!("farm_1 {resume_at}")), "{pane}");
     assert!(!pane.contains("step 1/"), "{pane}");
     t.run(&["send-keys", "-t", &second, "d"]);
     wait_saved(&farm, kept + 1);
