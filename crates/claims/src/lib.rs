@@ -29,7 +29,7 @@ pub use extract::{
 pub use region::{Band, Base, CellRef, NamedRegion, Region};
 pub use resolve::{Cell, Resolution, TOLERANCE_ABS, TOLERANCE_REL, cell_label, resolve};
 pub use truth::{FrameTruth, TrueObject, TruthCheck};
-pub use verdict::Verdict;
+pub use verdict::{Severity, Verdict};
 
 /// One claim with everything the finder knows about it.
 #[derive(Debug, Clone, PartialEq)]

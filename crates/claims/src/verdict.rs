@@ -49,6 +49,35 @@ impl Verdict {
     }
 }
 
+/// How much a verdict should catch the eye: the one rule the viewer's theme colours and the
+/// figures' print colours both follow, so a verdict reads the same on screen and on paper.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Severity {
+    /// Nothing to see: consistent.
+    Fine,
+    /// Could not be checked: unresolved.
+    Unchecked,
+    /// Could not be pinned down: ambiguous.
+    Doubtful,
+    /// A region mismatch.
+    Wrong,
+    /// An object mismatch, the paper's failure.
+    Worst,
+}
+
+impl Verdict {
+    /// Its [`Severity`].
+    pub fn severity(self) -> Severity {
+        match self {
+            Verdict::Consistent => Severity::Fine,
+            Verdict::Unresolved => Severity::Unchecked,
+            Verdict::Ambiguous => Severity::Doubtful,
+            Verdict::RegionMismatch => Severity::Wrong,
+            Verdict::ObjectMismatch => Severity::Worst,
+        }
+    }
+}
+
 /// Decides: unresolved without cells; then the object (truth), the region, the spread.
 pub fn decide(
     has_cells: bool,
@@ -88,6 +117,18 @@ mod tests {
         out.truncate(n);
         assert_eq!(out.len(), n);
         out
+    }
+
+    #[test]
+    fn each_verdict_has_its_own_severity_and_mismatches_are_the_worst() {
+        let mut seen: Vec<Severity> = Verdict::ALL.iter().map(|v| v.severity()).collect();
+        seen.sort();
+        seen.dedup();
+        assert_eq!(seen.len(), Verdict::ALL.len());
+        for v in Verdict::ALL {
+            assert_eq!(v.is_mismatch(), v.severity() >= Severity::Wrong, "{v:?}");
+        }
+        assert!(Verdict::ObjectMismatch.severity() > Verdict::RegionMismatch.severity());
     }
 
     #[test]

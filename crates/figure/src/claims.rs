@@ -17,12 +17,13 @@ use super::wrap::Mark;
 /// A verdict's colour in figures: distinct in lightness as well as hue, so the marks read
 /// in greyscale too.
 pub(crate) fn verdict_rgb(v: Verdict) -> Rgb {
-    match v {
-        Verdict::Consistent => Rgb(0, 120, 60),
-        Verdict::RegionMismatch => Rgb(214, 110, 0),
-        Verdict::ObjectMismatch => Rgb(190, 0, 0),
-        Verdict::Ambiguous => Rgb(150, 120, 0),
-        Verdict::Unresolved => Rgb(120, 120, 120),
+    use agrivln_claims::Severity;
+    match v.severity() {
+        Severity::Fine => Rgb(0, 120, 60),
+        Severity::Wrong => Rgb(214, 110, 0),
+        Severity::Worst => Rgb(190, 0, 0),
+        Severity::Doubtful => Rgb(150, 120, 0),
+        Severity::Unchecked => Rgb(120, 120, 120),
     }
 }
 

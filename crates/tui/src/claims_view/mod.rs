@@ -268,12 +268,13 @@ pub(crate) fn cell_verdicts(step: &StepFindings) -> HashMap<(usize, usize), Verd
 /// The colour a verdict is drawn in: mismatches in the failure colours, ambiguity as a
 /// warning, consistent claims as success, unresolved ones dimmed.
 pub(crate) fn verdict_colour(t: &Theme, v: Verdict) -> Color {
-    match v {
-        Verdict::ObjectMismatch => t.error,
-        Verdict::RegionMismatch => t.bad,
-        Verdict::Ambiguous => t.warn,
-        Verdict::Unresolved => t.dim,
-        Verdict::Consistent => t.ok,
+    use agrivln_claims::Severity;
+    match v.severity() {
+        Severity::Worst => t.error,
+        Severity::Wrong => t.bad,
+        Severity::Doubtful => t.warn,
+        Severity::Unchecked => t.dim,
+        Severity::Fine => t.ok,
     }
 }
 
