@@ -1,8 +1,13 @@
-//! The claim finder on one long thought: `agrivln_claims::analyse` on thoughts of 1 MB and
-//! 2 MB in the shapes that stress it (many claims in one sentence, one claim in a sentence
-//! without punctuation, a Markdown table, a bullet list, prose with corrections), against a
-//! printed 16×9 matrix. The issue's target: 1 MB in at most 1 s, and linear (2 MB in about
-//! twice the time).
+//! The claim finder on one long thought, and on a labelled run against the evaluator.
+//!
+//! - `agrivln_claims::analyse` on thoughts of 1 MB and 2 MB in the shapes that stress it
+//!   (many claims in one sentence, one claim in a sentence without punctuation, a Markdown
+//!   table, a bullet list, prose with corrections), against a printed 16×9 matrix: 1 MB in
+//!   at most 1 s, and linear (2 MB in about twice the time).
+//! - `misalign` (`find_run` and the report) on the shipped synthetic episodes with the
+//!   sample run (176 steps, 528 claims, label maps as object truth), warm, beside `eval` of
+//!   the same run (`evaluate_run`, nothing written) in the same process: the issue asks for
+//!   at most 3× eval's time.
 
 use std::time::Duration;
 
@@ -76,5 +81,43 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn bench_labelled_run(c: &mut Criterion) {
+    use agrivln_claims::finder::{FindOptions, find_run};
+    use agrivln_core::episode::{Dataset, Episode};
+    use agrivln_core::run::RunDir;
+    use agrivln_eval::{EvalOptions, evaluate_run};
+
+    let cache = tempfile::tempdir().unwrap();
+    // SAFETY: set before any thread of this process reads the environment.
+    unsafe { std::env::set_var("AGRIVLN_CACHE", cache.path()) };
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (ds, _) = Dataset::discover(&root.join("episodes")).unwrap();
+    let load = || -> Vec<Episode> { ds.load_all().into_iter().map(|r| r.unwrap().0).collect() };
+    let run_root = root.join("sample-runs/depth-rule");
+    let run = RunDir::new(&run_root);
+    let misalign = || {
+        let r = find_run(&load(), &run_root, &FindOptions::default()).unwrap();
+        let out = agrivln_claims::report::render(
+            std::slice::from_ref(&r),
+            agrivln_claims::report::Format::Table,
+            agrivln_claims::report::Listing::default(),
+        );
+        assert!(out.contains("528"), "{out}");
+        out.len()
+    };
+    let eval = || {
+        let ev = evaluate_run(&load(), &run, &EvalOptions::default());
+        assert!(ev.errors.is_empty());
+        ev.splits.all.map(|a| a.sr)
+    };
+    // The ground truth rendered and its frames summarised once, as after a first pass.
+    misalign();
+    let mut g = c.benchmark_group("labelled run, warm");
+    g.sample_size(20).measurement_time(Duration::from_secs(10));
+    g.bench_function("eval", |b| b.iter(eval));
+    g.bench_function("misalign", |b| b.iter(misalign));
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_labelled_run);
 criterion_main!(benches);
