@@ -218,8 +218,10 @@ impl EpisodeMarks {
             let mut nearest: Option<f64> = None;
             for (r, row) in matrix.iter().enumerate() {
                 for (c, &v) in row.iter().enumerate() {
-                    if m.covers(r, c, points) {
-                        cells[r][c] = idx;
+                    if m.covers(r, c, points)
+                        && let Some(cell) = cells.get_mut(r).and_then(|row| row.get_mut(c))
+                    {
+                        *cell = idx;
                         nearest = Some(nearest.map_or(v, |n: f64| n.min(v)));
                     }
                 }
