@@ -51,6 +51,7 @@ pub fn ground(
     episodes: &[Episode],
     endpoint: Endpoint,
     folder: &Path,
+    timeout: std::time::Duration,
     progress: bool,
 ) -> anyhow::Result<usize> {
     let model = endpoint.model.clone();
@@ -81,7 +82,13 @@ pub fn ground(
     let client = Arc::new(ChatClient::new(
         endpoint,
         ChatOptions::default(),
-        Timeouts::default(),
+        // One question, retries included, gets `timeout`: a server that stalls costs that,
+        // not the runner's quarter of an hour.
+        Timeouts {
+            first_token: timeout,
+            reply: timeout,
+            ..Timeouts::default()
+        },
         RetryPolicy::default(),
     )?);
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -90,8 +97,11 @@ pub fn ground(
         .build()
         .context("cannot start the grounder's client")?;
     let asked = todo.len();
-    let answers = rt.block_on(async {
-        futures_util::stream::iter(todo.into_iter().map(|(id, key, object)| {
+    let mut unread = 0;
+    // Each answer is written as it comes (its episode's file, whole and atomically), so a
+    // pass stopped halfway, by a fault or a kill, keeps every answer it got.
+    rt.block_on(async {
+        let mut answers = futures_util::stream::iter(todo.into_iter().map(|(id, key, object)| {
             let client = client.clone();
             let ep = by_id.get(&id).copied();
             async move {
@@ -99,39 +109,38 @@ pub fn ground(
                 (id, key, object, r)
             }
         }))
-        .buffer_unordered(IN_FLIGHT)
-        .collect::<Vec<_>>()
-        .await
-    });
-    let mut unread = 0;
-    for (id, key, object, r) in answers {
-        let answer = match r {
-            Ok(a) => a,
-            Err(Fatal(e)) => return Err(e),
-            Err(Unread(e)) => {
-                unread += 1;
-                agrivln_core::say!("warning: {id} {key} {object:?}: {e}; asked again next time");
+        .buffer_unordered(IN_FLIGHT);
+        while let Some((id, key, object, r)) = answers.next().await {
+            let answer = match r {
+                Ok(a) => a,
+                Err(Fatal(e)) => return Err(e),
+                Err(Unread(e)) => {
+                    unread += 1;
+                    agrivln_core::say!(
+                        "warning: {id} {key} {object:?}: {e}; asked again next time"
+                    );
+                    continue;
+                }
+            };
+            let Some(m) = files.get_mut(&id) else {
                 continue;
-            }
-        };
-        let m = files.get_mut(&id).expect("loaded above");
-        m.put(Mark {
-            time: key.to_string(),
-            object,
-            target: false,
-            cells: Vec::new(),
-            bbox: match answer {
-                Answer::Box(b) => Some(b),
-                Answer::Absent => None,
-            },
-            absent: answer == Answer::Absent,
-            by: Marker::Grounder(model.clone()),
-        });
-    }
-    // Written per episode, whole and atomically: an interrupted pass keeps what it saved.
-    for m in files.values().filter(|m| !m.marks.is_empty()) {
-        m.save(folder)?;
-    }
+            };
+            m.put(Mark {
+                time: key.to_string(),
+                object,
+                target: false,
+                cells: Vec::new(),
+                bbox: match answer {
+                    Answer::Box(b) => Some(b),
+                    Answer::Absent => None,
+                },
+                absent: answer == Answer::Absent,
+                by: Marker::Grounder(model.clone()),
+            });
+            m.save(folder)?;
+        }
+        Ok::<(), anyhow::Error>(())
+    })?;
     if progress && unread > 0 {
         agrivln_core::say!("misalign: {unread} of {asked} answers held no box");
     }

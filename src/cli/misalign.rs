@@ -90,6 +90,10 @@ pub struct MisalignArgs {
     /// answers are kept in the marks folder under grounded/, so each is asked once.
     #[arg(long, value_name = "ADDRESS")]
     pub grounder: Option<String>,
+    /// Seconds a --grounder question may take, retries included; a question that takes
+    /// longer is warned about and asked again next time.
+    #[arg(long, value_name = "SECS", default_value_t = 120, requires = "grounder", value_parser = clap::value_parser!(u64).range(1..=3600))]
+    pub grounder_timeout: u64,
     /// The protocol of an http(s):// --grounder address.
     #[arg(long, value_enum, value_name = "API", requires = "grounder")]
     pub grounder_api: Option<agrivln_agent::vlm::Api>,
@@ -161,7 +165,8 @@ pub fn run(a: MisalignArgs) -> anyhow::Result<ExitCode> {
             .iter()
             .map(|root| find_run(&episodes, root, &opts))
             .collect::<anyhow::Result<_>>()?;
-        super::ground::ground(&first, &episodes, g, &folder, !a.quiet)?;
+        let timeout = std::time::Duration::from_secs(a.grounder_timeout);
+        super::ground::ground(&first, &episodes, g, &folder, timeout, !a.quiet)?;
         opts.grounded = Some(folder);
     }
     for root in &a.runs {

@@ -458,3 +458,104 @@ fn a_grounder_is_asked_once_per_object_and_frame_and_a_persons_mark_wins() {
     ));
     assert!(e.contains("the grounder") && e.lines().count() == 1, "{e}");
 }
+
+/// A grounder that stalls on one question: the question is given up after
+/// `--grounder-timeout`, said in one line, and asked again on the next pass; the answer that
+/// did come is kept, and not asked again.
+#[test]
+fn a_stalling_grounder_costs_its_timeout_and_keeps_the_answers_it_gave() {
+    use crate::support::vlm_server::{Answer, Fault, Server};
+    use std::time::Duration;
+    let t = label_free();
+    let srv = Server::start();
+    srv.script([
+        Answer::ok(r#"{"box": [0, 0, 10, 10]}"#),
+        Answer::fault(Fault::SlowFirstByte(Duration::from_secs(600))),
+    ]);
+    srv.set_default(|_| Answer::ok(r#"{"box": [0, 0, 10, 10]}"#));
+    let g = srv.ollama("slow");
+    let args = |extra: &[&str]| {
+        let mut a = vec![
+            "misalign",
+            "--dataset",
+            s(&t.ds),
+            "--run",
+            s(&t.run),
+            "--depth-dir",
+            s(&t.depth),
+            "--grounder",
+            &g,
+            "--grounder-timeout",
+            "2",
+        ];
+        a.extend_from_slice(extra);
+        a.iter().map(|x| x.to_string()).collect::<Vec<_>>()
+    };
+    let a = args(&[]);
+    let o = agrivln(&a.iter().map(String::as_str).collect::<Vec<_>>(), &t.cache);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{e}");
+    let warned: Vec<&str> = e
+        .lines()
+        .filter(|l| l.contains("asked again next time"))
+        .collect();
+    assert_eq!(warned.len(), 1, "{e}");
+    let kept = t.ds.join(".agrivln-marks/grounded/slow/farm_1.json");
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&kept).unwrap()).unwrap();
+    assert_eq!(v["marks"].as_array().unwrap().len(), 1, "{v:#}");
+    // The next pass asks only the question that got no answer.
+    let before = srv.count();
+    let o = agrivln(&a.iter().map(String::as_str).collect::<Vec<_>>(), &t.cache);
+    assert!(o.status.success());
+    assert_eq!(srv.count(), before + 1);
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&kept).unwrap()).unwrap();
+    assert_eq!(v["marks"].as_array().unwrap().len(), 2, "{v:#}");
+}
+
+/// Killed while a grounder question stalls: the answers that came before are on disk, whole.
+#[test]
+fn a_pass_killed_midway_keeps_the_grounders_answers_it_got() {
+    use crate::support::vlm_server::{Answer, Fault, Server};
+    use std::time::{Duration, Instant};
+    let t = label_free();
+    let srv = Server::start();
+    srv.script([
+        Answer::ok(r#"{"box": [0, 0, 10, 10]}"#),
+        Answer::fault(Fault::SlowFirstByte(Duration::from_secs(600))),
+    ]);
+    let mut child = crate::common::isolate(&mut std::process::Command::new(env!(
+        "CARGO_BIN_EXE_agrivln"
+    )))
+    .args([
+        "misalign",
+        "--dataset",
+        s(&t.ds),
+        "--run",
+        s(&t.run),
+        "--depth-dir",
+        s(&t.depth),
+        "--grounder",
+        &srv.ollama("slow"),
+        "--grounder-timeout",
+        "600",
+        "--quiet",
+    ])
+    .env("AGRIVLN_CACHE", &t.cache)
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null())
+    .spawn()
+    .unwrap();
+    let kept = t.ds.join(".agrivln-marks/grounded/slow/farm_1.json");
+    let start = Instant::now();
+    while !(kept.is_file() && srv.count() >= 2) && start.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(
+        kept.is_file(),
+        "the first answer was not written while the second stalled"
+    );
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&kept).unwrap()).unwrap();
+    assert_eq!(v["marks"].as_array().unwrap().len(), 1, "{v:#}");
+}
