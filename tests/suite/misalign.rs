@@ -539,9 +539,19 @@ fn a_frame_summary_is_kept_read_back_and_rebuilt_when_damaged() {
         2,
         "one summary per frame read: {summaries:?}"
     );
-    // Read back: the same findings.
+    // Read back, with the label maps gone: the same findings, and no label map rendered
+    // again (the summaries stood in for them).
+    let labels: Vec<std::path::PathBuf> = walk(&cache)
+        .into_iter()
+        .filter(|p| p.to_string_lossy().ends_with(".labels.png"))
+        .collect();
+    assert!(!labels.is_empty());
+    for p in &labels {
+        std::fs::remove_file(p).unwrap();
+    }
     let again = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
     assert_eq!(again.0, first.0);
+    assert!(labels.iter().all(|p| !p.exists()), "a summary was not read");
     // Damaged (cut short), or whole but of another shape: built again, same findings.
     std::fs::write(&summaries[0], b"{\"version\": 1, \"matrix\": [[1.2").unwrap();
     let bytes = std::fs::read(&summaries[1]).unwrap();
@@ -554,6 +564,9 @@ fn a_frame_summary_is_kept_read_back_and_rebuilt_when_damaged() {
         let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
         assert_eq!(v["matrix"].as_array().unwrap().len(), 9, "{}", p.display());
     }
+    // Built again from the label maps, which were rendered again for it.
+    let rendered = labels.iter().filter(|p| p.exists()).count();
+    assert_eq!(rendered, 2, "{labels:?}");
 }
 
 fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
