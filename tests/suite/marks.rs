@@ -345,6 +345,13 @@ fn marks_give_label_free_episodes_object_verdicts() {
     .unwrap();
     let e = err(&agrivln(&["marks", "list", s(ds)], cache));
     assert!(e.contains("not an agrivln marks file"), "{e}");
+    // The smallest broken file: empty. One sentence, and what to do.
+    std::fs::write(&file, b"").unwrap();
+    let e = err(&agrivln(&["marks", "list", s(ds)], cache));
+    assert!(
+        e.contains("farm_1.json") && e.contains("mend it, or remove it") && e.lines().count() == 1,
+        "{e}"
+    );
 }
 
 #[test]

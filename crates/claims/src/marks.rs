@@ -97,7 +97,16 @@ impl EpisodeMarks {
     /// this episode is one sentence naming the file, the entry and the fix.
     pub fn load(folder: &Path, id: EpisodeId) -> Result<Option<EpisodeMarks>, FileError> {
         let path = Self::path(folder, id);
-        let Some(m) = agrivln_core::run::dir::read_optional::<EpisodeMarks>(&path)? else {
+        let read = agrivln_core::run::dir::read_optional::<EpisodeMarks>(&path).map_err(|e| {
+            FileError::new(
+                &e.path,
+                format!(
+                    "{}; mend it, or remove it to mark the episode afresh",
+                    e.what
+                ),
+            )
+        })?;
+        let Some(m) = read else {
             return Ok(None);
         };
         m.check(&path, id)?;
