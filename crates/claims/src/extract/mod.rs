@@ -25,7 +25,7 @@ use std::sync::LazyLock;
 
 use regex::Regex;
 
-pub use values::{Basis, may_claim};
+pub use values::Basis;
 
 use super::region::{NamedRegion, find_region};
 
@@ -224,6 +224,17 @@ static HEDGE: LazyLock<Regex> = LazyLock::new(|| {
     )
     .expect("static regex")
 });
+
+/// True when `text` may hold a depth claim once the matrix is known: a value it states
+/// without the matrix, or a decimal the matrix might print. The finder reads no depth for a
+/// thought without one. Only the values are looked for, not what they are about: the
+/// analysis that follows does that once.
+pub fn may_claim(text: &str) -> bool {
+    let mut taken = values::Taken::default();
+    values::DECIMAL.is_match(text)
+        || !table::mentions(text, &mut taken).is_empty()
+        || !values::mentions(text, None, &mut taken).is_empty()
+}
 
 /// Finds every depth claim in `text`. `extra_nouns` are words that name objects besides the
 /// usual nouns (e.g. the instruction's target words), lower case. Without the matrix, a

@@ -88,7 +88,7 @@ static REGION_VALUE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?i)\b(?:left|right|centre|center|middle|ahead)\s*[:=]?\s*(\d+\.\d+)")
         .expect("static regex")
 });
-static DECIMAL: LazyLock<Regex> = LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
+pub(crate) static DECIMAL: LazyLock<Regex> = LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
 static BELOW: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
         r"(?i)(?:\b(?:less|fewer|closer|nearer|lower|smaller|shorter)\s+than|\bunder|\bbelow|\bwithin|\bat\s+most|\bno\s+more\s+than|\bno\s+further\s+than|\bup\s+to|<|≤|<=)\s*$",
@@ -428,10 +428,4 @@ fn number_word(w: &str) -> f64 {
         "forty" => 40.0,
         _ => 50.0,
     }
-}
-
-/// True when `text` may hold a depth claim once the matrix is known: a claim without it, or
-/// a decimal the matrix might print. The finder reads no depth for a thought without one.
-pub fn may_claim(text: &str) -> bool {
-    DECIMAL.is_match(text) || !super::extract(text, &[]).is_empty()
 }
