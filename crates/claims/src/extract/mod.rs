@@ -12,7 +12,8 @@
 //! track") is.
 //!
 //! English only. Regions: see [`super::region::find_region`]; objects: nouns of
-//! `nouns::OBJECT_NOUNS` or of the caller's extra words (an instruction's target).
+//! the label map's classes and their synonyms (`truth::class_of`),
+//! `nouns::OBJECT_NOUNS`, or the caller's extra words (an instruction's target).
 
 mod clause;
 mod nouns;

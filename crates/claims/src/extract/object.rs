@@ -34,8 +34,11 @@ fn known(w: &str, extra: &[String]) -> Option<String> {
         (w == "people").then_some("person"),
     ];
     forms.into_iter().flatten().find_map(|f| {
-        (!NOT_OBJECTS.contains(&f) && (OBJECT_NOUNS.contains(&f) || extra.iter().any(|e| e == f)))
-            .then(|| f.to_string())
+        (!NOT_OBJECTS.contains(&f)
+            && (crate::truth::class_of(f).is_some()
+                || OBJECT_NOUNS.contains(&f)
+                || extra.iter().any(|e| e == f)))
+        .then(|| f.to_string())
     })
 }
 

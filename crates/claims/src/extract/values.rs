@@ -88,7 +88,8 @@ static REGION_VALUE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?i)\b(?:left|right|centre|center|middle|ahead)\s*[:=]?\s*(\d+\.\d+)")
         .expect("static regex")
 });
-pub(crate) static DECIMAL: LazyLock<Regex> = LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
+pub(crate) static DECIMAL: LazyLock<Regex> =
+    LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
 static BELOW: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
         r"(?i)(?:\b(?:less|fewer|closer|nearer|lower|smaller|shorter)\s+than|\bunder|\bbelow|\bwithin|\bat\s+most|\bno\s+more\s+than|\bno\s+further\s+than|\bup\s+to|<|≤|<=)\s*$",
