@@ -190,12 +190,17 @@ pub fn run(a: MarksArgs) -> anyhow::Result<ExitCode> {
             });
             let path = marks.save(&folder)?;
             agrivln_core::say!(
-                "{}: {} marked at {} ({} mark{} in the file)",
+                "{}: {} marked at {} ({} mark{} in the file){}",
                 path.display(),
                 a.object.trim(),
                 a.time,
                 marks.marks.len(),
-                if marks.marks.len() == 1 { "" } else { "s" }
+                if marks.marks.len() == 1 { "" } else { "s" },
+                if ep.info.raw.get("synth").is_some() {
+                    "; this episode has label maps, which misalign checks instead"
+                } else {
+                    ""
+                }
             );
             Ok(ExitCode::SUCCESS)
         }

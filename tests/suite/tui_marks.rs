@@ -45,6 +45,7 @@ fn the_viewer_marks_an_object_on_the_cells_under_the_cursor() {
     h.key(KeyCode::Enter);
     let s = h.screen();
     assert!(s.contains("marked the crate on 2 cells at 0'0"), "{s}");
+    assert!(!s.contains("label maps"), "this episode has none: {s}");
     let file = d.path().join(format!("dataset/.agrivln-marks/{id}.json"));
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
     let m = &v["marks"][0];
@@ -86,4 +87,27 @@ fn the_viewer_marks_an_object_on_the_cells_under_the_cursor() {
     let s = h.screen();
     assert!(s.contains("mark not saved"), "{s}");
     assert!(!h.app.quit_requested());
+}
+
+/// On a synthetic episode the label maps are the object truth: a mark is kept, and the
+/// status line says that misalign checks the label maps instead.
+#[test]
+fn a_mark_on_an_episode_with_label_maps_says_they_count_instead() {
+    let d = tempfile::tempdir().unwrap();
+    let shipped = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("episodes/farm_1");
+    let ds = d.path().join("ds");
+    crate::common::copy_dir(&shipped, &ds.join("farm_1"));
+    let mut h = Harness::new(&args(&ds, &[], None), 160, 48);
+    h.key(KeyCode::Enter);
+    h.keys("c");
+    h.key(KeyCode::Enter);
+    h.keys("the post");
+    h.key(KeyCode::Enter);
+    let s = h.screen();
+    assert!(
+        s.contains("marked the post")
+            && s.contains("has label maps, which misalign checks instead"),
+        "{s}"
+    );
+    assert!(ds.join(".agrivln-marks/farm_1.json").is_file());
 }

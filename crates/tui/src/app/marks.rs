@@ -91,6 +91,8 @@ impl App {
         let key = self.key();
         let Some(ep) = self.episode() else { return };
         let (id, folder) = (ep.id, default_folder(&ep.dir));
+        // Marks stand in for label maps; where the episode has its own, they are what counts.
+        let labelled = ep.info.raw.get("synth").is_some();
         let saved = EpisodeMarks::load(&folder, id).and_then(|m| {
             let mut m = m.unwrap_or_else(|| EpisodeMarks::new(id));
             m.put(Mark {
@@ -110,10 +112,15 @@ impl App {
                     *draft = None;
                 }
                 self.status = Some(format!(
-                    "marked {name} on {} cell{} at {key}: {}",
+                    "marked {name} on {} cell{} at {key}: {}{}",
                     cells.len(),
                     if cells.len() == 1 { "" } else { "s" },
-                    path.display()
+                    path.display(),
+                    if labelled {
+                        " (this episode has label maps, which misalign checks instead)"
+                    } else {
+                        ""
+                    }
                 ));
                 for run in 0..self.runs.len() {
                     self.claims.again(run, id);
