@@ -18,7 +18,10 @@ pub(crate) fn sentences(text: &str) -> Vec<Range<usize>> {
     for i in 0..b.len() {
         let end_here = match b[i] {
             b'\n' => true,
-            b'.' | b'!' | b'?' | b';' => b.get(i + 1).is_none_or(|c| c.is_ascii_whitespace()),
+            b'.' | b'!' | b'?' | b';' => {
+                b.get(i + 1).is_none_or(|c| c.is_ascii_whitespace())
+                    && !(b[i] == b'.' && abbreviation(&b[start..i]))
+            }
             _ => false,
         };
         if end_here {
@@ -32,6 +35,20 @@ pub(crate) fn sentences(text: &str) -> Vec<Range<usize>> {
         out.push(start..b.len());
     }
     out
+}
+
+/// Whether `before` ends with an abbreviation whose point ends no sentence ("i.e.", "e.g.",
+/// "approx.", "vs.").
+fn abbreviation(before: &[u8]) -> bool {
+    const ABBREVIATIONS: &[&[u8]] = &[b"i.e", b"e.g", b"approx", b"vs", b"cf"];
+    ABBREVIATIONS.iter().any(|a| {
+        before.len() >= a.len()
+            && before[before.len() - a.len()..].eq_ignore_ascii_case(a)
+            && before
+                .len()
+                .checked_sub(a.len() + 1)
+                .is_none_or(|k| !before[k].is_ascii_alphanumeric())
+    })
 }
 
 /// The index of the sentence holding `at` (sentences are sorted and disjoint: a binary

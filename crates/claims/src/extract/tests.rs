@@ -197,3 +197,30 @@ fn ground_words_and_image_words() {
         assert_eq!(object(&one(t)), noun, "{t}");
     }
 }
+
+#[test]
+fn a_range_of_printed_values_without_a_unit_is_one_claim() {
+    let c = one(
+        "The smallest values (0.44–0.54) are in the top-left region, which corresponds to the plant.",
+    );
+    assert_eq!((c.value.lo, c.value.hi), (0.44, 0.54));
+    assert_eq!(object(&c), Some("plant"));
+    assert_eq!(region(&c), "top-left");
+    let c = one("Row 5 reads around 0.69 to 1.12 ahead.");
+    assert_eq!((c.value.lo, c.value.hi), (0.69, 1.12));
+    // Not when one end is not a printed value (a time, a count).
+    let m = matrix();
+    assert_eq!(
+        extract_in("From 0.44 to 3.25 s it moved.", &[], Some(&m)).len(),
+        1
+    );
+}
+
+#[test]
+fn an_abbreviation_ends_no_sentence() {
+    let c = one(
+        "The minimum depth (0.44) is at position [1][0], i.e. the left side, that's the plant, not the farmer.",
+    );
+    assert_eq!(object(&c), Some("plant"));
+    assert_eq!(c.denied.as_ref().map(|o| o.noun.as_str()), Some("farmer"));
+}

@@ -88,6 +88,8 @@ static REGION_VALUE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(r"(?i)\b(?:left|right|centre|center|middle|ahead)\s*[:=]?\s*(\d+\.\d+)")
         .expect("static regex")
 });
+static PRINTED_RANGE: LazyLock<Regex> =
+    LazyLock::new(|| Regex::new(r"(\d+\.\d+)\s*(?:-|–|—|to)\s*(\d+\.\d+)").expect("static regex"));
 pub(crate) static DECIMAL: LazyLock<Regex> =
     LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
 static BELOW: LazyLock<Regex> = LazyLock::new(|| {
@@ -382,6 +384,43 @@ pub(crate) fn mentions(
         });
     }
     if let Some(printed) = printed {
+        let is_printed = |x: &str| {
+            x.parse::<f64>().is_ok_and(|v| {
+                (v * 100.0 - (v * 100.0).round()).abs() <= 1e-6
+                    && printed.contains(&((v * 100.0).round() as i64))
+            })
+        };
+        // A range of two printed values without a unit ("values (0.44–0.54)", "around 0.69
+        // to 1.12") is one claim, not two.
+        for c in PRINTED_RANGE.captures_iter(text) {
+            let m = c.get(0).expect("whole match");
+            let (Some(a), Some(b)) = (c.get(1), c.get(2)) else {
+                continue;
+            };
+            if !is_printed(a.as_str())
+                || !is_printed(b.as_str())
+                || not_a_depth(text, &b.range())
+                || rejected(text, m.start(), m.end())
+                || !taken.free(&m.range())
+            {
+                continue;
+            }
+            let (Ok(x), Ok(y)) = (a.as_str().parse::<f64>(), b.as_str().parse::<f64>()) else {
+                continue;
+            };
+            taken.take(&m.range());
+            found.push(Mention {
+                span: m.range(),
+                value: Claimed {
+                    lo: x.min(y),
+                    hi: x.max(y),
+                    decimals: decimals(a.as_str()).max(decimals(b.as_str())),
+                    bound: None,
+                },
+                unit: Unit::Matrix,
+                basis: Basis::PrintedValue,
+            });
+        }
         for n in DECIMAL.find_iter(text) {
             let Ok(v) = n.as_str().parse::<f64>() else {
                 continue;
