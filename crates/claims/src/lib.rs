@@ -8,6 +8,7 @@
 //! (label maps), [`finder`] (a whole run from disk) and [`report`] (summaries and cases).
 
 pub mod cases;
+mod classes;
 pub mod explain;
 pub mod extract;
 pub mod finder;

@@ -3,6 +3,9 @@
 
 use std::collections::BTreeSet;
 
+pub use super::classes::class_of;
+use super::classes::synonyms;
+
 /// One object of the scene as the label map knows it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TrueObject {
@@ -54,107 +57,6 @@ const STOP_WORDS: &[&str] = &[
     "the", "with", "and", "planted", "that", "from", "its", "red", "blue", "white", "green",
     "yellow", "grey", "gray", "brown", "wooden", "old", "big", "small", "tall",
 ];
-
-/// The nouns that name each class (the class's own words count too).
-fn synonyms(class: &str) -> &'static [&'static str] {
-    match class {
-        "person" => &[
-            "person",
-            "man",
-            "woman",
-            "farmer",
-            "worker",
-            "gardener",
-            "human",
-            "figure",
-            "villager",
-            "hiker",
-            "pedestrian",
-        ],
-        "box" => &["box", "crate", "container", "bin"],
-        "crate" => &["crate", "box", "container"],
-        "tank" => &["tank", "barrel", "container", "drum"],
-        "post" => &["post", "pole", "stake", "marker", "signpost"],
-        "sign" => &["sign", "signpost", "post", "board", "marker"],
-        "plant" => &[
-            "plant",
-            "crop",
-            "corn",
-            "seedling",
-            "stalk",
-            "leaf",
-            "foliage",
-            "vegetation",
-            "bush",
-        ],
-        "crop row" => &[
-            "crop",
-            "plant",
-            "corn",
-            "seedling",
-            "stalk",
-            "leaf",
-            "foliage",
-            "vegetation",
-            "row",
-        ],
-        "tree" => &[
-            "tree", "trunk", "branch", "conifer", "pine", "foliage", "leaf",
-        ],
-        "bush" => &["bush", "shrub", "hedge", "plant", "foliage"],
-        "rock" => &["rock", "stone", "boulder"],
-        "stump" => &["stump", "log"],
-        "log" => &["log", "trunk"],
-        "fence" => &["fence", "railing"],
-        "building" => &[
-            "house", "building", "barn", "shed", "wall", "door", "hut", "cabin", "cottage", "shack",
-        ],
-        // A model says ground, floor, soil, path, track or trail for what is underfoot,
-        // whichever the label map calls it.
-        "path" | "ground" => &[
-            "ground", "floor", "soil", "dirt", "earth", "terrain", "grass", "path", "track",
-            "trail", "road", "aisle", "lane",
-        ],
-        "hill" => &["hill", "mountain", "slope"],
-        "sky" => &["sky"],
-        "planter" => &["planter", "bed", "pot", "table", "bench", "box"],
-        "greenhouse frame" => &["frame", "pillar", "greenhouse", "wall"],
-        _ => &[],
-    }
-}
-
-/// The classes [`synonyms`] knows, in the order a noun is looked up.
-const CLASSES: &[&str] = &[
-    "person",
-    "box",
-    "crate",
-    "tank",
-    "post",
-    "sign",
-    "plant",
-    "crop row",
-    "tree",
-    "bush",
-    "rock",
-    "stump",
-    "log",
-    "fence",
-    "building",
-    "path",
-    "ground",
-    "hill",
-    "sky",
-    "planter",
-    "greenhouse frame",
-];
-
-/// The class a noun names (`farmer` → `person`), for objects known by a name only (marks).
-pub fn class_of(noun: &str) -> Option<&'static str> {
-    CLASSES
-        .iter()
-        .copied()
-        .find(|c| c.split(' ').any(|w| w == noun) || synonyms(c).contains(&noun))
-}
 
 /// True when `noun` (lower case, singular) names `o`: by its class, a synonym of it, or a
 /// word of its name (the target's words from the instruction).

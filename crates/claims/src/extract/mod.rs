@@ -12,7 +12,7 @@
 //! track") is.
 //!
 //! English only. Regions: see [`super::region::find_region`]; objects: nouns of
-//! the label map's classes and their synonyms (`truth::class_of`),
+//! the label map's classes and their synonyms (`classes::class_of`),
 //! `nouns::OBJECT_NOUNS`, or the caller's extra words (an instruction's target).
 
 mod clause;

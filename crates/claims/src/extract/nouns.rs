@@ -1,7 +1,7 @@
 //! The words that name objects of A2A scenes, and the words that never do.
 
 /// Nouns that name things in A2A scenes besides the names of the label map's classes and
-/// their synonyms (`truth::class_of`, which the finder asks first), singular; plurals
+/// their synonyms (`classes::class_of`, which the finder asks first), singular; plurals
 /// (`-s`, `-es`) are matched too.
 pub(crate) const OBJECT_NOUNS: &[&str] = &[
     "mailbox",

@@ -35,7 +35,7 @@ fn known(w: &str, extra: &[String]) -> Option<String> {
     ];
     forms.into_iter().flatten().find_map(|f| {
         (!NOT_OBJECTS.contains(&f)
-            && (crate::truth::class_of(f).is_some()
+            && (crate::classes::class_of(f).is_some()
                 || OBJECT_NOUNS.contains(&f)
                 || extra.iter().any(|e| e == f)))
         .then(|| f.to_string())
