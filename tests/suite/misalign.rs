@@ -506,11 +506,12 @@ fn a_run_without_claims_says_so() {
     assert_eq!(v["cases"], serde_json::json!([]), "{v:#}");
 }
 
-/// The finder keeps a summary of each frame it read (matrix and frame truth) in the
-/// ground-truth cache: a second pass reads it instead of the depth and label maps and finds
-/// the same, and a damaged or foreign summary is built again rather than believed.
+/// The finder keeps a summary of the frames it read (matrix and frame truth), one file per
+/// episode in the ground-truth cache: a second pass reads it instead of the depth and label
+/// maps and finds the same, and a damaged or foreign summary is built again rather than
+/// believed.
 #[test]
-fn a_frame_summary_is_kept_read_back_and_rebuilt_when_damaged() {
+fn an_episode_summary_is_kept_read_back_and_rebuilt_when_damaged() {
     let d = tempfile::tempdir().unwrap();
     let (ds, cache) = (d.path().join("ds"), d.path().join("cache"));
     let o = agrivln(&["synth", "--out", s(&ds), "--scenes", "farm"], &cache);
@@ -532,41 +533,41 @@ fn a_frame_summary_is_kept_read_back_and_rebuilt_when_damaged() {
     );
     let summaries: Vec<std::path::PathBuf> = walk(&cache)
         .into_iter()
-        .filter(|p| p.to_string_lossy().contains(".claims-16x9."))
+        .filter(|p| p.to_string_lossy().contains("claims-16x9."))
         .collect();
-    assert_eq!(
-        summaries.len(),
-        2,
-        "one summary per frame read: {summaries:?}"
-    );
+    assert_eq!(summaries.len(), 1, "one summary per episode: {summaries:?}");
+    let summary = &summaries[0];
+    let whole = std::fs::read(summary).unwrap();
     // Read back, with the label maps gone: the same findings, and no label map rendered
-    // again (the summaries stood in for them).
+    // again (the summary stood in for them).
     let labels: Vec<std::path::PathBuf> = walk(&cache)
         .into_iter()
         .filter(|p| p.to_string_lossy().ends_with(".labels.png"))
         .collect();
-    assert!(!labels.is_empty());
+    assert_eq!(labels.len(), 2, "{labels:?}");
     for p in &labels {
         std::fs::remove_file(p).unwrap();
     }
     let again = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
     assert_eq!(again.0, first.0);
-    assert!(labels.iter().all(|p| !p.exists()), "a summary was not read");
-    // Damaged (cut short), or whole but of another shape: built again, same findings.
-    std::fs::write(&summaries[0], b"{\"version\": 1, \"matrix\": [[1.2").unwrap();
-    let bytes = std::fs::read(&summaries[1]).unwrap();
-    let mut v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-    v["matrix"].as_array_mut().unwrap().pop();
-    std::fs::write(&summaries[1], serde_json::to_vec(&v).unwrap()).unwrap();
-    let rebuilt = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
-    assert_eq!(rebuilt.0, first.0);
-    for p in &summaries {
-        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
-        assert_eq!(v["matrix"].as_array().unwrap().len(), 9, "{}", p.display());
+    assert!(labels.iter().all(|p| !p.exists()), "the summary was not read");
+    // Damaged (cut short, or one byte changed in a count): built again, same findings,
+    // from the label maps, which were rendered again for it.
+    for damaged in [whole[..whole.len() / 2].to_vec(), {
+        let mut b = whole.clone();
+        b[20] ^= 0x40;
+        b
+    }] {
+        std::fs::write(summary, &damaged).unwrap();
+        for p in &labels {
+            let _ = std::fs::remove_file(p);
+        }
+        let rebuilt = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
+        assert_eq!(rebuilt.0, first.0);
+        assert_eq!(std::fs::read(summary).unwrap(), whole, "written whole again");
+        let rendered = labels.iter().filter(|p| p.exists()).count();
+        assert_eq!(rendered, 2, "{labels:?}");
     }
-    // Built again from the label maps, which were rendered again for it.
-    let rendered = labels.iter().filter(|p| p.exists()).count();
-    assert_eq!(rendered, 2, "{labels:?}");
 }
 
 fn walk(dir: &Path) -> Vec<std::path::PathBuf> {

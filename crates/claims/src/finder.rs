@@ -7,15 +7,13 @@ use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
-use super::marks::EpisodeMarks;
+use super::frames::EpisodeFrames;
 use super::source::{MatrixSource, Override};
-use super::{Finding, FrameTruth, analyse};
-use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
+use super::{Finding, analyse};
+use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
 use agrivln_core::run::EvalRun;
 use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
-use agrivln_depth::DepthMatrix;
 use agrivln_eval::{Params, Protocol, score_episode};
-use agrivln_synth::GroundTruth;
 
 /// How a step's action relates to the episode's end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -170,52 +168,6 @@ pub fn find_run(
     Ok(out)
 }
 
-/// The matrix the model was sent at `key` and the frame's object truth: from the label
-/// map on synthetic episodes (kept as a frame summary for the next pass), else from marks.
-fn frame(
-    ep: &Episode,
-    key: TimeKey,
-    source: &MatrixSource,
-    gt: Option<&GroundTruth>,
-    marked: Option<&EpisodeMarks>,
-) -> Result<(DepthMatrix, Option<FrameTruth>), String> {
-    let at = |e: anyhow::Error| format!("{} {key}: {e:#}", ep.id);
-    let (matrix, depth) = source.printed(ep, key, gt).map_err(|e| {
-        format!(
-            "{} {key}: {e:#} (the matrix its model was sent cannot be rebuilt)",
-            ep.id
-        )
-    })?;
-    let t = match gt {
-        Some(g) => {
-            let labels = g.labels(key).map_err(|e| at(e.into()))?;
-            // The label map lines up with the exact depth, not with an estimate.
-            let exact = match depth {
-                Some(d) if source.is_synthetic() => d.data,
-                _ => g.depth(key).map_err(|e| at(e.into()))?,
-            };
-            let t = super::labels::build(
-                &labels,
-                &exact,
-                matrix.rows(),
-                matrix.cols(),
-                &g.episode().text.target,
-            );
-            if source.is_synthetic() {
-                super::frame_summary::keep(g, key, source.size, &matrix.values, &t);
-            }
-            Some(t)
-        }
-        None => marked.and_then(|m| {
-            let (rows, cols) = (matrix.rows() as f64, matrix.cols() as f64);
-            // The reference's grid samples the middle of each cell's patch.
-            let points = |r: usize, c: usize| ((c as f64 + 0.5) / cols, (r as f64 + 0.5) / rows);
-            m.truth(key, &matrix.values, &points)
-        }),
-    };
-    Ok((matrix, t))
-}
-
 /// The text a step's claims are read from: the thought, else the raw reply (which holds
 /// the thought too, so one of them is enough).
 fn step_text(p: &Prediction) -> Option<&str> {
@@ -277,21 +229,7 @@ pub fn find_episode_marked(
     let judges = &score.judges;
     let decided = (score.kind != StopType::NoStop).then_some(score.stop_t);
     let mut claimed = Vec::new();
-    // One scene per episode, for its depth (when that is what the run read) and its
-    // label maps; opened on the first claim.
-    let mut gt: Option<GroundTruth> = None;
-    let is_synthetic = ep.info.raw.get("synth").is_some();
-    let mut marked: Option<EpisodeMarks> = None;
-    let mut marks_file = None;
-    for folder in marks.iter().flatten().filter(|_| !is_synthetic) {
-        if let Some(m) = EpisodeMarks::load(folder, ep.id).map_err(|e| e.to_string())? {
-            marks_file.get_or_insert_with(|| EpisodeMarks::path(folder, ep.id));
-            marked = Some(match marked {
-                Some(first) => first.with_grounded(&m),
-                None => m,
-            });
-        }
-    }
+    let mut frames = EpisodeFrames::open(ep, source, marks)?;
     let mut marked_steps = 0;
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
@@ -300,38 +238,8 @@ pub fn find_episode_marked(
             continue;
         }
         let Some(key) = p.key() else { continue };
-        if is_synthetic && gt.is_none() {
-            gt = Some(GroundTruth::open(&ep.dir).map_err(|e| e.to_string())?);
-        }
-        // A frame summarised before (this or another pass) costs no depth or label read.
-        let summary = match &gt {
-            Some(g) if source.is_synthetic() => super::frame_summary::read(g, key, source.size),
-            _ => None,
-        };
-        let (matrix, t) = match summary {
-            Some((values, t)) => (DepthMatrix { values }, Some(t)),
-            None => frame(ep, key, source, gt.as_ref(), marked.as_ref())?,
-        };
-        if let Some(m) = &marked
-            && let Some(bad) = m
-                .at(key)
-                .find_map(|k| k.outside(matrix.rows(), matrix.cols()).map(|c| (k, c)))
-        {
-            return Err(format!(
-                "{}: the mark of {} at {} names cell ({},{}), outside the {}×{} matrix this run's model was sent; mark it again on this matrix",
-                marks_file
-                    .as_deref()
-                    .unwrap_or(Path::new("marks"))
-                    .display(),
-                bad.0.object,
-                p.time,
-                bad.1[0],
-                bad.1[1],
-                matrix.cols(),
-                matrix.rows()
-            ));
-        }
-        marked_steps += usize::from(gt.is_none() && t.is_some());
+        let (matrix, t) = frames.frame(key)?;
+        marked_steps += usize::from(!frames.labelled() && t.is_some());
         let findings = analyse(text, &matrix.values, t.as_ref());
         if findings.is_empty() {
             continue;
@@ -360,7 +268,7 @@ pub fn find_episode_marked(
         id: ep.id,
         steps: preds.len(),
         claimed,
-        synthetic: gt.is_some(),
+        synthetic: frames.labelled(),
         marked_steps,
         sr: score.sr,
         ne: score.ne,

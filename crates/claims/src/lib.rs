@@ -13,6 +13,7 @@ pub mod explain;
 pub mod extract;
 pub mod finder;
 mod frame_summary;
+pub mod frames;
 pub mod grounding;
 pub mod labels;
 pub mod marks;

@@ -60,7 +60,11 @@ pub fn read_spec(episode_dir: &Path) -> Result<SynthSpec, FileError> {
 /// Exact depth for the frames of one synthetic episode, cached on disk.
 #[derive(Debug)]
 pub struct GroundTruth {
-    episode: SynthEpisode,
+    spec: SynthSpec,
+    /// Generated at the first depth, label map or scene asked for: a reader that finds
+    /// everything it needs in the cache (the finder's episode summary) never lays out the
+    /// scene.
+    episode: OnceLock<SynthEpisode>,
     /// The cache root, and whether it is marked as the cache (made on the first write).
     root: PathBuf,
     marked: OnceLock<bool>,
@@ -84,7 +88,9 @@ impl GroundTruth {
         let id: EpisodeId = name
             .parse()
             .map_err(|e: String| FileError::new(episode_dir, e))?;
-        let episode = SynthEpisode::generate(spec)
+        // The one way generation fails, checked now so that it is said where the episode
+        // is opened, not at its first frame.
+        SynthEpisode::check_version(&spec)
             .map_err(|e| FileError::new(episode_dir.join("info.json"), e))?;
         let budgeted = root.join(ESTIMATOR);
         let cache_dir = budgeted.join(spec.cache_key()).join(id.to_string());
@@ -98,7 +104,8 @@ impl GroundTruth {
             // A bad AGRIVLN_CACHE_MAX is refused when the command starts; here, where
             // the library is used alone, it falls back to the default.
             budget: cache_budget::budget().unwrap_or(cache_budget::DEFAULT_BUDGET),
-            episode,
+            spec,
+            episode: OnceLock::new(),
         })
     }
 
@@ -126,7 +133,7 @@ impl GroundTruth {
         }
         // Missing (never rendered, or evicted, even between the check and the read) or
         // unreadable (e.g. a partial copy): render again and replace it.
-        let d = self.episode.depth(key);
+        let d = self.episode().depth(key);
         self.store(&path, &encode_depth(&d));
         Ok(d)
     }
@@ -172,7 +179,7 @@ impl GroundTruth {
             cache_budget::touch(&path);
             return Ok(l);
         }
-        let l = self.episode.labels(key);
+        let l = self.episode().labels(key);
         self.store(&path, &super::labels::encode(&l));
         Ok(l)
     }
@@ -194,9 +201,26 @@ impl GroundTruth {
         self.store(&path, bytes);
     }
 
-    /// The generated episode (route, scene, instruction).
+    /// A small file a reader of this episode derives from several of its frames and keeps
+    /// in the episode's cache folder (`{what}`, e.g. the misalignment finder's episode
+    /// summary), under the same budget; `None` when absent or unreadable.
+    pub fn derived_episode(&self, what: &str) -> Option<Vec<u8>> {
+        let path = self.cache_dir.join(what);
+        let bytes = fsio::read_optional_bytes(&path, fsio::FileKind::Json).ok()??;
+        cache_budget::touch(&path);
+        Some(bytes)
+    }
+
+    /// Keeps `bytes` as [`GroundTruth::derived_episode`] `what`, replacing it whole.
+    pub fn keep_derived_episode(&self, what: &str, bytes: &[u8]) {
+        self.store(&self.cache_dir.join(what), bytes);
+    }
+
+    /// The generated episode (route, scene, instruction), generated at the first call.
     pub fn episode(&self) -> &SynthEpisode {
-        &self.episode
+        self.episode.get_or_init(|| {
+            SynthEpisode::generate(self.spec).expect("the version was checked when opened")
+        })
     }
 }
 

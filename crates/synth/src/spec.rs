@@ -150,12 +150,7 @@ pub struct SynthEpisode {
 impl SynthEpisode {
     /// Builds the episode for `spec`. Fails only for a spec from another generator version.
     pub fn generate(spec: SynthSpec) -> Result<SynthEpisode, String> {
-        if spec.version != VERSION {
-            return Err(format!(
-                "synthetic episode version {} cannot be rebuilt by this agrivln (generator version {VERSION}); regenerate it with `agrivln synth`",
-                spec.version
-            ));
-        }
+        SynthEpisode::check_version(&spec)?;
         let mut rng = Rng::new(spec.seed);
         let trajectory = plan(spec.scene, spec.complexity, &mut rng);
         let layout = Layout::new(&trajectory, scenes::target_ahead(spec.scene), 0.7);
@@ -176,6 +171,17 @@ impl SynthEpisode {
             text: generated.text,
             distractors,
         })
+    }
+
+    /// Whether this generator can build `spec`: generation fails for nothing else.
+    pub fn check_version(spec: &SynthSpec) -> Result<(), String> {
+        if spec.version != VERSION {
+            return Err(format!(
+                "synthetic episode version {} cannot be rebuilt by this agrivln (generator version {VERSION}); regenerate it with `agrivln synth`",
+                spec.version
+            ));
+        }
+        Ok(())
     }
 
     /// The time keys that need frames: every step up to the label stop + 0.4 s.

@@ -16,7 +16,7 @@ use agrivln_claims::source::{MatrixSource, Override};
 use agrivln_core::episode::{Episode, EpisodeId, TimeKey};
 use agrivln_core::run::RunDir;
 use agrivln_depth::MatrixSize;
-use agrivln_synth::GroundTruth;
+use agrivln_claims::frames::LabelMaps;
 
 /// What the worker reports.
 #[derive(Debug, Clone)]
@@ -319,11 +319,12 @@ fn analyse(
     Some(sources)
 }
 
-/// Reads label maps, keeping the last episode's scene open (steps are asked for one after
-/// another in the same episode).
+/// Reads label maps through the claims module's [`LabelMaps`] (the finder's own episode
+/// summaries), keeping the last episode open: steps are asked for one after another in the
+/// same episode.
 #[derive(Default)]
 pub struct TruthReader {
-    open: Option<(PathBuf, GroundTruth)>,
+    open: Option<(PathBuf, LabelMaps)>,
 }
 
 impl TruthReader {
@@ -340,7 +341,7 @@ impl TruthReader {
             } => (id, dir, key, cols, rows),
             Request::Episode { .. } | Request::Again { .. } => return None,
         };
-        let result = self.read(&dir, key, cols, rows).map(Arc::new);
+        let result = self.read(&dir, key, MatrixSize { cols, rows }).map(Arc::new);
         Some(ClaimsEvent::Truth { id, key, result })
     }
 
@@ -348,23 +349,21 @@ impl TruthReader {
         &mut self,
         dir: &std::path::Path,
         key: TimeKey,
-        cols: usize,
-        rows: usize,
+        size: MatrixSize,
     ) -> Result<agrivln_claims::FrameTruth, String> {
-        if self.open.as_ref().is_none_or(|(d, _)| d != dir) {
-            let gt = GroundTruth::open(dir).map_err(|e| e.to_string())?;
-            self.open = Some((dir.to_path_buf(), gt));
+        if self
+            .open
+            .as_ref()
+            .is_none_or(|(d, l)| d != dir || l.size() != size)
+        {
+            // The one open before keeps what it summarised as it is dropped.
+            self.open = None;
+            self.open = Some((dir.to_path_buf(), LabelMaps::open(dir, size)?));
         }
-        let (_, gt) = self.open.as_ref().expect("opened above");
-        let labels = gt.labels(key).map_err(|e| e.to_string())?;
-        let depth = gt.depth(key).map_err(|e| e.to_string())?;
-        Ok(agrivln_claims::labels::build(
-            &labels,
-            &depth,
-            rows,
-            cols,
-            &gt.episode().text.target,
-        ))
+        let (_, labels) = self.open.as_mut().expect("opened above");
+        let truth = labels.truth(key);
+        labels.keep();
+        truth
     }
 }
 
