@@ -1,6 +1,9 @@
 //! The words that name each class of the label map (`farmer` names a person, `track` the
 //! ground): what a thought's nouns are matched against, by the extractor and the truth alike.
 
+use std::collections::HashMap;
+use std::sync::LazyLock;
+
 /// The nouns that name each class (the class's own words count too).
 pub(crate) fn synonyms(class: &str) -> &'static [&'static str] {
     match class {
@@ -94,10 +97,53 @@ const CLASSES: &[&str] = &[
     "greenhouse frame",
 ];
 
+/// Each noun's class: the first of [`CLASSES`] whose words or synonyms hold it. The
+/// extractor asks for every word of every thought, so this is a table built once, not a
+/// scan of the lists.
+static BY_NOUN: LazyLock<HashMap<&'static str, &'static str>> = LazyLock::new(|| {
+    let mut m = HashMap::new();
+    for &c in CLASSES {
+        for w in c.split(' ').chain(synonyms(c).iter().copied()) {
+            m.entry(w).or_insert(c);
+        }
+    }
+    m
+});
+
 /// The class a noun names (`farmer` → `person`), for objects known by a name only (marks).
 pub fn class_of(noun: &str) -> Option<&'static str> {
-    CLASSES
-        .iter()
-        .copied()
-        .find(|c| c.split(' ').any(|w| w == noun) || synonyms(c).contains(&noun))
+    BY_NOUN.get(noun).copied()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_noun_names_the_first_class_that_lists_it() {
+        // Listed by several classes: the first in CLASSES wins.
+        assert_eq!(class_of("crate"), Some("box"));
+        assert_eq!(class_of("container"), Some("box"));
+        assert_eq!(class_of("foliage"), Some("plant"));
+        assert_eq!(class_of("signpost"), Some("post"));
+        assert_eq!(class_of("trunk"), Some("tree"));
+        // A class's own words, a two-word class's second word, a ground synonym.
+        assert_eq!(class_of("farmer"), Some("person"));
+        assert_eq!(class_of("frame"), Some("greenhouse frame"));
+        assert_eq!(class_of("row"), Some("crop row"));
+        assert_eq!(class_of("trail"), Some("path"));
+        assert_eq!(class_of("sky"), Some("sky"));
+        assert_eq!(class_of("horizon"), None);
+        assert_eq!(class_of(""), None);
+        // Every listed word against the order of the lists.
+        for &c in CLASSES {
+            for w in c.split(' ').chain(synonyms(c).iter().copied()) {
+                let first = CLASSES
+                    .iter()
+                    .copied()
+                    .find(|k| k.split(' ').any(|x| x == w) || synonyms(k).contains(&w));
+                assert_eq!(class_of(w), first, "{w}");
+            }
+        }
+    }
 }

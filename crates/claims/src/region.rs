@@ -8,7 +8,7 @@
 use std::ops::Range;
 use std::sync::LazyLock;
 
-use regex::Regex;
+use regex::{Regex, RegexSet};
 
 /// One third of an axis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
@@ -293,6 +293,15 @@ static WORDS: LazyLock<Vec<Word>> = LazyLock::new(|| {
     ]
 });
 
+/// Which of [`WORDS`], [`ROWCOL`], [`PAIR`] and [`ORDINAL`] a clause holds at all, in one
+/// pass over it: most clauses hold one or two of them, and each pattern run over every
+/// clause was a third of the extractor's time.
+static ANY: LazyLock<RegexSet> = LazyLock::new(|| {
+    let mut patterns: Vec<&str> = WORDS.iter().map(|w| w.re.as_str()).collect();
+    patterns.extend([ROWCOL.as_str(), PAIR.as_str(), ORDINAL.as_str()]);
+    RegexSet::new(patterns).expect("static regex set")
+});
+
 static ROWCOL: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
         r"(?i)\b(rows?|columns?|cols?)\s*#?\s*(\d{1,3})(?:\s*(?:-|–|to|and|through)\s*(\d{1,3}))?\b",
@@ -344,9 +353,17 @@ pub(crate) fn find_region(
     let mut cell: Option<(usize, CellRef, Range<usize>)> = None;
     let mut numbers: Vec<usize> = Vec::new();
     let mut found: Vec<Range<usize>> = Vec::new();
+    let n = WORDS.len();
     for clause in spans {
         let c = &text[clause.clone()];
-        for w in WORDS.iter() {
+        let hit = ANY.matches(c);
+        if !hit.matched_any() {
+            continue;
+        }
+        for (k, w) in WORDS.iter().enumerate() {
+            if !hit.matched(k) {
+                continue;
+            }
             for m in w.re.find_iter(c) {
                 let r = clause.start + m.start()..clause.start + m.end();
                 if blocked.iter().any(|b| b.start < r.end && r.start < b.end) {
@@ -369,7 +386,7 @@ pub(crate) fn find_region(
                 }
             }
         }
-        for m in ROWCOL.captures_iter(c) {
+        for m in hit.matched(n).then(|| ROWCOL.captures_iter(c)).into_iter().flatten() {
             let whole = m.get(0).expect("whole match");
             let a: usize = m[2].parse().unwrap_or(0);
             let b: usize = m.get(3).and_then(|b| b.as_str().parse().ok()).unwrap_or(a);
@@ -381,7 +398,7 @@ pub(crate) fn find_region(
             }
             found.push(clause.start + whole.start()..clause.start + whole.end());
         }
-        for m in PAIR.captures_iter(c) {
+        for m in hit.matched(n + 1).then(|| PAIR.captures_iter(c)).into_iter().flatten() {
             let whole = m.get(0).expect("whole match");
             let r = clause.start + whole.start()..clause.start + whole.end();
             let (a, b, row_first) = match (m.get(1), m.get(2), m.get(3), m.get(4)) {
@@ -405,7 +422,7 @@ pub(crate) fn find_region(
                 ));
             }
         }
-        for m in ORDINAL.captures_iter(c) {
+        for m in hit.matched(n + 2).then(|| ORDINAL.captures_iter(c)).into_iter().flatten() {
             let whole = m.get(0).expect("whole match");
             let first = matches!(m[1].to_ascii_lowercase().as_str(), "first" | "top");
             let band = if first { Band::Low } else { Band::High };

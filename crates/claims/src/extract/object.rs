@@ -54,14 +54,16 @@ pub(crate) fn phrases(text: &str, span: Range<usize>, extra: &[String]) -> Vec<N
             )
         })
         .collect();
+    // Each word is looked up once: a compound's test asks about the word after.
+    let mut nouns: Vec<Option<String>> = words.iter().map(|(_, w)| known(w, extra)).collect();
     let mut out = Vec::new();
     for (i, (r, w)) in words.iter().enumerate() {
-        let Some(noun) = known(w, extra) else {
+        let Some(noun) = nouns[i].take() else {
             continue;
         };
         if words
             .get(i + 1)
-            .is_some_and(|(r2, w2)| r2.start == r.end + 1 && known(w2, extra).is_some())
+            .is_some_and(|(r2, _)| r2.start == r.end + 1 && nouns[i + 1].is_some())
         {
             continue;
         }

@@ -10,11 +10,11 @@
 //! Not claims: times, angles, speeds, areas, percentages, focal lengths (`13 mm lens`),
 //! and numbers glued to words (`qwen2.5`, `NO.2`).
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::BTreeMap;
 use std::ops::Range;
 use std::sync::LazyLock;
 
-use regex::Regex;
+use regex::{Regex, RegexSet};
 
 use super::{Bound, Claimed, Unit};
 
@@ -90,6 +90,38 @@ static REGION_VALUE: LazyLock<Regex> = LazyLock::new(|| {
 });
 static PRINTED_RANGE: LazyLock<Regex> =
     LazyLock::new(|| Regex::new(r"(\d+\.\d+)\s*(?:-|–|—|to)\s*(\d+\.\d+)").expect("static regex"));
+/// Which of the patterns below a thought holds at all, in one pass: most thoughts hold
+/// two or three of the eight, and running every one over every thought was most of
+/// [`mentions`]'s time. Indexes: see [`Pattern`].
+static ANY: LazyLock<RegexSet> = LazyLock::new(|| {
+    RegexSet::new(
+        [
+            &*BETWEEN,
+            &*RANGE,
+            &*SINGLE,
+            &*WORDS,
+            &*UNITLESS,
+            &*REGION_VALUE,
+            &*PRINTED_RANGE,
+            &*DECIMAL,
+        ]
+        .map(|r| r.as_str()),
+    )
+    .expect("static regex set")
+});
+
+#[derive(Clone, Copy)]
+enum Pattern {
+    Between,
+    Range,
+    Single,
+    Words,
+    Unitless,
+    RegionValue,
+    PrintedRange,
+    Decimal,
+}
+
 pub(crate) static DECIMAL: LazyLock<Regex> =
     LazyLock::new(|| Regex::new(r"\d+\.\d+").expect("static regex"));
 static BELOW: LazyLock<Regex> = LazyLock::new(|| {
@@ -198,13 +230,25 @@ fn not_a_depth(text: &str, n: &Range<usize>) -> bool {
 }
 
 /// Printed values as hundredths, for a lookup per number.
-pub(crate) fn printed_keys(matrix: &[Vec<f64>]) -> HashSet<i64> {
-    matrix
-        .iter()
-        .flatten()
-        .filter(|v| v.is_finite() && v.abs() < 1e9)
-        .map(|v| (v * 100.0).round() as i64)
-        .collect()
+pub(crate) struct Printed(Vec<i64>);
+
+impl Printed {
+    /// A scan: a thought looks up a few numbers in at most a few hundred cells, which
+    /// costs less than building any set of them.
+    pub fn contains(&self, hundredths: &i64) -> bool {
+        self.0.contains(hundredths)
+    }
+}
+
+pub(crate) fn printed_keys(matrix: &[Vec<f64>]) -> Printed {
+    Printed(
+        matrix
+            .iter()
+            .flatten()
+            .filter(|v| v.is_finite() && v.abs() < 1e9)
+            .map(|v| (v * 100.0).round() as i64)
+            .collect(),
+    )
 }
 
 /// The disjoint spans taken so far (start → end): a later pattern cannot claim text an
@@ -277,12 +321,23 @@ fn with_bound(text: &str, span: Range<usize>, v: f64, decimals: u8) -> (Range<us
 /// when the matrix is known.
 pub(crate) fn mentions(
     text: &str,
-    printed: Option<&HashSet<i64>>,
+    printed: Option<&Printed>,
     taken: &mut Taken,
 ) -> Vec<Mention> {
     let mut found: Vec<Mention> = Vec::new();
-    for re in [&*BETWEEN, &*RANGE] {
-        for c in re.captures_iter(text) {
+    let hit = ANY.matches(text);
+    if !hit.matched_any() {
+        return found;
+    }
+    // The captures of pattern `p`, run only when the text holds a match of it.
+    let caps = |p: Pattern, re: &'static Regex| {
+        hit.matched(p as usize)
+            .then(|| re.captures_iter(text))
+            .into_iter()
+            .flatten()
+    };
+    for (p, re) in [(Pattern::Between, &*BETWEEN), (Pattern::Range, &*RANGE)] {
+        for c in caps(p, re) {
             let m = c.get(0).expect("whole match");
             let (Some(a), Some(b), Some(u)) = (c.get(1), c.get(3), c.get(4)) else {
                 continue;
@@ -310,7 +365,7 @@ pub(crate) fn mentions(
             });
         }
     }
-    for c in SINGLE.captures_iter(text) {
+    for c in caps(Pattern::Single, &SINGLE) {
         let m = c.get(0).expect("whole match");
         let (Some(a), Some(u)) = (c.get(1), c.get(2)) else {
             continue;
@@ -332,7 +387,7 @@ pub(crate) fn mentions(
             basis: Basis::Unit,
         });
     }
-    for c in WORDS.captures_iter(text) {
+    for c in caps(Pattern::Words, &WORDS) {
         let m = c.get(0).expect("whole match");
         if !taken.free(&m.range()) {
             continue;
@@ -360,9 +415,8 @@ pub(crate) fn mentions(
             basis: Basis::Unit,
         });
     }
-    let unitless = UNITLESS
-        .captures_iter(text)
-        .chain(REGION_VALUE.captures_iter(text));
+    let unitless =
+        caps(Pattern::Unitless, &UNITLESS).chain(caps(Pattern::RegionValue, &REGION_VALUE));
     for c in unitless {
         let Some(n) = c.get(1) else { continue };
         if not_a_depth(text, &n.range())
@@ -392,7 +446,7 @@ pub(crate) fn mentions(
         };
         // A range of two printed values without a unit ("values (0.44–0.54)", "around 0.69
         // to 1.12") is one claim, not two.
-        for c in PRINTED_RANGE.captures_iter(text) {
+        for c in caps(Pattern::PrintedRange, &PRINTED_RANGE) {
             let m = c.get(0).expect("whole match");
             let (Some(a), Some(b)) = (c.get(1), c.get(2)) else {
                 continue;
@@ -421,7 +475,12 @@ pub(crate) fn mentions(
                 basis: Basis::PrintedValue,
             });
         }
-        for n in DECIMAL.find_iter(text) {
+        for n in hit
+            .matched(Pattern::Decimal as usize)
+            .then(|| DECIMAL.find_iter(text))
+            .into_iter()
+            .flatten()
+        {
             let Ok(v) = n.as_str().parse::<f64>() else {
                 continue;
             };
