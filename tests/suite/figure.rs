@@ -736,6 +736,50 @@ fn the_figure_command_marks_the_misalignment_finders_claims() {
     assert_eq!(text.matches("class=\"claim\"").count(), 0);
 }
 
+/// A step figure with claims marked resolves the claims of the step it draws, not of the
+/// whole episode: with a cold cache only that frame's label map is rendered and
+/// summarised, and the marks are those of the whole-episode analysis.
+#[test]
+fn a_step_figure_reads_the_label_map_of_its_step_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let run = root.join("sample-runs/depth-rule");
+    let svg = tmp.path().join("step.svg");
+    let eps = episodes();
+    let o = crate::common::agrivln_in_cache(
+        &[
+            "figure",
+            s(&eps),
+            "--run",
+            s(&run),
+            "--episode",
+            "farm_1",
+            "--at",
+            "2'4",
+            "--out",
+            s(&svg),
+        ],
+        &cache,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert_eq!(text.matches("class=\"claim\" fill=\"#00783c\"").count(), 3);
+    let mut labels = Vec::new();
+    let mut stack = vec![cache.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.to_string_lossy().ends_with(".labels.png") {
+                labels.push(p.file_name().unwrap().to_string_lossy().into_owned());
+            }
+        }
+    }
+    assert_eq!(labels, ["frame_2'4.labels.png"], "label maps rendered");
+}
+
 /// An existing folder given as the output is named as a folder, not as an unknown format.
 #[test]
 fn a_folder_as_the_output_is_named_as_one() {

@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use super::frames::EpisodeFrames;
 use super::source::{MatrixSource, Override};
 use super::{Finding, analyse};
-use agrivln_core::episode::{Action, Episode, EpisodeId, Place};
+use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
 use agrivln_core::run::EvalRun;
 use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
 use agrivln_eval::{Params, Protocol, score_episode};
@@ -186,7 +186,19 @@ pub fn find_episode(
     source: &MatrixSource,
 ) -> Result<Option<EpisodeFindings>, String> {
     let marks = super::marks::default_folder(&ep.dir);
-    find_episode_marked(ep, dir, source, &[Some(&marks)])
+    find_steps(ep, dir, source, &[Some(&marks)], None)
+}
+
+/// [`find_episode`] for the steps at `keys` only (a figure of one step): the other steps'
+/// frames are not read. The episode's score is still the evaluator's over every step.
+pub fn find_episode_at(
+    ep: &Episode,
+    dir: &Path,
+    source: &MatrixSource,
+    keys: &[TimeKey],
+) -> Result<Option<EpisodeFindings>, String> {
+    let marks = super::marks::default_folder(&ep.dir);
+    find_steps(ep, dir, source, &[Some(&marks)], Some(keys))
 }
 
 /// [`find_episode`] with object marks as the truth of the frames that have no label map:
@@ -197,6 +209,17 @@ pub fn find_episode_marked(
     dir: &Path,
     source: &MatrixSource,
     marks: &[Option<&Path>],
+) -> Result<Option<EpisodeFindings>, String> {
+    find_steps(ep, dir, source, marks, None)
+}
+
+/// The finder over one episode, every step or those at `only`.
+fn find_steps(
+    ep: &Episode,
+    dir: &Path,
+    source: &MatrixSource,
+    marks: &[Option<&Path>],
+    only: Option<&[TimeKey]>,
 ) -> Result<Option<EpisodeFindings>, String> {
     let path = dir.join(agrivln_core::run::names::PREDICT);
     let preds: Option<Vec<Prediction>> =
@@ -233,11 +256,11 @@ pub fn find_episode_marked(
     let mut marked_steps = 0;
     for (i, p) in preds.iter().enumerate() {
         let Some(text) = step_text(p) else { continue };
+        let Some(key) = p.key() else { continue };
         // Cheap first: most thoughts of a run without depth words cost no depth read.
-        if !super::may_claim(text) {
+        if only.is_some_and(|k| !k.contains(&key)) || !super::may_claim(text) {
             continue;
         }
-        let Some(key) = p.key() else { continue };
         let (matrix, t) = frames.frame(key)?;
         marked_steps += usize::from(!frames.labelled() && t.is_some());
         let findings = analyse(text, &matrix.values, t.as_ref());

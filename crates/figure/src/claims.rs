@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use agrivln_claims::Verdict;
-use agrivln_claims::finder::find_episode;
+use agrivln_claims::finder::find_episode_at;
 use agrivln_claims::source::{MatrixSource, Override};
 use agrivln_core::episode::TimeKey;
 use agrivln_core::run::RunDir;
@@ -50,7 +50,7 @@ pub fn claim_marks(
             .map_err(|e| format!("{e:#}"))
             .and_then(|source| {
                 let dir = RunDir::open(root).map_err(|e| e.to_string())?;
-                find_episode(ep, &dir.episode_dir(ep.id), &source)
+                find_episode_at(ep, &dir.episode_dir(ep.id), &source, &[key])
             });
         let found = match found {
             Ok(f) => f,

@@ -94,8 +94,6 @@ impl GroundTruth {
             .map_err(|e| FileError::new(episode_dir.join("info.json"), e))?;
         let budgeted = root.join(ESTIMATOR);
         let cache_dir = budgeted.join(spec.cache_key()).join(id.to_string());
-        // What a killed render left in the folder this one writes into.
-        agrivln_core::fsio::sweep_stale_temps(&cache_dir);
         Ok(GroundTruth {
             root: root.to_path_buf(),
             marked: OnceLock::new(),
@@ -143,6 +141,10 @@ impl GroundTruth {
     /// caller's work: the failure is a warning, once per process.
     fn store(&self, path: &Path, bytes: &[u8]) {
         let marked = *self.marked.get_or_init(|| {
+            // What a killed render left in the folder this one writes into; swept before
+            // the first write, not at every open (a reader that finds everything in the
+            // cache never lists the folder).
+            agrivln_core::fsio::sweep_stale_temps(&self.cache_dir);
             let marked = cache_tag::prepare(&self.root);
             // A root that is no folder at all fails every write: that warning says it.
             if !marked
