@@ -260,10 +260,7 @@ pub fn run(a: MarksArgs) -> anyhow::Result<ExitCode> {
                             .collect::<Vec<_>>()
                             .join(" "),
                     };
-                    let by = match &k.by {
-                        Marker::Human => "human".to_string(),
-                        Marker::Grounder(g) => g.clone(),
-                    };
+                    let by = k.by.who();
                     agrivln_core::outln!(
                         "{id}\t{}\t{}{}\t{place}\t{by}",
                         k.time,

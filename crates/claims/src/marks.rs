@@ -40,10 +40,23 @@ const MAX_MARKS: usize = 100_000;
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Marker {
-    /// A person, in `agrivln marks add`.
+    /// A person, in `agrivln marks add` or the viewer.
     Human,
     /// A grounding model (its name as given, e.g. `ollama://qwen2.5vl:32b`).
     Grounder(String),
+    /// A person by name: the annotator of `agrivln annotate`, who marked while annotating.
+    Annotator(String),
+}
+
+impl Marker {
+    /// Who marked, as `marks list` prints it: `human`, `human ana`, or the model's name.
+    pub fn who(&self) -> String {
+        match self {
+            Marker::Human => "human".into(),
+            Marker::Annotator(n) => format!("human {n}"),
+            Marker::Grounder(g) => g.clone(),
+        }
+    }
 }
 
 /// One object on one frame.
@@ -241,8 +254,9 @@ impl EpisodeMarks {
                 name: m.object.clone(),
                 target: m.target,
                 nearest,
+                // A named annotator is a person: their verdicts count with the human marks.
                 marked_by: Some(match &m.by {
-                    Marker::Human => "human".to_string(),
+                    Marker::Human | Marker::Annotator(_) => "human".to_string(),
                     Marker::Grounder(g) => g.clone(),
                 }),
             });
@@ -302,8 +316,9 @@ impl Mark {
         Ok(())
     }
 
-    /// Whether the mark covers matrix cell (`row`, `col`), 0-based.
-    fn covers(&self, row: usize, col: usize, points: &dyn Fn(usize, usize) -> (f64, f64)) -> bool {
+    /// Whether the mark covers matrix cell (`row`, `col`), 0-based; `points` gives a
+    /// cell's sampled pixel as fractions of the frame (for a box).
+    pub fn covers(&self, row: usize, col: usize, points: &dyn Fn(usize, usize) -> (f64, f64)) -> bool {
         if self.absent {
             return false;
         }
