@@ -318,7 +318,12 @@ impl Mark {
 
     /// Whether the mark covers matrix cell (`row`, `col`), 0-based; `points` gives a
     /// cell's sampled pixel as fractions of the frame (for a box).
-    pub fn covers(&self, row: usize, col: usize, points: &dyn Fn(usize, usize) -> (f64, f64)) -> bool {
+    pub fn covers(
+        &self,
+        row: usize,
+        col: usize,
+        points: &dyn Fn(usize, usize) -> (f64, f64),
+    ) -> bool {
         if self.absent {
             return false;
         }

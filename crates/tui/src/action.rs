@@ -108,6 +108,8 @@ actions! {
     /// Cursor: name the object on the marked cells (the cursor's cell when none is) and
     /// save the mark for `agrivln misalign` (`agrivln marks`).
     MarkObject = "mark_object", "name the object on the marked cells and save";
+    /// Cursor: take back the saved marks on the cursor's cell at this frame.
+    Unmark = "unmark", "remove the saved marks on the cursor's cell";
     /// Cursor one matrix cell left.
     CursorLeft = "cursor_left", "cursor left";
     /// Cursor one matrix cell right.

@@ -2,6 +2,7 @@
 //! [`annotate::Session`](agrivln_agent::annotate::Session) and what the screen shows of it. Its
 //! changes are in `tui::app::annotate`.
 
+use super::marking::MarkDraft;
 use agrivln_agent::annotate::Session;
 
 /// The annotation state the app holds.
@@ -15,6 +16,11 @@ pub struct Annotation {
     pub reveal: bool,
     /// A note being typed (`t`), `None` otherwise.
     pub(crate) typing: Option<String>,
+    /// The cursor on a matrix cell `(col, row)` of the frame, while objects are marked
+    /// (the action keys wait until it is off).
+    pub(crate) cursor: Option<(usize, usize)>,
+    /// The object mark being made with the cursor.
+    pub(crate) mark: Option<MarkDraft>,
 }
 
 impl Annotation {
@@ -25,6 +31,8 @@ impl Annotation {
             show_depth,
             reveal,
             typing: None,
+            cursor: None,
+            mark: None,
         }
     }
 }

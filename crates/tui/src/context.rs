@@ -29,6 +29,23 @@ impl Context {
         Context::Dashboard,
     ];
 
+    /// The contexts of annotation mode while the cursor is on: the cursor's keys first,
+    /// then annotation's (whose actions then wait: crates/tui/src/app/annotate.rs).
+    pub(crate) const ANNOTATE_CURSOR: &'static [Context] =
+        &[Context::Cursor, Context::Annotate, Context::Global];
+
+    /// Every stack of contexts a key is looked up in, to check that each keeps a key
+    /// that quits.
+    pub(crate) const STACKS: [&'static [Context]; 7] = [
+        Context::Global.stack(),
+        Context::Browser.stack(),
+        Context::Episode.stack(),
+        Context::Cursor.stack(),
+        Context::Annotate.stack(),
+        Context::Dashboard.stack(),
+        Context::ANNOTATE_CURSOR,
+    ];
+
     /// The contexts a key is looked up in when `self` is the innermost, most specific
     /// first (what `Mode::contexts` gives in crates/tui/src/mode.rs).
     pub(crate) const fn stack(self) -> &'static [Context] {

@@ -104,21 +104,41 @@ fn annotate(f: &mut Frame, area: Rect, app: &App) {
         return;
     }
     draw_panels(f, &l.panels, app);
-    let hints = panels::browser::hints(
-        app,
-        &[
+    let mut keys = if app.cursor().is_some() {
+        // The action keys wait while marking: the footer offers what works.
+        vec![
+            Command::MarkCell,
+            Command::MarkObject,
+            Command::Unmark,
+            Command::Zoom,
+            Command::Back,
+            Command::Help,
+        ]
+    } else {
+        vec![
             Command::Forward,
             Command::LeftRotate,
             Command::RightRotate,
             Command::Stop,
             Command::Thought,
             Command::Undo,
+            Command::Cursor,
             Command::Zoom,
             Command::Quit,
             Command::Help,
-        ],
-    );
-    f.render_widget(Paragraph::new(hints).style(app.theme.base()), l.footer);
+        ]
+    };
+    let mut hints = panels::browser::hints(app, &keys);
+    // At 80 columns the zoom key gives way, so that help and quit stay on the line.
+    if hints.width() > l.footer.width as usize {
+        keys.retain(|c| *c != Command::Zoom);
+        hints = panels::browser::hints(app, &keys);
+    }
+    let footer = match app.mark_naming() {
+        Some((name, cells)) => panels::matrix::naming_line(app, name, cells),
+        None => hints,
+    };
+    f.render_widget(Paragraph::new(footer).style(app.theme.base()), l.footer);
 }
 
 fn draw_panels(f: &mut Frame, panels: &[(Panel, Rect)], app: &App) {

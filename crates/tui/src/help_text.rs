@@ -29,7 +29,8 @@ pub(crate) fn lines(
     let mut lines = Vec::new();
     // The cursor's section says what the keys do once it is on.
     let mut contexts = now.clone();
-    if screen == Screen::Episode && !contexts.contains(&Context::Cursor) {
+    if matches!(screen, Screen::Episode | Screen::Annotate) && !contexts.contains(&Context::Cursor)
+    {
         contexts.insert(0, Context::Cursor);
     }
     for ctx in contexts.iter().rev() {
@@ -64,10 +65,13 @@ pub(crate) fn lines(
     if screen != Screen::Annotate {
         lines.push(HelpLine::Note("mouse: click a matrix cell or an image"));
         lines.push(HelpLine::Note("to place the cursor; the timeline to jump"));
-        lines.push(HelpLine::Note(
-            "cells are (row,col) from 1, as misalign prints",
-        ));
+    } else {
+        lines.push(HelpLine::Note("while the cursor is on, the action keys"));
+        lines.push(HelpLine::Note("wait: esc ends marking first"));
     }
+    lines.push(HelpLine::Note(
+        "cells are (row,col) from 1, as misalign prints",
+    ));
     lines
 }
 
@@ -85,6 +89,7 @@ pub(crate) fn help_in(ctx: Context, c: Command) -> &'static str {
         (Context::Episode, Command::PageDown) => "scroll the thought down",
         (Context::Episode, Command::NextRun) => "focus the next run (thought, jumps)",
         (Context::Cursor, Command::Up | Command::Down) => c.help(),
+        (Context::Annotate, Command::Cursor) => "cursor on / off, to mark objects on the frame",
         (Context::Dashboard, Command::Up) => "previous chart",
         (Context::Dashboard, Command::Down) => "next chart",
         (Context::Dashboard, Command::StepBack) => "previous bar",

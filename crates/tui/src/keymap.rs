@@ -229,8 +229,8 @@ impl KeyMap {
                 }
             }
         }
-        for ctx in Context::ALL {
-            let stack = ctx.stack();
+        for stack in Context::STACKS {
+            let ctx = stack[0];
             if !self.quit_keys(stack).is_empty() {
                 continue;
             }

@@ -23,6 +23,7 @@ pub mod input;
 pub mod keymap;
 pub mod layout;
 pub mod live;
+pub mod marking;
 pub mod mode;
 pub mod panels;
 pub(crate) mod shown;

@@ -27,14 +27,7 @@ pub enum Screen {
     Annotate,
 }
 
-/// An object mark being made on the matrix: the cells so far, `(col, row)`, and the
-/// object's name while it is typed.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct MarkDraft {
-    pub cells: std::collections::BTreeSet<(usize, usize)>,
-    /// The name typed so far, once the cells are done.
-    pub naming: Option<String>,
-}
+pub use super::marking::MarkDraft;
 
 /// What the viewer is doing.
 #[derive(Debug)]
@@ -50,7 +43,8 @@ pub enum Mode {
         cursor: Option<(usize, usize)>,
         mark: Option<MarkDraft>,
     },
-    /// Annotation (`agrivln annotate`): the session, and a note while one is typed.
+    /// Annotation (`agrivln annotate`): the session, a note while one is typed, and the
+    /// cursor and object mark as in the episode view.
     Annotate(Box<Annotation>),
     /// An overlay over a mode.
     Overlay(Overlay, Box<Mode>),
@@ -99,18 +93,32 @@ impl Mode {
         }
     }
 
-    /// The misalignment cursor, in the episode view.
+    /// The misalignment cursor, in the episode view or annotation mode.
     pub fn cursor(&self) -> Option<(usize, usize)> {
         match self.base() {
             Mode::Episode { cursor, .. } => *cursor,
+            Mode::Annotate(a) => a.cursor,
             _ => None,
         }
     }
 
-    /// The object mark being made, in the episode view.
+    /// The object mark being made, in the episode view or annotation mode.
     pub fn mark(&self) -> Option<&MarkDraft> {
         match self.base() {
             Mode::Episode { mark, .. } => mark.as_ref(),
+            Mode::Annotate(a) => a.mark.as_ref(),
+            _ => None,
+        }
+    }
+
+    /// The cursor and the object mark being made, to change (the episode view and
+    /// annotation mode hold them alike, so marking is written once: `tui::app::marks`).
+    pub(crate) fn marking_mut(
+        &mut self,
+    ) -> Option<(&mut Option<(usize, usize)>, &mut Option<MarkDraft>)> {
+        match self.base_mut() {
+            Mode::Episode { cursor, mark } => Some((cursor, mark)),
+            Mode::Annotate(a) => Some((&mut a.cursor, &mut a.mark)),
             _ => None,
         }
     }
@@ -135,7 +143,9 @@ impl Mode {
     pub(crate) fn typing(&self) -> bool {
         match self {
             Mode::Browser { typing } => *typing,
-            Mode::Annotate(a) => a.typing.is_some(),
+            Mode::Annotate(a) => {
+                a.typing.is_some() || a.mark.as_ref().is_some_and(|m| m.naming.is_some())
+            }
             Mode::Episode {
                 mark: Some(MarkDraft {
                     naming: Some(_), ..
@@ -157,6 +167,11 @@ impl Mode {
                     cursor: Some(_), ..
                 } => Context::Cursor,
                 Mode::Episode { cursor: None, .. } => Context::Episode,
+                // The action keys stay looked up, so that the status line can say why they
+                // wait (crates/tui/src/app/annotate.rs); the cursor's keys come first.
+                Mode::Annotate(a) if a.cursor.is_some() => {
+                    return Context::ANNOTATE_CURSOR.to_vec();
+                }
                 Mode::Annotate(_) => Context::Annotate,
                 Mode::Overlay(..) => unreachable!("base() peels overlays"),
             }

@@ -69,7 +69,33 @@ impl App {
             self.status = Some("STOP cancelled".into());
             return;
         }
+        if self.mode.typing() {
+            return self.update_naming(a);
+        }
         let Action::Command(c) = a else { return };
+        if self.cursor_command(c) {
+            return;
+        }
+        if self.cursor().is_some() {
+            // Marking is on one frame: no action may move the annotation on under it.
+            match c {
+                Command::Back => {
+                    self.cursor_back();
+                }
+                Command::Zoom => self.toggle_zoom(),
+                _ => {
+                    self.status = Some(format!(
+                        "marking objects: {} takes the cursor off before actions are entered",
+                        self.keys
+                            .describe_live(&self.mode.contexts(), Command::Back)
+                    ))
+                }
+            }
+            return;
+        }
+        let Mode::Annotate(an) = &mut self.mode else {
+            return;
+        };
         let s = &mut an.session;
         let r = match c {
             Command::Forward => s.act(Move::Forward),
@@ -85,10 +111,7 @@ impl App {
                 return;
             }
             Command::Zoom => {
-                self.view.zoom = match self.view.zoom {
-                    None => Some(Panel::Frame),
-                    Some(_) => None,
-                };
+                self.toggle_zoom();
                 return;
             }
             Command::Back => {
@@ -108,6 +131,14 @@ impl App {
             Err(e) => Some(format!("not saved: {e}")),
         };
         self.sync_annotation();
+    }
+
+    /// Zooms the frame to the whole body, or back.
+    fn toggle_zoom(&mut self) {
+        self.view.zoom = match self.view.zoom {
+            None => Some(Panel::Frame),
+            Some(_) => None,
+        };
     }
 
     /// Moves the view to the session's episode and time (and refreshes the revealed run).
@@ -141,6 +172,7 @@ impl App {
                 },
             );
         }
+        self.read_marks();
         self.set_step(n);
     }
 }

@@ -215,6 +215,8 @@ pub struct App {
     pub(crate) dashboard: super::dashboard::Dashboard,
     /// The runs' depth claims and the label maps under the cursor (`tui::claims_view`).
     pub(crate) claims: super::claims_view::ClaimsState,
+    /// The saved object marks of the episode in view (`app/marks.rs`).
+    pub(crate) saved_marks: Option<marks::SavedMarks>,
     /// Something changed since the last draw.
     pub(crate) dirty: bool,
     /// Quit requested.
@@ -276,6 +278,7 @@ impl App {
             live: HashMap::new(),
             runner: None,
             claims: Default::default(),
+            saved_marks: None,
             dashboard: Default::default(),
             figures: PathBuf::from(export::DEFAULT_DIR),
             dirty: true,
@@ -701,7 +704,9 @@ impl App {
         let marks = if self.protocol == ProtocolType::Halfblocks {
             Vec::new()
         } else {
-            self.claim_marks(ep.id, key)
+            let mut m = self.claim_marks(ep.id, key);
+            m.extend(self.object_marks(key));
+            m
         };
         let outline = if self.protocol == ProtocolType::Halfblocks {
             // Halfblocks are overdrawn with box characters at draw time: no re-encode.

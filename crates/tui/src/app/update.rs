@@ -299,6 +299,7 @@ impl App {
             cursor: None,
             mark: None,
         };
+        self.read_marks();
         self.set_step(0);
     }
 
@@ -312,22 +313,13 @@ impl App {
         self.dirty = true;
     }
 
-    fn set_cursor(&mut self, cell: Option<(usize, usize)>) {
-        if let Mode::Episode { cursor, mark } = &mut self.mode {
-            *cursor = cell;
-            if cell.is_none() && mark.take().is_some() {
-                self.status = Some("object mark dropped".into());
-            }
-        }
-    }
-
     fn update_episode(&mut self, a: Action) {
         if self.mode.typing() {
             return self.update_naming(a);
         }
         let last = self.view.steps.len().saturating_sub(1);
         let step = self.view.step;
-        let (cols, rows) = self.matrix_shape();
+        let (_, rows) = self.matrix_shape();
         let c = match a {
             Action::Command(c) => c,
             Action::PlaceCursor(c, r) => return self.set_cursor(Some((c, r))),
@@ -359,14 +351,12 @@ impl App {
         ) {
             self.view.follow = false;
         }
+        if self.cursor_command(c) {
+            return;
+        }
         match c {
             Command::Back => {
-                if let Mode::Episode { mark, .. } = &mut self.mode
-                    && mark.take().is_some()
-                {
-                    self.status = Some("object mark dropped".into());
-                } else if self.cursor().is_some() {
-                    self.set_cursor(None);
+                if self.cursor_back() {
                 } else if self.view.zoom.is_some() {
                     self.view.zoom = None;
                 } else {
@@ -443,28 +433,6 @@ impl App {
                         .and_then(|i| order.get(i + 1).copied()),
                 };
             }
-            Command::Cursor => {
-                let next = match self.cursor() {
-                    Some(_) => None,
-                    None => Some((cols / 2, rows / 2)),
-                };
-                self.set_cursor(next);
-            }
-            Command::CursorLeft
-            | Command::CursorRight
-            | Command::CursorUp
-            | Command::CursorDown => {
-                if let Some((x, y)) = self.cursor() {
-                    self.set_cursor(Some(match c {
-                        Command::CursorLeft => (x.saturating_sub(1), y),
-                        Command::CursorRight => ((x + 1).min(cols.saturating_sub(1)), y),
-                        Command::CursorUp => (x, y.saturating_sub(1)),
-                        _ => (x, (y + 1).min(rows.saturating_sub(1))),
-                    }));
-                }
-            }
-            Command::MarkCell => self.toggle_mark_cell(),
-            Command::MarkObject => self.start_naming(),
             Command::PageUp => self.view.scroll = self.view.scroll.saturating_sub(5),
             Command::PageDown => {
                 self.view.scroll = self

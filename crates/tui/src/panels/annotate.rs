@@ -89,6 +89,8 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
         }
     }
     lines.push(Line::default());
+    lines.extend(marks(app));
+    lines.push(Line::default());
     lines.push(Line::from(vec![
         Span::styled("entered ", t.strong(t.title)),
         Span::styled(
@@ -133,6 +135,74 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             .style(t.base()),
         body,
     );
+}
+
+/// The object marks of the frame: the saved ones (`tank (3 cells)`), and while the cursor
+/// is on, its cell (row,col) from 1 and the cells of the mark being made.
+fn marks(app: &App) -> Vec<Line<'static>> {
+    let t = &app.theme;
+    let key = |c: Context, a: Command| app.keys.describe(c, a);
+    let mut lines = Vec::new();
+    let mut saved = vec![Span::styled("marks ", t.strong(t.title))];
+    let here = app.marks_here();
+    if let Some(e) = app.marks_problem() {
+        saved.push(Span::styled(format!("not read: {e}"), t.text(t.warn)));
+    } else if here.is_empty() {
+        saved.push(Span::styled(
+            match app.cursor() {
+                Some(_) => "none on this frame".to_string(),
+                None => format!(
+                    "none ({} to mark an object)",
+                    key(Context::Annotate, Command::Cursor)
+                ),
+            },
+            t.dimmed(),
+        ));
+    } else {
+        let names: Vec<String> = here
+            .iter()
+            .map(|(name, cells)| {
+                let n = cells.len();
+                format!(
+                    "{} ({n} cell{})",
+                    crate::shown::line(name),
+                    if n == 1 { "" } else { "s" }
+                )
+            })
+            .collect();
+        saved.push(Span::styled(names.join(" · "), t.text(t.ok)));
+    }
+    lines.push(Line::from(saved));
+    if let Some((c, r)) = app.cursor() {
+        let mut l = vec![Span::styled(
+            format!("cursor ({},{})", r + 1, c + 1),
+            t.strong(t.cursor),
+        )];
+        if let Some(m) = app.mode().mark() {
+            let n = m.cells.len();
+            l.push(Span::styled(
+                format!(" · {n} cell{} marked", if n == 1 { "" } else { "s" }),
+                t.text(t.accent),
+            ));
+        }
+        lines.push(Line::from(l));
+        // The footer has the marking keys; moving is the one it has no room for.
+        lines.push(Line::from(Span::styled(
+            format!(
+                "{} move it",
+                [
+                    Command::CursorLeft,
+                    Command::CursorDown,
+                    Command::CursorUp,
+                    Command::CursorRight
+                ]
+                .map(|a| key(Context::Cursor, a))
+                .join(" ")
+            ),
+            t.dimmed(),
+        )));
+    }
+    lines
 }
 
 /// The screen once every episode is annotated: where the run is and how to score it.

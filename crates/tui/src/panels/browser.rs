@@ -253,7 +253,15 @@ pub(crate) fn hints(app: &App, actions: &[Command]) -> Line<'static> {
         let Some(key) = key else { continue };
         let short = key.to_string();
         spans.push(Span::styled(format!(" {short}"), t.strong(t.accent)));
-        spans.push(Span::styled(format!(" {} ", short_name(a)), t.dimmed()));
+        // An annotator turns the cursor on to mark objects, not to read depth.
+        let annotating = app.screen() == crate::mode::Screen::Annotate;
+        let name = match a {
+            Command::Cursor if annotating => "mark",
+            Command::Back if annotating && app.mode().mark().is_some() => "drop mark",
+            Command::Back if annotating && app.cursor().is_some() => "end marking",
+            a => short_name(a),
+        };
+        spans.push(Span::styled(format!(" {name} "), t.dimmed()));
     }
     Line::from(spans)
 }
@@ -277,6 +285,7 @@ fn short_name(a: Command) -> &'static str {
         Command::Cursor => "cursor",
         Command::MarkCell => "mark cell",
         Command::MarkObject => "name object",
+        Command::Unmark => "unmark",
         Command::Zoom => "zoom",
         Command::NextRun => "run",
         Command::ToggleRaw => "raw",

@@ -20,6 +20,15 @@ pub fn draw(f: &mut Frame, area: Rect, app: &App) {
             ((x0 + x1) as f64 / 2.0 * k) as u32,
             ((y0 + y1) as f64 / 2.0 * k) as u32,
         );
+        if app.screen() == crate::mode::Screen::Annotate
+            && let Some((c, r)) = app.cursor()
+        {
+            // No matrix panel while annotating: the title names the cell, (row,col) from 1.
+            title.push(Span::styled(
+                format!("({},{}) ", r + 1, c + 1),
+                t.strong(t.cursor),
+            ));
+        }
         title.push(Span::styled(format!("px ({cx}, {cy}) "), t.text(t.cursor)));
         if let Some(name) = app.cursor_object() {
             title.push(Span::styled(format!("{name} "), t.strong(t.cursor)));

@@ -128,6 +128,20 @@ pub fn picture(f: &mut Frame, rect: Rect, img: &Rendered) {
 /// Outlines a cell rectangle with box characters in colour `c`, keeping each cell's
 /// background (so on halfblocks the picture shows through beside the lines).
 pub(crate) fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
+    outline_cells_in(f, r, c, LIGHT);
+}
+
+/// The box characters of an outline: corners ┌ ┐ └ ┘, then horizontal, vertical, and a
+/// rectangle one cell wide and high.
+type BoxChars = [&'static str; 7];
+const LIGHT: BoxChars = ["┌", "┐", "└", "┘", "─", "│", "▣"];
+/// Object marks keep apart from the cursor and the claims' outlines without colour too:
+/// heavy lines for the mark being made, double ones for the saved marks.
+pub(crate) const HEAVY: BoxChars = ["┏", "┓", "┗", "┛", "━", "┃", "■"];
+pub(crate) const DOUBLE: BoxChars = ["╔", "╗", "╚", "╝", "═", "║", "◘"];
+
+/// [`outline_cells`] drawn with the box characters `b`.
+pub(crate) fn outline_cells_in(f: &mut Frame, r: Rect, c: Color, b: BoxChars) {
     if r.width == 0 || r.height == 0 {
         return;
     }
@@ -141,15 +155,15 @@ pub(crate) fn outline_cells(f: &mut Frame, r: Rect, c: Color) {
                 continue;
             }
             let sym = match (x == r.x, x == x1, y == r.y, y == y1) {
-                _ if r.width == 1 && r.height == 1 => "▣",
-                _ if r.width == 1 => "│",
-                _ if r.height == 1 => "─",
-                (true, _, true, _) => "┌",
-                (_, true, true, _) => "┐",
-                (true, _, _, true) => "└",
-                (_, true, _, true) => "┘",
-                _ if edge_y => "─",
-                _ => "│",
+                _ if r.width == 1 && r.height == 1 => b[6],
+                _ if r.width == 1 => b[5],
+                _ if r.height == 1 => b[4],
+                (true, _, true, _) => b[0],
+                (_, true, true, _) => b[1],
+                (true, _, _, true) => b[2],
+                (_, true, _, true) => b[3],
+                _ if edge_y => b[4],
+                _ => b[5],
             };
             if let Some(cell) = buf.cell_mut((x, y)) {
                 // The picture's upper half-block colour becomes the background, so the
@@ -206,6 +220,24 @@ pub(crate) fn image_body(f: &mut Frame, app: &App, p: super::layout::Panel, body
             picture(f, rect, img);
             if app.protocol == ratatui_image::picker::ProtocolType::Halfblocks {
                 claims::outline_patches(f, app, rect);
+                // Saved marks, then the one being made, then the cursor: what the next key
+                // changes is drawn on top.
+                let saved = app.marks_here().into_iter().flat_map(|(_, cells)| cells);
+                let draft = app
+                    .mode()
+                    .mark()
+                    .into_iter()
+                    .flat_map(|d| d.cells.iter().copied());
+                for (cells, colour, lines) in [
+                    (saved.collect::<Vec<_>>(), t.ok, DOUBLE),
+                    (draft.collect(), t.accent, HEAVY),
+                ] {
+                    for (c, r) in cells {
+                        if let Some((patch, dims)) = app.cell_patch(c, r) {
+                            outline_cells_in(f, patch_cells(rect, patch, dims), colour, lines);
+                        }
+                    }
+                }
                 if let Some((patch, dims)) = app.cursor_patch() {
                     outline_cells(f, patch_cells(rect, patch, dims), t.cursor);
                 }
