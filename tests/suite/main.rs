@@ -11,6 +11,7 @@ mod support;
 mod tui_support;
 
 mod annotate_kill;
+mod annotate_marks;
 mod annotate_tui;
 mod check_cli;
 mod claim_corpus;
