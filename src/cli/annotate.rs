@@ -20,6 +20,12 @@ t note for the step, u undo, z zoom the frame, ? help, q quit. Every step is sav
 run the same command again to resume. Remap keys in the [annotate] section of
 ~/.config/agrivln/keys.toml or with --keys PATH.
 
+Marking objects: c puts a cursor on the frame's matrix cells (the action keys wait until
+it is off again), arrows/hjkl move it, space adds or removes its cell, enter names the
+object and saves the mark for this frame in DATASET/.agrivln-marks/EPISODE.json (what
+`agrivln marks` and `agrivln misalign` read), X removes the saved marks on the cell, esc
+ends. Saved marks are drawn on the frame when you come back to it.
+
 Score the result with `agrivln eval --dataset DATASET --run RUN` (the Human row), and compare
 two annotators (or an annotator and a model) with `agrivln eval --agreement RUN_A RUN_B`.")]
 pub struct AnnotateArgs {

@@ -628,6 +628,18 @@ mod tests {
             e,
             "annotate.stop takes \"q\" from global.quit, so no key would quit in [annotate]: bind quit to a key [annotate] leaves free, or stop to another key"
         );
+        // While annotating with the cursor on, the cursor's keys and annotation's are looked
+        // up together: each may take one quit key, but not both between them.
+        let e = KeyMap::with_overrides(
+            "[global]\nquit = [\"q\", \"Q\"]\n[cursor]\nunmark = [\"q\"]\n[annotate]\nstop = [\"Q\"]\n",
+        )
+        .unwrap_err();
+        assert!(
+            e.starts_with(
+                "cursor.unmark takes \"q\" from global.quit, so no key would quit in [cursor]"
+            ),
+            "{e}"
+        );
         // Taking one of them leaves the other, and Ctrl-C quits whatever it is bound to.
         let m = KeyMap::with_overrides("[annotate]\nstop = [\"q\"]\n").unwrap();
         assert_eq!(
