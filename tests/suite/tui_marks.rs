@@ -111,3 +111,49 @@ fn a_mark_on_an_episode_with_label_maps_says_they_count_instead() {
     );
     assert!(ds.join(".agrivln-marks/farm_1.json").is_file());
 }
+
+/// The marks saved for a frame are drawn on it (double lines) when the episode is opened
+/// again, and X with the cursor on one of their cells takes them back, as in annotation.
+#[test]
+fn the_viewer_draws_saved_marks_and_x_takes_them_back() {
+    let d = tempfile::tempdir().unwrap();
+    write_fixture(d.path());
+    let mut h = viewer(d.path());
+    h.key(KeyCode::Enter);
+    assert!(!h.screen().contains('╔'));
+    h.keys("c");
+    h.key(KeyCode::Char(' '));
+    h.key(KeyCode::Enter);
+    h.keys("the crate");
+    h.key(KeyCode::Enter);
+    // Back to the browser and in again: the mark is still drawn.
+    h.key(KeyCode::Esc);
+    h.key(KeyCode::Esc);
+    h.key(KeyCode::Enter);
+    assert!(h.screen().contains('╔'), "{}", h.screen());
+    h.keys("c");
+    h.keys("X");
+    let s = h.screen();
+    assert!(s.contains("removed the mark of the crate at 0'0"), "{s}");
+    assert!(!s.contains('╔'), "{s}");
+    let id = h.app.episode().unwrap().id;
+    let file = d.path().join(format!("dataset/.agrivln-marks/{id}.json"));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+    assert_eq!(v["marks"], serde_json::json!([]));
+    // A mark `agrivln marks` adds while the episode is closed shows when it is opened.
+    h.key(KeyCode::Esc);
+    h.key(KeyCode::Esc);
+    let o = crate::common::agrivln(&[
+        "marks",
+        "add",
+        d.path().join("dataset").to_str().unwrap(),
+        &id.to_string(),
+        "0'0",
+        "the post",
+        "--cells",
+        "1,1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    h.key(KeyCode::Enter);
+    assert!(h.screen().contains('╔'), "{}", h.screen());
+}

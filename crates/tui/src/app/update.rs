@@ -299,6 +299,8 @@ impl App {
             cursor: None,
             mark: None,
         };
+        // Read afresh: `agrivln marks` may have changed them since the episode was last open.
+        self.saved_marks = None;
         self.read_marks();
         self.set_step(0);
     }
