@@ -12,3 +12,7 @@ pub struct MarkDraft {
     /// The name typed so far, once the cells are done.
     pub naming: Option<String>,
 }
+
+/// The cursor on a matrix cell `(col, row)` and the mark being made, to change: what the
+/// episode view and annotation mode both hold.
+pub(crate) type MarkingMut<'a> = (&'a mut Option<(usize, usize)>, &'a mut Option<MarkDraft>);

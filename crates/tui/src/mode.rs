@@ -113,9 +113,7 @@ impl Mode {
 
     /// The cursor and the object mark being made, to change (the episode view and
     /// annotation mode hold them alike, so marking is written once: `tui::app::marks`).
-    pub(crate) fn marking_mut(
-        &mut self,
-    ) -> Option<(&mut Option<(usize, usize)>, &mut Option<MarkDraft>)> {
+    pub(crate) fn marking_mut(&mut self) -> Option<super::marking::MarkingMut<'_>> {
         match self.base_mut() {
             Mode::Episode { cursor, mark } => Some((cursor, mark)),
             Mode::Annotate(a) => Some((&mut a.cursor, &mut a.mark)),
