@@ -277,3 +277,19 @@ fn a_mark_while_annotating_an_episode_with_label_maps_says_they_count_instead() 
     );
     assert!(marks_file(&ds).is_file());
 }
+
+/// Once every episode is annotated there is no frame to mark: `c` does nothing, and undo
+/// still reopens the last episode.
+#[test]
+fn no_cursor_once_every_episode_is_done() {
+    let d = tempfile::tempdir().unwrap();
+    let (ds, out) = fixture(d.path());
+    let mut h = Harness::annotate(&args(&ds, &out), 100, 30).unwrap();
+    h.keys("sy");
+    h.keys("sy");
+    assert!(h.screen().contains("All 2 episodes are annotated"));
+    h.keys("c");
+    assert!(h.app.cursor().is_none());
+    h.keys("u");
+    assert!(h.screen().contains("garden_2 0'0"), "{}", h.screen());
+}

@@ -73,7 +73,12 @@ impl App {
             return self.update_naming(a);
         }
         let Action::Command(c) = a else { return };
-        if self.cursor_command(c) {
+        let done = self
+            .mode
+            .annotation()
+            .is_some_and(|an| an.session.current().is_none());
+        // Once every episode is done there is no frame to mark.
+        if !done && self.cursor_command(c) {
             return;
         }
         if self.cursor().is_some() {
