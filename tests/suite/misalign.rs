@@ -541,7 +541,8 @@ fn an_episode_summary_is_kept_read_back_and_rebuilt_when_damaged() {
     // A killed writer's leftover in the episode's cache folder: a pass that only reads
     // (everything is summarised) does not list the folder, the next write sweeps it.
     let tag = &agrivln_core::process::me().tag;
-    let dead = agrivln_core::fsio::temp_name_of(&summary.with_file_name("frame_9'0.npz"), 4194305, tag);
+    let dead =
+        agrivln_core::fsio::temp_name_of(&summary.with_file_name("frame_9'0.npz"), 4194305, tag);
     std::fs::write(&dead, b"left").unwrap();
     // Read back, with the label maps gone: the same findings, and no label map rendered
     // again (the summary stood in for them).
@@ -555,7 +556,10 @@ fn an_episode_summary_is_kept_read_back_and_rebuilt_when_damaged() {
     }
     let again = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
     assert_eq!(again.0, first.0);
-    assert!(labels.iter().all(|p| !p.exists()), "the summary was not read");
+    assert!(
+        labels.iter().all(|p| !p.exists()),
+        "the summary was not read"
+    );
     assert!(dead.exists(), "a reading pass swept the folder");
     // Damaged (cut short, or one byte changed in a count): built again, same findings,
     // from the label maps, which were rendered again for it.
@@ -570,7 +574,11 @@ fn an_episode_summary_is_kept_read_back_and_rebuilt_when_damaged() {
         }
         let rebuilt = misalign(&["--dataset", s(&ds), "--run", s(&run), "--all"], &cache);
         assert_eq!(rebuilt.0, first.0);
-        assert_eq!(std::fs::read(summary).unwrap(), whole, "written whole again");
+        assert_eq!(
+            std::fs::read(summary).unwrap(),
+            whole,
+            "written whole again"
+        );
         let rendered = labels.iter().filter(|p| p.exists()).count();
         assert_eq!(rendered, 2, "{labels:?}");
         assert!(!dead.exists(), "the writing pass left a dead writer's file");

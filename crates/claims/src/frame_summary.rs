@@ -84,7 +84,12 @@ impl Summaries {
 fn encode(frames: &BTreeMap<TimeKey, Frame>, size: MatrixSize) -> Vec<u8> {
     let mut out = Vec::with_capacity(32 + frames.len() * size.rows * size.cols * 12);
     out.extend_from_slice(MAGIC);
-    for n in [VERSION, size.rows as u32, size.cols as u32, frames.len() as u32] {
+    for n in [
+        VERSION,
+        size.rows as u32,
+        size.cols as u32,
+        frames.len() as u32,
+    ] {
         out.extend_from_slice(&n.to_le_bytes());
     }
     for (key, f) in frames {

@@ -386,7 +386,12 @@ pub(crate) fn find_region(
                 }
             }
         }
-        for m in hit.matched(n).then(|| ROWCOL.captures_iter(c)).into_iter().flatten() {
+        for m in hit
+            .matched(n)
+            .then(|| ROWCOL.captures_iter(c))
+            .into_iter()
+            .flatten()
+        {
             let whole = m.get(0).expect("whole match");
             let a: usize = m[2].parse().unwrap_or(0);
             let b: usize = m.get(3).and_then(|b| b.as_str().parse().ok()).unwrap_or(a);
@@ -398,7 +403,12 @@ pub(crate) fn find_region(
             }
             found.push(clause.start + whole.start()..clause.start + whole.end());
         }
-        for m in hit.matched(n + 1).then(|| PAIR.captures_iter(c)).into_iter().flatten() {
+        for m in hit
+            .matched(n + 1)
+            .then(|| PAIR.captures_iter(c))
+            .into_iter()
+            .flatten()
+        {
             let whole = m.get(0).expect("whole match");
             let r = clause.start + whole.start()..clause.start + whole.end();
             let (a, b, row_first) = match (m.get(1), m.get(2), m.get(3), m.get(4)) {
@@ -422,7 +432,12 @@ pub(crate) fn find_region(
                 ));
             }
         }
-        for m in hit.matched(n + 2).then(|| ORDINAL.captures_iter(c)).into_iter().flatten() {
+        for m in hit
+            .matched(n + 2)
+            .then(|| ORDINAL.captures_iter(c))
+            .into_iter()
+            .flatten()
+        {
             let whole = m.get(0).expect("whole match");
             let first = matches!(m[1].to_ascii_lowercase().as_str(), "first" | "top");
             let band = if first { Band::Low } else { Band::High };

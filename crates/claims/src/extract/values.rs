@@ -319,11 +319,7 @@ fn with_bound(text: &str, span: Range<usize>, v: f64, decimals: u8) -> (Range<us
 
 /// Every depth value of `text`, in text order; `printed` the matrix's values (hundredths)
 /// when the matrix is known.
-pub(crate) fn mentions(
-    text: &str,
-    printed: Option<&Printed>,
-    taken: &mut Taken,
-) -> Vec<Mention> {
+pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken) -> Vec<Mention> {
     let mut found: Vec<Mention> = Vec::new();
     let hit = ANY.matches(text);
     if !hit.matched_any() {

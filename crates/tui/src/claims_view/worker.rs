@@ -12,11 +12,11 @@ use std::sync::mpsc::{Receiver, Sender, TryRecvError, channel};
 use std::thread;
 
 use agrivln_claims::finder::{EpisodeFindings, find_episode};
+use agrivln_claims::frames::LabelMaps;
 use agrivln_claims::source::{MatrixSource, Override};
 use agrivln_core::episode::{Episode, EpisodeId, TimeKey};
 use agrivln_core::run::RunDir;
 use agrivln_depth::MatrixSize;
-use agrivln_claims::frames::LabelMaps;
 
 /// What the worker reports.
 #[derive(Debug, Clone)]
@@ -341,7 +341,9 @@ impl TruthReader {
             } => (id, dir, key, cols, rows),
             Request::Episode { .. } | Request::Again { .. } => return None,
         };
-        let result = self.read(&dir, key, MatrixSize { cols, rows }).map(Arc::new);
+        let result = self
+            .read(&dir, key, MatrixSize { cols, rows })
+            .map(Arc::new);
         Some(ClaimsEvent::Truth { id, key, result })
     }
 
