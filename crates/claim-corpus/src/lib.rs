@@ -24,6 +24,7 @@ pub mod label;
 pub mod margin;
 pub mod objects;
 pub mod parse;
+pub mod rank;
 pub mod regions;
 pub mod report;
 pub mod score;

@@ -1,12 +1,13 @@
 //! `claim-corpus`: generates the labelled corpus of depth-claim thoughts and grades the
 //! misalignment finder on it.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::Parser;
 
 use agrivln_claim_corpus::report::{self, Format};
-use agrivln_claim_corpus::{Corpus, REGRESSION_SEED, check, score, show};
+use agrivln_claim_corpus::{Corpus, REGRESSION_SEED, check, rank, score, show};
 
 /// Grades the misalignment finder (`agrivln misalign`) on a labelled corpus of thoughts.
 ///
@@ -27,9 +28,12 @@ use agrivln_claim_corpus::{Corpus, REGRESSION_SEED, check, score, show};
 #[command(
     name = "claim-corpus",
     version,
-    after_help = "Examples:\n  claim-corpus                          the scores as a table\n  claim-corpus --format markdown        the table of crates/claim-corpus/README.md\n  claim-corpus --family negation-not-at each thought of a family and what was found\n  claim-corpus --seed 2                 a held-out corpus"
+    args_conflicts_with_subcommands = true,
+    after_help = "Examples:\n  claim-corpus                          the scores as a table\n  claim-corpus --format markdown        the table of crates/claim-corpus/README.md\n  claim-corpus --family negation-not-at each thought of a family and what was found\n  claim-corpus --seed 2                 a held-out corpus\n  claim-corpus rank                     how misalign ranks its cases"
 )]
 struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
     /// Corpus seed: 1 is the regression corpus the tests use; any other seed draws other
     /// frames and fillers, a held-out check.
     #[arg(long, default_value_t = REGRESSION_SEED)]
@@ -48,6 +52,32 @@ struct Args {
     corpus: bool,
 }
 
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Grades how `agrivln misalign` ranks its cases: writes a synthetic dataset with
+    /// distractors and an MDE run on it where each episode is one scenario with a known
+    /// cause (a STOP short of the target after a misaligned claim, one after aligned claims,
+    /// a successful STOP after a misaligned claim, a wrong action after one and repeat
+    /// STOPs, no STOP, no claims), runs the finder on them as `agrivln misalign --format
+    /// json` does, and prints how many of the failing misaligned STOPs rank in the top
+    /// tier, precision@k (k: their number), @5 and @10, and where each ranks.
+    Rank(RankArgs),
+}
+
+#[derive(clap::Args, Debug)]
+struct RankArgs {
+    /// Draw seed: 1 is the regression draw the tests use; any other a held-out one.
+    #[arg(long, default_value_t = REGRESSION_SEED)]
+    seed: u64,
+    /// Episodes to write.
+    #[arg(long, default_value_t = rank::DEFAULT_EPISODES as u64, value_parser = clap::value_parser!(u64).range(1..=rank::MAX_EPISODES as u64))]
+    episodes: u64,
+    /// Keep the dataset and the run in DIR (a new or empty folder) instead of a temporary
+    /// folder, to open them with `agrivln misalign` or the viewer.
+    #[arg(long, value_name = "DIR")]
+    keep: Option<PathBuf>,
+}
+
 fn main() -> ExitCode {
     let args = Args::parse();
     match run(&args) {
@@ -63,6 +93,9 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<String, String> {
+    if let Some(Command::Rank(r)) = &args.command {
+        return rank_run(r);
+    }
     if args.list {
         let fs = agrivln_claim_corpus::family::builtin()?;
         return Ok(fs
@@ -98,4 +131,43 @@ fn run(args: &Args) -> Result<String, String> {
         return Ok(show::family(&corpus, name));
     }
     Ok(report::render(&corpus, &score(&corpus), args.format))
+}
+
+fn rank_run(a: &RankArgs) -> Result<String, String> {
+    let (root, temporary) = match &a.keep {
+        Some(d) => {
+            if std::fs::read_dir(d).is_ok_and(|mut e| e.next().is_some()) {
+                return Err(format!(
+                    "{} is not empty; name a new or empty folder for --keep",
+                    d.display()
+                ));
+            }
+            (d.clone(), false)
+        }
+        None => (
+            std::env::temp_dir().join(format!("claim-corpus-rank-{}", std::process::id())),
+            true,
+        ),
+    };
+    let out = rank_in(&root, a);
+    if temporary {
+        let _ = std::fs::remove_dir_all(&root);
+    }
+    out
+}
+
+fn rank_in(root: &Path, a: &RankArgs) -> Result<String, String> {
+    let made = rank::write(root, a.seed, a.episodes as usize)?;
+    let report = rank::misalign_json(&made)?;
+    let figures = rank::measure(&made, &report)?;
+    let mut s = rank::render(&figures);
+    if a.keep.is_some() {
+        s.push_str(&format!(
+            "\nKept in {}: agrivln misalign --dataset {} --run {} --format json --limit 0 gives the report these figures come from; scenarios.json says what each episode was made to show.\n",
+            root.display(),
+            made.dataset.display(),
+            made.run.display()
+        ));
+    }
+    Ok(s)
 }
