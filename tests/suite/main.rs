@@ -15,6 +15,7 @@ mod annotate_marks;
 mod annotate_tui;
 mod check_cli;
 mod claim_corpus;
+mod claim_rank;
 mod claims;
 mod claims_sparse;
 mod cluster_hosts;
