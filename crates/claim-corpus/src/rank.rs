@@ -225,7 +225,7 @@ pub fn write(root: &Path, seed: u64, n: usize) -> Result<Made, String> {
 /// A seed for one episode's draws, its own stream: the other episodes keep theirs when
 /// one needs another attempt.
 fn stream(seed: u64, j: usize, attempt: u64) -> u64 {
-    let mut h = Rng::new(seed ^ 0x5eed_0f_7a4c).next_u64();
+    let mut h = Rng::new(seed ^ 0x005e_ed0f_7a4c).next_u64();
     for x in [j as u64, attempt] {
         h = Rng::new(h ^ x).next_u64();
     }
@@ -702,41 +702,43 @@ fn labels_hold(frame: &Frame, t: &Thought) -> bool {
 /// The sentence after a claim thought: what the step does, with no number, direction or
 /// depth word of its own.
 fn closing(a: Action, rng: &mut Rng) -> &'static str {
-    match a {
-        Action::Stop => *rng.pick(&[
+    let options: &'static [&'static str] = match a {
+        Action::Stop => &[
             "So the target is reached and I stop.",
             "I have arrived at the destination, so the action is STOP.",
             "The goal is reached; stopping here.",
-        ]),
-        Action::Forward => *rng.pick(&[
+        ],
+        Action::Forward => &[
             "The way is clear, so I keep walking.",
             "I continue along the path.",
             "Not there yet; moving on.",
-        ]),
-        _ => *rng.pick(&[
+        ],
+        _ => &[
             "I turn to look for the target.",
             "The target is not where I expected, so I rotate.",
-        ]),
-    }
+        ],
+    };
+    rng.pick::<&str>(options)
 }
 
 /// A thought without depth claims (most steps of a real run).
 fn filler(a: Action, rng: &mut Rng) -> &'static str {
-    match a {
-        Action::Stop => *rng.pick(&[
+    let options: &'static [&'static str] = match a {
+        Action::Stop => &[
             "I am at the destination described in the instruction, so I stop.",
             "The instruction is complete. STOP.",
-        ]),
-        Action::Forward => *rng.pick(&[
+        ],
+        Action::Forward => &[
             "Following the instruction, I keep moving along the path toward the target.",
             "The path continues and nothing blocks it, so I go on.",
             "Subtask in progress: walking toward the target.",
-        ]),
-        _ => *rng.pick(&[
+        ],
+        _ => &[
             "The instruction says to turn here, so I rotate.",
             "Turning as the instruction asks.",
-        ]),
-    }
+        ],
+    };
+    rng.pick::<&str>(options)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -795,6 +797,15 @@ pub fn ranked_steps(report: &Value) -> Result<Vec<RankedStep>, String> {
     Ok(out)
 }
 
+/// Where one (a) STOP ranks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placed {
+    pub episode: String,
+    pub time: String,
+    /// Its rank (from 1) and tier; `None` when it is no case.
+    pub rank: Option<(usize, u8)>,
+}
+
 /// The figures of one draw.
 #[derive(Debug, Clone)]
 pub struct Figures {
@@ -806,7 +817,7 @@ pub struct Figures {
     pub ranked: usize,
     /// (a): the failing STOPs with a misaligned claim, each with its rank (from 1) and
     /// tier, `None` when it is no case at all.
-    pub deciding: Vec<(String, String, Option<(usize, u8)>)>,
+    pub deciding: Vec<Placed>,
     /// How many of those are in tier 0.
     pub in_top_tier: usize,
     /// k = the number of (a) STOPs; how many of the top k steps are (a) STOPs.
@@ -837,7 +848,7 @@ impl Figures {
 
     /// The (a) STOPs that have a case at all (the finder flagged a claim of theirs).
     pub fn flagged(&self) -> usize {
-        self.deciding.iter().filter(|d| d.2.is_some()).count()
+        self.deciding.iter().filter(|d| d.rank.is_some()).count()
     }
 
     /// Of the (a) STOPs the finder flagged, the share in tier 0: the ranking's part alone,
@@ -895,7 +906,11 @@ pub fn measure(made: &Made, report: &Value) -> Result<Figures, String> {
             }
             match (p.scenario, st.role) {
                 (Scenario::MisalignedStop, Role::DecidingStop) => {
-                    deciding.push((p.episode.clone(), st.time.clone(), got));
+                    deciding.push(Placed {
+                        episode: p.episode.clone(),
+                        time: st.time.clone(),
+                        rank: got,
+                    });
                 }
                 (Scenario::Success, Role::DecidingStop) if got.is_some_and(|g| g.1 == 0) => {
                     success_in_top_tier.push(format!("{} {}", p.episode, st.time));
@@ -909,7 +924,11 @@ pub fn measure(made: &Made, report: &Value) -> Result<Figures, String> {
             }
         }
     }
-    let is_deciding = |r: &RankedStep| deciding.iter().any(|d| d.0 == r.episode && d.1 == r.time);
+    let is_deciding = |r: &RankedStep| {
+        deciding
+            .iter()
+            .any(|d| d.episode == r.episode && d.time == r.time)
+    };
     let hits = |k: usize| ranked.iter().take(k).filter(|r| is_deciding(r)).count();
     let intruders = ranked
         .iter()
@@ -928,7 +947,7 @@ pub fn measure(made: &Made, report: &Value) -> Result<Figures, String> {
             )
         })
         .collect();
-    let worst_deciding = deciding.iter().filter_map(|d| d.2.map(|g| g.0)).max();
+    let worst_deciding = deciding.iter().filter_map(|d| d.rank.map(|g| g.0)).max();
     Ok(Figures {
         seed: made.seed,
         episodes: made.episodes.len(),
@@ -936,7 +955,7 @@ pub fn measure(made: &Made, report: &Value) -> Result<Figures, String> {
         ranked: ranked.len(),
         in_top_tier: deciding
             .iter()
-            .filter(|d| d.2.is_some_and(|g| g.1 == 0))
+            .filter(|d| d.rank.is_some_and(|g| g.1 == 0))
             .count(),
         hits_at_k: hits(deciding.len()),
         hits_at_5: hits(5),
@@ -1023,9 +1042,9 @@ pub fn render(f: &Figures) -> String {
     let ranks: Vec<String> = f
         .deciding
         .iter()
-        .map(|(e, t, g)| match g {
-            Some((r, tier)) => format!("{e} {t}: #{r} (tier {tier})"),
-            None => format!("{e} {t}: no case"),
+        .map(|d| match d.rank {
+            Some((r, tier)) => format!("{} {}: #{r} (tier {tier})", d.episode, d.time),
+            None => format!("{} {}: no case", d.episode, d.time),
         })
         .collect();
     let _ = writeln!(s, "- where each ranks: {}", ranks.join("; "));
@@ -1128,7 +1147,7 @@ mod tests {
         assert_eq!(f.ranked, 3);
         assert_eq!(f.k(), 2);
         assert_eq!((f.in_top_tier, f.hits_at_k, f.hits_at_5), (1, 1, 1));
-        assert_eq!(f.deciding[1].2, None, "farm_2's STOP is no case");
+        assert_eq!(f.deciding[1].rank, None, "farm_2's STOP is no case");
         assert_eq!(f.success_in_top_tier, ["farm_3 4'0"]);
         assert_eq!(f.intruders.len(), 1);
         assert_eq!((f.best_repeat, f.worst_deciding), (Some(3), Some(1)));
