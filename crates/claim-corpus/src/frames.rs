@@ -110,8 +110,21 @@ fn keys_near_stop(ep: &SynthEpisode, seed: u64) -> Vec<TimeKey> {
 }
 
 fn frame(place: Place, index: u32, key: TimeKey, ep: &SynthEpisode) -> Result<Frame, String> {
-    let depth = ep.depth(key);
-    let labels = ep.labels(key);
+    let id = format!("{place}_{index}@{key}");
+    frame_of(id, place, key, ep, ep.depth(key), ep.labels(key))
+}
+
+/// The frame `id` of episode `ep` at `key` from its exact depth and label map, as the
+/// finder sees it: the matrix the prompt printed and the object each cell shows. The
+/// ranking corpus (src/rank.rs) builds its frames here too.
+pub(crate) fn frame_of(
+    id: String,
+    place: Place,
+    key: TimeKey,
+    ep: &SynthEpisode,
+    depth: ndarray::Array2<f32>,
+    labels: ndarray::Array2<u8>,
+) -> Result<Frame, String> {
     // The finder's own path from a depth frame to the printed matrix.
     let printed = MatrixSource::synthetic(MatrixSize::DEFAULT)
         .matrix(&DepthFrame {
@@ -119,7 +132,7 @@ fn frame(place: Place, index: u32, key: TimeKey, ep: &SynthEpisode) -> Result<Fr
             float64: None,
             units: Units::Metres,
         })
-        .map_err(|e| format!("{place}_{index} at {key}: {e}"))?;
+        .map_err(|e| format!("{id}: {e}"))?;
     let truth = build(
         &labels,
         &depth,
@@ -134,7 +147,7 @@ fn frame(place: Place, index: u32, key: TimeKey, ep: &SynthEpisode) -> Result<Fr
         }
     }
     Ok(Frame {
-        id: format!("{place}_{index}@{key}"),
+        id,
         place,
         key,
         target: ep.text.target.clone(),

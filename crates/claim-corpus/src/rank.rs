@@ -24,12 +24,10 @@ use super::frames::Frame;
 use super::generate;
 use super::label::Thought;
 use super::shuffle::shuffle;
-use agrivln_claims::labels::build;
-use agrivln_claims::source::MatrixSource;
 use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
 use agrivln_core::fsio;
 use agrivln_core::run::{EvalRun, Prediction, PredictionCore, RunManifest, StopType};
-use agrivln_depth::{DepthFrame, MatrixSize, Units};
+use agrivln_depth::MatrixSize;
 use agrivln_eval::{EpisodeScore, Params, Protocol, score_episode};
 use agrivln_synth::rng::Rng;
 use agrivln_synth::writer::{WriteOptions, write_episode};
@@ -604,35 +602,7 @@ fn frame(gt: &GroundTruth, id: EpisodeId, key: TimeKey) -> Result<Frame, String>
     let ep = gt.episode();
     let depth = gt.depth(key).map_err(|e| e.to_string())?;
     let labels = gt.labels(key).map_err(|e| e.to_string())?;
-    let printed = MatrixSource::synthetic(MatrixSize::DEFAULT)
-        .matrix(&DepthFrame {
-            data: depth.clone(),
-            float64: None,
-            units: Units::Metres,
-        })
-        .map_err(|e| format!("{key}: {e}"))?;
-    let truth = build(
-        &labels,
-        &depth,
-        printed.rows(),
-        printed.cols(),
-        &ep.text.target,
-    );
-    let mut cells = vec![Vec::new(); truth.objects.len()];
-    for (r, row) in truth.cells.iter().enumerate() {
-        for (c, &o) in row.iter().enumerate() {
-            cells[o as usize].push((r, c));
-        }
-    }
-    Ok(Frame {
-        id: format!("{id}@{key}"),
-        place: ep.spec.scene,
-        key,
-        target: ep.text.target.clone(),
-        matrix: printed.values,
-        truth,
-        cells,
-    })
+    crate::frames::frame_of(format!("{id}@{key}"), ep.spec.scene, key, ep, depth, labels)
 }
 
 /// A thought of some family on `frame` that holds what `want` asks, its labels checked
