@@ -7,7 +7,7 @@ use super::App;
 use crate::claims_view::worker::{self, Job, Request};
 use crate::claims_view::{ClaimsState, Truth};
 use crate::event::AppEvent;
-use crate::images::{Mark, Outline};
+use crate::images::Mark;
 use agrivln_claims::finder::StepFindings;
 use agrivln_core::episode::{EpisodeId, TimeKey};
 use agrivln_depth::MatrixSize;
@@ -100,17 +100,9 @@ impl App {
         cells
             .into_iter()
             .filter_map(|((c, r), v)| {
-                let ((x0, y0, x1, y1), (w, h)) = self.cell_patch(c, r)?;
                 let colour = crate::claims_view::verdict_colour(&self.theme, v);
                 Some(Mark {
-                    outline: Outline {
-                        x0,
-                        y0,
-                        x1,
-                        y1,
-                        of_w: w as u32,
-                        of_h: h as u32,
-                    },
+                    outline: self.cell_outline(c, r)?,
                     rgb: crate::theme::rgb_of(colour, self.theme.cursor_rgb()),
                 })
             })

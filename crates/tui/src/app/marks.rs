@@ -11,7 +11,7 @@ use agrivln_core::episode::{EpisodeId, TimeKey};
 
 use super::App;
 use crate::action::{Action, Command};
-use crate::images::{self, Outline};
+use crate::images;
 use crate::keymap::Context;
 use crate::mode::MarkDraft;
 
@@ -358,16 +358,8 @@ impl App {
         saved
             .chain(draft)
             .filter_map(|((c, r), colour)| {
-                let ((x0, y0, x1, y1), (w, h)) = self.cell_patch(c, r)?;
                 Some(images::Mark {
-                    outline: Outline {
-                        x0,
-                        y0,
-                        x1,
-                        y1,
-                        of_w: w as u32,
-                        of_h: h as u32,
-                    },
+                    outline: self.cell_outline(c, r)?,
                     rgb: crate::theme::rgb_of(colour, t.cursor_rgb()),
                 })
             })

@@ -520,6 +520,19 @@ impl App {
         Some(((x0, y0, x0 + step as u32, y0 + step as u32), dims))
     }
 
+    /// The outline of matrix cell `(c, r)` on the images, for a mark drawn into them.
+    pub(crate) fn cell_outline(&self, c: usize, r: usize) -> Option<super::images::Outline> {
+        let ((x0, y0, x1, y1), (w, h)) = self.cell_patch(c, r)?;
+        Some(super::images::Outline {
+            x0,
+            y0,
+            x1,
+            y1,
+            of_w: w as u32,
+            of_h: h as u32,
+        })
+    }
+
     /// The focused run's score of episode `id`, if it has one.
     fn focused_score(&self, id: EpisodeId) -> Option<&EpisodeScore> {
         self.runs.get(self.view.run)?.score(id)
@@ -712,15 +725,7 @@ impl App {
             // Halfblocks are overdrawn with box characters at draw time: no re-encode.
             None
         } else {
-            self.cursor_patch()
-                .map(|((x0, y0, x1, y1), (w, h))| super::images::Outline {
-                    x0,
-                    y0,
-                    x1,
-                    y1,
-                    of_w: w as u32,
-                    of_h: h as u32,
-                })
+            self.cursor().and_then(|(c, r)| self.cell_outline(c, r))
         };
         Some(ImageKey {
             episode: ep.id,
