@@ -9,7 +9,7 @@
 //! data/families.toml, drawn on that step's frame with the corpus's own labels
 //! ([`generate`](super::generate)), so whether each claim is misaligned is known from the
 //! label maps, not from the finder. The actions are chosen so the evaluator
-//! (`agrivln_eval::score_episode`) ends each episode as its scenario says; a draw whose score
+//! (`agrivln_eval::score_actions`) ends each episode as its scenario says; a draw whose score
 //! differs is thrown away, so the scenario labels are the generator's alone.
 
 use std::collections::BTreeMap;
@@ -26,9 +26,9 @@ use super::label::Thought;
 use super::shuffle::shuffle;
 use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
 use agrivln_core::fsio;
-use agrivln_core::run::{EvalRun, Prediction, PredictionCore, RunManifest, StopType};
+use agrivln_core::run::{Prediction, PredictionCore, RunManifest, StopType};
 use agrivln_depth::MatrixSize;
-use agrivln_eval::{EpisodeScore, Params, Protocol, score_episode};
+use agrivln_eval::{EpisodeScore, Params, score_actions};
 use agrivln_synth::rng::Rng;
 use agrivln_synth::writer::{WriteOptions, write_episode};
 use agrivln_synth::{GroundTruth, SynthEpisode, SynthSpec};
@@ -309,18 +309,7 @@ fn score(episode: &Episode, keys: &[TimeKey], acts: &[Action]) -> EpisodeScore {
             judge: None,
         })
         .collect();
-    score_episode(
-        episode,
-        Some(&EvalRun {
-            predictions,
-            has_predictions: true,
-            subtasks: None,
-            log: None,
-            tokens: None,
-        }),
-        &Params::default(),
-        Protocol::A2a,
-    )
+    score_actions(episode, predictions)
 }
 
 /// What a claim step's thought must hold.

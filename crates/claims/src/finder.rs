@@ -11,9 +11,8 @@ use super::frames::EpisodeFrames;
 use super::source::{MatrixSource, Override};
 use super::{Finding, analyse};
 use agrivln_core::episode::{Action, Episode, EpisodeId, Place, TimeKey};
-use agrivln_core::run::EvalRun;
 use agrivln_core::run::{Prediction, PredictionCore, RunDir, StopType};
-use agrivln_eval::{Params, Protocol, score_episode};
+use agrivln_eval::score_actions;
 
 /// How a step's action relates to the episode's end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -237,18 +236,7 @@ fn find_steps(
         .collect();
     let t_stop = ep.stop_time();
     // The evaluator's own score, so that a case is ranked by what decided the episode.
-    let score = score_episode(
-        ep,
-        Some(&EvalRun {
-            predictions: cores,
-            has_predictions: true,
-            subtasks: None,
-            log: None,
-            tokens: None,
-        }),
-        &Params::default(),
-        Protocol::A2a,
-    );
+    let score = score_actions(ep, cores);
     let judges = &score.judges;
     let decided = (score.kind != StopType::NoStop).then_some(score.stop_t);
     let mut claimed = Vec::new();

@@ -68,6 +68,24 @@ impl EpisodeScore {
     }
 }
 
+/// The score of `predictions` alone on `ep`, as the reference scores them (no subtask
+/// list, log or tokens, default parameters): what a reader of a run's actions, not of its
+/// whole folder, asks (the misalignment finder ranks its cases by it).
+pub fn score_actions(ep: &Episode, predictions: Vec<PredictionCore>) -> EpisodeScore {
+    score_episode(
+        ep,
+        Some(&EvalRun {
+            predictions,
+            has_predictions: true,
+            subtasks: None,
+            log: None,
+            tokens: None,
+        }),
+        &Params::default(),
+        Protocol::A2a,
+    )
+}
+
 /// Scores one episode. `run` is `None` when the run has no folder for it: that counts as a
 /// run with no predictions, and is flagged `missing`.
 pub fn score_episode(

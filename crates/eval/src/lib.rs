@@ -14,6 +14,6 @@ pub mod stats;
 pub mod uncertainty;
 
 pub use aggregate::{Aggregate, Splits};
-pub use episode::{EpisodeScore, score_episode};
+pub use episode::{EpisodeScore, score_actions, score_episode};
 pub use params::{Params, Protocol};
 pub use run::{EvalOptions, RunEvaluation, evaluate_run, evaluate_shards, interrupt, interrupted};
