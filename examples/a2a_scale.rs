@@ -16,6 +16,12 @@ fn main() {
     };
     let episodes = args.next().and_then(|s| s.parse().ok()).unwrap_or(1560);
     let steps = args.next().and_then(|s| s.parse().ok()).unwrap_or(60);
+    if steps < 3 {
+        eprintln!(
+            "a2a_scale: STEPS must be at least 3 (a step before the stop and the 0.4 s after it)"
+        );
+        std::process::exit(2);
+    }
     let runs: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(1);
     let t = std::time::Instant::now();
     let root = std::path::Path::new(&out);

@@ -25,8 +25,13 @@ impl Rng {
 
 const THOUGHT: &str = "The robot is on the path between the rows. The target described in the subtask is still some distance ahead: the depth matrix shows the centre columns at several metres, so it has not been reached yet. Seeing the object is not reaching it, so the subtask stays in doing and the robot keeps moving along the path.";
 
-/// Writes `episodes` episodes of about `steps` steps under `root`.
+/// Writes `episodes` episodes of `steps` steps (at least 3: the stop needs a step before it
+/// and the 0.4 s after it) under `root`.
 pub fn write_tree(root: &Path, episodes: usize, steps: usize) {
+    assert!(
+        steps >= 3,
+        "an episode of the scale tree needs at least 3 steps"
+    );
     let mut rng = Rng(7);
     for n in 0..episodes {
         let place = Place::ALL[n % 6];
@@ -37,10 +42,13 @@ pub fn write_tree(root: &Path, episodes: usize, steps: usize) {
         fs::create_dir_all(&run_dir).unwrap();
         // Steps cover t < T_stop + 0.4, so T_stop = (steps - 2) × 0.2.
         let t_stop = (steps as f64 - 2.0) * 0.2;
-        let turn = 2.0 + rng.below(40) as f64 * 0.1;
+        // The turn ends at least 0.2 s before the stop: a turn drawn past it on a short
+        // episode made a segment end before it began. Below 38 steps the turn is pulled
+        // in; from 39 steps on (every bench) the tree is as it always was.
+        let turn = (2.0 + rng.below(40) as f64 * 0.1).min(t_stop - 1.4);
         let mut labels = vec![json!({"action": "[FORWARD]", "time_range": [0.0, turn]})];
         let mut subtasks = 2;
-        if n % 2 == 1 {
+        if n % 2 == 1 && turn >= 0.2 {
             labels.push(json!({"action": "[LEFT ROTATE]", "time_range": [turn, turn + 1.2]}));
             labels.push(json!({"action": "[FORWARD]", "time_range": [turn + 1.2, t_stop]}));
             subtasks = 3;

@@ -62,6 +62,37 @@ fn assert_refused(o: &Output, names: &str) {
     assert!(last.contains(names), "names {names}: {e}");
 }
 
+/// The scale tree's episodes load whole at every length from the shortest on: with fewer
+/// than about 38 steps its turn was drawn past the stop, and the label file held a segment
+/// that ends before it begins, which the loader rightly refuses.
+#[test]
+fn the_scale_tree_writes_valid_labels_at_every_length() {
+    for steps in [3usize, 4, 9, 10, 20, 33, 37, 38, 60] {
+        let t = tempfile::tempdir().unwrap();
+        scale::write_tree(t.path(), 12, steps);
+        let (ds, issues) =
+            agrivln_core::episode::Dataset::discover(&t.path().join("dataset")).unwrap();
+        assert!(issues.is_empty(), "{steps} steps: {issues:?}");
+        let loaded = ds.load_all();
+        assert_eq!(loaded.len(), 12);
+        for r in loaded {
+            let (ep, warnings) = r.unwrap_or_else(|e| panic!("{steps} steps: {e}"));
+            assert!(
+                warnings.is_empty(),
+                "{steps} steps, {}: {warnings:?}",
+                ep.id
+            );
+            // The stop where the generator puts it: the step list reaches it + 0.4 s.
+            let want = (steps as f64 - 2.0) * 0.2;
+            assert!(
+                (ep.stop_time() - want).abs() < 1e-9,
+                "{steps} steps, {}",
+                ep.id
+            );
+        }
+    }
+}
+
 /// A small tree: `dataset/` and `runs/scale-run/` with `n` episodes of 60 steps.
 fn tree(n: usize) -> tempfile::TempDir {
     let t = tempfile::tempdir().unwrap();
