@@ -11,7 +11,9 @@ evaluate.json (values and their JSON types, and the bytes) and every judged pred
 
 PATH is the folder holding the reference's `mde_agrivln` package; it is imported from
 there and never copied into this project. Needs only the Python standard library. Exits 1
-when any file differs, printing the first differences.
+when any evaluate.json or predict.json differs, in its values, their JSON types or its bytes,
+printing the first differences; the one newline agrivln ends each file with (json.dump writes
+none) is the only byte allowed to differ. Exits 2 when agrivln eval itself fails.
 
 The episodes cover what the protocol decides on (docs/commands.md, "Protocols"; docs/a2a-format.md,
 "Evaluation protocol" and "Reference quirks"): labels with turns and [WAIT] segments and
@@ -311,13 +313,11 @@ def check_edges(ref, binary, show):
                 continue
             jr, jo = ([x["judge"] for x in json.loads(read(os.path.join(d, "predict.json")))]
                       for d in (r, o))
-            # Byte for byte too, but the final newline (and json.dump's \u escapes, which
-            # agrivln does not add to the keys it copies).
-            text_r = read(os.path.join(r, "evaluate.json")).rstrip(b"\n")
-            text_o = read(ev_o).rstrip(b"\n")
+            text_r = read(os.path.join(r, "evaluate.json"))
+            text_o = read(ev_o)
             if typed(vr) != typed(vo):
                 diffs.append(f"{name}: evaluate.json reference {json.dumps(vr)} agrivln {json.dumps(vo)}")
-            elif text_r != text_o:
+            elif not same_bytes(text_r, text_o):
                 diffs.append(f"{name}: evaluate.json text reference {text_r!r} agrivln {text_o!r}")
             elif jr != jo:
                 diffs.append(f"{name}: judges reference {jr} agrivln {jo}")
@@ -346,6 +346,13 @@ def run_reference(evaluate, root, names):
     finally:
         os.chdir(cwd)
     return failed
+
+
+def same_bytes(theirs, ours):
+    """Whether agrivln's file is the reference's byte for byte, or that and the one newline
+    agrivln ends its files with (json.dump writes none). Anything else, a second newline
+    included, is a difference."""
+    return ours == theirs or ours == theirs + b"\n"
 
 
 def typed(v):
@@ -392,7 +399,7 @@ def main():
         if p.returncode != 0:
             print(f"agrivln eval failed (exit {p.returncode}): {p.stderr.strip()}")
             return 2
-        same_values = same_bytes = same_text = same_judges = same_predict = 0
+        same_values = identical = same_text = same_judges = same_predict = 0
         diffs = []
         kinds = {}
         for name in names:
@@ -412,14 +419,13 @@ def main():
                 same_values += 1
             else:
                 diffs.append(f"{name}: evaluate.json reference {json.dumps(vr)} agrivln {json.dumps(vo)}")
-            same_bytes += ev_r == ev_o
-            # agrivln ends its files with a newline; json.dump does not.
-            if ev_r.rstrip(b"\n") == ev_o.rstrip(b"\n"):
+            identical += ev_r == ev_o
+            if same_bytes(ev_r, ev_o):
                 same_text += 1
             else:
                 diffs.append(f"{name}: evaluate.json bytes differ: reference {ev_r!r} agrivln {ev_o!r}")
             pr, po = read(os.path.join(r, "predict.json")), read(os.path.join(o, "predict.json"))
-            if pr.rstrip(b"\n") == po.rstrip(b"\n"):
+            if same_bytes(pr, po):
                 same_predict += 1
             else:
                 diffs.append(f"{name}: predict.json bytes differ")
@@ -435,7 +441,7 @@ def main():
         print("outcomes (reference): " + ", ".join(f"{k} {v}" for k, v in sorted(kinds.items())))
         print(f"evaluate.json identical in values and types: {same_values} of {scored}; "
               f"byte for byte but the final newline: {same_text} of {scored} "
-              f"(with it: {same_bytes})")
+              f"(with it: {identical})")
         print(f"predict.json judges identical: {same_judges} of {scored}; the whole file byte "
               f"for byte but the final newline: {same_predict} of {scored}")
         for d in diffs[: a.show]:

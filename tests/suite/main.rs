@@ -44,6 +44,7 @@ mod marks;
 mod misalign;
 mod prompts_import;
 mod provenance;
+mod reference_eval_tool;
 mod run_cli;
 mod run_cli_promises;
 mod runner_http;
