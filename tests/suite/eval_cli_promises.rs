@@ -63,26 +63,128 @@ fn strict_protocol_from_the_cli_scores_and_writes_the_quirks_fixed() {
         (Some("a2a"), Some("strict"))
     );
 
-    // greenhouse_1 never stops: a2a scores NE 0 (quirk 2); strict scores the forward path
-    // still ahead of its last prediction, and never a success.
-    let (a, st) = (
-        episode(&a2a_eps, "greenhouse_1"),
-        episode(&strict_eps, "greenhouse_1"),
-    );
+    // Every episode of the fixture, against what docs/commands.md ("Protocols") promises
+    // for it (tests/fixtures/a2a/README.md works each one by hand). Distances are computed
+    // here from the fixture's files with the documented rules, not copied from a run.
+    let ep = |id: &str| (episode(&a2a_eps, id), episode(&strict_eps, id));
+    let labels = |id: &str| read(&ds.join(id).join("label.json"));
+    let length = |id: &str| {
+        read(&ds.join(id).join("info.json"))["length"]
+            .as_f64()
+            .unwrap()
+    };
+    let preds = |id: &str| -> Vec<(f64, String)> {
+        actions(&run, id)
+            .into_iter()
+            .map(|(t, a)| {
+                let (s, d) = t.split_once('\'').unwrap();
+                (
+                    s.parse::<f64>().unwrap() + d.parse::<f64>().unwrap() / 10.0,
+                    a,
+                )
+            })
+            .collect()
+    };
+    let label_stop = |id: &str| {
+        labels(id)
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|l| l["action"] == "[STOP]")
+            .unwrap()["time_range"][0]
+            .as_f64()
+            .unwrap()
+    };
+    let close = |a: &Value, b: f64, what: &str| {
+        let a = a.as_f64().unwrap_or_else(|| panic!("{what}: {a}"));
+        assert!((a - b).abs() < 5e-3, "{what}: {a}, expected {b}");
+    };
+    const STEP_S: f64 = 0.2;
+    const DEFAULT_SPEED: f64 = 1.3;
+
+    // farm_1 stops inside the scan's span and forest_2 deviates: strict changes neither.
+    for id in ["farm_1", "forest_2"] {
+        let (a, st) = ep(id);
+        for k in ["type", "SR", "NE", "ISR", "stop_t", "label_stop_time"] {
+            assert_eq!(a[k], st[k], "{id}: {k} differs between a2a and strict");
+        }
+    }
+
+    // greenhouse_1 never stops: a2a scores NE 0 (quirk 2); strict settles at the last
+    // prediction at or before the label stop and adds one step of walking for each FORWARD
+    // at or after it (length -1: the default speed), and it is never a success.
+    let (a, st) = ep("greenhouse_1");
     assert_eq!(
         (a["type"].as_str(), a["NE"].as_f64()),
         (Some("no_stop"), Some(0.0))
     );
+    let t_stop = label_stop("greenhouse_1");
+    let past = preds("greenhouse_1")
+        .iter()
+        .filter(|(t, a)| *t >= t_stop - 1e-9 && a == "[FORWARD]")
+        .count();
+    assert!(past > 0, "the fixture walks past its label stop");
     assert_eq!(st["type"], "no_stop");
-    assert!(st["NE"].as_f64().unwrap() > 0.0, "{st}");
     assert_eq!(st["SR"], 0);
-    // Mean NE over the run moves with it.
-    assert!(
-        strict["runs"][0]["aggregates"]["all"]["NE"]
-            .as_f64()
-            .unwrap()
-            > a2a["runs"][0]["aggregates"]["all"]["NE"].as_f64().unwrap()
+    close(&st["stop_t"], t_stop, "greenhouse_1 strict stop_t");
+    close(
+        &st["NE"],
+        past as f64 * STEP_S * DEFAULT_SPEED,
+        "greenhouse_1 strict NE",
     );
+
+    // mountain_1 stops before 2.0 s: a2a never sees it (quirk 1); strict scores that stop,
+    // NE the share of the forward path still ahead of it (all its labels are FORWARD then
+    // STOP), and the stop far from the goal fails.
+    let (a, st) = ep("mountain_1");
+    assert_eq!(
+        (a["type"].as_str(), &a["NE"]),
+        (Some("no_stop"), &json!(0.0))
+    );
+    let first_stop = preds("mountain_1")
+        .into_iter()
+        .find(|(_, a)| a == "[STOP]")
+        .unwrap()
+        .0;
+    assert!(first_stop < 2.0, "the fixture stops before the scan starts");
+    let t_stop = label_stop("mountain_1");
+    assert_eq!(st["type"], "valid_stop");
+    close(&st["stop_t"], first_stop, "mountain_1 strict stop_t");
+    close(
+        &st["NE"],
+        length("mountain_1") * (t_stop - first_stop) / t_stop,
+        "mountain_1 strict NE",
+    );
+    assert_eq!(st["SR"], 0);
+    assert_eq!(st["ISR"], json!([0, 2]));
+
+    // garden_1's run folder is missing: a2a scores NE 0 with ISR [-1, 0] (quirk 7); strict
+    // settles at 0 s, so NE is the whole path, and writes ISR [0, 0].
+    let (a, st) = ep("garden_1");
+    assert_eq!(
+        (a["type"].as_str(), &a["ISR"]),
+        (Some("no_stop"), &json!([-1, 0]))
+    );
+    assert_eq!(a["NE"].as_f64(), Some(0.0));
+    assert_eq!(st["type"], "no_stop");
+    close(&st["stop_t"], 0.0, "garden_1 strict stop_t");
+    close(&st["NE"], length("garden_1"), "garden_1 strict NE");
+    assert_eq!((&st["SR"], &st["ISR"]), (&json!(0), &json!([0, 0])));
+
+    // Every episode of the dataset was scored by both, and mean NE moves with the fixes.
+    assert_eq!(a2a_eps.len(), 5);
+    assert_eq!(strict_eps.len(), 5);
+    let mean = |v: &Value| v["runs"][0]["aggregates"]["all"]["NE"].as_f64().unwrap();
+    let sum: f64 = strict_eps
+        .iter()
+        .map(|(_, e)| e["NE"].as_f64().unwrap())
+        .sum();
+    close(
+        &strict["runs"][0]["aggregates"]["all"]["NE"],
+        sum / 5.0,
+        "strict mean NE",
+    );
+    assert!(mean(&strict) > mean(&a2a));
 
     // --write-evaluate wrote the strict verdict, not the reference's, into every episode.
     for (id, e) in &strict_eps {
@@ -96,7 +198,7 @@ fn strict_protocol_from_the_cli_scores_and_writes_the_quirks_fixed() {
     }
     assert_eq!(
         read(&run.join("greenhouse_1/evaluate.json"))["NE"],
-        st["NE"]
+        episode(&strict_eps, "greenhouse_1")["NE"]
     );
     // And a2a writes the reference's back.
     let (_, _) = eval_json(&ds, &run, &["--write-evaluate"]);
