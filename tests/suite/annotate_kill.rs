@@ -1,6 +1,6 @@
 //! Annotation survives SIGKILL (docs/commands.md, `agrivln annotate`: "Quitting or a crash loses
 //! nothing"): the binary in a real terminal (a detached tmux session on a private socket),
-//! killed with SIGKILL mid-session, loses at most the step in flight; the same command then
+//! killed with SIGKILL while it saves a step, loses at most that step; the same command then
 //! resumes after the last saved step and the folder ends consistent. Skipped (passes with a
 //! note) when tmux is not installed.
 
@@ -116,14 +116,44 @@ fn sigkill_mid_session_loses_at_most_the_step_in_flight_and_resumes() {
         t.run(&["send-keys", "-t", &first, "w"]);
         wait_saved(&farm, n);
     }
-    // A sixth step, and SIGKILL while it may still be on its way to disk.
+    // A sixth step, and SIGKILL in the middle of saving it. A save writes STL.json, log.json,
+    // token.json and then predict.json (crates/agent/src/annotate/session.rs, `save`): the
+    // process is stopped (SIGSTOP) as soon as log.json holds the sixth step, so the key has
+    // been read and the save has begun, and predict.json may or may not be written yet; it
+    // is killed while stopped. Killing right after the key press instead usually landed
+    // before the key was read, which tests nothing.
     let pid = pane_pid(&t, &first);
+    let signal = |sig: &str| {
+        let ok = Command::new("kill")
+            .args([sig, &pid.to_string()])
+            .status()
+            .unwrap();
+        assert!(ok.success(), "kill {sig} {pid}");
+    };
+    let log_entries = || {
+        std::fs::read(farm.join("log.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .and_then(|v| v.as_array().map(Vec::len))
+            .unwrap_or(0)
+    };
+    assert_eq!(log_entries(), 6, "five steps and the log one ahead");
     t.run(&["send-keys", "-t", &first, "a"]);
-    let killed = Command::new("kill")
-        .args(["-KILL", &pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    let pressed = Instant::now();
+    while log_entries() < 7 {
+        assert!(
+            pressed.elapsed() < Duration::from_secs(20),
+            "the sixth step's save never began"
+        );
+        std::hint::spin_loop();
+    }
+    signal("-STOP");
+    let saved_when_stopped = saved(&farm);
+    assert!(
+        saved_when_stopped == 5 || saved_when_stopped == 6,
+        "{saved_when_stopped} steps in predict.json mid-save"
+    );
+    signal("-KILL");
     let gone = Instant::now();
     while std::path::Path::new(&format!("/proc/{pid}")).exists()
         && gone.elapsed() < Duration::from_secs(10)
@@ -132,10 +162,11 @@ fn sigkill_mid_session_loses_at_most_the_step_in_flight_and_resumes() {
     }
     t.run(&["kill-session", "-t", &first]);
 
-    // Whatever was saved reads back as one consistent episode: five or six steps.
+    // Whatever was saved reads back as one consistent episode: what predict.json held when
+    // the process was stopped, five or six steps.
     let run = EpisodeRun::load(&farm).unwrap();
     let kept = run.predictions().len();
-    assert!(kept == 5 || kept == 6, "{kept} steps after the kill");
+    assert_eq!(kept, saved_when_stopped, "steps after the kill");
     let actions: Vec<&str> = run
         .predictions()
         .iter()
