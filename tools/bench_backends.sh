@@ -6,6 +6,8 @@
 #   pip install onnx numpy pillow onnxruntime
 #   cargo build --release
 #   tools/bench_backends.sh [FRAMES] [PRESET]
+#
+# AGRIVLN names the binary (target/release/agrivln by default).
 set -euo pipefail
 frames=${1:-3}
 preset=${2:-depth-anything-v2}
@@ -29,7 +31,7 @@ for i in range(n):
 PY
 lib=$("$py" -c 'import onnxruntime, os, glob; print(sorted(glob.glob(os.path.join(os.path.dirname(onnxruntime.__file__), "capi", "libonnxruntime.so*")))[-1])')
 for backend in tract onnxruntime; do
-  target/release/agrivln depth run "$work/data" --estimator "$preset" --model "$work/vits_dpt.onnx" \
+  "${AGRIVLN:-target/release/agrivln}" depth run "$work/data" --estimator "$preset" --model "$work/vits_dpt.onnx" \
     --backend "$backend" --ort-lib "$lib" --out "$work/$backend" -q >/dev/null
   ms=$("$py" -c 'import json,sys; print(round(json.load(open(sys.argv[1]))["mean_ms_per_frame"]))' "$work/$backend/meta.json")
   echo "$backend: $ms ms/frame (ViT-S/14 DPT, random weights, $preset input, $frames frames)"
@@ -42,6 +44,8 @@ diffs = []
 for f in sorted(glob.glob(os.path.join(w, "tract", "farm_1", "*.npz"))):
     a = np.load(f)["depth"]
     b = np.load(f.replace(os.sep + "tract" + os.sep, os.sep + "onnxruntime" + os.sep))["depth"]
-    diffs.append(float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-12)))
-print(f"largest |tract - onnxruntime| / max|onnxruntime| over frames: {max(diffs):.2e}")
+    # Relative to the output's range (max - min), as docs/performance.md states the figure:
+    # a depth map's offset says nothing about how far apart two maps are.
+    diffs.append(float(np.abs(a - b).max() / max(float(b.max() - b.min()), 1e-12)))
+print(f"largest |tract - onnxruntime| / (max - min of onnxruntime) over frames: {max(diffs):.2e}")
 PY
