@@ -2,6 +2,12 @@
 //! depth) as SVG and as PNG at its natural size, a five-step strip as PNG, and one
 //! animation frame. Depth comes from an npz folder, as after `agrivln depth run`, so the
 //! numbers are the figure's own (no ray casting).
+//!
+//! The `figure_cli` group times the command itself, `agrivln figure episodes --run
+//! sample-runs/depth-rule --episode farm_1 --at 2'4 --out step.png` (claims marked, as by
+//! default): process start, the episode, the run and its exact depth read, the matrices the
+//! run's model was sent rebuilt for the claims; once with the ground-truth cache warm, and
+//! once with an empty cache, so the step's depth and label maps are ray cast first.
 
 use std::path::{Path, PathBuf};
 
@@ -76,5 +82,45 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+fn figure_command(cache: &Path, out: &Path) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_agrivln"))
+        .current_dir(root)
+        .args([
+            "figure",
+            "episodes",
+            "--run",
+            "sample-runs/depth-rule",
+            "--episode",
+        ])
+        .args(["farm_1", "--at", "2'4", "--out"])
+        .arg(out)
+        .env("AGRIVLN_CACHE", cache)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "agrivln figure failed");
+}
+
+fn bench_cli(c: &mut Criterion) {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("step.png");
+    let warm = tmp.path().join("warm-cache");
+    figure_command(&warm, &out);
+    let mut g = c.benchmark_group("figure_cli");
+    g.sample_size(10);
+    g.bench_function("step_png_cache_warm", |b| {
+        b.iter(|| figure_command(&warm, &out))
+    });
+    g.bench_function("step_png_cache_empty", |b| {
+        b.iter_batched(
+            || tempfile::tempdir_in(tmp.path()).unwrap(),
+            |cold| figure_command(cold.path(), &out),
+            criterion::BatchSize::PerIteration,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_cli);
 criterion_main!(benches);

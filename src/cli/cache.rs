@@ -15,8 +15,9 @@ use agrivln_synth::cache_tag::{self, ESTIMATES_DIR, MARKER, Standing};
 #[command(after_help = "\
 The cache is $AGRIVLN_CACHE, else $XDG_CACHE_HOME/agrivln, else ~/.cache/agrivln. It holds:
   ground-truth/  exact depth of synthetic episodes (about 0.9 MB a frame), rendered again on
-                 demand in about 50 ms: capped by a budget (AGRIVLN_CACHE_MAX or --cache-max,
-                 like 4G or 500M; default 4G), least recently used files removed first.
+                 demand in a fraction of a second: capped by a budget (AGRIVLN_CACHE_MAX or
+                 --cache-max, like 4G or 500M; default 4G), least recently used files
+                 removed first.
   depth/         ONNX depth estimated ahead by `run --estimator PRESET`: minutes to hours to
                  recompute, so never evicted; `cache clear --all` removes it.
 The cache marks its root with CACHEDIR.TAG (https://bford.info/cachedir/; backup tools skip

@@ -2,7 +2,8 @@
 //! the model was sent, with verdicts (and, on synthetic episodes, the objects really there).
 //!
 //! [`analyse`] is a pure function of the thought, the printed matrix and an optional frame
-//! truth; it costs microseconds per thought, so a viewer can run it once per episode load.
+//! truth; its time is linear in the thought's length (`cargo bench --bench claims`,
+//! docs/misalignment.md), so a viewer can run it once per episode load.
 //! One idea per file: [`extract`] (claims, regions, objects in text), [`region`] (the 3×3
 //! partition and "ahead"), [`resolve`] (cells and tolerance), [`verdict`], [`truth`]
 //! (label maps), [`finder`] (a whole run from disk) and [`report`] (summaries and cases).

@@ -2,8 +2,8 @@
 //! first once the cache outgrows it (each frame is about 0.9 MB, a whole benchmark's worth
 //! tens of GB).
 //!
-//! Only `{root}/ground-truth/` is budgeted: it is re-rendered on demand in about 50 ms a
-//! frame. ONNX estimates (`{root}/depth/`, from `run --estimator PRESET`) cost minutes to
+//! Only `{root}/ground-truth/` is budgeted: it is re-rendered on demand in a fraction of a
+//! second a frame (docs/commands.md, "`agrivln cache`", gives the bench). ONNX estimates (`{root}/depth/`, from `run --estimator PRESET`) cost minutes to
 //! hours to recompute, so they are never evicted; `agrivln cache info` shows them apart.
 //!
 //! Recency is the file's modification time, set again on every read ([`touch`]): access

@@ -114,7 +114,8 @@ impl GroundTruth {
     }
 
     /// The depth at `key`: 360×640 float32 metres along the optical axis, sky capped at
-    /// 80 m. Read from the cache, or rendered (~50 ms) and cached.
+    /// 80 m. Read from the cache, or rendered (`benches/synth.rs`, `synth_depth_640x360`) and
+    /// cached.
     pub fn depth(&self, key: TimeKey) -> Result<Array2<f32>, FileError> {
         let path = depth_path(&self.cache_dir, key);
         if path.is_file()
@@ -162,8 +163,7 @@ impl GroundTruth {
     }
 
     /// The label map at `key` (what each depth pixel shows, see `synth::labels`), 360×640:
-    /// read from the cache beside the depth, or rendered (~50 ms) and cached under the same
-    /// budget.
+    /// read from the cache beside the depth, or rendered and cached under the same budget.
     pub fn labels(&self, key: TimeKey) -> Result<Array2<u8>, FileError> {
         let path = super::labels::labels_path(&self.cache_dir, key);
         if path.is_file()
