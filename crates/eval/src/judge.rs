@@ -200,4 +200,11 @@ mod tests {
         assert!(!judge(&l, Some(0.0), Some("")));
         assert!(!judge(&l, None, Some("[FORWARD]")));
     }
+
+    #[test]
+    fn judges_are_written_as_python_prints_a_bool() {
+        // The reference stores `str(pred == label)` in predict.json; a reader of either
+        // evaluator's files compares these strings.
+        assert_eq!([judge_str(true), judge_str(false)], ["True", "False"]);
+    }
 }

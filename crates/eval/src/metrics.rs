@@ -150,6 +150,24 @@ mod tests {
         assert_eq!(ne, 0.0);
     }
 
+    #[test]
+    fn overshoot_speed_is_length_over_forward_time_when_both_are_known() {
+        let p = Params::default();
+        // 7 s of forward labels before the stop at 8.0 over 14 m: 2 m/s, not the nominal 1.3.
+        assert_eq!(effective_speed(&labels(), 8.0, Some(14.0), &p), 2.0);
+        // Forward time counts up to the label stop only.
+        assert_eq!(effective_speed(&labels(), 4.0, Some(14.0), &p), 3.5);
+        // An unknown, zero or negative length, or no forward labels: the nominal speed.
+        for l in [None, Some(0.0), Some(-1.0)] {
+            assert_eq!(effective_speed(&labels(), 8.0, l, &p), p.speed, "{l:?}");
+        }
+        let turning = Labels::new(vec![
+            seg(Action::LeftRotate, 0.0, 3.0),
+            seg(Action::Stop, 3.0, 4.0),
+        ]);
+        assert_eq!(effective_speed(&turning, 3.0, Some(10.0), &p), p.speed);
+    }
+
     fn entry(time: &str, states: &[SubtaskState]) -> LogEntry {
         LogEntry {
             time: time.into(),

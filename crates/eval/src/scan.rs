@@ -346,6 +346,50 @@ mod tests {
         assert!(started.elapsed() < std::time::Duration::from_secs(5));
     }
 
+    #[test]
+    fn deviation_window_is_the_window_the_scan_found_the_deviation_in() {
+        // Right from 0.0 to 4.8 s, wrong from 5.0 s (forest_2 of tests/fixtures/a2a). At
+        // t = 6.8 the window [2.8, 6.8] holds 11 right of 21; at t = 7.0, [3.0, 7.0] holds
+        // 10 of 21: the deviation, back-dated to 5.0.
+        let mut f = all_right(25);
+        f.extend(vec![(false, false); 30]);
+        let s = steps(&f);
+        let v = scan_a2a(&s, 10.0, &P);
+        assert_eq!((v.kind, v.stop_t), (StopType::Deviation, 5.0));
+        assert_eq!(deviation_window(v.stop_t, &P), (3.0, 7.0));
+        assert!(deviates(&s, 7.0, &P) && !deviates(&s, 6.8, &P));
+        // Wrong from the start: found at the first scan time, 2.0, over [0, 2.0].
+        let s = steps(&vec![(false, false); 30]);
+        let v = scan_a2a(&s, 5.0, &P);
+        assert_eq!((v.kind, v.stop_t), (StopType::Deviation, 0.0));
+        assert_eq!(deviation_window(v.stop_t, &P), (0.0, 2.0));
+    }
+
+    #[test]
+    fn a_stop_on_the_last_step_a_method_may_run_is_seen_and_one_past_it_is_not() {
+        // The longest accepted episode's label stop at MAX_SECONDS, and the two steps a method
+        // runs past it: a stop on the second of them is the last the scans look for.
+        let at = |time: f64| {
+            [Step {
+                time: Some(round1(time)),
+                stop: true,
+                right: true,
+            }]
+        };
+        let last = MAX_SECONDS + 2.0 * P.interval;
+        let scans: [fn(&[Step], f64, &Params) -> Verdict; 2] = [scan_a2a, scan_strict];
+        for scan in scans {
+            assert_eq!(
+                scan(&at(last), 1e9, &P),
+                Verdict {
+                    kind: StopType::ValidStop,
+                    stop_t: round1(last)
+                }
+            );
+            assert_eq!(scan(&at(last + P.interval), 1e9, &P).kind, StopType::NoStop);
+        }
+    }
+
     /// The scans as they were before the early end: the oracle.
     fn full_a2a(steps: &[Step], t_stop: f64, params: &Params) -> Verdict {
         let mut t = params.window / 2.0;
