@@ -359,7 +359,7 @@ mod tests {
         assert_eq!(deviation_window(v.stop_t, &P), (3.0, 7.0));
         assert!(deviates(&s, 7.0, &P) && !deviates(&s, 6.8, &P));
         // Wrong from the start: found at the first scan time, 2.0, over [0, 2.0].
-        let s = steps(&vec![(false, false); 30]);
+        let s = steps(&[(false, false); 30]);
         let v = scan_a2a(&s, 5.0, &P);
         assert_eq!((v.kind, v.stop_t), (StopType::Deviation, 0.0));
         assert_eq!(deviation_window(v.stop_t, &P), (0.0, 2.0));
@@ -377,8 +377,8 @@ mod tests {
             }]
         };
         let last = MAX_SECONDS + 2.0 * P.interval;
-        let scans: [fn(&[Step], f64, &Params) -> Verdict; 2] = [scan_a2a, scan_strict];
-        for scan in scans {
+        type Scan = fn(&[Step], f64, &Params) -> Verdict;
+        for scan in [scan_a2a as Scan, scan_strict] {
             assert_eq!(
                 scan(&at(last), 1e9, &P),
                 Verdict {
