@@ -119,3 +119,79 @@ pub fn resolve(claimed: &Claimed, matrix: &[Vec<f64>]) -> Resolution {
         approximate: true,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn matrix() -> Vec<Vec<f64>> {
+        vec![vec![0.44, 1.13, 3.0], vec![1.08, 2.5, 1.15]]
+    }
+
+    fn cited(r: &Resolution) -> Vec<(usize, usize)> {
+        r.cells.iter().map(|c| (c.row, c.col)).collect()
+    }
+
+    #[test]
+    fn an_exact_value_cites_its_cells_and_nothing_else() {
+        let r = resolve(&Claimed::point(2.5, 2), &matrix());
+        assert_eq!((cited(&r), r.approximate), (vec![(1, 1)], false));
+    }
+
+    #[test]
+    fn a_value_with_fewer_decimals_cites_every_cell_it_may_be_the_rounding_of() {
+        // `1.1 m` stands for 1.05 to 1.15: 1.13, 1.08 and 1.15 (the edge), approximately.
+        let r = resolve(&Claimed::point(1.1, 1), &matrix());
+        assert_eq!(
+            (cited(&r), r.approximate),
+            (vec![(0, 1), (1, 0), (1, 2)], true)
+        );
+        // `three metres` stands for 2.5 to 3.5: 3.0, and 2.5 on the edge.
+        let r = resolve(&Claimed::point(3.0, 0), &matrix());
+        assert_eq!(cited(&r), vec![(0, 2), (1, 1)]);
+        // With the matrix's own two decimals it is no rounding: the nearest cell only.
+        let r = resolve(&Claimed::point(1.1, 2), &matrix());
+        assert_eq!((cited(&r), r.approximate), (vec![(1, 0)], true));
+        // A range is never a rounding: the cells inside it, not those half a digit out.
+        let range = Claimed {
+            lo: 1.0,
+            hi: 1.12,
+            decimals: 1,
+            bound: None,
+        };
+        let r = resolve(&range, &matrix());
+        assert_eq!((cited(&r), r.approximate), (vec![(1, 0)], false));
+    }
+
+    #[test]
+    fn the_tolerance_is_5_cm_or_5_percent_of_the_claim_whichever_is_more() {
+        assert_eq!(tolerance(&Claimed::point(0.4, 2)), TOLERANCE_ABS);
+        assert!((tolerance(&Claimed::point(10.0, 2)) - 0.5).abs() < 1e-12);
+        let m = vec![vec![9.6, 0.44]];
+        // 0.4 m from a 10 m claim is within 5 %; 0.06 m from a 0.5 m claim is not.
+        let r = resolve(&Claimed::point(10.0, 2), &m);
+        assert_eq!((cited(&r), r.approximate), (vec![(0, 0)], true));
+        let r = resolve(&Claimed::point(0.5, 2), &m);
+        assert!(r.cells.is_empty() && r.approximate);
+        let r = resolve(&Claimed::point(9.0, 2), &m);
+        assert!(r.cells.is_empty(), "0.6 m from 9 m is past 5 %");
+        // Exactly the tolerance away is within it (0.05 - 0 is exact in binary).
+        let r = resolve(&Claimed::point(0.0, 2), &[vec![0.05]]);
+        assert_eq!(cited(&r), vec![(0, 0)]);
+    }
+
+    #[test]
+    fn cells_are_named_and_written_counted_from_one() {
+        assert_eq!(cell_label(0, 0), "(1,1)");
+        assert_eq!(cell_label(2, 15), "(3,16)");
+        let cell = Cell {
+            row: 2,
+            col: 15,
+            value: 1.5,
+        };
+        assert_eq!(
+            serde_json::to_value(cell).unwrap(),
+            serde_json::json!({"row": 3, "col": 16, "value": 1.5})
+        );
+    }
+}

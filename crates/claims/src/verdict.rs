@@ -132,6 +132,16 @@ mod tests {
     }
 
     #[test]
+    fn a_verdict_reads_the_same_in_tables_and_json() {
+        // Tables and the viewer print `name`, the JSON report the serde name: one word for
+        // one verdict, spaces for underscores.
+        for v in Verdict::ALL {
+            let json = serde_json::to_value(v).unwrap();
+            assert_eq!(v.name(), json.as_str().unwrap().replace('_', " "), "{v:?}");
+        }
+    }
+
+    #[test]
     fn a_value_in_five_regions_or_more_is_ambiguous_and_in_four_is_not() {
         let at = |n| decide(true, false, false, &regions(n), None);
         assert_eq!(at(4), Verdict::Consistent);
