@@ -145,6 +145,21 @@ pub fn write_depth_map(
 mod tests {
     use super::*;
 
+    #[test]
+    fn the_file_written_is_the_rendered_map_and_an_empty_array_writes_none() {
+        let d = tempfile::tempdir().unwrap();
+        let depth = Array2::from_shape_fn((9, 16), |(y, x)| 1.0 + (x * 3 + y) as f32);
+        let path = d.path().join("map.png");
+        write_depth_map(&path, &depth, Colormap::TURBO_R).unwrap();
+        assert_eq!(
+            std::fs::read(&path).unwrap(),
+            encode_png(&render_depth_map(&depth, Colormap::TURBO_R))
+        );
+        let empty = d.path().join("empty.png");
+        assert!(write_depth_map(&empty, &Array2::zeros((0, 16)), Colormap::TURBO_R).is_err());
+        assert!(!empty.exists());
+    }
+
     fn px(img: &RgbImage, x: u32, y: u32) -> [u8; 3] {
         img.get_pixel(x, y).0
     }

@@ -203,6 +203,40 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_matrix_size_reads_as_it_prints_and_refuses_zero() {
+        // `--matrix` takes what `run.json` and the help print.
+        for s in ["16x9", "32x18", "64x36"] {
+            assert_eq!(s.parse::<MatrixSize>().unwrap().to_string(), s);
+        }
+        assert_eq!(
+            "32 × 18".parse::<MatrixSize>(),
+            Ok(MatrixSize { cols: 32, rows: 18 })
+        );
+        for bad in ["0x9", "16x0", "0x0", "16", "ax9"] {
+            assert!(bad.parse::<MatrixSize>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_grid_the_depth_cannot_give_is_refused_with_its_reason() {
+        let depth = Array2::<f32>::zeros((360, 640));
+        for cols in [0, 641] {
+            assert!(
+                matches!(
+                    DepthMatrix::sample(&depth, cols, 9),
+                    Err(MatrixError::TooManyColumns { .. })
+                ),
+                "{cols}"
+            );
+        }
+        // 16 columns of 640 pixels step 40 pixels, which gives 9 rows of 360, not 10.
+        match DepthMatrix::sample(&depth, 16, 10) {
+            Err(MatrixError::Shape { step, got_rows, .. }) => assert_eq!((step, got_rows), (40, 9)),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
     fn grid_matches_the_reference() {
         assert_eq!(sample_positions(640, 16, 640)[..3], [20, 60, 100]);
         assert_eq!(
