@@ -53,7 +53,7 @@ impl Summaries {
     /// or not whole.
     pub fn load(gt: &GroundTruth, size: MatrixSize) -> Summaries {
         let frames = gt
-            .derived_episode(&name(size))
+            .derived(&name(size))
             .and_then(|b| decode(&b, size))
             .unwrap_or_default();
         Summaries {
@@ -75,7 +75,7 @@ impl Summaries {
     /// Writes the file again when frames were added (whole, replacing it).
     pub fn keep(&mut self, gt: &GroundTruth) {
         if self.added {
-            gt.keep_derived_episode(&name(self.size), &encode(&self.frames, self.size));
+            gt.keep_derived(&name(self.size), &encode(&self.frames, self.size));
             self.added = false;
         }
     }

@@ -186,35 +186,18 @@ impl GroundTruth {
         Ok(l)
     }
 
-    /// A small file a reader of this episode derives from a frame and keeps beside its depth
-    /// (`frame_{key}.{what}`, e.g. the misalignment finder's per-frame summary), under the
-    /// same budget; `None` when absent or unreadable.
-    pub fn derived(&self, key: TimeKey, what: &str) -> Option<Vec<u8>> {
-        let path = self.cache_dir.join(format!("frame_{key}.{what}"));
-        let bytes = fsio::read_optional_bytes(&path, fsio::FileKind::Json).ok()??;
-        cache_budget::touch(&path);
-        Some(bytes)
-    }
-
-    /// Keeps `bytes` as [`GroundTruth::derived`] `what` of frame `key`; a cache that
-    /// cannot take it costs a rebuild next time, not the caller's work.
-    pub fn keep_derived(&self, key: TimeKey, what: &str, bytes: &[u8]) {
-        let path = self.cache_dir.join(format!("frame_{key}.{what}"));
-        self.store(&path, bytes);
-    }
-
     /// A small file a reader of this episode derives from several of its frames and keeps
     /// in the episode's cache folder (`{what}`, e.g. the misalignment finder's episode
     /// summary), under the same budget; `None` when absent or unreadable.
-    pub fn derived_episode(&self, what: &str) -> Option<Vec<u8>> {
+    pub fn derived(&self, what: &str) -> Option<Vec<u8>> {
         let path = self.cache_dir.join(what);
         let bytes = fsio::read_optional_bytes(&path, fsio::FileKind::Json).ok()??;
         cache_budget::touch(&path);
         Some(bytes)
     }
 
-    /// Keeps `bytes` as [`GroundTruth::derived_episode`] `what`, replacing it whole.
-    pub fn keep_derived_episode(&self, what: &str, bytes: &[u8]) {
+    /// Keeps `bytes` as [`GroundTruth::derived`] `what`, replacing it whole.
+    pub fn keep_derived(&self, what: &str, bytes: &[u8]) {
         self.store(&self.cache_dir.join(what), bytes);
     }
 
