@@ -94,23 +94,11 @@ static PRINTED_RANGE: LazyLock<Regex> =
 /// two or three of the eight, and running every one over every thought was most of
 /// [`mentions`]'s time. Indexes: see [`Pattern`].
 static ANY: LazyLock<RegexSet> = LazyLock::new(|| {
-    RegexSet::new(
-        [
-            &*BETWEEN,
-            &*RANGE,
-            &*SINGLE,
-            &*WORDS,
-            &*UNITLESS,
-            &*REGION_VALUE,
-            &*PRINTED_RANGE,
-            &*DECIMAL,
-        ]
-        .map(|r| r.as_str()),
-    )
-    .expect("static regex set")
+    RegexSet::new(Pattern::ALL.map(|p| p.regex().as_str())).expect("static regex set")
 });
 
-#[derive(Clone, Copy)]
+/// The patterns [`mentions`] runs, in the order of [`ANY`]'s set.
+#[derive(Clone, Copy, Debug)]
 enum Pattern {
     Between,
     Range,
@@ -120,6 +108,33 @@ enum Pattern {
     RegionValue,
     PrintedRange,
     Decimal,
+}
+
+impl Pattern {
+    /// In declaration order, so that `p as usize` is `p`'s index in [`ANY`].
+    const ALL: [Pattern; 8] = [
+        Pattern::Between,
+        Pattern::Range,
+        Pattern::Single,
+        Pattern::Words,
+        Pattern::Unitless,
+        Pattern::RegionValue,
+        Pattern::PrintedRange,
+        Pattern::Decimal,
+    ];
+
+    fn regex(self) -> &'static Regex {
+        match self {
+            Pattern::Between => &BETWEEN,
+            Pattern::Range => &RANGE,
+            Pattern::Single => &SINGLE,
+            Pattern::Words => &WORDS,
+            Pattern::Unitless => &UNITLESS,
+            Pattern::RegionValue => &REGION_VALUE,
+            Pattern::PrintedRange => &PRINTED_RANGE,
+            Pattern::Decimal => &DECIMAL,
+        }
+    }
 }
 
 pub(crate) static DECIMAL: LazyLock<Regex> =
@@ -229,26 +244,40 @@ fn not_a_depth(text: &str, n: &Range<usize>) -> bool {
     ahead || behind
 }
 
-/// Printed values as hundredths, for a lookup per number.
-pub(crate) struct Printed(Vec<i64>);
+/// Printed values as hundredths, for a lookup per number: a scan of the matrix as it is
+/// for the usual grids (a thought looks up a few numbers in 144 cells, cheaper than building
+/// any set of them, and the set is built for every thought), sorted for a binary search on
+/// large ones (64×36), where a long thought's thousands of numbers would each scan 2,304.
+pub(crate) struct Printed {
+    keys: Vec<i64>,
+    sorted: bool,
+}
+
+/// Above this many cells the keys are sorted once.
+const SCAN_UP_TO: usize = 256;
 
 impl Printed {
-    /// A scan: a thought looks up a few numbers in at most a few hundred cells, which
-    /// costs less than building any set of them.
     pub fn contains(&self, hundredths: &i64) -> bool {
-        self.0.contains(hundredths)
+        if self.sorted {
+            self.keys.binary_search(hundredths).is_ok()
+        } else {
+            self.keys.contains(hundredths)
+        }
     }
 }
 
 pub(crate) fn printed_keys(matrix: &[Vec<f64>]) -> Printed {
-    Printed(
-        matrix
-            .iter()
-            .flatten()
-            .filter(|v| v.is_finite() && v.abs() < 1e9)
-            .map(|v| (v * 100.0).round() as i64)
-            .collect(),
-    )
+    let mut keys: Vec<i64> = matrix
+        .iter()
+        .flatten()
+        .filter(|v| v.is_finite() && v.abs() < 1e9)
+        .map(|v| (v * 100.0).round() as i64)
+        .collect();
+    let sorted = keys.len() > SCAN_UP_TO;
+    if sorted {
+        keys.sort_unstable();
+    }
+    Printed { keys, sorted }
 }
 
 /// The disjoint spans taken so far (start → end): a later pattern cannot claim text an
@@ -326,14 +355,14 @@ pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken)
         return found;
     }
     // The captures of pattern `p`, run only when the text holds a match of it.
-    let caps = |p: Pattern, re: &'static Regex| {
+    let caps = |p: Pattern| {
         hit.matched(p as usize)
-            .then(|| re.captures_iter(text))
+            .then(|| p.regex().captures_iter(text))
             .into_iter()
             .flatten()
     };
-    for (p, re) in [(Pattern::Between, &*BETWEEN), (Pattern::Range, &*RANGE)] {
-        for c in caps(p, re) {
+    for p in [Pattern::Between, Pattern::Range] {
+        for c in caps(p) {
             let m = c.get(0).expect("whole match");
             let (Some(a), Some(b), Some(u)) = (c.get(1), c.get(3), c.get(4)) else {
                 continue;
@@ -361,7 +390,7 @@ pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken)
             });
         }
     }
-    for c in caps(Pattern::Single, &SINGLE) {
+    for c in caps(Pattern::Single) {
         let m = c.get(0).expect("whole match");
         let (Some(a), Some(u)) = (c.get(1), c.get(2)) else {
             continue;
@@ -383,7 +412,7 @@ pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken)
             basis: Basis::Unit,
         });
     }
-    for c in caps(Pattern::Words, &WORDS) {
+    for c in caps(Pattern::Words) {
         let m = c.get(0).expect("whole match");
         if !taken.free(&m.range()) {
             continue;
@@ -411,8 +440,7 @@ pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken)
             basis: Basis::Unit,
         });
     }
-    let unitless =
-        caps(Pattern::Unitless, &UNITLESS).chain(caps(Pattern::RegionValue, &REGION_VALUE));
+    let unitless = caps(Pattern::Unitless).chain(caps(Pattern::RegionValue));
     for c in unitless {
         let Some(n) = c.get(1) else { continue };
         if not_a_depth(text, &n.range())
@@ -442,7 +470,7 @@ pub(crate) fn mentions(text: &str, printed: Option<&Printed>, taken: &mut Taken)
         };
         // A range of two printed values without a unit ("values (0.44–0.54)", "around 0.69
         // to 1.12") is one claim, not two.
-        for c in caps(Pattern::PrintedRange, &PRINTED_RANGE) {
+        for c in caps(Pattern::PrintedRange) {
             let m = c.get(0).expect("whole match");
             let (Some(a), Some(b)) = (c.get(1), c.get(2)) else {
                 continue;
@@ -522,5 +550,42 @@ fn number_word(w: &str) -> f64 {
         "thirty" => 30.0,
         "forty" => 40.0,
         _ => 50.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_pattern_is_the_sets_pattern_at_its_index() {
+        for (i, p) in Pattern::ALL.iter().enumerate() {
+            assert_eq!(*p as usize, i, "{p:?}");
+            assert_eq!(ANY.patterns()[i], p.regex().as_str(), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn printed_values_are_found_in_small_and_large_matrices() {
+        for (rows, cols) in [(9, 16), (36, 64)] {
+            let m: Vec<Vec<f64>> = (0..rows)
+                .map(|r| {
+                    (0..cols)
+                        .map(|c| ((r * cols + c) as f64 * 0.37 % 40.0 * 100.0).round() / 100.0)
+                        .collect()
+                })
+                .collect();
+            let p = printed_keys(&m);
+            assert_eq!(p.sorted, rows * cols > SCAN_UP_TO);
+            for v in m.iter().flatten() {
+                assert!(
+                    p.contains(&((v * 100.0).round() as i64)),
+                    "{v} in {rows}x{cols}"
+                );
+            }
+            for missing in [-1i64, 4001, 123_456] {
+                assert!(!p.contains(&missing), "{missing} in {rows}x{cols}");
+            }
+        }
     }
 }
