@@ -481,3 +481,34 @@ pub(crate) fn find_region(
         base,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `find_region` reads the set's matches by index: the words first, then the row and
+    /// column names, the cell pairs and the ordinals.
+    #[test]
+    fn the_pattern_set_lists_the_words_then_rows_pairs_and_ordinals() {
+        let n = WORDS.len();
+        let p = ANY.patterns();
+        assert_eq!(p.len(), n + 3);
+        for (k, w) in WORDS.iter().enumerate() {
+            assert_eq!(p[k], w.re.as_str());
+        }
+        assert_eq!(
+            [&p[n], &p[n + 1], &p[n + 2]],
+            [ROWCOL.as_str(), PAIR.as_str(), ORDINAL.as_str()]
+        );
+        // Each read from a clause that holds it alone.
+        let read = |t: &str| find_region(t, &[0..t.len()], 0..0);
+        assert_eq!(read("it is in row 3").unwrap().rows, Some((3, 3)));
+        assert!(read("the value at (2, 5)").unwrap().cell.is_some());
+        assert_eq!(
+            read("the first column").unwrap().horizontal,
+            Some(Band::Low)
+        );
+        assert_eq!(read("far to the left").unwrap().horizontal, Some(Band::Low));
+        assert!(read("the value is 1.2").is_none());
+    }
+}
