@@ -312,6 +312,40 @@ fn score(episode: &Episode, keys: &[TimeKey], acts: &[Action]) -> EpisodeScore {
     score_actions(episode, predictions)
 }
 
+/// The deciding STOP at step `i` with a claim as `want` says, and with chance `chance` an
+/// earlier right action whose claim is as `before` says.
+fn deciding_stop(
+    claimed: &mut Vec<Claimed>,
+    i: usize,
+    want: Want,
+    acts: &[Action],
+    rng: &mut Rng,
+    chance: f32,
+    before: Want,
+) {
+    claimed.push(Claimed {
+        index: i,
+        role: Role::DecidingStop,
+        want,
+    });
+    if rng.chance(chance)
+        && let Some(j) = right_before(i, acts, rng)
+    {
+        claimed.push(Claimed {
+            index: j,
+            role: Role::RightAction,
+            want: before,
+        });
+    }
+}
+
+/// A step among the ten before `end` whose action is no STOP.
+fn right_before(end: usize, acts: &[Action], rng: &mut Rng) -> Option<usize> {
+    let lo = end.saturating_sub(10);
+    let c: Vec<usize> = (lo..end).filter(|&j| acts[j] != Action::Stop).collect();
+    (!c.is_empty()).then(|| *rng.pick(&c))
+}
+
 /// What a claim step's thought must hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Want {
@@ -393,27 +427,17 @@ fn plan(
             acts[i] = Action::Stop;
         }
         let mut claimed: Vec<Claimed> = Vec::new();
-        let right_before = |end: usize, acts: &[Action], rng: &mut Rng| -> Option<usize> {
-            let lo = end.saturating_sub(10);
-            let c: Vec<usize> = (lo..end).filter(|&j| acts[j] != Action::Stop).collect();
-            (!c.is_empty()).then(|| *rng.pick(&c))
-        };
         match (scenario, stop) {
             (Scenario::MisalignedStop, Some(i)) => {
-                claimed.push(Claimed {
-                    index: i,
-                    role: Role::DecidingStop,
-                    want: Want::MisalignedTarget,
-                });
-                if rng.chance(0.5)
-                    && let Some(j) = right_before(i, &acts, rng)
-                {
-                    claimed.push(Claimed {
-                        index: j,
-                        role: Role::RightAction,
-                        want: Want::Aligned,
-                    });
-                }
+                deciding_stop(
+                    &mut claimed,
+                    i,
+                    Want::MisalignedTarget,
+                    &acts,
+                    rng,
+                    0.5,
+                    Want::Aligned,
+                );
                 if rng.chance(0.5) {
                     let n = rng.int(1, 2) as usize;
                     for j in (i + 1..keys.len()).take(n) {
@@ -427,36 +451,26 @@ fn plan(
                 }
             }
             (Scenario::AlignedStop, Some(i)) => {
-                claimed.push(Claimed {
-                    index: i,
-                    role: Role::DecidingStop,
-                    want: Want::Aligned,
-                });
-                if rng.chance(0.6)
-                    && let Some(j) = right_before(i, &acts, rng)
-                {
-                    claimed.push(Claimed {
-                        index: j,
-                        role: Role::RightAction,
-                        want: Want::Misaligned,
-                    });
-                }
+                deciding_stop(
+                    &mut claimed,
+                    i,
+                    Want::Aligned,
+                    &acts,
+                    rng,
+                    0.6,
+                    Want::Misaligned,
+                );
             }
             (Scenario::Success, Some(i)) => {
-                claimed.push(Claimed {
-                    index: i,
-                    role: Role::DecidingStop,
-                    want: Want::Misaligned,
-                });
-                if rng.chance(0.5)
-                    && let Some(j) = right_before(i, &acts, rng)
-                {
-                    claimed.push(Claimed {
-                        index: j,
-                        role: Role::RightAction,
-                        want: Want::Misaligned,
-                    });
-                }
+                deciding_stop(
+                    &mut claimed,
+                    i,
+                    Want::Misaligned,
+                    &acts,
+                    rng,
+                    0.5,
+                    Want::Misaligned,
+                );
             }
             (Scenario::WrongAction, Some(i)) => {
                 // A wrong turn on a forward segment, a few steps before the stop.
