@@ -136,6 +136,12 @@ fn run(args: &Args) -> Result<String, String> {
 fn rank_run(a: &RankArgs) -> Result<String, String> {
     let (root, temporary) = match &a.keep {
         Some(d) => {
+            if d.exists() && !d.is_dir() {
+                return Err(format!(
+                    "{} is not a folder; name a new or empty folder for --keep",
+                    d.display()
+                ));
+            }
             if std::fs::read_dir(d).is_ok_and(|mut e| e.next().is_some()) {
                 return Err(format!(
                     "{} is not empty; name a new or empty folder for --keep",
