@@ -506,6 +506,55 @@ fn a_run_without_claims_says_so() {
     assert_eq!(v["cases"], serde_json::json!([]), "{v:#}");
 }
 
+/// A run that read its depth from an npz folder, on synthetic episodes, is checked against
+/// the label maps as a ground-truth run is: with the exact depth saved as npz, the two
+/// readings find the same claims with the same verdicts, an object mismatch among them.
+#[test]
+fn a_run_from_an_npz_folder_on_synthetic_episodes_is_checked_against_the_label_maps() {
+    let d = tempfile::tempdir().unwrap();
+    let cache = d.path().join("cache");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dataset = root.join("episodes");
+    let ep_dir = dataset.join("farm_1");
+    let gt = agrivln_synth::GroundTruth::open_with_cache(&ep_dir, &cache).unwrap();
+    let key: agrivln_core::episode::TimeKey = "0'0".parse().unwrap();
+    let exact = gt.depth(key).unwrap();
+    let depth = d.path().join("depth");
+    std::fs::create_dir_all(depth.join("farm_1")).unwrap();
+    agrivln_depth::npz::write_depth(&depth.join("farm_1/frame_0'0.npz"), &exact).unwrap();
+    std::fs::write(depth.join("meta.json"), r#"{"units": "metres"}"#).unwrap();
+    let m = MatrixSource::synthetic(agrivln_depth::MatrixSize::DEFAULT)
+        .matrix(&agrivln_depth::DepthFrame {
+            data: exact,
+            float64: None,
+            units: agrivln_depth::Units::Metres,
+        })
+        .unwrap();
+    // The bottom row shows the ground; the thought pins its value on the sky.
+    let v = m.values[8][8];
+    let run = d.path().join("run");
+    std::fs::create_dir_all(run.join("farm_1")).unwrap();
+    let preds = serde_json::json!([{"time": "0'0", "action": "[FORWARD]", "judge": "null",
+        "thought": format!("The sky straight ahead is {v:.2} m away.")}]);
+    std::fs::write(run.join("farm_1/predict.json"), preds.to_string()).unwrap();
+    let base = [
+        "--dataset",
+        s(&dataset),
+        "--run",
+        s(&run),
+        "--episodes",
+        "farm_1",
+    ];
+    let (truth, o) = misalign(&base, &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut with_npz = base.to_vec();
+    with_npz.extend(["--depth-dir", s(&depth)]);
+    let (npz, o) = misalign(&with_npz, &cache);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(truth["cases"][0]["verdict"], "object_mismatch", "{truth:#}");
+    assert_eq!(npz["cases"], truth["cases"], "{npz:#}");
+}
+
 /// The finder keeps a summary of the frames it read (matrix and frame truth), one file per
 /// episode in the ground-truth cache: a second pass reads it instead of the depth and label
 /// maps and finds the same, and a damaged or foreign summary is built again rather than
