@@ -501,7 +501,7 @@ mod tests {
             [ROWCOL.as_str(), PAIR.as_str(), ORDINAL.as_str()]
         );
         // Each read from a clause that holds it alone.
-        let read = |t: &str| find_region(t, &[0..t.len()], 0..0);
+        let read = |t: &str| find_region(t, std::slice::from_ref(&(0..t.len())), 0..0);
         assert_eq!(read("it is in row 3").unwrap().rows, Some((3, 3)));
         assert!(read("the value at (2, 5)").unwrap().cell.is_some());
         assert_eq!(
