@@ -20,7 +20,7 @@ pub(crate) fn sentences(text: &str) -> Vec<Range<usize>> {
             b'\n' => true,
             b'.' | b'!' | b'?' | b';' => {
                 b.get(i + 1).is_none_or(|c| c.is_ascii_whitespace())
-                    && !(b[i] == b'.' && abbreviation(&b[start..i]))
+                    && !(b[i] == b'.' && (abbreviation(&b[start..i]) || list_number(&b[start..i])))
             }
             _ => false,
         };
@@ -35,6 +35,13 @@ pub(crate) fn sentences(text: &str) -> Vec<Range<usize>> {
         out.push(start..b.len());
     }
     out
+}
+
+/// Whether `before` is only a list item's number ("1" of "1. Target: the farmer"): its
+/// point opens the item, it ends no sentence.
+fn list_number(before: &[u8]) -> bool {
+    let n = before.trim_ascii_start();
+    (1..=3).contains(&n.len()) && n.iter().all(u8::is_ascii_digit)
 }
 
 /// Whether `before` ends with an abbreviation whose point ends no sentence ("i.e.", "e.g.",

@@ -221,7 +221,7 @@ type RowContext = (Range<usize>, Vec<Range<usize>>);
 
 static HEDGE: LazyLock<Regex> = LazyLock::new(|| {
     Regex::new(
-        r"(?i)(?:approximately|approx\.?|about|around|roughly|nearly|almost|close to|~|≈)\s*$",
+        r"(?i)(?:approximately|approx\.?|about|around|roughly|nearly|almost|close to|~|≈)\s*(?:\*\*|__|\*|_)?\s*$",
     )
     .expect("static regex")
 });

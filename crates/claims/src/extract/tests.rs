@@ -224,3 +224,21 @@ fn an_abbreviation_ends_no_sentence() {
     assert_eq!(object(&c), Some("plant"));
     assert_eq!(c.denied.as_ref().map(|o| o.noun.as_str()), Some("farmer"));
 }
+
+/// Numbered lists and bold values as Qwen and GPT models write them: the point after an
+/// item's number ends no sentence, so the item above names the object; a hedge before a
+/// bold value is still a hedge.
+#[test]
+fn numbered_lists_and_bold_values_read_as_models_write_them() {
+    let c = one(
+        "1. Target: suspicious person\n2. Estimated distance: ~0.54 m (from the depth matrix)\n3. Decision: STOP",
+    );
+    assert_eq!(object(&c), Some("person"), "{c:#?}");
+    assert_eq!(c.attribution, Attribution::ListAbove);
+    let c = one("**Depth:** the closest depth value is approximately **0.54 meters**, the farmer.");
+    assert!(c.hedged, "{c:#?}");
+    assert_eq!(object(&c), Some("farmer"));
+    // A number that ends a sentence still ends it.
+    let s = clause::sentences("The row count is 3. The post is 0.54 m away.");
+    assert_eq!(s.len(), 2, "{s:?}");
+}
