@@ -196,7 +196,7 @@ pub fn run(a: MarksArgs) -> anyhow::Result<ExitCode> {
                 a.time,
                 marks.marks.len(),
                 if marks.marks.len() == 1 { "" } else { "s" },
-                if ep.info.raw.get("synth").is_some() {
+                if ep.is_synthetic() {
                     "; this episode has label maps, which misalign checks instead"
                 } else {
                     ""

@@ -121,9 +121,7 @@ pub fn find_run(
     opts: &FindOptions,
 ) -> anyhow::Result<RunFindings> {
     let run = RunDir::open(root)?;
-    let synthetic = episodes
-        .first()
-        .is_some_and(|e| e.info.raw.get("synth").is_some());
+    let synthetic = episodes.first().is_some_and(|e| e.is_synthetic());
     let source = MatrixSource::for_run(root, &opts.over, synthetic)?;
     let done = AtomicUsize::new(0);
     let start = Instant::now();

@@ -37,7 +37,7 @@ impl<'a> EpisodeFrames<'a> {
         source: &'a MatrixSource,
         marks: &[Option<&Path>],
     ) -> Result<EpisodeFrames<'a>, String> {
-        let synthetic = ep.info.raw.get("synth").is_some();
+        let synthetic = ep.is_synthetic();
         let mut marked: Option<EpisodeMarks> = None;
         let mut marks_file = None;
         for folder in marks.iter().flatten().filter(|_| !synthetic) {

@@ -36,7 +36,7 @@ pub fn claim_marks(
     key: TimeKey,
 ) -> (Vec<Vec<Mark>>, Vec<String>) {
     let ep = &data.episode;
-    let synthetic = ep.info.raw.get("synth").is_some();
+    let synthetic = ep.is_synthetic();
     let mut marks = Vec::new();
     let mut notes = Vec::new();
     for (run, root) in data.runs.iter().zip(roots) {

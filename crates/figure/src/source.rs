@@ -87,7 +87,7 @@ impl DepthChoice {
             let units = store.units(units)?;
             return Ok(DepthChoice::Store { store, units });
         }
-        if ep.info.raw.get("synth").is_some() {
+        if ep.is_synthetic() {
             return Ok(DepthChoice::Synthetic(Arc::new(SyntheticTruth::new())));
         }
         Ok(DepthChoice::None)

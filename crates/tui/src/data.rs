@@ -329,7 +329,7 @@ impl DepthSource {
         if let Some(p) = self.path(ep.id, key) {
             return Some(DepthRef::Npz(p));
         }
-        (self.synthetic && ep.info.raw.get("synth").is_some()).then(|| DepthRef::Synthetic {
+        (self.synthetic && ep.is_synthetic()).then(|| DepthRef::Synthetic {
             dir: ep.dir.clone(),
             key,
         })

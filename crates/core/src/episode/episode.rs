@@ -72,6 +72,13 @@ impl Episode {
         ))
     }
 
+    /// The episode was made by `agrivln synth`: its info.json holds the recipe, from which
+    /// its exact depth and label maps are rendered (`synth::GroundTruth`). Every reader asks
+    /// this, rather than looking for the field itself.
+    pub fn is_synthetic(&self) -> bool {
+        self.info.raw.get("synth").is_some()
+    }
+
     /// The scene.
     pub fn place(&self) -> Place {
         self.id.place

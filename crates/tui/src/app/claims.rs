@@ -62,7 +62,7 @@ impl App {
             self.claims.hurry(id);
         }
         let Some(ep) = self.episode() else { return };
-        if self.cursor().is_none() || ep.info.raw.get("synth").is_none() {
+        if self.cursor().is_none() || !ep.is_synthetic() {
             return;
         }
         let (cols, rows) = self.matrix_shape();

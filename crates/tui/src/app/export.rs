@@ -80,9 +80,7 @@ impl App {
                 store: s.clone(),
                 units: self.depth.units,
             },
-            None if ep.info.raw.get("synth").is_some() => {
-                DepthChoice::Synthetic(Arc::new(SyntheticTruth::new()))
-            }
+            None if ep.is_synthetic() => DepthChoice::Synthetic(Arc::new(SyntheticTruth::new())),
             None => DepthChoice::None,
         };
         let id = ep.id;

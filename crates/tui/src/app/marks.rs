@@ -171,9 +171,7 @@ impl App {
             return;
         };
         // Marks stand in for label maps; where the episode has its own, they are what counts.
-        let labelled = self
-            .episode()
-            .is_some_and(|ep| ep.info.raw.get("synth").is_some());
+        let labelled = self.episode().is_some_and(|ep| ep.is_synthetic());
         let saved = EpisodeMarks::load(&folder, id).and_then(|m| {
             let mut m = m.unwrap_or_else(|| EpisodeMarks::new(id));
             m.put(Mark {

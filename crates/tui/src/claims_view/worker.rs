@@ -193,10 +193,7 @@ type Source = Option<(MatrixSource, RunDir)>;
 /// Opens run `run` of the job: its matrices' source and folder, or why not (one sentence).
 fn open_source(job: &Job, run: usize) -> Result<(MatrixSource, RunDir), String> {
     let root = job.runs.get(run).ok_or("no such run")?;
-    let synthetic = job
-        .episodes
-        .first()
-        .is_some_and(|e| e.info.raw.get("synth").is_some());
+    let synthetic = job.episodes.first().is_some_and(|e| e.is_synthetic());
     let source =
         MatrixSource::for_run(root, &Override::default(), synthetic).or_else(|e| {
             match &job.fallback {
